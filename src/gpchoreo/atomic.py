@@ -1,0 +1,86 @@
+"""Writing output files so that nothing is half-written and no input is overwritten."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+from .errors import ParameterError
+
+
+def check_output_path(path, inputs=()) -> Path:
+    """Refuse an output path that is an input, a directory, or in a missing/unwritable folder.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        Where the output will go.
+    inputs : iterable of str or PathLike
+        Files the command reads; writing over any of them is refused.
+
+    Returns
+    -------
+    Path
+        ``path`` as a Path.
+    """
+    out = Path(path)
+    if out.is_dir():
+        raise ParameterError(f"{out}: output path is a directory")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise ParameterError(f"{out}: output folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ParameterError(f"{out}: output folder {parent} is not writable")
+    for inp in inputs:
+        if inp is None:
+            continue
+        try:
+            if out.exists() and Path(inp).exists() and out.samefile(inp):
+                raise ParameterError(f"{out}: refusing to overwrite an input file")
+        except OSError:
+            continue
+        if out.resolve() == Path(inp).resolve():
+            raise ParameterError(f"{out}: refusing to overwrite an input file")
+    return out
+
+
+@contextlib.contextmanager
+def atomic_write(path, mode: str = "wb", inputs=()):
+    """Open a temporary file beside ``path``; rename it onto ``path`` only on success.
+
+    Examples
+    --------
+    >>> with atomic_write("dance.vmd") as f:   # doctest: +SKIP
+    ...     f.write(data)
+    """
+    out = check_output_path(path, inputs)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent if str(out.parent) else ".")
+    try:
+        with os.fdopen(fd, mode) as f:
+            yield f
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path, inputs=(), suffix: str | None = None):
+    """Like :func:`atomic_write` but yields a temporary *path* for libraries that write files themselves.
+
+    The temporary path keeps ``path``'s suffix (or ``suffix``) so format detection by extension works.
+    """
+    out = check_output_path(path, inputs)
+    sfx = suffix if suffix is not None else out.suffix
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=sfx, dir=out.parent if str(out.parent) else ".")
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

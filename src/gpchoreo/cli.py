@@ -1,0 +1,59 @@
+"""The ``gpchoreo`` command line.
+
+Each subcommand lives in its own module under :mod:`gpchoreo.commands` and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` (called with the parsed
+``args``, returning an exit code or None). Modules are discovered, so adding a command
+means adding a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from . import __version__, progress
+from .errors import GpchoreoError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gpchoreo",
+        description="Make MikuMikuDance dances for any song (Fukayama & Goto, ACE 2014).")
+    parser.add_argument("--version", action="version", version=f"gpchoreo {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars or status lines")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    from . import commands
+    for mod in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if mod.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"{commands.__name__}.{mod.name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    progress.QUIET = bool(args.quiet)
+    try:
+        rc = args.func(args)
+    except GpchoreoError as exc:
+        print(f"gpchoreo: error: {exc}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, IsADirectoryError, PermissionError, NotADirectoryError) as exc:
+        name = exc.filename if exc.filename is not None else ""
+        print(f"gpchoreo: error: {name}: {exc.strerror}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("gpchoreo: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

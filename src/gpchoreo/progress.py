@@ -1,0 +1,23 @@
+"""Progress bars that show on a terminal and stay quiet otherwise."""
+
+from __future__ import annotations
+
+import sys
+
+from tqdm import tqdm
+
+#: Set by the CLI's ``--quiet``.
+QUIET = False
+
+
+def progress(iterable=None, total=None, desc: str = "", quiet: bool | None = None, unit: str = "it"):
+    """A tqdm progress bar, disabled under ``--quiet`` or when stderr is not a terminal."""
+    q = QUIET if quiet is None else quiet
+    disable = q or not sys.stderr.isatty()
+    return tqdm(iterable, total=total, desc=desc, disable=disable, unit=unit, leave=False)
+
+
+def info(msg: str, quiet: bool | None = None) -> None:
+    """Print a status line on stderr unless quiet."""
+    if not (QUIET if quiet is None else quiet):
+        print(msg, file=sys.stderr)
