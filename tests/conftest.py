@@ -1,0 +1,33 @@
+"""Shared fixtures: the real data lives in ../shared/data beside the repository (never copied in)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = (REPO.parent / "shared" / "data").resolve()
+
+
+def _corpus():
+    with open(DATA / "corpus.toml", "rb") as f:
+        return tomllib.load(f)
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> Path:
+    if not DATA.is_dir():
+        pytest.fail(f"real data not found at {DATA}: CI must place shared/ beside the repository")
+    return DATA
+
+
+@pytest.fixture(scope="session")
+def corpus() -> dict:
+    return _corpus()
+
+
+def all_vmd_files() -> list[Path]:
+    """Every real .vmd under ../shared/data (dances and non-dances), sorted."""
+    return sorted(DATA.rglob("*.vmd"))
