@@ -25,7 +25,7 @@ def test_slerp_matches_scipy_and_takes_short_arc():
 
 
 def test_hemisphere_continuous_removes_sign_flips():
-    q = Rotation.from_euler("y", np.linspace(0, 3, 40)).as_quat()
+    q = Rotation.from_euler("y", np.linspace(0, 3, 40)[:, None]).as_quat()
     flipped = q * np.where(np.arange(40) % 3 == 0, -1, 1)[:, None]
     fixed = quat.hemisphere_continuous(flipped)
     assert np.all(np.sum(fixed[1:] * fixed[:-1], axis=-1) > 0)
