@@ -1,0 +1,162 @@
+"""Read and write beat annotation files.
+
+Accepted on reading (one beat a line; blank lines and ``#`` comments skipped):
+
+- ``time<TAB or spaces>beat_number`` — the Ballroom / madmom / gpchoreo format;
+- ``time`` alone — beats are numbered 1, 2, ..., ``meter``, 1, ... from the first line;
+- Audacity label exports ``start<TAB>end<TAB>label`` (label a beat number, ``bar.beat``, or text; lines
+  starting with a backslash hold spectral label extents and are skipped);
+- Sonic Visualiser label CSV exports ``time,label`` / ``time,duration,label`` / ``time,value,duration,label``
+  (an optional header line first; labels like ``"3.2"`` mean bar 3 beat 2).
+
+Written: ``time<TAB>beat_number`` with microsecond times.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+
+from ..atomic import atomic_write
+from ..beatgrid import BeatGrid
+from ..errors import GpchoreoError, InvalidFileError
+
+_BAR_BEAT = re.compile(r"^\s*\d+\s*[.:]\s*(\d+)\s*$")
+
+
+def _parse_label(label: str) -> int | None:
+    """Beat number from a label: ``"2"``, ``"2.0"``, ``"3.2"`` (bar.beat) or ``"3:2"``; None otherwise."""
+    s = label.strip().strip('"').strip("'").strip()
+    if not s:
+        return None
+    try:
+        v = float(s)
+    except ValueError:
+        v = None
+    if v is not None and np.isfinite(v) and v == int(v):
+        return int(v)  # "2" or "2.0"
+    m = _BAR_BEAT.match(s)
+    if m:
+        return int(m.group(1))
+    return None
+
+
+def _float(s: str) -> float | None:
+    try:
+        v = float(s.strip().strip('"'))
+    except ValueError:
+        return None
+    return v
+
+
+def read_beats(path, meter: int = 4) -> BeatGrid:
+    """Read a beat file (see the module docstring for the formats).
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file.
+    meter : int
+        Beats per bar used to number a file that gives only times.
+
+    Returns
+    -------
+    BeatGrid
+
+    Raises
+    ------
+    InvalidFileError
+        Missing/unreadable file, a line that is not a beat (with its line number), times that do not
+        increase, or no beat at all.
+    """
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        raise InvalidFileError(path, "is a directory, not a beat file")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+    except FileNotFoundError:
+        raise InvalidFileError(path, "no such file") from None
+    except OSError as exc:
+        raise InvalidFileError(path, f"cannot read: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InvalidFileError(path, "not a text file (not UTF-8)") from None
+
+    times: list[float] = []
+    labels: list[int | None] = []
+    lines: list[int] = []
+    first_data = True
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if not s or s.startswith("#") or s.startswith("\\"):
+            continue
+        if "," in s:
+            fields = [x.strip() for x in s.split(",")]
+        elif "\t" in s:
+            fields = [x.strip() for x in s.split("\t")]
+            if len(fields) > 3:  # Audacity: a label with tabs in it
+                fields = fields[:2] + ["\t".join(fields[2:])]
+        else:
+            fields = s.split()
+        t = _float(fields[0])
+        if t is None:
+            if first_data and re.search(r"[A-Za-z]", s):
+                first_data = False  # a CSV header such as "TIME,LABEL"
+                continue
+            raise InvalidFileError(path, f"line {lineno}: {fields[0]!r} is not a time in seconds")
+        first_data = False
+        if not np.isfinite(t) or t < 0:
+            raise InvalidFileError(path, f"line {lineno}: beat time {fields[0]} must be finite and >= 0")
+        label = None
+        if len(fields) == 2:
+            label = _parse_label(fields[1])
+            if label is None and fields[1].strip():
+                # "time number" with a non-number: only a label file may carry text
+                if _float(fields[1]) is not None:
+                    raise InvalidFileError(path, f"line {lineno}: beat number {fields[1]!r} is not an integer")
+        elif len(fields) >= 3:
+            if "," not in s and _float(fields[1]) is None:
+                raise InvalidFileError(path, f"line {lineno}: {fields[1]!r} is not a label end time")
+            label = _parse_label(fields[-1])
+        if label is not None and label < 1:
+            raise InvalidFileError(path, f"line {lineno}: beat number {label} must be >= 1 (1 = downbeat)")
+        if times and t <= times[-1]:
+            raise InvalidFileError(path, f"line {lineno}: beat time {t} does not come after {times[-1]}")
+        times.append(t)
+        labels.append(label)
+        lines.append(lineno)
+    if not times:
+        raise InvalidFileError(path, "no beats in file")
+
+    have = [lab is not None for lab in labels]
+    if all(have):
+        numbers = np.asarray(labels, dtype=np.int64)
+    elif not any(have):
+        numbers = (np.arange(len(times)) % int(meter)) + 1
+    else:
+        bad = lines[have.index(False)]
+        raise InvalidFileError(path, f"line {bad}: no beat number, while other lines have one")
+    try:
+        return BeatGrid(np.asarray(times), numbers)
+    except GpchoreoError as exc:
+        raise InvalidFileError(path, str(exc)) from None
+
+
+def write_beats(grid: BeatGrid, path, inputs=()) -> None:
+    """Write ``grid`` as ``time<TAB>beat_number`` lines, atomically.
+
+    Parameters
+    ----------
+    grid : BeatGrid
+    path : str or PathLike
+        Output file; refused if it is one of ``inputs``.
+    inputs : iterable of paths
+        Files the caller read (never overwritten).
+    """
+    body = "".join(f"{t:.6f}\t{int(b)}\n" for t, b in zip(grid.times, grid.beat_numbers))
+    with atomic_write(path, "w", inputs=inputs) as f:
+        f.write(body)
