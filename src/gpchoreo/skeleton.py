@@ -1,0 +1,513 @@
+"""Bone hierarchies of MMD models and forward kinematics with MMD's CCD leg IK.
+
+A :class:`Skeleton` holds what gpchoreo needs of a model: bone names, parents, world rest
+positions, flags, IK chains, deform layers and append (付与) rotation. It comes from
+:func:`gpchoreo.io.pmx.read_model` or :func:`standard_skeleton` (a built-in typical model).
+
+:func:`forward_kinematics` turns a :class:`~gpchoreo.motion.Motion` (VMD semantics: local
+translation offsets from rest, local rotations) into world positions and rotations of every
+bone, vectorised over frames. MMD's rule, for bone ``i`` with parent ``p``::
+
+    world_rot[i] = world_rot[p] * q[i]
+    world_pos[i] = world_pos[p] + rotate(world_rot[p], rest[i] - rest[p] + t[i])
+
+(a root uses ``rest[i] + t[i]`` and ``q[i]``). Bone axes at rest are the world axes.
+IK chains are then solved by cyclic coordinate descent like MMD, in deform order, with
+angle limits (the knee may bend one way only).
+
+Known gaps: the PMX "local append" flag (0x80), fixed/local axes and external parents are
+read but not used by FK (append is always taken from the source's local rotation/
+translation); physics bones stay kinematic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import quat as Q
+from .errors import ParameterError
+
+__all__ = ["Skeleton", "IKChain", "IKLink", "standard_skeleton", "forward_kinematics",
+           "FLAG_ROTATABLE", "FLAG_MOVABLE", "FLAG_VISIBLE", "FLAG_OPERABLE", "FLAG_IK",
+           "FLAG_APPEND_ROTATE", "FLAG_APPEND_TRANSLATE", "FLAG_FIXED_AXIS"]
+
+# PMX bone flags (PMD bone types are mapped onto these by the reader).
+FLAG_TAIL_BONE = 0x0001
+FLAG_ROTATABLE = 0x0002
+FLAG_MOVABLE = 0x0004
+FLAG_VISIBLE = 0x0008
+FLAG_OPERABLE = 0x0010
+FLAG_IK = 0x0020
+FLAG_APPEND_LOCAL = 0x0080
+FLAG_APPEND_ROTATE = 0x0100
+FLAG_APPEND_TRANSLATE = 0x0200
+FLAG_FIXED_AXIS = 0x0400
+FLAG_LOCAL_AXIS = 0x0800
+FLAG_PHYSICS_AFTER = 0x1000
+FLAG_EXTERNAL_PARENT = 0x2000
+
+# A hostile model could ask for millions of CCD iterations; MMD models use 3..255.
+MAX_IK_ITERATIONS = 1000
+
+
+@dataclass
+class IKLink:
+    """One link of an IK chain.
+
+    Parameters
+    ----------
+    bone : int
+        Index of the link bone.
+    limit_min, limit_max : ndarray, shape (3,), radians, or None
+        Euler angle limits of the link's local rotation (X, Y, Z), None when unlimited.
+    """
+
+    bone: int
+    limit_min: np.ndarray | None = None
+    limit_max: np.ndarray | None = None
+
+
+@dataclass
+class IKChain:
+    """An IK chain: move ``links`` so that bone ``target`` reaches bone ``bone``.
+
+    Parameters
+    ----------
+    bone : int
+        The IK bone (e.g. 左足ＩＫ), whose position is the goal.
+    target : int
+        The effector bone that should reach the goal (e.g. 左足首).
+    links : list of IKLink
+        From the bone nearest the target towards the root (e.g. 左ひざ, 左足).
+    iterations : int
+        CCD iterations.
+    limit_angle : float
+        Largest rotation of one link in one step, radians.
+    """
+
+    bone: int
+    target: int
+    links: list
+    iterations: int
+    limit_angle: float
+
+
+@dataclass
+class Skeleton:
+    """The bones of an MMD model.
+
+    Parameters
+    ----------
+    names : list of str
+        Japanese bone names, in file order.
+    english_names : list of str
+        English names ("" where the model has none).
+    parents : ndarray, shape (n_bones,), int
+        Parent index, -1 for roots.
+    rest_positions : ndarray, shape (n_bones, 3), float
+        World rest positions in MMD units (1 unit ~ 8 cm; Y up, model faces -Z).
+    flags : ndarray, shape (n_bones,), int
+        PMX bone flags (``FLAG_*``).
+    ik_chains : list of IKChain
+    model_name : str
+    layers : ndarray, shape (n_bones,), int
+        PMX deform layer (bones deform in order of (layer, index)).
+    append_parents : ndarray, shape (n_bones,), int
+        Source bone of append (付与) rotation/translation, -1 for none.
+    append_rates : ndarray, shape (n_bones,), float
+        Append rate (may be negative, e.g. shoulder cancel bones).
+    """
+
+    names: list
+    english_names: list
+    parents: np.ndarray
+    rest_positions: np.ndarray
+    flags: np.ndarray = None
+    ik_chains: list = field(default_factory=list)
+    model_name: str = ""
+    layers: np.ndarray = None
+    append_parents: np.ndarray = None
+    append_rates: np.ndarray = None
+    _index: dict = field(default=None, init=False, repr=False, compare=False)
+    _order: list = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        n = len(self.names)
+        self.parents = np.asarray(self.parents, dtype=np.int64).reshape(n)
+        self.rest_positions = np.asarray(self.rest_positions, dtype=np.float64).reshape(n, 3)
+        if self.flags is None:
+            self.flags = np.full(n, FLAG_ROTATABLE | FLAG_VISIBLE | FLAG_OPERABLE, dtype=np.int64)
+        self.flags = np.asarray(self.flags, dtype=np.int64).reshape(n)
+        if self.layers is None:
+            self.layers = np.zeros(n, dtype=np.int64)
+        self.layers = np.asarray(self.layers, dtype=np.int64).reshape(n)
+        if self.append_parents is None:
+            self.append_parents = np.full(n, -1, dtype=np.int64)
+        self.append_parents = np.asarray(self.append_parents, dtype=np.int64).reshape(n)
+        if self.append_rates is None:
+            self.append_rates = np.zeros(n)
+        self.append_rates = np.asarray(self.append_rates, dtype=np.float64).reshape(n)
+        if len(self.english_names) != n:
+            raise ParameterError(f"{len(self.english_names)} English names for {n} bones")
+        self._index = {}
+        for i, name in enumerate(self.names):
+            # The first bone of a name wins, as MMD binds VMD keys to the first match.
+            self._index.setdefault(name, i)
+
+    @property
+    def n_bones(self) -> int:
+        return len(self.names)
+
+    def index(self, name: str) -> int:
+        """Index of bone ``name``; raises KeyError when the skeleton has no such bone."""
+        return self._index[name]
+
+    def get(self, name: str, default=None):
+        """Index of bone ``name`` or ``default``."""
+        return self._index.get(name, default)
+
+    def __contains__(self, name) -> bool:
+        return name in self._index
+
+    def deform_order(self) -> list:
+        """Bone indices in evaluation order: by (layer, index), parents and append sources first.
+
+        Raises
+        ------
+        ValueError
+            When parents / append sources form a cycle.
+        """
+        if self._order is not None:
+            return self._order
+        n = self.n_bones
+        deps = [[] for _ in range(n)]
+        for i in range(n):
+            for d in (self.parents[i], self.append_parents[i]):
+                if d >= 0 and d != i:
+                    deps[i].append(int(d))
+                elif d == i:
+                    raise ValueError(f"bone {i} ({self.names[i]!r}) depends on itself")
+        preferred = sorted(range(n), key=lambda i: (int(self.layers[i]), i))
+        state = np.zeros(n, dtype=np.int8)  # 0 new, 1 on stack, 2 done
+        order = []
+        for root in preferred:
+            if state[root]:
+                continue
+            stack = [(root, 0)]
+            state[root] = 1
+            while stack:
+                b, k = stack[-1]
+                if k < len(deps[b]):
+                    stack[-1] = (b, k + 1)
+                    d = deps[b][k]
+                    if state[d] == 1:
+                        raise ValueError(f"bone {b} ({self.names[b]!r}) is in a parent/append cycle")
+                    if state[d] == 0:
+                        state[d] = 1
+                        stack.append((d, 0))
+                else:
+                    stack.pop()
+                    state[b] = 2
+                    order.append(b)
+        self._order = order
+        return order
+
+    def children(self) -> list:
+        """List of child index lists, one per bone."""
+        ch = [[] for _ in range(self.n_bones)]
+        for i, p in enumerate(self.parents):
+            if p >= 0:
+                ch[p].append(i)
+        return ch
+
+
+# ----------------------------------------------------------------------------- standard skeleton
+
+# Rest positions (MMD units) measured from ../shared/data/models/miku_v2/miku_v2.pmd
+# (Animasa's 初音ミク Ver2) and rounded to 0.01. That model has no 全ての親, グルーブ, 腰 or
+# 上半身2: 全ての親 sits at the origin, グルーブ at センター, and 上半身2 (28% of the way
+# from 上半身 to 首) and 腰 (69% of the way from センター to 上半身) where
+# tsumi_miku_v4.pmx puts them relative to the same bones. Unlike tsumi's model there are
+# no 腰キャンセル bones: a 腰 rotation swings the legs too (leg IK pulls the feet back).
+_STANDARD = [
+    # name, parent, rest position
+    ("全ての親", None, (0.0, 0.0, 0.0)),
+    ("センター", "全ての親", (0.0, 8.0, 0.0)),
+    ("グルーブ", "センター", (0.0, 8.0, 0.0)),
+    ("腰", "グルーブ", (0.0, 11.66, -0.18)),
+    ("上半身", "腰", (0.0, 13.3, -0.26)),
+    ("上半身2", "上半身", (0.0, 14.16, -0.19)),
+    ("首", "上半身2", (0.0, 16.42, 0.0)),
+    ("頭", "首", (0.0, 16.8, 0.0)),
+    ("下半身", "腰", (0.0, 13.24, -0.26)),
+    ("左肩", "上半身2", (0.14, 16.13, 0.26)),
+    ("左腕", "左肩", (0.89, 15.69, 0.32)),
+    ("左ひじ", "左腕", (3.59, 14.15, 0.28)),
+    ("左手首", "左ひじ", (5.27, 12.73, 0.27)),
+    ("右肩", "上半身2", (-0.14, 16.13, 0.26)),
+    ("右腕", "右肩", (-0.89, 15.69, 0.32)),
+    ("右ひじ", "右腕", (-3.59, 14.15, 0.28)),
+    ("右手首", "右ひじ", (-5.27, 12.73, 0.27)),
+    ("左足", "下半身", (0.8, 10.75, -0.07)),
+    ("左ひざ", "左足", (0.67, 5.93, -0.05)),
+    ("左足首", "左ひざ", (0.88, 1.34, 0.0)),
+    ("左つま先", "左足首", (0.93, 0.0, -2.46)),
+    ("右足", "下半身", (-0.8, 10.75, -0.07)),
+    ("右ひざ", "右足", (-0.67, 5.93, -0.05)),
+    ("右足首", "右ひざ", (-0.88, 1.34, 0.0)),
+    ("右つま先", "右足首", (-0.93, 0.0, -2.46)),
+    ("左足ＩＫ", "全ての親", (0.88, 1.34, 0.0)),
+    ("左つま先ＩＫ", "左足ＩＫ", (0.93, 0.0, -2.46)),
+    ("右足ＩＫ", "全ての親", (-0.88, 1.34, 0.0)),
+    ("右つま先ＩＫ", "右足ＩＫ", (-0.93, 0.0, -2.46)),
+]
+
+_KNEE_LIMIT_MIN = (-math.pi, 0.0, 0.0)
+_KNEE_LIMIT_MAX = (-math.radians(0.5), 0.0, 0.0)
+
+
+def standard_skeleton() -> Skeleton:
+    """A built-in skeleton with the standard MMD bone set and typical rest positions.
+
+    Used when no model is given. Rest positions come from miku_v2.pmd (see ``_STANDARD``);
+    leg IK (足ＩＫ: target 足首, links ひざ (limited to bend backwards) and 足, 40
+    iterations, 2 rad per step) and toe IK (つま先ＩＫ: target つま先, link 足首, 3
+    iterations, 4 rad per step) as in that model.
+
+    Returns
+    -------
+    Skeleton
+    """
+    from .bones import alias
+
+    names = [row[0] for row in _STANDARD]
+    idx = {n: i for i, n in enumerate(names)}
+    parents = [idx[p] if p is not None else -1 for _, p, _ in _STANDARD]
+    rest = [row[2] for row in _STANDARD]
+    base = FLAG_ROTATABLE | FLAG_VISIBLE | FLAG_OPERABLE
+    flags = []
+    for n in names:
+        f = base
+        if n in ("全ての親", "センター", "グルーブ") or "ＩＫ" in n:
+            f |= FLAG_MOVABLE
+        if "ＩＫ" in n:
+            f |= FLAG_IK
+        flags.append(f)
+    chains = []
+    for side in ("左", "右"):
+        chains.append(IKChain(idx[side + "足ＩＫ"], idx[side + "足首"], [
+            IKLink(idx[side + "ひざ"], np.array(_KNEE_LIMIT_MIN), np.array(_KNEE_LIMIT_MAX)),
+            IKLink(idx[side + "足"])], 40, 2.0))
+    for side in ("左", "右"):
+        chains.append(IKChain(idx[side + "つま先ＩＫ"], idx[side + "つま先"],
+                              [IKLink(idx[side + "足首"])], 3, 4.0))
+    return Skeleton(names, [alias(n) for n in names], np.array(parents), np.array(rest, float),
+                    np.array(flags), chains, "standard")
+
+
+# ----------------------------------------------------------------------------- kinematics
+
+
+def _qpow(q: np.ndarray, r: float) -> np.ndarray:
+    """``q ** r`` for unit quaternions (..., 4): the same axis, ``r`` times the angle."""
+    if r == 1.0:
+        return q
+    if r == 0.0:
+        return np.broadcast_to(Q.IDENTITY, q.shape).copy()
+    q = np.where(q[..., 3:4] < 0, -q, q)
+    w = np.clip(q[..., 3], -1.0, 1.0)
+    half = np.arccos(w)
+    s = np.sin(half)
+    safe = np.where(s > 1e-9, s, 1.0)
+    axis = q[..., :3] / safe[..., None]
+    nh = half * r
+    out = np.concatenate([axis * np.sin(nh)[..., None], np.cos(nh)[..., None]], axis=-1)
+    return np.where((s > 1e-9)[..., None], out, Q.IDENTITY)
+
+
+class _Pose:
+    """Working arrays of one FK evaluation, bone-major: (n_bones, n_frames, k)."""
+
+    def __init__(self, skeleton: Skeleton, local_t: np.ndarray, local_q: np.ndarray):
+        sk = skeleton
+        self.sk = sk
+        self.local_t = local_t
+        self.local_q = local_q
+        nb, nf = local_t.shape[:2]
+        self.eff_t = np.zeros_like(local_t)
+        self.eff_q = np.zeros_like(local_q)
+        self.wpos = np.zeros((nb, nf, 3))
+        self.wrot = np.zeros((nb, nf, 4))
+        par = sk.parents
+        rest = sk.rest_positions
+        self.offsets = np.where((par >= 0)[:, None], rest - rest[np.maximum(par, 0)], rest)
+        self.app_rot = (sk.flags & FLAG_APPEND_ROTATE).astype(bool) & (sk.append_parents >= 0)
+        self.app_mov = (sk.flags & FLAG_APPEND_TRANSLATE).astype(bool) & (sk.append_parents >= 0)
+
+    def update(self, bones):
+        sk = self.sk
+        for b in bones:
+            q = self.local_q[b]
+            t = self.local_t[b]
+            a = sk.append_parents[b]
+            if self.app_rot[b]:
+                q = Q.multiply(_qpow(self.eff_q[a], float(sk.append_rates[b])), q)
+            if self.app_mov[b]:
+                t = t + self.eff_t[a] * sk.append_rates[b]
+            self.eff_q[b] = q
+            self.eff_t[b] = t
+            p = sk.parents[b]
+            if p < 0:
+                self.wpos[b] = self.offsets[b] + t
+                self.wrot[b] = q
+            else:
+                self.wpos[b] = self.wpos[p] + Q.rotate(self.wrot[p], self.offsets[b] + t)
+                self.wrot[b] = Q.multiply(self.wrot[p], q)
+
+
+def _hinge_axis(link: IKLink):
+    """The single axis (0, 1, 2) a limited link may turn about, or None."""
+    if link.limit_min is None:
+        return None
+    free = [k for k in range(3) if not (abs(link.limit_min[k]) < 1e-6 and abs(link.limit_max[k]) < 1e-6)]
+    return free[0] if len(free) == 1 else None
+
+
+def _path(sk: Skeleton, top: int, target: int) -> list:
+    """Bones from just below ``top`` down to ``target`` (root-first), or [] if unrelated."""
+    path = []
+    b = target
+    while b >= 0 and b != top:
+        path.append(b)
+        b = int(sk.parents[b])
+    return path[::-1] if b == top else []
+
+
+def _solve_chain(pose: _Pose, chain: IKChain, tol: float = 1e-4):
+    sk = pose.sk
+    n_iter = min(int(chain.iterations), MAX_IK_ITERATIONS)
+    limit = float(chain.limit_angle) if chain.limit_angle > 0 else math.pi
+    links = [l for l in chain.links if l.bone != chain.target]
+    if not links:
+        return
+    # Bones to refresh after turning a link: every bone from that link down to the target.
+    order = sk.deform_order()
+    rank = {b: i for i, b in enumerate(order)}
+    refresh = {}
+    for l in links:
+        below = _path(sk, l.bone, chain.target)
+        refresh[l.bone] = sorted(set([l.bone] + below), key=rank.__getitem__)
+    goal = pose.wpos[chain.bone]
+    for _ in range(n_iter):
+        if np.max(np.linalg.norm(pose.wpos[chain.target] - goal, axis=-1), initial=0.0) < tol:
+            break
+        for link in links:
+            L = link.bone
+            inv = Q.conjugate(pose.wrot[L])
+            lp = pose.wpos[L]
+            e = Q.rotate(inv, pose.wpos[chain.target] - lp)
+            t = Q.rotate(inv, goal - lp)
+            axis_k = _hinge_axis(link)
+            if axis_k is not None:
+                # One-axis joint (the knee): turn about that axis only, clamp the total angle.
+                u, v = [(1, 2), (2, 0), (0, 1)][axis_k]
+                delta = np.arctan2(t[..., v], t[..., u]) - np.arctan2(e[..., v], e[..., u])
+                delta = (delta + np.pi) % (2 * np.pi) - np.pi
+                delta = np.clip(delta, -limit, limit)
+                q = pose.local_q[L]
+                cur = 2.0 * np.arctan2(q[..., axis_k], q[..., 3])
+                cur = (cur + np.pi) % (2 * np.pi) - np.pi
+                new = np.clip(cur + delta, link.limit_min[axis_k], link.limit_max[axis_k])
+                nq = np.zeros_like(q)
+                nq[..., axis_k] = np.sin(new / 2)
+                nq[..., 3] = np.cos(new / 2)
+            else:
+                en = np.linalg.norm(e, axis=-1, keepdims=True)
+                tn = np.linalg.norm(t, axis=-1, keepdims=True)
+                e = e / np.maximum(en, 1e-12)
+                t = t / np.maximum(tn, 1e-12)
+                ang = np.arccos(np.clip(np.sum(e * t, axis=-1), -1.0, 1.0))
+                ang = np.minimum(ang, limit)
+                ax = np.cross(e, t)
+                an = np.linalg.norm(ax, axis=-1)
+                ok = (an > 1e-9) & (ang > 1e-7)
+                ax = ax / np.where(an > 1e-9, an, 1.0)[..., None]
+                half = np.where(ok, ang / 2, 0.0)
+                dq = np.concatenate([ax * np.sin(half)[..., None], np.cos(half)[..., None]], -1)
+                nq = Q.normalize(Q.multiply(pose.local_q[L], dq))
+                if link.limit_min is not None:
+                    nq = _clamp_euler(nq, link.limit_min, link.limit_max)
+            pose.local_q[L] = nq
+            pose.update(refresh[L])
+
+
+def _clamp_euler(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Clamp rotations (..., 4) to Euler limits (X, Y, Z intrinsic order), radians."""
+    from scipy.spatial.transform import Rotation
+
+    shape = q.shape
+    r = Rotation.from_quat(q.reshape(-1, 4))
+    eul = np.clip(r.as_euler("XYZ"), lo, hi)
+    return Rotation.from_euler("XYZ", eul).as_quat().reshape(shape)
+
+
+def forward_kinematics(motion, skeleton: Skeleton, ik: bool = True):
+    """World positions and rotations of every skeleton bone in every frame.
+
+    Parameters
+    ----------
+    motion : Motion
+        Local translation offsets (n_frames, n_motion_bones, 3) and rotations (..., 4) with
+        VMD semantics. Motion bones the skeleton lacks are ignored; skeleton bones the motion
+        lacks stay at rest.
+    skeleton : Skeleton
+    ik : bool
+        Solve the IK chains (MMD's CCD) after plain FK.
+
+    Returns
+    -------
+    world_positions : ndarray, shape (n_frames, n_bones, 3)
+        MMD units, indexed by skeleton bone order.
+    world_rotations : ndarray, shape (n_frames, n_bones, 4)
+        Unit quaternions (x, y, z, w).
+    """
+    sk = skeleton
+    nf = motion.n_frames
+    nb = sk.n_bones
+    local_t = np.zeros((nb, nf, 3))
+    local_q = np.zeros((nb, nf, 4))
+    local_q[..., 3] = 1.0
+    for j, name in enumerate(motion.bone_names):
+        i = sk.get(name)
+        if i is not None:
+            local_t[i] = motion.positions[:, j]
+            local_q[i] = Q.normalize(motion.quaternions[:, j])
+    pose = _Pose(sk, local_t, local_q)
+    order = sk.deform_order()
+    pose.update(order)
+    if ik and sk.ik_chains and nf:
+        rank = {b: i for i, b in enumerate(order)}
+        ch = sk.children()
+        app_children = [[] for _ in range(nb)]
+        for i, a in enumerate(sk.append_parents):
+            if a >= 0:
+                app_children[a].append(i)
+        chains = sorted(sk.ik_chains, key=lambda c: rank[c.bone])
+        for chain in chains:
+            _solve_chain(pose, chain)
+            # Everything that hangs from a link, or copies a link's rotation, moved.
+            seen = set()
+            stack = [l.bone for l in chain.links]
+            while stack:
+                b = stack.pop()
+                if b in seen:
+                    continue
+                seen.add(b)
+                stack.extend(ch[b])
+                stack.extend(app_children[b])
+            pose.update(sorted(seen, key=rank.__getitem__))
+    return np.ascontiguousarray(pose.wpos.transpose(1, 0, 2)), \
+        np.ascontiguousarray(pose.wrot.transpose(1, 0, 2))
