@@ -1,0 +1,92 @@
+"""``gpchoreo dance SONG -o DANCE.vmd``: the main job."""
+
+from __future__ import annotations
+
+from ..errors import ParameterError
+from ..progress import info
+
+
+def parse_pins(text: str | None) -> dict[int, int]:
+    """``"12=5,13=5"`` -> {12: 5, 13: 5} (bar -> cluster, both 0-based as ``info`` lists them)."""
+    pins: dict[int, int] = {}
+    if not text:
+        return pins
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            continue
+        try:
+            bar, cluster = item.split("=")
+            pins[int(bar)] = int(cluster)
+        except ValueError:
+            raise ParameterError(f"--pin: expected BAR=CLUSTER items like 12=5, got {item!r}") from None
+    return pins
+
+
+def register(sub) -> None:
+    from ..beats import add_grid_arguments
+
+    p = sub.add_parser("dance", help="make a dance (.vmd) for a song",
+                       description="Make an MMD dance for a song: beats and bars from the audio, one learned "
+                                   "move per bar under connectivity constraints, joined over each bar's last beat.")
+    p.add_argument("song", help="audio file (wav, flac, ogg, mp3, m4a)")
+    p.add_argument("-o", "--output", required=True, metavar="DANCE.vmd")
+    p.add_argument("--style", help="style file from `gpchoreo train` (default: the built-in style)")
+    p.add_argument("--seed", type=int, default=0, help="same song + seed = the same dance, byte for byte")
+    p.add_argument("--variety", type=float, default=1.0,
+                   help="0 = always the best-connected move; higher = more varied (default 1)")
+    p.add_argument("--pin", metavar="BAR=CLUSTER,...", help="force bars to clusters, e.g. 12=5,13=5")
+    p.add_argument("--zip", type=float, default=0.0, metavar="Z",
+                   help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
+    p.add_argument("--render", choices=("medoid", "centroid"), default="medoid",
+                   help="what a cluster plays: its most typical member (default) or the paper's centroid")
+    p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
+    p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
+    p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
+                   help="VMD frame at which the song starts (default 0)")
+    p.add_argument("--keys", choices=("full", "reduced"), default="full",
+                   help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
+    p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
+    p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
+    add_grid_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..atomic import check_output_path
+    from ..beats import grid_for_song
+    from ..io.audio import load_audio
+    from ..io.vmd import write_vmd
+    from ..output import dance_to_vmd
+    from ..style import load_default_style, load_style
+    from ..synth import synthesize
+
+    if args.audio_start_frame < 0:
+        raise ParameterError("--audio-start-frame must be >= 0")
+    check_output_path(args.output, [args.song, args.style])
+    if args.preview:
+        check_output_path(args.preview, [args.song, args.style, args.output])
+    style = load_style(args.style) if args.style else load_default_style()
+    pins = parse_pins(args.pin)
+    samples, sr = load_audio(args.song)
+    duration = len(samples) / sr
+    grid = grid_for_song(args.song, args, samples=samples, sr=sr)
+    for b in pins:
+        if b >= grid.n_bars or b < 0:
+            raise ParameterError(f"--pin {b}=...: the song has {grid.n_bars} bars (0..{grid.n_bars - 1})")
+    motion, clusters = synthesize(style, grid, duration, seed=args.seed, variety=args.variety, pins=pins,
+                                  zip_amount=args.zip, render=args.render,
+                                  audio_start_frame=args.audio_start_frame, model_name=args.model_name,
+                                  max_repeat=args.max_repeat)
+    vmd = dance_to_vmd(motion, args.model_name, args.keys)
+    write_vmd(vmd, args.output, inputs=[args.song, args.style])
+    info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
+         f"{len(set(clusters.tolist()))} distinct moves of {style.n_clusters}")
+    info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
+    if args.preview:
+        from ..preview import render_dance_preview
+        render_dance_preview(motion, args.preview, audio_path=args.song,
+                             audio_start_frame=args.audio_start_frame, grid=grid,
+                             model_path=args.preview_model)
+        info(f"wrote {args.preview}")
+    return 0

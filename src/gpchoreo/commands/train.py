@@ -1,0 +1,44 @@
+"""``gpchoreo train INPUTS... -o STYLE``: learn a dance style from .vmd motions."""
+
+from __future__ import annotations
+
+from ..progress import info
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="learn a dance style from .vmd files, folders or a corpus manifest",
+                       description="Learn a dance style: one GP per bar of every dance, clustered with "
+                                   "BIC-driven X-means. Each dance's bar grid comes from its song when the "
+                                   "manifest names one, else from the motion itself.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help=".vmd files, folders of them, or a corpus.toml")
+    p.add_argument("-o", "--output", required=True, metavar="STYLE", help="style file to write (.npz)")
+    p.add_argument("--audio", help="the song of the single .vmd given (beats tracked from it)")
+    p.add_argument("--beats", help="beat annotation file of the single .vmd given (audio time)")
+    p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
+                   help="motion frame that plays at audio time 0 (with --audio/--beats)")
+    p.add_argument("--bpm", type=float, help="tempo of the motions given, when known")
+    p.add_argument("--offset", type=float, help="first downbeat in seconds of motion time (with --bpm)")
+    p.add_argument("--meter", type=int, help="beats per bar (default: 4 for motions without audio)")
+    p.add_argument("--max-clusters", type=int, default=64)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..corpus import collect_entries
+    from ..errors import ParameterError
+    from ..style import save_style
+    from ..training import train_style
+
+    if args.offset is not None and args.bpm is None:
+        raise ParameterError("--offset needs --bpm")
+    entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
+                              offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
+    inputs = [e.motion for e in entries] + [e.audio for e in entries if e.audio] + list(args.inputs)
+    from ..atomic import check_output_path
+    check_output_path(args.output, inputs)  # fail before the long work, not after
+    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters)
+    save_style(style, args.output, inputs=inputs)
+    info(report.summary())
+    info(f"wrote {args.output}")
+    return 0

@@ -1,0 +1,146 @@
+"""Choosing one cluster per bar: connectivity costs, real-dance transitions, pins and variety.
+
+The sequence is drawn from a Markov chain over states (cluster, run length) by forward
+filtering / backward sampling, so that pinned bars are honoured exactly and the rest of the
+sequence adapts around them. ``variety`` is a temperature: near 0 the best-connected sequence
+wins (max-product), larger values sample more freely. A run of the same cluster is capped at
+``max_repeat`` bars unless the user pins it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import logsumexp
+
+from .errors import ParameterError
+
+
+def join_costs(curves: np.ndarray, scale: np.ndarray, velocity_weight: float = 0.5) -> np.ndarray:
+    """Cost of following cluster i with cluster j, shape (K, K).
+
+    A bar model is periodic in its phase, so a bar ends in the pose (and phase-velocity) it
+    starts with. The cost compares cluster i's start/end state with cluster j's: the mean squared
+    difference of the scaled poses at phase 0 plus ``velocity_weight`` times that of the
+    phase-velocities. It is normalised so that the median off-diagonal cost is 1.
+
+    Parameters
+    ----------
+    curves : ndarray, shape (K, P, d)
+        Cluster curves on P equally spaced phases.
+    scale : ndarray, shape (d,)
+        Per-dimension scale (the style's ``feature_scale``).
+    """
+    c = curves / scale
+    pose0 = c[:, 0, :]
+    P = c.shape[1]
+    vel0 = (c[:, 1, :] - c[:, -1, :]) * (P / 2.0)   # central difference across the wrap, per cycle
+    dp = np.mean((pose0[:, None, :] - pose0[None, :, :]) ** 2, axis=-1)
+    dv = np.mean((vel0[:, None, :] - vel0[None, :, :]) ** 2, axis=-1)
+    cost = dp + velocity_weight * dv / max(P, 1)
+    off = cost[~np.eye(len(cost), dtype=bool)]
+    med = float(np.median(off)) if off.size else 1.0
+    return cost / (med if med > 0 else 1.0)
+
+
+def transition_log_prob(counts: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    """Smoothed log P(j | i) from counts of real bar-to-bar transitions, shape (K, K)."""
+    K = counts.shape[0]
+    sm = counts + alpha
+    return np.log(sm / sm.sum(axis=1, keepdims=True)) + np.log(K)  # 0 where transitions are uniform
+
+
+def choose_sequence(n_bars: int, cost: np.ndarray, log_trans: np.ndarray, rng: np.random.Generator,
+                    variety: float = 1.0, pins: dict | None = None, max_repeat: int = 2,
+                    evidence_weight: float = 0.5) -> np.ndarray:
+    """One cluster per bar.
+
+    Parameters
+    ----------
+    n_bars : int
+    cost : ndarray, shape (K, K)
+        Join costs (:func:`join_costs`); lower is better.
+    log_trans : ndarray, shape (K, K)
+        Log transition evidence from real dances (:func:`transition_log_prob`).
+    rng : numpy.random.Generator
+        The only source of randomness (the first cluster and the sampling).
+    variety : float
+        Temperature >= 0. 0 picks the best-scoring sequence after a random first cluster.
+    pins : dict of int -> int, optional
+        Bar index -> cluster that must be used there.
+    max_repeat : int
+        Longest run of one cluster unless pinned.
+
+    Returns
+    -------
+    ndarray of int, shape (n_bars,)
+    """
+    K = cost.shape[0]
+    pins = dict(pins or {})
+    for b, c in pins.items():
+        if not 0 <= b < n_bars:
+            raise ParameterError(f"pin for bar {b}: the song has bars 0..{n_bars - 1}")
+        if not 0 <= c < K:
+            raise ParameterError(f"pin {b}={c}: the style has clusters 0..{K - 1}")
+    if n_bars <= 0:
+        return np.zeros(0, dtype=np.int64)
+    if variety < 0:
+        raise ParameterError(f"variety must be >= 0, got {variety}")
+    R = max(1, int(max_repeat)) if K > 1 else 1
+    S = -cost + evidence_weight * log_trans         # (K, K) score of i -> j
+    temp = max(variety, 1e-3)
+    n_states = K * R                                # state s = k * R + (r - 1)
+    ks = np.repeat(np.arange(K), R)
+    rs = np.tile(np.arange(1, R + 1), K)
+    neg = -np.inf
+    # A[s, s']: switch to another cluster with run 1, or stay with run + 1 (or stay at R when pinned).
+    A = np.full((n_states, n_states), neg)
+    for s in range(n_states):
+        k, r = ks[s], rs[s]
+        for j in range(K):
+            if j != k:
+                A[s, j * R] = S[k, j] / temp
+        if r < R:
+            A[s, k * R + r] = S[k, k] / temp
+        elif K == 1:
+            A[s, s] = 0.0
+    A_pinned_stay = np.full(n_states, neg)           # extra move allowed into a pinned bar: stay at R
+    for k in range(K):
+        A_pinned_stay[k * R + R - 1] = S[k, k] / temp
+
+    def allowed(t: int) -> np.ndarray:
+        m = np.zeros(n_states)
+        if t in pins:
+            m[ks != pins[t]] = neg
+        return m
+
+    def trans(t_next: int) -> np.ndarray:
+        if t_next in pins and K > 1:
+            At = A.copy()
+            k = pins[t_next]
+            s = k * R + R - 1
+            At[s, s] = A_pinned_stay[s]
+            return At
+        return A
+
+    reduce = (lambda x, axis: np.max(x, axis=axis)) if variety == 0 else logsumexp
+    logb = np.zeros((n_bars, n_states))
+    logb[-1] = allowed(n_bars - 1)
+    for t in range(n_bars - 2, -1, -1):
+        logb[t] = allowed(t) + reduce(trans(t + 1) + logb[t + 1][None, :], axis=1)
+    # The first bar's cluster is chosen at random (seeded) among those that can start a valid sequence.
+    first = np.where(rs == 1, 0.0, neg) + logb[0]
+    states = np.empty(n_bars, dtype=np.int64)
+    states[0] = _sample(first if variety > 0 else np.where(np.isfinite(first), 0.0, neg), rng)
+    for t in range(1, n_bars):
+        w = trans(t)[states[t - 1]] + logb[t]
+        states[t] = _sample(w, rng) if variety > 0 else int(np.argmax(w))
+    return ks[states]
+
+
+def _sample(logw: np.ndarray, rng: np.random.Generator) -> int:
+    finite = np.isfinite(logw)
+    if not finite.any():
+        raise ParameterError("no cluster sequence satisfies the pins and the repeat limit")
+    p = np.exp(logw - logw[finite].max())
+    p[~finite] = 0.0
+    return int(rng.choice(len(p), p=p / p.sum()))

@@ -1,0 +1,202 @@
+"""The Style: the clustered bar models of a corpus, saved as one safe file.
+
+File format: a NumPy ``.npz`` archive (always read with ``allow_pickle=False``) whose arrays are
+listed in :data:`ARRAYS` plus one ``metadata`` entry holding UTF-8 JSON (schema version,
+encoder configuration, sources, credits). Nothing in the file can run code when loaded.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_write
+from .errors import InvalidFileError, ParameterError
+
+SCHEMA = "gpchoreo-style"
+SCHEMA_VERSION = 1
+
+#: array name -> (dtype kind, number of dimensions)
+ARRAYS = {
+    "phases": ("f", 1),            # (P,) canonical phase grid
+    "centroids": ("f", 3),         # (K, P, d) mean of the members' curves
+    "medoids": ("f", 3),           # (K, P, d) curve of the member nearest each centroid
+    "medoid_member": ("i", 1),     # (K,) index into members
+    "lam": ("f", 1),               # (K,) kernel λ for rendering (the medoid's)
+    "noise_var": ("f", 1),         # (K,) noise variance for rendering (standardised units)
+    "spread": ("f", 1),            # (K,) RMS distance of members to the centroid (feature units)
+    "member_cluster": ("i", 1),    # (N,) cluster of each training bar
+    "member_source": ("i", 1),     # (N,) index into metadata["sources"]
+    "member_bar": ("i", 1),        # (N,) bar index inside its source's grid
+    "member_lam": ("f", 1),        # (N,) fitted λ of each bar
+    "member_noise_var": ("f", 1),  # (N,) fitted σ² of each bar
+    "transitions": ("f", 2),       # (K, K) how often cluster j followed cluster i in real dances
+    "feature_scale": ("f", 1),     # (d,) per-dimension scale used for join costs and clustering
+    "tempo_range": ("f", 1),       # (2,) slowest and fastest training tempo, BPM
+}
+
+
+@dataclass
+class Style:
+    """Clustered bar models of a dance corpus.
+
+    Attributes
+    ----------
+    phases : ndarray, shape (P,)
+        Canonical bar phases ``arange(P) / P`` on which every curve is stored.
+    centroids, medoids : ndarray, shape (K, P, d)
+        Per cluster, the mean curve of its members and the curve of its most typical member,
+        in the encoder's bar-normalised pose space.
+    lam, noise_var : ndarray, shape (K,)
+        GP hyperparameters used to render a cluster's curve at any phase.
+    transitions : ndarray, shape (K, K)
+        Counts of cluster j following cluster i in consecutive real bars.
+    metadata : dict
+        JSON-able: ``encoder`` (PoseEncoder config), ``sources`` (list of dicts with ``path``,
+        ``dance_id``), ``credits``, training summary.
+    """
+
+    phases: np.ndarray
+    centroids: np.ndarray
+    medoids: np.ndarray
+    medoid_member: np.ndarray
+    lam: np.ndarray
+    noise_var: np.ndarray
+    spread: np.ndarray
+    member_cluster: np.ndarray
+    member_source: np.ndarray
+    member_bar: np.ndarray
+    member_lam: np.ndarray
+    member_noise_var: np.ndarray
+    transitions: np.ndarray
+    feature_scale: np.ndarray
+    tempo_range: np.ndarray
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def n_clusters(self) -> int:
+        return self.centroids.shape[0]
+
+    @property
+    def n_dims(self) -> int:
+        return self.centroids.shape[2]
+
+    def encoder(self):
+        """The PoseEncoder the curves were made with."""
+        from .pose import PoseEncoder
+        return PoseEncoder.from_config(self.metadata["encoder"])
+
+    def curves(self, render: str = "medoid") -> np.ndarray:
+        """Cluster curves ``(K, P, d)`` for ``render`` = ``"medoid"`` or ``"centroid"``."""
+        if render == "medoid":
+            return self.medoids
+        if render == "centroid":
+            return self.centroids
+        raise ParameterError(f"render must be 'medoid' or 'centroid', got {render!r}")
+
+    def validate(self, path="<style>") -> None:
+        """Check shapes agree; raise InvalidFileError naming ``path`` otherwise."""
+        K, P, d = self.centroids.shape
+        N = self.member_cluster.shape[0]
+        want = {
+            "phases": (P,), "medoids": (K, P, d), "medoid_member": (K,), "lam": (K,), "noise_var": (K,),
+            "spread": (K,), "member_source": (N,), "member_bar": (N,), "member_lam": (N,),
+            "member_noise_var": (N,), "transitions": (K, K), "feature_scale": (d,), "tempo_range": (2,),
+        }
+        for name, shape in want.items():
+            got = getattr(self, name).shape
+            if got != shape:
+                raise InvalidFileError(path, f"array '{name}' has shape {got}, expected {shape}", "style arrays")
+        if K < 1 or P < 4:
+            raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
+        for name in ("centroids", "medoids", "lam", "noise_var", "feature_scale"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise InvalidFileError(path, f"array '{name}' holds NaN or inf", "style arrays")
+        if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
+            raise InvalidFileError(path, "member_cluster refers to a cluster that does not exist", "style arrays")
+        if self.medoid_member.min() < 0 or (N and self.medoid_member.max() >= N):
+            raise InvalidFileError(path, "medoid_member refers to a member that does not exist", "style arrays")
+        n_src = len(self.metadata.get("sources", []))
+        if N and (self.member_source.min() < 0 or self.member_source.max() >= n_src):
+            raise InvalidFileError(path, "member_source refers to a source that does not exist", "style arrays")
+        if "encoder" not in self.metadata:
+            raise InvalidFileError(path, "metadata has no encoder configuration", "metadata")
+
+
+def save_style(style: Style, path, inputs=()) -> None:
+    """Write ``style`` to ``path`` (.npz + JSON metadata) atomically."""
+    style.validate(path)
+    meta = dict(style.metadata)
+    meta["schema"] = SCHEMA
+    meta["schema_version"] = SCHEMA_VERSION
+    arrays = {}
+    for name, (kind, _) in ARRAYS.items():
+        a = np.asarray(getattr(style, name))
+        arrays[name] = a.astype(np.float32 if kind == "f" else np.int32)
+    arrays["metadata"] = np.frombuffer(json.dumps(meta, ensure_ascii=False).encode("utf-8"), dtype=np.uint8)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    with atomic_write(path, "wb", inputs=inputs) as f:
+        f.write(buf.getvalue())
+
+
+def load_style(path) -> Style:
+    """Read a style file, validating schema, version, dtypes and shapes.
+
+    Raises
+    ------
+    InvalidFileError
+        For a missing, truncated or foreign file, another schema version, or inconsistent arrays.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise InvalidFileError(path, "is a directory, not a style file")
+    if not path.is_file():
+        raise InvalidFileError(path, "style file not found")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            missing = (set(ARRAYS) | {"metadata"}) - names
+            if missing:
+                raise InvalidFileError(path, f"not a gpchoreo style: missing {', '.join(sorted(missing))}")
+            raw = {name: z[name] for name in list(ARRAYS) + ["metadata"]}
+    except InvalidFileError:
+        raise
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
+        raise InvalidFileError(path, f"not a readable style file (.npz): {exc}") from None
+    try:
+        meta = json.loads(raw.pop("metadata").tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InvalidFileError(path, f"metadata is not valid JSON: {exc}", "metadata") from None
+    if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
+        raise InvalidFileError(path, "not a gpchoreo style (wrong schema)", "metadata")
+    if meta.get("schema_version") != SCHEMA_VERSION:
+        raise InvalidFileError(
+            path, f"style schema version {meta.get('schema_version')!r}; this gpchoreo reads version "
+                  f"{SCHEMA_VERSION}", "metadata")
+    arrays = {}
+    for name, (kind, ndim) in ARRAYS.items():
+        a = raw[name]
+        if a.dtype.kind not in ("f" if kind == "f" else "iu") or a.ndim != ndim:
+            raise InvalidFileError(path, f"array '{name}' has dtype {a.dtype} and {a.ndim} dims", "style arrays")
+        arrays[name] = a.astype(np.float64 if kind == "f" else np.int64)
+    style = Style(**arrays, metadata=meta)
+    style.validate(path)
+    return style
+
+
+def default_style_path() -> Path:
+    """The built-in style shipped as package data."""
+    return Path(__file__).parent / "styles" / "default.npz"
+
+
+def load_default_style() -> Style:
+    p = default_style_path()
+    if not p.is_file():
+        raise InvalidFileError(p, "the built-in default style is missing from this installation")
+    return load_style(p)

@@ -1,0 +1,194 @@
+"""Rendering a new dance: each bar by its cluster's GP at the bar's own frame phases, joined
+over the last beat of the bar, eased in from and out to a standing pose at the song's edges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .beatgrid import BeatGrid
+from .errors import ParameterError
+from .motion import Motion
+from .sequence import choose_sequence, join_costs, transition_log_prob
+from .style import Style
+
+
+def speed_warp(u: np.ndarray, zip_amount: float) -> np.ndarray:
+    """Warp the progress ``u`` in [0, 1) through one beat: slower right after the beat, faster before.
+
+    ``u' = (1 - z) u + z u²`` has speed ``1 - z`` just after the beat and ``1 + z`` just before the
+    next one (the paper's "zippier" dances); ``z = 0`` is constant speed. Monotone for 0 <= z <= 1.
+    """
+    if not 0.0 <= zip_amount <= 1.0:
+        raise ParameterError(f"--zip must be between 0 and 1, got {zip_amount}")
+    return (1.0 - zip_amount) * u + zip_amount * u * u
+
+
+@dataclass
+class FramePlan:
+    """Where each output frame sits in the song's bars.
+
+    Attributes
+    ----------
+    bar : ndarray of int, shape (n_frames,)
+        Bar index of each frame; -1 before the first bar, n_bars after the last.
+    phase : ndarray, shape (n_frames,)
+        Bar phase in [0, 1) (warped), continuing past the edges for lead-in/out.
+    blend : ndarray, shape (n_frames,)
+        Weight of the *next* model (the following bar's, or rest at the edges) in [0, 1].
+    """
+
+    bar: np.ndarray
+    phase: np.ndarray
+    blend: np.ndarray
+
+
+def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0) -> FramePlan:
+    """Bar, phase and blend weight of every output frame.
+
+    Parameters
+    ----------
+    grid : BeatGrid
+        The song's beats in audio seconds.
+    times : ndarray, shape (n_frames,)
+        Audio time of each output frame, seconds.
+    """
+    bars = np.asarray(grid.bars)
+    n_bars = len(bars)
+    beats = np.asarray(grid.times)
+    n = len(times)
+    bar_of = np.full(n, -1, dtype=np.int64)
+    phase = np.zeros(n)
+    blend = np.zeros(n)
+    for k, (s, e) in enumerate(bars):
+        sel = (times >= s) & (times < e)
+        if not sel.any():
+            continue
+        inside = beats[(beats >= s - 1e-9) & (beats < e - 1e-9)]
+        knots = np.concatenate([inside, [e]]) if len(inside) and abs(inside[0] - s) < 1e-6 else np.array([s, e])
+        m = len(knots) - 1
+        t = times[sel]
+        i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, m - 1)
+        u = (t - knots[i]) / (knots[i + 1] - knots[i])
+        phase[sel] = (i + speed_warp(u, zip_amount)) / m
+        bar_of[sel] = k
+        # Blend into the next move during the bar's last beat (the paper's "fourth beat").
+        last = i == m - 1
+        blend[np.nonzero(sel)[0][last]] = u[last]
+    # Before the first bar: rest, then one beat of lead-in where the first move fades in.
+    s0, e0 = bars[0]
+    beat0 = (e0 - s0) / max(1, grid.meter)
+    pre = times < s0
+    bar_of[pre] = -1
+    phase[pre] = np.mod((times[pre] - s0) / (e0 - s0), 1.0)
+    blend[pre] = np.clip((times[pre] - (s0 - beat0)) / beat0, 0.0, 1.0)
+    # After the last bar: the last move continues for one beat while fading to rest.
+    sl, el = bars[-1]
+    beatl = (el - sl) / max(1, grid.meter)
+    post = times >= el
+    bar_of[post] = n_bars
+    phase[post] = np.mod((times[post] - el) / (el - sl), 1.0)
+    blend[post] = np.clip((times[post] - el) / beatl, 0.0, 1.0)
+    return FramePlan(bar_of, phase, blend)
+
+
+def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "medoid") -> np.ndarray:
+    """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
+
+    Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend linearly
+    toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
+    exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
+    last move blends with the rest pose, which is all zeros in the bar-normalised space.
+    """
+    from .gp import predict_from_grid
+
+    curves = style.curves(render)
+    n_bars = len(clusters)
+    d = style.n_dims
+    out = np.zeros((len(plan.bar), d))
+    from . import pose_ops
+    encoder = style.encoder()
+    rest = pose_ops.rest_pose(encoder)
+
+    def model(k, ph):
+        return predict_from_grid(curves[k], style.lam[k], style.noise_var[k], ph)
+
+    for b in range(-1, n_bars + 1):
+        sel = np.nonzero(plan.bar == b)[0]
+        if len(sel) == 0:
+            continue
+        ph = plan.phase[sel]
+        w = plan.blend[sel][:, None]
+        if b == -1:
+            cur = np.broadcast_to(rest, (len(sel), d))
+            nxt = model(clusters[0], ph)
+        elif b == n_bars:
+            cur = model(clusters[-1], ph)
+            nxt = np.broadcast_to(rest, (len(sel), d))
+        else:
+            cur = model(clusters[b], ph)
+            if b + 1 < n_bars:
+                nxt = model(clusters[b + 1], ph)
+            else:
+                nxt = cur  # the last bar's last beat: keep going, the ease-out follows
+        out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0])
+    return out
+
+
+def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
+               pins: dict | None = None, zip_amount: float = 0.0, render: str = "medoid",
+               audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
+               max_repeat: int = 2) -> tuple[Motion, np.ndarray]:
+    """A new dance for a song.
+
+    Parameters
+    ----------
+    style : Style
+    grid : BeatGrid
+        The song's beats, audio seconds.
+    duration : float
+        Song length, seconds; the motion covers it.
+    seed : int
+        Same inputs + seed = the same motion.
+    variety : float
+        Sequencing temperature (0 = best connected).
+    pins : dict of int -> int
+        Bar index -> cluster.
+    zip_amount : float
+        Speed warp in [0, 1] (:func:`speed_warp`).
+    render : {"medoid", "centroid"}
+        Which curve represents a cluster.
+    audio_start_frame : int
+        The VMD frame that plays at audio time 0.
+
+    Returns
+    -------
+    motion : Motion
+        Dense 30 fps motion of the encoder's bones, frame 0 = VMD frame 0.
+    clusters : ndarray of int, shape (n_bars,)
+        The cluster of every bar.
+    """
+    if grid.n_bars < 1:
+        raise ParameterError(f"the song ({duration:.1f} s) is shorter than one bar: no full bar in its beat grid")
+    rng = np.random.default_rng(seed)
+    cost = join_costs(style.curves(render), style.feature_scale)
+    clusters = choose_sequence(grid.n_bars, cost, transition_log_prob(style.transitions), rng,
+                               variety=variety, pins=pins, max_repeat=max_repeat)
+    n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
+    times = (np.arange(n_frames) - audio_start_frame) / fps
+    plan = plan_frames(grid, times, zip_amount)
+    poses = render_curves(style, clusters, plan, render)
+    encoder = style.encoder()
+    motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
+    _keep_feet_above_floor(motion)
+    return motion, clusters
+
+
+def _keep_feet_above_floor(motion: Motion) -> None:
+    """Clamp the foot IK targets' height offsets at 0 so feet never sink below their rest height."""
+    for name in ("左足ＩＫ", "右足ＩＫ"):
+        i = motion.bone_index(name)
+        if i is not None:
+            np.maximum(motion.positions[:, i, 1], 0.0, out=motion.positions[:, i, 1])

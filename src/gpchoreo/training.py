@@ -1,0 +1,202 @@
+"""Learning a Style from a corpus: grids, bars, one GP per bar, X-means over the bar models.
+
+The steps follow Fukayama & Goto (2014): every full bar of every dance gets a GP mapping the
+circular beat trajectory to poses (:mod:`gpchoreo.gp`); each bar model is represented by the
+poses it generates on a fixed phase grid; X-means with BIC (:mod:`gpchoreo.cluster`) groups them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import pose_ops
+from .bars import Bar, segment_bars
+from .beatgrid import BeatGrid
+from .corpus import CorpusEntry
+from .errors import GpchoreoError, ParameterError
+from .progress import progress
+from .style import Style
+
+#: Phases per bar on which bar models are compared and cluster curves stored.
+N_PHASES = 32
+
+
+@dataclass
+class TrainReport:
+    """What happened to each input: used (with bars) or left out (with the reason)."""
+
+    used: list = field(default_factory=list)      # (path, n_bars, tempo_bpm, grid_source)
+    left_out: list = field(default_factory=list)  # (path, reason)
+    n_bars: int = 0
+    n_still: int = 0
+    n_clusters: int = 0
+    seconds: float = 0.0
+
+    def summary(self) -> str:
+        lines = [f"dances used: {len(self.used)}, left out: {len(self.left_out)}"]
+        for path, n, bpm, src in self.used:
+            lines.append(f"  used  {path}: {n} bars at {bpm:.1f} BPM (grid from {src})")
+        for path, why in self.left_out:
+            lines.append(f"  left out  {path}: {why}")
+        lines.append(f"bars: {self.n_bars} (dropped {self.n_still} still bars), clusters: {self.n_clusters}, "
+                     f"time: {self.seconds:.1f} s")
+        return "\n".join(lines)
+
+
+def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
+    """The beat grid of a training motion in motion time (seconds from VMD frame 0).
+
+    Priority: a beats file, the song audio (tracked), a fixed bpm + offset, a bpm with the
+    bar phase from the motion, and finally tempo and phase from the motion alone.
+    """
+    shift = entry.audio_start_frame / motion.fps
+    if entry.beats is not None:
+        from .io.beats import read_beats
+        return read_beats(entry.beats).offset(shift), "beats file"
+    if entry.audio is not None:
+        from .beats import track_beats
+        from .io.audio import load_audio
+        samples, sr = load_audio(entry.audio)
+        grid = track_beats(samples, sr)
+        return grid.offset(shift), "audio"
+    if entry.bpm is not None and entry.offset is not None:
+        return BeatGrid.from_bpm(entry.bpm, entry.offset, entry.meter or 4, motion.duration), "fixed bpm"
+    from .motion_beats import grid_from_motion
+    if entry.bpm is not None:
+        return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm), "bpm + motion phase"
+    return grid_from_motion(motion, meter=entry.meter or 4), "motion"
+
+
+def _dance_bars(entries, encoder, report: TrainReport):
+    """Load every entry and cut it into bars; failures are reported and skipped."""
+    from .motion import load_motion
+    from .pose import fold_root
+
+    all_bars: list[Bar] = []
+    owners: list[int] = []
+    tempos: list[float] = []
+    sources: list[dict] = []
+    for entry in progress(entries, desc="reading dances", unit="dance"):
+        try:
+            motion = load_motion(entry.motion)
+            grid, src = grid_for_entry(entry, motion)
+            poses = encoder.transform(fold_root(motion))
+            bars, n_still = segment_bars(poses, motion.fps, grid, encoder.bar_normalise)
+        except GpchoreoError as exc:
+            report.left_out.append((str(entry.motion), str(exc)))
+            continue
+        if not bars:
+            report.left_out.append((str(entry.motion), "no full bar with movement on its beat grid"))
+            continue
+        si = len(sources)
+        sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": src,
+                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit})
+        all_bars.extend(bars)
+        owners.extend([si] * len(bars))
+        tempos.append(float(grid.tempo))
+        report.used.append((str(entry.motion), len(bars), float(grid.tempo), src))
+        report.n_still += n_still
+    return all_bars, np.asarray(owners, dtype=np.int64), tempos, sources
+
+
+def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.ndarray:
+    """Project rows of X onto the principal axes that keep ``var_kept`` of the variance."""
+    Xc = X - X.mean(axis=0)
+    _, s, vt = np.linalg.svd(Xc, full_matrices=False)
+    ratio = np.cumsum(s ** 2) / max(np.sum(s ** 2), 1e-300)
+    k = int(min(max_components, np.searchsorted(ratio, var_kept) + 1, len(s)))
+    return Xc @ vt[:k].T
+
+
+def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHASES, seed: int = 0,
+                max_clusters: int = 64) -> tuple[Style, TrainReport]:
+    """Learn a Style from corpus entries.
+
+    Parameters
+    ----------
+    entries : list of CorpusEntry
+    encoder : PoseEncoder, optional
+        Default: ``PoseEncoder()`` with its documented bone table.
+    n_phases : int
+        Canonical phases per bar for clustering and storage.
+    seed : int
+        Seeds X-means.
+    max_clusters : int
+
+    Returns
+    -------
+    style : Style
+    report : TrainReport
+
+    Raises
+    ------
+    ParameterError
+        When no dance yields a usable bar (the report's reasons are in the message).
+    """
+    from .cluster import XMeans
+    from .gp import BarGP
+    from .pose import PoseEncoder
+
+    t0 = time.perf_counter()
+    encoder = encoder or PoseEncoder()
+    report = TrainReport()
+    bars, owners, tempos, sources = _dance_bars(entries, encoder, report)
+    if len(bars) < 2:
+        reasons = "; ".join(f"{p}: {why}" for p, why in report.left_out[:5]) or "no input"
+        raise ParameterError(f"no dance with a usable beat grid ({reasons})")
+
+    gp = BarGP().fit([b.phases for b in bars], [b.poses for b in bars])
+    phases = np.arange(n_phases) / n_phases
+    curves = np.asarray(gp.predict(phases))                      # (N, P, d)
+    N, P, d = curves.shape
+    scale = curves.reshape(-1, d).std(axis=0)
+    scale = np.where(scale > 1e-6, scale, 1.0)
+    feats = (curves / scale).reshape(N, P * d)
+    reduced = _pca(feats)
+    km = XMeans(max_clusters=min(max_clusters, max(1, N // 2)), seed=seed).fit(reduced)
+    labels = np.asarray(km.labels_, dtype=np.int64)
+    # Clusters are renumbered by size (largest first) so that `info` lists the main moves first.
+    order = np.argsort(-np.bincount(labels), kind="stable")
+    order = order[np.bincount(labels)[order] > 0]
+    remap = np.full(labels.max() + 1, -1)
+    remap[order] = np.arange(len(order))
+    labels = remap[labels]
+    K = len(order)
+
+    centroids = np.zeros((K, P, d))
+    medoids = np.zeros((K, P, d))
+    medoid_member = np.zeros(K, dtype=np.int64)
+    spread = np.zeros(K)
+    for k in range(K):
+        idx = np.nonzero(labels == k)[0]
+        c = curves[idx].mean(axis=0)
+        centroids[k] = pose_ops.renormalise(encoder, c)
+        dist = np.sqrt(np.mean(((feats[idx] - (c / scale).reshape(-1)) ** 2), axis=1))
+        j = idx[int(np.argmin(dist))]
+        medoid_member[k] = j
+        medoids[k] = curves[j]
+        spread[k] = float(np.sqrt(np.mean(dist ** 2)))
+
+    transitions = np.zeros((K, K))
+    bar_index = np.array([b.index for b in bars])
+    nxt = (owners[1:] == owners[:-1]) & (bar_index[1:] == bar_index[:-1] + 1)
+    np.add.at(transitions, (labels[:-1][nxt], labels[1:][nxt]), 1.0)
+
+    report.n_bars = N
+    report.n_clusters = K
+    report.seconds = time.perf_counter() - t0
+    credits = sorted({s.get("author", "") for s in sources if s.get("author")})
+    style = Style(
+        phases=phases, centroids=centroids, medoids=medoids, medoid_member=medoid_member,
+        lam=np.asarray(gp.lam_)[medoid_member], noise_var=np.asarray(gp.noise_var_)[medoid_member],
+        spread=spread, member_cluster=labels, member_source=owners, member_bar=bar_index,
+        member_lam=np.asarray(gp.lam_), member_noise_var=np.asarray(gp.noise_var_),
+        transitions=transitions, feature_scale=scale,
+        tempo_range=np.array([min(tempos), max(tempos)]),
+        metadata={"encoder": encoder.get_config(), "sources": sources, "credits": credits,
+                  "n_bars": N, "seed": seed, "bic_history": [float(b) for b in getattr(km, "bic_history_", [])]},
+    )
+    return style, report
