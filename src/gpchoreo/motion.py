@@ -106,3 +106,129 @@ class Motion:
         quat = np.zeros((n_frames, n, 4))
         quat[..., 3] = 1.0
         return cls(list(bone_names), pos, quat, fps, model_name)
+
+
+# ---------------------------------------------------------------------------------------
+# Sampling sparse VMD keys into a dense Motion
+
+#: Samples evaluated at once when sampling (bounds the temporary arrays to ~100 MB).
+_CHUNK = 250_000
+
+
+def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = None) -> Motion:
+    """A dense motion from the sparse bone keys of a VMD, following MMD's interpolation.
+
+    Between key k and key k+1 of a bone (sorted by frame) the motion follows the curves
+    stored in key **k+1**: MMD keeps in each key the curve that *leads into* it (the curve
+    edited in MMD's interpolation panel for a key shapes the approach to that key), and
+    the first key's curves are unused. With progress u = (f - f_k) / (f_{k+1} - f_k) of
+    the VMD frame f, each position axis uses its own curve, ``p = p_k + (p_{k+1} - p_k) y_axis(u)``,
+    and the rotation is ``slerp(q_k, q_{k+1}, y_R(u))`` along the short arc. Before the
+    first key a bone holds the first key, after the last it holds the last. Several keys
+    of one bone at one frame: the last one in the file wins. Bones without keys are at rest.
+
+    Parameters
+    ----------
+    vmd : VmdMotion
+    fps : float
+        Output frame rate; frame i is at VMD frame ``i * 30 / fps`` (frame 0 = VMD frame 0).
+    bones : sequence of str, optional
+        Bones of the output, in this order (default: the VMD's bones in order of first
+        appearance). Requested bones without keys stay at rest.
+    n_frames : int, optional
+        Number of output frames (default: up to and including the VMD's last key).
+
+    Returns
+    -------
+    Motion
+        positions (n_frames, n_bones, 3), quaternions (n_frames, n_bones, 4) xyzw.
+    """
+    from .io.bezier import bezier_progress, curves_from_interpolation
+    from . import quat as Q
+
+    if not fps > 0:
+        raise ParameterError(f"fps must be positive, got {fps}")
+    keys = vmd.bone_keys
+    name_keys = vmd.bone_name_keys()
+    uniq, first, inv = np.unique(name_keys, return_index=True, return_inverse=True)
+    from .io.vmd import decode_name
+    uniq_names = [decode_name(u) for u in uniq]
+    if bones is None:
+        out_names = [uniq_names[i] for i in np.argsort(first)]
+    else:
+        out_names = list(bones)
+    col_of = {nm: j for j, nm in enumerate(out_names)}
+    # Two raw names may decode to the same text (junk bytes): they are the same bone.
+    col = np.array([col_of.get(nm, -1) for nm in uniq_names], dtype=np.int64)[inv] \
+        if len(keys) else np.zeros(0, np.int64)
+    if n_frames is None:
+        n_frames = int(np.floor(vmd.last_frame * fps / VMD_FPS + 1e-9)) + 1
+    n_frames = int(n_frames)
+    if n_frames < 0:
+        raise ParameterError(f"n_frames must be >= 0, got {n_frames}")
+    n_b = len(out_names)
+    pos = np.zeros((n_frames, n_b, 3))
+    qua = np.zeros((n_frames, n_b, 4))
+    qua[..., 3] = 1.0
+    model = vmd.model_name
+    sel = np.nonzero(col >= 0)[0]
+    if sel.size == 0 or n_frames == 0:
+        return Motion(out_names, pos, qua, fps, model)
+
+    kb = col[sel]
+    kf = keys["frame"][sel].astype(np.int64)
+    order = np.lexsort((sel, kf, kb))       # by bone, then frame, then file order
+    kb, kf, src = kb[order], kf[order], sel[order]
+    keep = np.ones(len(kb), bool)
+    keep[:-1] = (kb[1:] != kb[:-1]) | (kf[1:] != kf[:-1])   # the last of equal frames wins
+    kb, kf, src = kb[keep], kf[keep], src[keep]
+    kpos = keys["position"][src].astype(np.float64)
+    kq = Q.normalize(keys["quaternion"][src].astype(np.float64))
+    curves = curves_from_interpolation(keys["interpolation"][src])   # (n, 4, 4)
+
+    # segment k -> k+1 with equal end keys (same bone): nothing moves
+    static = np.zeros(len(kb), bool)
+    static[:-1] = (kb[1:] == kb[:-1]) & np.all(kpos[1:] == kpos[:-1], axis=1) & np.all(kq[1:] == kq[:-1], axis=1)
+    big = float(2 ** 33)                    # > any u32 frame: bone-major search keys
+    combined = kb * big + kf
+    starts = np.searchsorted(kb, np.arange(n_b), "left")
+    ends = np.searchsorted(kb, np.arange(n_b), "right")
+    keyed = np.nonzero(ends > starts)[0]
+    t = np.arange(n_frames) * (VMD_FPS / fps)   # VMD frame of each output frame
+
+    per = max(1, _CHUNK // max(n_frames, 1))
+    for c0 in range(0, len(keyed), per):
+        bs = keyed[c0:c0 + per]
+        # time-major (n_frames, n_chunk) so the results land in contiguous output rows
+        query = bs[None, :] * big + t[:, None]
+        k = np.searchsorted(combined, query, "right") - 1
+        lo = starts[bs][None, :]
+        hi = (ends[bs] - 1)[None, :]
+        k = np.maximum(k, lo)                # before the first key: hold the first
+        nxt = np.minimum(k + 1, hi)          # after the last key: hold the last
+        # Only samples strictly inside a segment whose end keys differ need a curve; the
+        # rest (holds, samples on a key, static segments) take key k as it is.
+        active = (nxt > k) & (t[:, None] > kf[k]) & ~static[k]
+        p_out = kpos[k]
+        q_out = kq[k]
+        if active.any():
+            ka, na = k[active], nxt[active]
+            u = (np.broadcast_to(t[:, None], k.shape)[active] - kf[ka]) / (kf[na] - kf[ka])
+            cv = curves[na]                  # (n_active, 4, 4): the curve leading into key k+1
+            y = bezier_progress(u[:, None], cv[..., 0], cv[..., 1], cv[..., 2], cv[..., 3])
+            p0 = kpos[ka]
+            p_out[active] = p0 + (kpos[na] - p0) * y[:, :3]
+            q_out[active] = Q.slerp(kq[ka], kq[na], y[:, 3])
+        if bs[-1] - bs[0] == len(bs) - 1:    # a contiguous run of bones: slice, no scatter
+            pos[:, bs[0]:bs[-1] + 1] = p_out
+            qua[:, bs[0]:bs[-1] + 1] = q_out
+        else:
+            pos[:, bs] = p_out
+            qua[:, bs] = q_out
+    return Motion(out_names, pos, qua, fps, model)
+
+
+def load_motion(path, fps: float = VMD_FPS, bones=None) -> Motion:
+    """Read a .vmd and sample it densely (frame 0 = VMD frame 0), see :func:`sample_vmd`."""
+    from .io.vmd import read_vmd
+    return sample_vmd(read_vmd(path), fps=fps, bones=bones)
