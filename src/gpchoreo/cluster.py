@@ -3,16 +3,18 @@
 The paper: start from one cluster (the mean of all models), split the cluster with the maximum variance,
 keep splitting until the BIC (Eq. 4) starts to increase. Here, exactly:
 
-* **Model.** Gaussian clusters with ONE spherical variance shared by all clusters (the model of Pelleg &
-  Moore's X-means) and mixing weights ``n_k / N``. With the maximum-likelihood variance
-  ``σ̂² = SSE / (N D)`` the log-likelihood of the data is
+* **Model.** Spherical Gaussian clusters, each with its own variance ``σ_k² = SSE_k / (n_k D)`` (maximum
+  likelihood) and mixing weight ``n_k / N``. ``L_k`` of Eq. 4 is then
 
-      log L = Σ_k n_k log(n_k / N) − (N D / 2) log(2π σ̂²) − N D / 2,
+      L_k = n_k log(n_k / N) − (n_k D / 2) (log(2π σ_k²) + 1).
 
-  and ``L_k`` of Eq. 4 is cluster k's share of it.
-* **BIC** (Eq. 4, lower is better): ``−2 log L + K d log N`` with ``d = D + 1`` free parameters per
-  cluster: its D mean coordinates and its weight. (K − 1 free weights plus the one shared variance also
-  make K, so the count is exact.)
+  ``covariance="shared"`` uses one variance for all clusters instead (Pelleg & Moore's X-means model,
+  ``σ̂² = SSE / (N D)``); on mixtures whose clusters differ in spread it splits wide clusters into pieces,
+  so it is not the default.
+* **BIC** (Eq. 4, lower is better): ``−2 Σ_k L_k + p log N``. Free parameters: per cluster its D mean
+  coordinates, its variance and its weight, less one weight (they sum to one): ``p = K (D + 2) − 1``,
+  i.e. Eq. 4's ``K d`` with ``d = D + 2`` up to the constant −1. Shared variance: ``p = K (D + 1)``
+  (K means, K − 1 weights, one variance).
 * **Which cluster to split.** The one with the largest total within-cluster sum of squares (SSE), i.e.
   the one whose variance costs the likelihood most. It is split by 2-means inside it (k-means++ seeding,
   ``n_init`` starts, the lowest SSE kept). A split is accepted if the BIC of the whole partition drops and
@@ -101,25 +103,41 @@ def kmeans(X, k, n_init=4, rng=None, init=None, max_iter=100):
     return best
 
 
-def bic_spherical(counts, sse, N, D):
-    """Eq. 4 BIC of a partition under shared-spherical-variance Gaussian clusters (lower is better).
+def bic_spherical(counts, sse, N, D, shared=False, var_floor=1e-300):
+    """Eq. 4 BIC of a partition into spherical Gaussian clusters (lower is better).
 
     Parameters
     ----------
-    counts : ndarray, shape (K,)  points per cluster
-    sse : float                   total within-cluster sum of squares
+    counts : ndarray, shape (K,)
+        Points per cluster.
+    sse : ndarray, shape (K,)
+        Within-cluster sum of squares of each cluster.
     N, D : int
+    shared : bool
+        One variance for all clusters (Pelleg & Moore) instead of one per cluster.
+    var_floor : float
+        Lower bound on a variance (identical points).
 
     Returns
     -------
     float
     """
     counts = np.asarray(counts, float)
-    counts = counts[counts > 0]
+    sse = np.asarray(sse, float)
+    keep = counts > 0
+    counts, sse = counts[keep], sse[keep]
     K = counts.size
-    var = max(sse / (N * D), 1e-300)
-    loglik = (counts * np.log(counts / N)).sum() - 0.5 * N * D * np.log(2 * np.pi * var) - 0.5 * N * D
-    return float(-2.0 * loglik + K * (D + 1) * np.log(N))
+    weights = (counts * np.log(counts / N)).sum()
+    if shared:
+        var = max(sse.sum() / (N * D), var_floor)
+        gauss = -0.5 * N * D * (np.log(2 * np.pi * var) + 1.0)
+        d = D + 1          # mean + weight per cluster; K - 1 weights + 1 shared variance = K
+    else:
+        var = np.maximum(sse / (counts * D), var_floor)
+        gauss = (-0.5 * counts * D * (np.log(2 * np.pi * var) + 1.0)).sum()
+        d = D + 2          # mean + variance + weight per cluster, less one weight: K(D + 2) - 1
+    n_params = K * d - (0 if shared else 1)
+    return float(-2.0 * (weights + gauss) + n_params * np.log(N))
 
 
 class XMeans:
@@ -140,6 +158,8 @@ class XMeans:
         other clusters first.
     refine : bool
         Final k-means over all points from the found centres.
+    covariance : {"spherical", "shared"}
+        One spherical variance per cluster (default) or one for all clusters.
 
     Attributes
     ----------
@@ -154,7 +174,7 @@ class XMeans:
     """
 
     def __init__(self, max_clusters=64, min_cluster_size=2, n_init=4, seed=0, n_components=None,
-                 strict=False, refine=True):
+                 strict=False, refine=True, covariance="spherical"):
         self.max_clusters = max_clusters
         self.min_cluster_size = min_cluster_size
         self.n_init = n_init
@@ -162,6 +182,7 @@ class XMeans:
         self.n_components = n_components
         self.strict = strict
         self.refine = refine
+        self.covariance = covariance
 
     def _project(self, X):
         nc = self.n_components
@@ -199,15 +220,24 @@ class XMeans:
             raise ParameterError("X must be finite")
         if self.max_clusters < 1 or self.min_cluster_size < 1:
             raise ParameterError("max_clusters and min_cluster_size must be at least 1")
+        if self.covariance not in ("spherical", "shared"):
+            raise ParameterError(f"covariance must be 'spherical' or 'shared', got {self.covariance!r}")
         rng = np.random.default_rng(self.seed)
         Z = self._project(X)
         N, D = Z.shape
+        # identical points would give a zero variance and an infinite likelihood
+        floor = max(float(Z.var(0).sum()) / D, 1e-300) * 1e-10
+        shared = self.covariance == "shared"
+
+        def bic_of(c, s):
+            return bic_spherical(c, s, N, D, shared, floor)
+
         labels = np.zeros(N, int)
         centers = Z.mean(0, keepdims=True)
         sse_k = [float(((Z - centers[0]) ** 2).sum())]
         counts = [N]
         final = [False]
-        bic = bic_spherical(counts, sum(sse_k), N, D)
+        bic = bic_of(counts, sse_k)
         history = [bic]
         while len(counts) < self.max_clusters:
             order = [j for j in np.argsort(sse_k)[::-1] if not final[j]]
@@ -227,8 +257,8 @@ class XMeans:
                 s0 = float(((Z[m[sub_lab == 0]] - sub_c[0]) ** 2).sum())
                 s1 = float(((Z[m[sub_lab == 1]] - sub_c[1]) ** 2).sum())
                 new_counts = counts[:j] + [m.size - n1, n1] + counts[j + 1:]
-                new_sse = sum(sse_k) - sse_k[j] + s0 + s1
-                new_bic = bic_spherical(new_counts, new_sse, N, D)
+                new_sse = sse_k[:j] + [s0, s1] + sse_k[j + 1:]
+                new_bic = bic_of(new_counts, new_sse)
                 if new_bic < bic:
                     K = len(counts)
                     labels[m[sub_lab == 1]] = K
@@ -251,7 +281,8 @@ class XMeans:
             lab2, c2, sse2 = kmeans(Z, len(counts), init=centers)
             cnt2 = np.bincount(lab2, minlength=len(counts))
             if cnt2.min() >= self.min_cluster_size:
-                bic2 = bic_spherical(cnt2, sse2, N, D)
+                sse_2 = [float(((Z[lab2 == k] - c2[k]) ** 2).sum()) for k in range(len(cnt2))]
+                bic2 = bic_of(cnt2, sse_2)
                 if bic2 <= bic:
                     labels, bic = lab2, bic2
                     history.append(bic)
