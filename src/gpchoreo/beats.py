@@ -1,0 +1,465 @@
+"""Beat, downbeat and meter tracking from audio, and the beat-grid options every command shares.
+
+The default tracker needs no trained model (so nothing is downloaded and no non-commercial licence is
+involved):
+
+1. **Features**, computed in chunks so a long song keeps memory bounded: a log-mel spectrogram's onset
+   envelope (spectral flux), the same flux from the low bands only (kick drum, bass), and a chroma vector
+   per frame (harmony).
+2. **Tempo**: the autocorrelation of the onset envelope on a fine BPM grid, weighted by a broad prior on
+   dance tempi (log-normal around 110 BPM), with a steadiness check (the autocorrelation peak must stand
+   out from that of noise), which is what rejects silence, noise and too-short clips.
+3. **Beats**: dynamic-programming beat tracking (librosa) at that tempo, then an off-beat check (beats
+   must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
+   not capture the tracker), then a local straight-line fit of beat time against beat index, which undoes
+   the frame quantisation so tempo is accurate to well under 1 %.
+4. **Meter and bar phase** from beat-synchronous features: for each meter ``M`` in 3, 4 (coprime, so a
+   true 4/4 shows no structure at period 3 and vice versa) and each phase, how much more low-band onset,
+   harmonic (chroma) change and loudness the beats at that phase carry than the others; plus how much
+   more the beat-synchronous chroma repeats at a lag of ``M`` beats than at the other meter's lag.
+
+:func:`add_grid_arguments` / :func:`grid_for_song` give every command ``--beats``, ``--bpm``, ``--offset``,
+``--meter`` and ``--downbeat-shift``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .beatgrid import BeatGrid
+from .errors import NoBeatError, ParameterError
+
+HOP = 512
+N_FFT = 2048
+N_MELS = 64
+LOW_HZ = 180.0          # upper edge of the "bass" bands
+CHUNK_SECONDS = 60.0    # audio per feature chunk
+PRIOR_BPM = 110.0       # centre of the tempo prior (dance music 70-180 BPM)
+PRIOR_OCTAVES = 0.9     # its width (standard deviation in octaves)
+MIN_ACF_PEAK = 0.12     # steadiness: normalised onset autocorrelation at the beat period
+MIN_BEATS = 4
+
+
+@dataclass
+class Features:
+    """Frame features of a song (frame rate ``sr / HOP``).
+
+    Attributes
+    ----------
+    onset : ndarray (n_frames,)
+        Spectral flux of the log-mel spectrogram, all bands.
+    low : ndarray (n_frames,)
+        Spectral flux of the bands below ``LOW_HZ``.
+    chroma : ndarray (12, n_frames)
+        Chroma energy per frame.
+    rms : ndarray (n_frames,)
+        Mean log-mel level per frame (dB).
+    fps : float
+        Frames per second.
+    duration : float
+        Song length in seconds.
+    """
+
+    onset: np.ndarray
+    low: np.ndarray
+    chroma: np.ndarray
+    rms: np.ndarray
+    fps: float
+    duration: float
+
+
+def compute_features(samples: np.ndarray, sr: int) -> Features:
+    """Onset envelopes and chroma of a song, chunk by chunk (bounded memory).
+
+    Parameters
+    ----------
+    samples : ndarray of float, shape (n,)
+        Mono audio.
+    sr : int
+        Sample rate in Hz.
+    """
+    import librosa
+
+    y = np.asarray(samples, dtype=np.float32).reshape(-1)
+    n = y.shape[0]
+    n_frames = 1 + n // HOP
+    mel_fb = librosa.filters.mel(sr=sr, n_fft=N_FFT, n_mels=N_MELS, fmax=min(8000.0, sr / 2))
+    chroma_fb = librosa.filters.chroma(sr=sr, n_fft=N_FFT)
+    mel_freqs = librosa.mel_frequencies(n_mels=N_MELS + 2, fmax=min(8000.0, sr / 2))[1:-1]
+    low_bands = mel_freqs < LOW_HZ
+    if low_bands.sum() < 2:
+        low_bands[:2] = True
+    window = np.hanning(N_FFT + 1)[:-1].astype(np.float32)
+    half = N_FFT // 2
+    padded_len = n + 2 * half
+    chunk = max(1, int(CHUNK_SECONDS * sr / HOP))  # frames per chunk
+    logmel = np.empty((N_MELS, n_frames), dtype=np.float32)
+    chroma = np.empty((12, n_frames), dtype=np.float32)
+    for f0 in range(0, n_frames, chunk):
+        f1 = min(n_frames, f0 + chunk)
+        # frame f covers padded samples [f*HOP, f*HOP + N_FFT); padding of N_FFT/2 zeros on both sides
+        a, b = f0 * HOP, (f1 - 1) * HOP + N_FFT
+        seg = np.zeros(b - a, dtype=np.float32)
+        lo, hi = max(a, half), min(b, padded_len - half)
+        if hi > lo:
+            seg[lo - a:hi - a] = y[lo - half:hi - half]
+        frames = np.lib.stride_tricks.sliding_window_view(seg, N_FFT)[::HOP][: f1 - f0]
+        spec = np.abs(np.fft.rfft(frames * window, axis=1)).astype(np.float32) ** 2  # (frames, bins)
+        logmel[:, f0:f1] = 10.0 * np.log10(np.maximum(spec @ mel_fb.T, 1e-10)).T
+        c = spec @ chroma_fb.T
+        chroma[:, f0:f1] = c.T
+        del spec, frames
+    # clip the dynamic range per song (as power_to_db with top_db=80 would)
+    np.maximum(logmel, logmel.max() - 80.0, out=logmel)
+    flux = np.maximum(0.0, np.diff(logmel, axis=1, prepend=logmel[:, :1]))
+    onset = flux.mean(axis=0)
+    low = flux[low_bands].mean(axis=0)
+    rms = logmel.mean(axis=0)
+    del flux
+    cnorm = chroma.max(axis=0, keepdims=True)
+    chroma = chroma / np.maximum(cnorm, 1e-10)
+    return Features(onset=_detrend(onset), low=_detrend(low), chroma=chroma, rms=rms,
+                    fps=sr / HOP, duration=n / sr)
+
+
+def _detrend(x: np.ndarray) -> np.ndarray:
+    """Subtract a running mean (about 1 s) so loud and quiet passages weigh alike; clip at 0."""
+    from scipy.ndimage import uniform_filter1d
+
+    m = uniform_filter1d(x.astype(np.float64), size=43, mode="nearest")
+    out = np.maximum(0.0, x - m)
+    s = out.std()
+    return out / s if s > 0 else out
+
+
+# ---------------------------------------------------------------------------------------------- tempo
+def _acf(x: np.ndarray, max_lag: int) -> np.ndarray:
+    """Normalised autocorrelation (lags 0..max_lag) via FFT."""
+    x = x - x.mean()
+    n = x.size
+    size = 1 << int(np.ceil(np.log2(2 * n)))
+    f = np.fft.rfft(x, size)
+    r = np.fft.irfft(f * np.conj(f), size)[: max_lag + 1]
+    r = r / np.maximum(np.arange(n, n - max_lag - 1, -1), 1)  # unbiased
+    return r / r[0] if r[0] > 0 else np.zeros_like(r)
+
+
+def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tuple[float, float]:
+    """Tempo from the onset envelope's autocorrelation.
+
+    Parameters
+    ----------
+    onset : ndarray (n_frames,)
+    fps : float
+        Frames per second.
+    bpm_range : (float, float)
+        Allowed tempi.
+
+    Returns
+    -------
+    bpm : float
+    strength : float
+        Normalised autocorrelation at the beat period (0 for noise, ~0.2-0.6 for steady music).
+    """
+    lo, hi = float(bpm_range[0]), float(bpm_range[1])
+    if not 0 < lo < hi:
+        raise ParameterError(f"bpm_range must be (low, high) with 0 < low < high, got {bpm_range}")
+    max_lag = int(np.ceil(60.0 * fps / lo * 2)) + 2
+    if onset.size < 2 * max_lag:
+        max_lag = onset.size // 2
+    if max_lag < 4:
+        return float("nan"), 0.0
+    r = _acf(onset, max_lag)
+    bpms = np.exp(np.linspace(np.log(lo), np.log(hi), 600))
+    lags = 60.0 * fps / bpms
+    ok = lags < max_lag - 1
+    if not np.any(ok):
+        return float("nan"), 0.0
+    bpms, lags = bpms[ok], lags[ok]
+    val = np.interp(lags, np.arange(r.size), r)
+    # a beat period also shows at its double: reward candidates whose 2x-lag is strong too
+    lag2 = np.minimum(2 * lags, r.size - 1)
+    score = val + 0.5 * np.interp(lag2, np.arange(r.size), r)
+    prior = np.exp(-0.5 * (np.log2(bpms / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
+    i = int(np.argmax(np.maximum(score, 0) * prior))
+    # parabolic refinement on the (log-spaced) grid
+    if 0 < i < len(bpms) - 1:
+        s0, s1, s2 = score[i - 1] * prior[i - 1], score[i] * prior[i], score[i + 1] * prior[i + 1]
+        den = s0 - 2 * s1 + s2
+        d = 0.5 * (s0 - s2) / den if den < 0 else 0.0
+        bpm = float(np.exp(np.log(bpms[i]) + d * (np.log(bpms[1]) - np.log(bpms[0]))))
+    else:
+        bpm = float(bpms[i])
+    return bpm, float(val[i])
+
+
+# ---------------------------------------------------------------------------------------------- beats
+def _smooth_times(t: np.ndarray, half: int = 4) -> np.ndarray:
+    """Local straight-line fit of beat time vs. index (window 2*half+1); keeps tempo changes."""
+    n = t.size
+    if n < 2 * half + 1:
+        if n >= 3:
+            k = np.arange(n)
+            p = np.polyfit(k, t, 1)
+            return np.polyval(p, k)
+        return t.copy()
+    from scipy.signal import savgol_filter
+
+    return savgol_filter(t, 2 * half + 1, 1, mode="interp")
+
+
+def _sample_at(x: np.ndarray, times: np.ndarray, fps: float, width: int = 2) -> np.ndarray:
+    """Max of ``x`` within ±width frames of each time."""
+    idx = np.round(times * fps).astype(np.int64)
+    out = np.zeros(times.size)
+    for d in range(-width, width + 1):
+        j = np.clip(idx + d, 0, x.size - 1)
+        out = np.maximum(out, x[j])
+    return out
+
+
+def _track_beat_times(feat: Features, bpm: float) -> np.ndarray:
+    import librosa
+
+    env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
+    _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(feat.fps * HOP)), hop_length=HOP,
+                                        bpm=bpm, tightness=200, trim=True, units="frames")
+    t = frames.astype(np.float64) / feat.fps
+    if t.size < 2:
+        return t
+    # off-beat check: the half-way points must not carry more low-band onset than the beats
+    mids = 0.5 * (t[:-1] + t[1:])
+    on_beats = _sample_at(feat.low, t, feat.fps).mean() + 0.5 * _sample_at(feat.onset, t, feat.fps).mean()
+    on_mids = _sample_at(feat.low, mids, feat.fps).mean() + 0.5 * _sample_at(feat.onset, mids, feat.fps).mean()
+    if on_mids > 1.15 * on_beats:
+        t = mids
+    return _smooth_times(t)
+
+
+# ---------------------------------------------------------------------------------------------- meter
+def _beat_sync(feat: Features, t: np.ndarray) -> dict:
+    """Per-beat features: low onset, onset, loudness, chroma change at the beat, chroma per beat."""
+    fps = feat.fps
+    idx = np.clip(np.round(t * fps).astype(np.int64), 0, feat.onset.size - 1)
+    bounds = np.concatenate([idx, [feat.onset.size]])
+    chroma = np.stack([feat.chroma[:, a:max(a + 1, b)].mean(axis=1) for a, b in zip(bounds[:-1], bounds[1:])])
+    cn = chroma / np.maximum(np.linalg.norm(chroma, axis=1, keepdims=True), 1e-9)
+    change = np.zeros(t.size)
+    change[1:] = 1.0 - np.sum(cn[1:] * cn[:-1], axis=1)
+    loud = np.array([feat.rms[a:max(a + 1, b)].mean() for a, b in zip(bounds[:-1], bounds[1:])])
+    return {
+        "low": _sample_at(feat.low, t, fps),
+        "onset": _sample_at(feat.onset, t, fps),
+        "change": change,
+        "loud": loud,
+        "chroma": cn,
+    }
+
+
+def _z(x: np.ndarray) -> np.ndarray:
+    s = x.std()
+    return (x - x.mean()) / s if s > 0 else np.zeros_like(x)
+
+
+WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "loud": 0.25}
+
+
+def _phase_scores(sync: dict, meter: int) -> np.ndarray:
+    """(meter,) how strongly the beats at each phase look like downbeats (mean z-score)."""
+    n = sync["low"].size
+    total = np.zeros(n)
+    for k, w in WEIGHTS.items():
+        total += w * _z(sync[k])
+    ph = np.arange(n) % meter
+    return np.array([total[ph == p].mean() if np.any(ph == p) else 0.0 for p in range(meter)])
+
+
+def _lag_similarity(cn: np.ndarray, lag: int) -> float:
+    if cn.shape[0] <= lag:
+        return 0.0
+    return float(np.mean(np.sum(cn[lag:] * cn[:-lag], axis=1)))
+
+
+def infer_meter_phase(sync: dict, meters=(3, 4)) -> tuple[int, int, dict]:
+    """Meter and the index (mod meter) of the first downbeat.
+
+    Returns
+    -------
+    meter : int
+    phase : int
+        Beats ``phase, phase + meter, ...`` are downbeats.
+    info : dict
+        The scores behind the choice (for the benchmark and plots).
+    """
+    info = {}
+    best = None
+    for m in meters:
+        sc = _phase_scores(sync, m)
+        contrast = float(sc.max() - np.median(sc))
+        sim = np.mean([_lag_similarity(sync["chroma"], m * j) for j in (1, 2)])
+        info[m] = {"phase_scores": sc, "contrast": contrast, "chroma_repeat": sim}
+    # the chroma repetition at a bar lag, relative between meters, and the phase contrast
+    sims = np.array([info[m]["chroma_repeat"] for m in meters])
+    sims = (sims - sims.mean()) / max(sims.std(), 1e-3) if len(meters) > 1 else np.zeros(1)
+    for j, m in enumerate(meters):
+        total = info[m]["contrast"] + 0.15 * sims[j]
+        info[m]["total"] = total
+        if best is None or total > best[0]:
+            best = (total, m)
+    m = best[1]
+    phase = int(np.argmax(info[m]["phase_scores"]))
+    return m, phase, info
+
+
+# ---------------------------------------------------------------------------------------------- API
+def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200.0), name: str = "<audio>",
+                return_info: bool = False):
+    """Beats, downbeats and meter of a song.
+
+    Parameters
+    ----------
+    samples : ndarray of float, shape (n,)
+        Mono audio.
+    sr : int
+        Sample rate in Hz.
+    meter : int, optional
+        Beats per bar; inferred (3 or 4) when None.
+    bpm_range : (float, float)
+        Tempi to consider.
+    name : str
+        The song's name for error messages.
+    return_info : bool
+        Also return a dict of intermediate results (features, scores).
+
+    Returns
+    -------
+    BeatGrid (and the info dict if ``return_info``)
+
+    Raises
+    ------
+    NoBeatError
+        Silence, noise, a clip too short for a tempo, or no steady beat.
+    """
+    y = np.asarray(samples, dtype=np.float32).reshape(-1)
+    if meter is not None and int(meter) < 1:
+        raise ParameterError(f"meter must be >= 1, got {meter}")
+    duration = y.size / float(sr)
+    if y.size == 0 or not np.any(np.abs(y) > 1e-4):
+        raise NoBeatError(f"no steady beat found in {name}: the audio is silent")
+    min_dur = 2.0  # shorter clips cannot show a steady beat
+    if duration < min_dur:
+        raise NoBeatError(f"no steady beat found in {name}: {duration:.1f} s is too short "
+                          f"(at least {min_dur:.0f} s needed)")
+    feat = compute_features(y, sr)
+    bpm, strength = estimate_tempo(feat.onset + feat.low, feat.fps, bpm_range)
+    if not np.isfinite(bpm) or strength < MIN_ACF_PEAK:
+        raise NoBeatError(f"no steady beat found in {name}: the onset periodicity is {strength:.2f} "
+                          f"(steady music > {MIN_ACF_PEAK})")
+    t = _track_beat_times(feat, bpm)
+    if t.size < MIN_BEATS:
+        raise NoBeatError(f"no steady beat found in {name}: only {t.size} beats")
+    if np.any(np.diff(t) <= 0):
+        t = t[np.concatenate([[True], np.diff(t) > 0])]
+    sync = _beat_sync(feat, t)
+    if meter is None:
+        m, phase, info = infer_meter_phase(sync)
+    else:
+        m = int(meter)
+        sc = _phase_scores(sync, m)
+        phase, info = int(np.argmax(sc)), {m: {"phase_scores": sc}}
+    numbers = ((np.arange(t.size) - phase) % m) + 1
+    grid = BeatGrid(t, numbers)
+    if return_info:
+        return grid, {"features": feat, "bpm_acf": bpm, "strength": strength, "meter_info": info, "sync": sync}
+    return grid
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+def add_grid_arguments(parser) -> None:
+    """Add --beats, --bpm, --offset, --meter, --downbeat-shift to an argparse parser."""
+    g = parser.add_argument_group("beat grid (default: track the song's beats)")
+    g.add_argument("--beats", metavar="FILE", help="beat file (time<TAB>beat_number, or Audacity / Sonic "
+                   "Visualiser labels) instead of tracking")
+    g.add_argument("--bpm", type=float, help="a fixed-tempo grid at this tempo instead of tracking")
+    g.add_argument("--offset", type=float, default=None, metavar="SECONDS",
+                   help="time of the first downbeat for --bpm (default 0)")
+    g.add_argument("--meter", type=int, default=None, help="beats per bar (default: inferred; 4 for --bpm)")
+    g.add_argument("--downbeat-shift", type=int, default=0, metavar="K",
+                   help="move the bar lines K beats later (negative: earlier)")
+    g.add_argument("--tracker", choices=("default", "madmom"), default="default",
+                   help="beat tracker: 'default' (built in) or 'madmom' (optional extra, its models are "
+                        "CC BY-NC-SA: non-commercial use only)")
+
+
+def _duration_of(path) -> float:
+    from .io.audio import load_audio
+
+    y, sr = load_audio(path)
+    return y.shape[0] / sr
+
+
+def _track_madmom(samples, sr, meter, name):
+    try:
+        from madmom.features.downbeats import DBNDownBeatTrackingProcessor, RNNDownBeatProcessor
+    except ImportError:
+        raise ParameterError("--tracker madmom needs the optional extra: pip install gpchoreo[madmom]") from None
+    import librosa
+
+    y = librosa.resample(np.asarray(samples, dtype=np.float32), orig_sr=sr, target_sr=44100)
+    act = RNNDownBeatProcessor()(y)
+    beats = DBNDownBeatTrackingProcessor(beats_per_bar=[meter] if meter else [3, 4], fps=100)(act)
+    if beats.shape[0] < MIN_BEATS:
+        raise NoBeatError(f"no steady beat found in {name}: madmom found {beats.shape[0]} beats")
+    return BeatGrid(beats[:, 0], beats[:, 1].astype(int))
+
+
+def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
+    """The beat grid the user asked for: a beat file, a fixed grid, or tracking; then --downbeat-shift.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The song (decoded only when needed, unless ``samples`` are given).
+    args : argparse.Namespace
+        With the attributes of :func:`add_grid_arguments` (missing ones take their defaults).
+    samples, sr : ndarray (n,), int, optional
+        The already decoded song.
+    """
+    from .io.beats import read_beats
+
+    beats_file = getattr(args, "beats", None)
+    bpm = getattr(args, "bpm", None)
+    offset = getattr(args, "offset", None)
+    meter = getattr(args, "meter", None)
+    shift = int(getattr(args, "downbeat_shift", 0) or 0)
+    tracker = getattr(args, "tracker", "default") or "default"
+    if meter is not None and meter < 1:
+        raise ParameterError(f"--meter must be >= 1, got {meter}")
+    if beats_file is not None and bpm is not None:
+        raise ParameterError("give either --beats or --bpm, not both")
+    if offset is not None and bpm is None:
+        raise ParameterError("--offset needs --bpm")
+    name = os.fspath(path) if path is not None else "<audio>"
+    if beats_file is not None:
+        grid = read_beats(beats_file, meter=meter or 4)
+    elif bpm is not None:
+        if samples is not None and sr:
+            duration = np.asarray(samples).shape[0] / sr
+        else:
+            if path is None:
+                raise ParameterError("a fixed --bpm grid needs the song (for its duration)")
+            duration = _duration_of(path)
+        grid = BeatGrid.from_bpm(bpm, offset or 0.0, meter or 4, duration)
+    else:
+        if samples is None:
+            from .io.audio import load_audio
+
+            samples, sr = load_audio(path)
+        if tracker == "madmom":
+            grid = _track_madmom(samples, sr, meter, name)
+        else:
+            grid = track_beats(samples, sr, meter=meter, name=name)
+    return grid.shift_downbeat(shift) if shift else grid

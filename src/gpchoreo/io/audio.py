@@ -1,0 +1,186 @@
+"""Decode song audio to mono float32 samples at a fixed rate, with bounded memory.
+
+wav / flac / ogg (and aiff) go through soundfile (libsndfile); everything else (mp3, m4a/aac, opus, ...)
+through PyAV (FFmpeg). Both stream: the file is read block by block and each block is mixed down and
+resampled before the next is read, so only the output (4 bytes per output sample: ~320 MB for an hour at
+22050 Hz) is held, never a full-rate multi-channel copy.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidFileError, ParameterError
+
+SOUNDFILE_EXTS = {".wav", ".wave", ".flac", ".ogg", ".oga", ".aif", ".aiff"}
+_BLOCK = 1 << 16  # input frames per block
+
+
+class _Collector:
+    """Collects float32 output chunks, stopping at an optional sample limit."""
+
+    def __init__(self, limit: int | None):
+        self.chunks: list[np.ndarray] = []
+        self.n = 0
+        self.limit = limit
+
+    @property
+    def full(self) -> bool:
+        return self.limit is not None and self.n >= self.limit
+
+    def add(self, x: np.ndarray) -> None:
+        if x.shape[0] == 0:
+            return
+        if self.limit is not None:
+            x = x[: max(0, self.limit - self.n)]
+        self.chunks.append(np.ascontiguousarray(x, dtype=np.float32))
+        self.n += x.shape[0]
+
+    def result(self, channels: int) -> np.ndarray:
+        if not self.chunks:
+            return np.zeros((0,) if channels == 1 else (0, channels), dtype=np.float32)
+        out = np.concatenate(self.chunks, axis=0)
+        self.chunks = []
+        return out
+
+
+def _check_path(path: str) -> None:
+    if os.path.isdir(path):
+        raise InvalidFileError(path, "is a directory, not an audio file")
+    if not os.path.exists(path):
+        raise InvalidFileError(path, "no such file")
+    if not os.access(path, os.R_OK):
+        raise InvalidFileError(path, "permission denied")
+    if os.path.getsize(path) == 0:
+        raise InvalidFileError(path, "empty file (0 bytes)")
+
+
+def _load_soundfile(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
+    import soundfile as sf
+    import soxr
+
+    with sf.SoundFile(path) as f:
+        in_sr = int(f.samplerate)
+        channels = int(f.channels)
+        out_ch = 1 if mono else channels
+        coll = _Collector(limit)
+        stream = None if in_sr == sr else soxr.ResampleStream(in_sr, sr, out_ch, dtype="float32")
+        while not coll.full:
+            block = f.read(_BLOCK, dtype="float32", always_2d=True)
+            last = block.shape[0] < _BLOCK
+            x = block.mean(axis=1, dtype=np.float32) if mono else block
+            if stream is not None:
+                x = stream.resample_chunk(x, last=last)
+            coll.add(x)
+            if last:
+                break
+    return coll.result(out_ch)
+
+
+def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
+    import av
+
+    try:
+        container = av.open(path, metadata_errors="ignore")
+    except av.error.FFmpegError as exc:
+        raise InvalidFileError(path, f"cannot decode: {exc.strerror or exc}") from None
+    try:
+        streams = [s for s in container.streams if s.type == "audio"]
+        if not streams:
+            raise InvalidFileError(path, "no audio stream in file")
+        stream = streams[0]
+        if stream.codec_context is None:
+            raise InvalidFileError(path, "no decoder for this file's audio codec")
+        src_channels = stream.codec_context.channels or 1
+        out_ch = 1 if mono else src_channels
+        layout = "mono" if mono else ("stereo" if src_channels == 2 else stream.codec_context.layout.name)
+        resampler = av.AudioResampler(format="flt", layout=layout, rate=sr)
+        coll = _Collector(limit)
+
+        def push(frames):
+            for fr in frames:
+                a = fr.to_ndarray()  # packed flt: (1, n * channels)
+                coll.add(a.reshape(-1, out_ch) if out_ch > 1 else a.reshape(-1))
+
+        n_errors = 0
+        try:
+            for packet in container.demux(stream):
+                try:
+                    frames = packet.decode()
+                except av.error.InvalidDataError:
+                    # one bad packet in a long mp3 is common; a file of nothing but bad packets is not
+                    n_errors += 1
+                    if n_errors > 50 and coll.n == 0:
+                        raise
+                    continue
+                for frame in frames:
+                    push(resampler.resample(frame))
+                if coll.full:
+                    break
+            if not coll.full:
+                push(resampler.resample(None))
+        except av.error.FFmpegError as exc:
+            raise InvalidFileError(path, f"cannot decode audio: {exc.strerror or exc}") from None
+        return coll.result(out_ch)
+    finally:
+        container.close()
+
+
+def load_audio(path, sr: int = 22050, mono: bool = True, max_duration: float | None = None):
+    """Decode an audio file.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        wav, flac, ogg, aiff (soundfile) or mp3, m4a/aac and anything else FFmpeg reads (PyAV).
+    sr : int
+        Output sample rate in Hz.
+    mono : bool
+        Mix the channels down to one.
+    max_duration : float, optional
+        Stop after this many seconds of output.
+
+    Returns
+    -------
+    samples : ndarray of float32, shape (n,) if mono else (n, channels)
+        Samples in [-1, 1].
+    sr : int
+        The output sample rate.
+
+    Raises
+    ------
+    InvalidFileError
+        Missing, empty, corrupt or undecodable file, no audio stream, no samples.
+    """
+    path = os.fspath(path)
+    sr = int(sr)
+    if sr <= 0:
+        raise ParameterError(f"sample rate must be positive, got {sr}")
+    if max_duration is not None and not max_duration > 0:
+        raise ParameterError(f"max_duration must be positive, got {max_duration}")
+    limit = None if max_duration is None else int(round(max_duration * sr))
+    _check_path(path)
+    ext = Path(path).suffix.lower()
+    samples = None
+    first_error = None
+    if ext in SOUNDFILE_EXTS:
+        try:
+            samples = _load_soundfile(path, sr, mono, limit)
+        except (RuntimeError, OSError, ValueError) as exc:
+            # libsndfile lacks some codecs (e.g. ogg opus on old builds, wav with mp3 inside): try FFmpeg
+            first_error = exc
+    if samples is None:
+        try:
+            samples = _load_av(path, sr, mono, limit)
+        except InvalidFileError as exc:
+            if first_error is not None:
+                raise InvalidFileError(path, f"cannot decode: {first_error}") from None
+            raise exc from None
+    if samples.shape[0] == 0:
+        raise InvalidFileError(path, "no audio samples in file")
+    if not np.all(np.isfinite(samples)):
+        raise InvalidFileError(path, "audio contains NaN or infinite samples")
+    return samples, sr
