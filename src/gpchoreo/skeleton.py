@@ -328,6 +328,32 @@ def _qpow(q: np.ndarray, r: float) -> np.ndarray:
     return np.where((s > 1e-9)[..., None], out, Q.IDENTITY)
 
 
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate v (n, 3) by unit q (n, 4); component-wise, faster than quat.rotate's np.cross."""
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    out = np.empty(np.broadcast_shapes(q.shape[:-1], v.shape[:-1]) + (3,))
+    out[..., 0] = vx + w * tx + (y * tz - z * ty)
+    out[..., 1] = vy + w * ty + (z * tx - x * tz)
+    out[..., 2] = vz + w * tz + (x * ty - y * tx)
+    return out
+
+
+def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b of (n, 4) quaternions (same as quat.multiply, fewer temporaries)."""
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    out = np.empty(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]) + (4,))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
+
+
 class _Pose:
     """Working arrays of one FK evaluation, bone-major: (n_bones, n_frames, k)."""
 
@@ -354,7 +380,7 @@ class _Pose:
             t = self.local_t[b]
             a = sk.append_parents[b]
             if self.app_rot[b]:
-                q = Q.multiply(_qpow(self.eff_q[a], float(sk.append_rates[b])), q)
+                q = _multiply(_qpow(self.eff_q[a], float(sk.append_rates[b])), q)
             if self.app_mov[b]:
                 t = t + self.eff_t[a] * sk.append_rates[b]
             self.eff_q[b] = q
@@ -364,8 +390,8 @@ class _Pose:
                 self.wpos[b] = self.offsets[b] + t
                 self.wrot[b] = q
             else:
-                self.wpos[b] = self.wpos[p] + Q.rotate(self.wrot[p], self.offsets[b] + t)
-                self.wrot[b] = Q.multiply(self.wrot[p], q)
+                self.wpos[b] = self.wpos[p] + _rotate(self.wrot[p], self.offsets[b] + t)
+                self.wrot[b] = _multiply(self.wrot[p], q)
 
 
 def _hinge_axis(link: IKLink):
@@ -401,22 +427,32 @@ def _solve_chain(pose: _Pose, chain: IKChain, tol: float = 1e-4):
         below = _path(sk, l.bone, chain.target)
         refresh[l.bone] = sorted(set([l.bone] + below), key=rank.__getitem__)
     goal = pose.wpos[chain.bone]
+    prev = None
     for _ in range(n_iter):
-        if np.max(np.linalg.norm(pose.wpos[chain.target] - goal, axis=-1), initial=0.0) < tol:
+        err = np.linalg.norm(pose.wpos[chain.target] - goal, axis=-1)
+        # Stop when every frame is on target, or when no frame improves any more (an
+        # unreachable goal: the chain already points straight at it).
+        if np.max(err, initial=0.0) < tol or (prev is not None and np.max(np.abs(prev - err), initial=0.0) < 1e-7):
             break
-        for link in links:
+        prev = err
+        for k, link in enumerate(links):
             L = link.bone
             inv = Q.conjugate(pose.wrot[L])
             lp = pose.wpos[L]
-            e = Q.rotate(inv, pose.wpos[chain.target] - lp)
-            t = Q.rotate(inv, goal - lp)
+            e = _rotate(inv, pose.wpos[chain.target] - lp)
+            t = _rotate(inv, goal - lp)
             axis_k = _hinge_axis(link)
-            if axis_k is not None:
+            if axis_k is not None and k + 1 < len(links):
+                # Plain CCD creeps for a nearly straight knee (hundreds of iterations). Set the
+                # hinge angle so that the next link (the hip) is as far from the target as it
+                # is from the goal; the hip's own CCD step then lands the foot exactly.
+                nq = _hinge_distance(pose, link, axis_k, links[k + 1].bone, chain.target, goal)
                 # One-axis joint (the knee): turn about that axis only, clamp the total angle.
                 u, v = [(1, 2), (2, 0), (0, 1)][axis_k]
                 delta = np.arctan2(t[..., v], t[..., u]) - np.arctan2(e[..., v], e[..., u])
                 delta = (delta + np.pi) % (2 * np.pi) - np.pi
                 delta = np.clip(delta, -limit, limit)
+            elif axis_k is not None:
                 q = pose.local_q[L]
                 cur = 2.0 * np.arctan2(q[..., axis_k], q[..., 3])
                 cur = (cur + np.pi) % (2 * np.pi) - np.pi
@@ -437,11 +473,63 @@ def _solve_chain(pose: _Pose, chain: IKChain, tol: float = 1e-4):
                 ax = ax / np.where(an > 1e-9, an, 1.0)[..., None]
                 half = np.where(ok, ang / 2, 0.0)
                 dq = np.concatenate([ax * np.sin(half)[..., None], np.cos(half)[..., None]], -1)
-                nq = Q.normalize(Q.multiply(pose.local_q[L], dq))
+                nq = Q.normalize(_multiply(pose.local_q[L], dq))
                 if link.limit_min is not None:
                     nq = _clamp_euler(nq, link.limit_min, link.limit_max)
             pose.local_q[L] = nq
             pose.update(refresh[L])
+
+
+def _hinge_distance(pose: _Pose, link: IKLink, axis_k: int, upper: int, target: int,
+                    goal: np.ndarray) -> np.ndarray:
+    """Hinge rotation (n_frames, 4) of ``link`` that puts ``target`` at the goal's distance from ``upper``.
+
+    Works in the frame of the link's parent F: the knee turns by phi about its axis, moving
+    the target vector v (knee -> ankle) about that axis; with h = knee -> hip, the distance
+    |v(phi) - h| must equal D = |goal - hip| (clamped to what the leg can reach), i.e.
+    v(phi) . h = (|v|^2 + |h|^2 - D^2) / 2, which has a closed form in phi.
+    """
+    L = link.bone
+    p = pose.sk.parents[L]
+    F = pose.wrot[p] if p >= 0 else np.broadcast_to(Q.IDENTITY, pose.wrot[L].shape)
+    invF = Q.conjugate(F)
+    K = pose.wpos[L]
+    v = _rotate(invF, pose.wpos[target] - K)
+    h = _rotate(invF, pose.wpos[upper] - K)
+    q = pose.local_q[L]
+    cur = 2.0 * np.arctan2(q[..., axis_k], q[..., 3])
+    cur = (cur + np.pi) % (2 * np.pi) - np.pi
+    # The current rotation is projected on the hinge axis first (as the clamp would do).
+    u, w = [(1, 2), (2, 0), (0, 1)][axis_k]
+    vn2 = np.sum(v * v, -1)
+    hn2 = np.sum(h * h, -1)
+    D = np.linalg.norm(goal - pose.wpos[upper], axis=-1)
+    c0 = 0.5 * (vn2 + hn2 - D * D)
+    P = v[..., u] * h[..., u] + v[..., w] * h[..., w]
+    S = v[..., u] * h[..., w] - v[..., w] * h[..., u]
+    R = np.hypot(P, S)
+    alpha = np.arctan2(S, P)
+    c = np.clip((c0 - v[..., axis_k] * h[..., axis_k]) / np.maximum(R, 1e-12), -1.0, 1.0)
+    beta = np.arccos(c)
+    lo, hi = link.limit_min[axis_k], link.limit_max[axis_k]
+    best = None
+    for sgn in (1.0, -1.0):
+        th = cur + alpha + sgn * beta
+        th = (th + np.pi) % (2 * np.pi) - np.pi
+        inside = (th >= lo) & (th <= hi)
+        thc = np.clip(th, lo, hi)
+        # Prefer a solution inside the limits, then the one nearest the current angle.
+        cost = np.where(inside, 0.0, 10.0) + np.abs(thc - cur)
+        if best is None:
+            best, best_cost = thc, cost
+        else:
+            best = np.where(cost < best_cost, thc, best)
+            best_cost = np.minimum(cost, best_cost)
+    best = np.where(R > 1e-9, best, np.clip(cur, lo, hi))
+    nq = np.zeros_like(q)
+    nq[..., axis_k] = np.sin(best / 2)
+    nq[..., 3] = np.cos(best / 2)
+    return nq
 
 
 def _clamp_euler(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
