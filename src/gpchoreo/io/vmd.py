@@ -195,7 +195,8 @@ class VmdMotion:
 
     def keys_for_bone(self, name: str) -> np.ndarray:
         """The bone keys of ``name`` in file order (structured array)."""
-        return self.bone_keys[[decode_name(n) == name for n in self._decoded_index()]] \
+        names = self._decoded_index()
+        return self.bone_keys[np.array([n == name for n in names], dtype=bool)] \
             if len(self.bone_keys) else self.bone_keys
 
     def _decoded_index(self):
