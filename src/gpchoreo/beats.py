@@ -43,6 +43,7 @@ MIN_ACF_PEAK = 0.12     # steadiness: normalised onset autocorrelation at the be
 MIN_BEATS = 4
 
 
+
 @dataclass
 class Features:
     """Frame features of a song (frame rate ``sr / HOP``).
@@ -226,7 +227,7 @@ def _track_beat_times(feat: Features, bpm: float) -> np.ndarray:
 
     env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
     _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(feat.fps * HOP)), hop_length=HOP,
-                                        bpm=bpm, tightness=200, trim=True, units="frames")
+                                        bpm=bpm, tightness=100, trim=True, units="frames")
     t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t
@@ -236,7 +237,8 @@ def _track_beat_times(feat: Features, bpm: float) -> np.ndarray:
     on_mids = _sample_at(feat.low, mids, feat.fps).mean() + 0.5 * _sample_at(feat.onset, mids, feat.fps).mean()
     if on_mids > 1.15 * on_beats:
         t = mids
-    return _smooth_times(t)
+    # a centred frame's flux rises as the onset enters the window, a little before the onset itself
+    return _smooth_times(t, half=2) + 0.5 / feat.fps
 
 
 # ---------------------------------------------------------------------------------------------- meter

@@ -1,0 +1,122 @@
+"""``gpchoreo beats SONG_OR_VMD``: find (or take) the beat grid, write it, print tempo/meter/bars, plot it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+
+
+def register(subparsers) -> None:
+    from ..beats import add_grid_arguments
+
+    p = subparsers.add_parser("beats", help="beats, downbeats and meter of a song (or of a dance .vmd)",
+                              description="Track the beats and bar lines of a song, or estimate them from a "
+                                          "dance motion (.vmd); write them as time<TAB>beat_number lines.")
+    p.add_argument("input", metavar="SONG_OR_VMD", help="audio file (wav, flac, ogg, mp3, m4a, ...) or .vmd")
+    p.add_argument("-o", "--output", metavar="FILE", help="write the grid here (time<TAB>beat_number)")
+    p.add_argument("--plot", metavar="PNG", help="plot the onset envelope (or motion speed) with the grid")
+    add_grid_arguments(p)
+    p.set_defaults(func=run)
+
+
+def _grid_from_vmd(path: str, args):
+    """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion."""
+    from .. import motion_beats  # helper module for motion tempo; imported only for .vmd input
+    from ..beatgrid import BeatGrid
+    from ..io.beats import read_beats
+    from ..motion import load_motion
+
+    motion = load_motion(path)
+    duration = motion.positions.shape[0] / float(motion.fps)
+    if args.beats is not None:
+        grid = read_beats(args.beats, meter=args.meter or 4)
+    elif args.bpm is not None:
+        grid = BeatGrid.from_bpm(args.bpm, args.offset or 0.0, args.meter or 4, duration)
+    else:
+        grid = motion_beats.grid_from_motion(motion)
+    if args.downbeat_shift:
+        grid = grid.shift_downbeat(args.downbeat_shift)
+    curve = None
+    if hasattr(motion_beats, "motion_speed"):
+        speed = np.asarray(motion_beats.motion_speed(motion), dtype=float).reshape(-1)
+        curve = (np.arange(speed.size) / float(motion.fps), speed, "motion speed")
+    return grid, curve
+
+
+def _plot(png: str, grid, curve, title: str, inputs) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..atomic import atomic_path
+
+    times, values, label = curve if curve is not None else (None, None, None)
+    dur = grid.times[-1] + grid.period if times is None else max(times[-1], grid.times[-1])
+    # long songs get several rows of ~30 s so single beats stay visible
+    row = 30.0
+    n_rows = int(min(12, max(1, np.ceil(dur / row))))
+    row = dur / n_rows
+    fig, axes = plt.subplots(n_rows, 1, figsize=(16, 1.9 * n_rows + 0.6), squeeze=False)
+    for r, ax in enumerate(axes[:, 0]):
+        a, b = r * row, (r + 1) * row
+        if times is not None:
+            m = (times >= a) & (times <= b)
+            ax.plot(times[m], values[m], color="0.35", lw=0.7, label=label if r == 0 else None)
+        sel = (grid.times >= a) & (grid.times <= b)
+        for t, n in zip(grid.times[sel], grid.beat_numbers[sel]):
+            if n == 1:
+                ax.axvline(t, color="red", lw=1.6, alpha=0.85)
+            else:
+                ax.axvline(t, color="tab:blue", lw=0.8, alpha=0.6, ls="--")
+        ax.set_xlim(a, b)
+        ax.set_yticks([])
+        ax.tick_params(labelsize=7)
+    axes[0, 0].set_title(f"{title}: {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars "
+                         f"(red = downbeat, blue dashed = beat)", fontsize=10)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    with atomic_path(png, inputs=inputs) as tmp:
+        fig.savefig(tmp, dpi=80, format="png")
+    plt.close(fig)
+
+
+def run(args) -> int:
+    from ..beats import compute_features, grid_for_song
+    from ..io.audio import load_audio
+    from ..io.beats import write_beats
+    from ..progress import info
+
+    path = args.input
+    inputs = [path] + ([args.beats] if getattr(args, "beats", None) else [])
+    for out in (args.output, args.plot):
+        if out is not None:
+            from ..atomic import check_output_path
+
+            check_output_path(out, inputs)
+    if args.plot is not None and not str(args.plot).lower().endswith(".png"):
+        raise ParameterError(f"{args.plot}: --plot writes a PNG file (name it .png)")
+    name = os.path.basename(path)
+    if Path(path).suffix.lower() == ".vmd":
+        grid, curve = _grid_from_vmd(path, args)
+    else:
+        samples, sr = load_audio(path)
+        info(f"{name}: {samples.shape[0] / sr:.1f} s of audio")
+        grid = grid_for_song(path, args, samples=samples, sr=sr)
+        curve = None
+        if args.plot is not None:
+            feat = compute_features(samples, sr)
+            env = feat.onset + feat.low
+            curve = (np.arange(env.size) / feat.fps, env, "onset envelope")
+    if args.output is not None:
+        write_beats(grid, args.output, inputs=inputs)
+    if args.plot is not None:
+        _plot(args.plot, grid, curve, name, inputs)
+    print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars, {len(grid)} beats, "
+          f"first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
+          f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}, no complete bar")
+    return 0
