@@ -189,3 +189,20 @@ def test_missing_and_directory(tmp_path):
         read_vmd(tmp_path / "nope.vmd")
     with pytest.raises(InvalidFileError, match="directory"):
         read_vmd(tmp_path)
+
+
+# --- gpchoreo info ----------------------------------------------------------------------
+
+def test_info_command(capsys, tmp_path):
+    from gpchoreo.cli import main
+    assert main(["info", str(WAVEFILE)]) == 0
+    out = capsys.readouterr().out
+    assert "初音ミク" in out and "bone keyframes:        14160" in out and "センター (center): 393" in out
+    assert "show/IK keyframes:     absent" in out and "93.63 s" in out
+    bad = tmp_path / "cut.vmd"
+    bad.write_bytes(WAVEFILE.read_bytes()[:100])
+    for arg in [str(bad), str(tmp_path / "missing.vmd"), str(tmp_path), str(tmp_path / "x.txt")]:
+        (tmp_path / "x.txt").write_text("x")
+        assert main(["info", arg]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
