@@ -493,9 +493,10 @@ class BarGP:
         equally spaced over the cycle to ``n_i`` equal steps; ``"exact"`` never resamples.
     max_iter : int
         Newton iterations per bar.
-    init : tuple of float
-        Starting (σ², λ[, s²]); the fft path also scans a small grid of (σ², λ) and starts each bar from
-        its best point there, so bars do not all fall into the same local optimum.
+    n_starts : int
+        Starts per bar: the likelihood is scanned on a coarse log grid of (σ², λ[, s²]) (11 × 11 [× 3])
+        under the circulant path and Newton runs from the best ``n_starts`` grid points that are not
+        neighbours of each other; the best optimum is kept. The exact path then refines that optimum.
 
     Attributes
     ----------
@@ -511,11 +512,11 @@ class BarGP:
     resampled_ : ndarray of bool, shape (n_bars,)
     """
 
-    def __init__(self, signal_variance=False, method="auto", max_iter=100, init=(0.1, 2.0)):
+    def __init__(self, signal_variance=False, method="auto", max_iter=100, n_starts=3):
         self.signal_variance = signal_variance
         self.method = method
         self.max_iter = max_iter
-        self.init = init
+        self.n_starts = n_starts
 
     # -- fitting ------------------------------------------------------------------------------
     def fit(self, phases_list, Y_list):
@@ -569,13 +570,12 @@ class BarGP:
             phg = np.stack([train_ph[i] for i in idx])
             P = _power(Zg)
             fft_fun = self._fft_fun(P, n, d)
-            theta0 = self._grid_init(fft_fun, len(idx), p, lo, hi)
-            if use_fft:
-                fun = fft_fun
-            else:
+            th, f, it, cv = self._multistart(fft_fun, len(idx), p, lo, hi)
+            if not use_fft:
+                # the circulant optimum (exact for equal steps, close otherwise) starts the exact path
                 S = Zg @ np.swapaxes(Zg, 1, 2)
-                fun = self._exact_fun(phg, S, d)
-            th, f, _, it, cv = _newton(fun, theta0, lo, hi, max_iter=self.max_iter)
+                th, f, _, it2, cv = _newton(self._exact_fun(phg, S, d), th, lo, hi, max_iter=self.max_iter)
+                it = it + it2
             theta[idx], ll[idx], n_iter[idx], conv[idx] = th, f, it, cv
         self.noise_var_ = np.exp(theta[:, 0])
         self.lam_ = np.exp(theta[:, 1])
@@ -606,25 +606,38 @@ class BarGP:
             return _exact_terms(phases[idx], S[idx], d, theta, want)
         return _rows(fun)
 
-    def _grid_init(self, fft_fun, B, p, lo, hi):
-        """Best point per bar of a coarse (σ², λ) grid under the (cheap) circulant likelihood."""
-        sig = np.log(np.array([1e-4, 1e-3, 1e-2, 0.05, 0.2, 0.8]))
-        lam = np.log(np.array([0.3, 1.0, 2.0, 4.0, 8.0, 16.0]))
-        best = np.full(B, -np.inf)
-        theta0 = np.empty((B, p))
+    def _multistart(self, fft_fun, B, p, lo, hi):
+        """Newton from the ``n_starts`` best points of a coarse grid, per bar; the best optimum wins.
+
+        GP likelihoods have local optima (e.g. "all noise" against "all signal"); a grid under the cheap
+        circulant likelihood finds the basins, Newton the optima.
+        """
+        sig = np.log(np.logspace(-5, 0, 11))
+        lam = np.log(np.logspace(np.log10(0.2), np.log10(30.0), 11))
+        amp = np.log(np.array([0.25, 1.0, 4.0])) if p == 3 else np.zeros(1)
+        grid = np.array([(a, b, c) for a in sig for b in lam for c in amp])[:, :p]
+        grid = np.clip(grid, lo, hi)
         idx = np.arange(B)
-        for a in sig:
-            for b in lam:
-                th = np.empty((B, p))
-                th[:, 0], th[:, 1] = a, b
-                if p == 3:
-                    th[:, 2] = 0.0
-                th = np.clip(th, lo, hi)
-                f, _, _ = fft_fun(th, idx, "f")
-                better = f > best
-                best[better] = f[better]
-                theta0[better] = th[better]
-        return theta0
+        F = np.stack([fft_fun(np.broadcast_to(g, (B, p)).copy(), idx, "f")[0] for g in grid], axis=1)
+        order = np.argsort(-F, axis=1)
+        ranked = grid[order]                                  # (B, G, p) best first
+        far = np.ones(order.shape, bool)
+        best = None
+        for _ in range(max(1, self.n_starts)):
+            if not far.any():
+                break
+            # per bar, the best grid point not next to one already started from (another basin)
+            pick = np.argmax(far, axis=1)
+            start = ranked[np.arange(B), pick]
+            far &= np.abs(ranked - start[:, None, :]).max(axis=2) >= 0.7
+            th, f, _, it, cv = _newton(fft_fun, start, lo, hi, max_iter=self.max_iter)
+            if best is None:
+                best = [th, f, it, cv]
+            else:
+                better = f > best[1]
+                for arr, new in zip(best, (th, f, it, cv)):
+                    arr[better] = new[better]
+        return best
 
     def _alphas(self, train_ph, train_Z):
         alpha = [None] * len(train_ph)
