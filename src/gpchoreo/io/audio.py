@@ -94,16 +94,16 @@ def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
         stream = streams[0]
         if stream.codec_context is None:
             raise InvalidFileError(path, "no decoder for this file's audio codec")
-        src_channels = stream.codec_context.channels or 1
-        out_ch = 1 if mono else src_channels
-        layout = "mono" if mono else ("stereo" if src_channels == 2 else stream.codec_context.layout.name)
-        resampler = av.AudioResampler(format="flt", layout=layout, rate=sr)
         coll = _Collector(limit)
+        # keep the source layout and mix down here: FFmpeg's stereo->mono downmix scales by 1/sqrt(2),
+        # which would make the level depend on the decoder; the mean matches the soundfile path
+        resampler = av.AudioResampler(format="flt", layout=None, rate=sr)
 
         def push(frames):
             for fr in frames:
-                a = fr.to_ndarray()  # packed flt: (1, n * channels)
-                coll.add(a.reshape(-1, out_ch) if out_ch > 1 else a.reshape(-1))
+                ch = len(fr.layout.channels) or 1
+                a = fr.to_ndarray().reshape(-1, ch)  # packed flt: (1, n * channels)
+                coll.add(a.mean(axis=1, dtype=np.float32) if mono else a)
 
         n_errors = 0
         try:
@@ -124,7 +124,7 @@ def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
                 push(resampler.resample(None))
         except av.error.FFmpegError as exc:
             raise InvalidFileError(path, f"cannot decode audio: {exc.strerror or exc}") from None
-        return coll.result(out_ch)
+        return coll.result(1 if mono else 2)
     finally:
         container.close()
 

@@ -113,6 +113,10 @@ def read_beats(path, meter: int = 4) -> BeatGrid:
             raise InvalidFileError(path, f"line {lineno}: beat time {fields[0]} must be finite and >= 0")
         label = None
         if len(fields) == 2:
+            v = _float(fields[1])
+            if "," not in s and v is not None and not (np.isfinite(v) and v == int(v)):
+                # "bar.beat" labels come from label files; here a number must be a beat number
+                raise InvalidFileError(path, f"line {lineno}: beat number {fields[1]!r} is not an integer")
             label = _parse_label(fields[1])
             if label is None and fields[1].strip():
                 # "time number" with a non-number: only a label file may carry text
