@@ -170,7 +170,7 @@ class XMeans:
     counts_ : ndarray of int, shape (K,)
     bic_ : float                         final BIC (in the clustered space)
     bic_history_ : list of float         BIC after 1, 2, ... clusters (each accepted split), then the
-                                         refined value if refinement was kept
+                                         refined value if refinement lowered it
     """
 
     def __init__(self, max_clusters=64, min_cluster_size=2, n_init=4, seed=0, n_components=None,
@@ -284,8 +284,9 @@ class XMeans:
                 sse_2 = [float(((Z[lab2 == k] - c2[k]) ** 2).sum()) for k in range(len(cnt2))]
                 bic2 = bic_of(cnt2, sse_2)
                 if bic2 <= bic:
+                    if bic2 < bic:
+                        history.append(bic2)
                     labels, bic = lab2, bic2
-                    history.append(bic)
         # relabel 0..K-1 by decreasing size (stable, deterministic)
         cnt = np.bincount(labels)
         keep = np.flatnonzero(cnt > 0)
