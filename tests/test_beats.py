@@ -1,0 +1,137 @@
+"""Beat tracking on real annotated clips (scored with mir_eval), bad input, CLI helpers, the command."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.beats import add_grid_arguments, grid_for_song, track_beats
+from gpchoreo.errors import NoBeatError, ParameterError
+from gpchoreo.io.audio import load_audio
+from gpchoreo.io.beats import read_beats, write_beats
+
+from conftest import DATA
+
+CLIPS = {
+    "waltz": ("beats/ballroom/Media-105901.wav", "beats/ballroom/Media-105901.beats", 3),
+    "country": ("beats/gtzan/country.00000.wav", "beats/gtzan/gtzan_country_00000.beats", 4),
+}
+
+
+@lru_cache(maxsize=None)
+def _audio(rel):
+    return load_audio(DATA / rel)
+
+
+@lru_cache(maxsize=None)
+def _tracked(rel):
+    y, sr = _audio(rel)
+    return track_beats(y, sr)
+
+
+@pytest.mark.parametrize("clip", sorted(CLIPS))
+def test_f_measures_against_human_annotations(clip):
+    mir_eval = pytest.importorskip("mir_eval")
+    audio, beats, meter = CLIPS[clip]
+    ref = read_beats(DATA / beats)
+    est = _tracked(audio)
+    f_beat = mir_eval.beat.f_measure(ref.times, est.times)  # ±70 ms window
+    f_down = mir_eval.beat.f_measure(ref.downbeats, est.downbeats)
+    assert f_beat >= 0.90, f_beat
+    assert f_down >= 0.80, f_down
+    assert est.meter == meter
+    assert est.tempo == pytest.approx(ref.tempo, rel=0.03)
+
+
+def test_fixed_meter_keeps_phase():
+    est = track_beats(*_audio(CLIPS["waltz"][0]), meter=3)
+    assert est.meter == 3
+    np.testing.assert_allclose(est.downbeats, _tracked(CLIPS["waltz"][0]).downbeats)
+
+
+def test_bad_audio_raises_no_beat():
+    rng = np.random.default_rng(1)
+    sr = 22050
+    cases = {"silence": np.zeros(10 * sr, np.float32),
+             "white noise": (0.1 * rng.standard_normal(20 * sr)).astype(np.float32),
+             "short noise": (0.1 * rng.standard_normal(5 * sr)).astype(np.float32),
+             "one second": _audio(CLIPS["country"][0])[0][:sr]}
+    for name, y in cases.items():
+        with pytest.raises(NoBeatError, match=f"no steady beat found in {name}"):
+            track_beats(y, sr, name=name)
+
+
+def test_hi_hats_between_beats_do_not_capture_the_tracker():
+    """Kick on the beat, louder hi-hat clicks half-way between: beats must land on the kicks."""
+    sr, bpm, dur = 22050, 120.0, 20.0
+    rng = np.random.default_rng(0)
+    y = np.zeros(int(dur * sr), np.float32)
+    t = np.arange(int(0.15 * sr)) / sr
+    kick = (np.sin(2 * np.pi * 60 * t) * np.exp(-t * 25)).astype(np.float32)
+    hat = np.diff(rng.standard_normal(int(0.03 * sr) + 3), n=3)  # noise, high-passed like a real hi-hat
+    hat = (hat / hat.std() * np.exp(-np.arange(hat.size) / 150)).astype(np.float32)
+    kicks = np.arange(0.5, dur - 1, 60 / bpm)
+    for k in kicks:
+        i = int(k * sr)
+        y[i:i + kick.size] += 0.6 * kick
+        j = int((k + 30 / bpm) * sr)
+        y[j:j + hat.size] += 0.9 * hat
+    est = track_beats(y, sr)
+    err = np.array([np.min(np.abs(kicks - b)) for b in est.times])
+    assert np.median(err) < 0.05
+    assert est.tempo == pytest.approx(bpm, rel=0.02)
+
+
+def _args(argv):
+    p = argparse.ArgumentParser()
+    add_grid_arguments(p)
+    return p.parse_args(argv)
+
+
+def test_grid_for_song_sources(tmp_path):
+    song = DATA / CLIPS["country"][0]
+    y, sr = _audio(CLIPS["country"][0])
+    g = grid_for_song(song, _args(["--bpm", "120", "--offset", "0.5", "--meter", "3"]))
+    assert g.meter == 3 and g.tempo == pytest.approx(120) and g.downbeats[0] == pytest.approx(0.5)
+    assert g.times[-1] <= y.shape[0] / sr
+    ref = read_beats(DATA / CLIPS["country"][1])
+    g2 = grid_for_song(song, _args(["--beats", str(DATA / CLIPS["country"][1]), "--downbeat-shift", "1"]))
+    np.testing.assert_allclose(g2.downbeats[:2], ref.times[[1, 5]])
+    g3 = grid_for_song(song, _args(["--downbeat-shift", "-1"]), samples=y, sr=sr)
+    assert g3 == _tracked(CLIPS["country"][0]).shift_downbeat(-1)
+    with pytest.raises(ParameterError):
+        grid_for_song(song, _args(["--offset", "0.2"]))
+    with pytest.raises(ParameterError):
+        grid_for_song(song, _args(["--bpm", "100", "--beats", "x.beats"]))
+
+
+def test_beats_command(tmp_path):
+    out, png = tmp_path / "g.beats", tmp_path / "g.png"
+    song = DATA / CLIPS["waltz"][0]
+    r = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(song), "-o", str(out),
+                        "--plot", str(png)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "meter 3" in r.stdout and "BPM" in r.stdout
+    g = read_beats(out)
+    assert g.meter == 3 and png.stat().st_size > 10_000
+    # a bad file: one line, exit 2, no output written
+    bad = tmp_path / "bad.mp3"
+    bad.write_bytes(b"\x00" * 1000)
+    r = subprocess.run([sys.executable, "-m", "gpchoreo", "beats", str(bad), "-o", str(tmp_path / "o.beats")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "bad.mp3" in r.stderr
+    assert not (tmp_path / "o.beats").exists()
+
+
+def test_write_refuses_to_overwrite_input(tmp_path):
+    p = tmp_path / "a.beats"
+    g = BeatGrid.from_bpm(100, 0, 4, 5)
+    write_beats(g, p)
+    with pytest.raises(ParameterError):
+        write_beats(g, p, inputs=[p])
