@@ -1,0 +1,369 @@
+"""The beat grid of a dance from its motion alone.
+
+Most consumer MMD dances come without their song, yet the method needs bar lines. Dance motion is
+periodic at beat and bar level, so we read the grid from the motion:
+
+1. **Speed.** World joint positions by forward kinematics on the standard skeleton; the mean
+   speed of the body joints per frame.
+2. **Hits.** MMD dancers are keyframed, and the motion slows into every key that lands on a beat:
+   the speed signal has short dips ("hits") at the beats. The hit signal is how far the speed
+   falls below its running median (a 0.3 s window), so a slow passage and a fast one weigh alike
+   once normalised per second of dance.
+3. **Where the dance is.** Intros and outros often stand still; the dancing span is where the
+   speed's 1-second mean exceeds a share of its typical level.
+4. **Tempo.** A comb over the hit signal's autocorrelation (mean of the autocorrelation at
+   multiples of the candidate period, up to 4 s of lag), weighed by a broad tempo prior centred on
+   130 BPM, gives the beat period to a frame; then the period is refined by maximising the
+   periodogram of the hit signal (its first three harmonics) over ±3 % of it, which pins the tempo
+   to a small fraction of a percent over a minute of dance. The phase of the fundamental puts the
+   beats on the hits.
+5. **Downbeat.** For each of the ``meter`` possible beat-in-bar offsets, score how much the pose
+   changes across a bar line at that offset (a checkerboard novelty on the beat-synchronous pose
+   self-similarity: a dancer lands the first pose of a new move on beat 1) plus how strongly the dancer hits those beats. The
+   offset with the highest score is beat 1.
+6. **Steadiness.** A motion that barely moves (mean joint speed below
+   :data:`MIN_DANCE_SPEED`) or moves for less than 8 beats has no beat. Otherwise the share of hit energy phase-locked to the grid (the resultant length of the
+   hits on the beat circle, per 8-beat window, averaged) is the confidence; below
+   ``min_confidence`` the motion has no steady beat and :class:`~gpchoreo.errors.NoBeatError` is
+   raised.
+
+The grid covers the whole motion at a constant tempo (extrapolated over intro and outro): tempo
+changes are rare in MMD dances. A walk cycle is periodic too and gets a (walking-pace) grid: the
+steadiness check rejects motion without rhythm, not rhythm without dance.
+
+Known limits: the beats land where the dancer hits, which may be a few frames off the music
+(WAVEFILE hits about 5 frames before its song's beats); when a dance is symmetric every two beats
+(left/right mirrored moves, as in the short dance loops) the downbeat is a guess between two
+half-bar offsets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import median_filter, uniform_filter1d
+
+from .beatgrid import BeatGrid
+from .errors import NoBeatError, ParameterError
+
+#: Body bones whose world positions make the speed signal (those the skeleton has).
+BODY_JOINTS = ("センター", "上半身", "首", "頭", "左肩", "左腕", "左ひじ", "左手首", "右肩", "右腕", "右ひじ",
+               "右手首", "下半身", "左足", "左ひざ", "左足首", "左つま先", "右足", "右ひざ", "右足首", "右つま先")
+
+#: Mean body-joint speed (MMD units/s) below which a motion is standing, not dancing. Idle
+#: loops and standing poses of ../shared/data/non_dance move 0.07-0.35; the slowest real dance 1.5.
+MIN_DANCE_SPEED = 1.0
+
+#: Centre and spread (octaves) of the log-normal tempo prior used to pick the beat level.
+PRIOR_BPM = 130.0
+PRIOR_OCTAVES = 0.8
+
+
+@dataclass(frozen=True)
+class MotionBeats:
+    """What :func:`analyze_motion` found.
+
+    Attributes
+    ----------
+    grid : BeatGrid
+        Beats over the whole motion (seconds from frame 0).
+    tempo : float
+        BPM (refined, not rounded).
+    confidence : float
+        Share of hit energy phase-locked to the grid, in [0, 1] (dances: ~0.3-0.7).
+    downbeat_scores : ndarray, shape (meter,)
+        Score of each beat-in-bar offset; the chosen one is the largest.
+    downbeat_margin : float
+        Best score minus the second best, in units of the scores' spread (larger = surer).
+    active : tuple of float
+        Start and end (seconds) of the span where the dancing happens.
+    """
+
+    grid: BeatGrid
+    tempo: float
+    confidence: float
+    downbeat_scores: np.ndarray
+    downbeat_margin: float
+    active: tuple
+
+
+def _world_joints(motion, skeleton=None) -> np.ndarray:
+    """World positions of the body joints, shape (n_frames, n_joints, 3)."""
+    from .skeleton import forward_kinematics, standard_skeleton
+    sk = standard_skeleton() if skeleton is None else skeleton
+    idx = [sk.names.index(j) for j in BODY_JOINTS if j in sk.names]
+    if not idx:
+        raise ParameterError("the skeleton has none of the standard body bones")
+    pos, _ = forward_kinematics(motion, sk)
+    return pos[:, idx]
+
+
+def motion_speed(motion, skeleton=None) -> tuple[np.ndarray, float]:
+    """Mean speed of the body joints in every frame.
+
+    Parameters
+    ----------
+    motion : Motion
+    skeleton : Skeleton, optional
+        Default :func:`gpchoreo.skeleton.standard_skeleton`.
+
+    Returns
+    -------
+    speed : ndarray, shape (n_frames,)
+        MMD units per second, central differences (sample ``i`` at time ``i / fps``).
+    fps : float
+    """
+    if motion.n_frames < 3:
+        raise ParameterError(f"a motion of {motion.n_frames} frames is too short to have a speed")
+    p = _world_joints(motion, skeleton)
+    return _speed(p, motion.fps), float(motion.fps)
+
+
+def _speed(p: np.ndarray, fps: float) -> np.ndarray:
+    return np.linalg.norm(np.gradient(p, axis=0), axis=2).mean(axis=1) * fps
+
+
+def hit_signal(speed: np.ndarray, fps: float) -> np.ndarray:
+    """How far the speed dips below its running median (0.3 s window), shape (n_frames,)."""
+    w = max(3, int(round(0.3 * fps)) | 1)
+    return np.maximum(0.0, median_filter(speed, size=w, mode="nearest") - speed)
+
+
+def active_span(speed: np.ndarray, fps: float, share: float = 0.2) -> tuple[int, int]:
+    """First and last+1 frame where the 1-second mean speed exceeds ``share`` of its 90th percentile."""
+    env = uniform_filter1d(speed, max(1, int(round(fps))), mode="nearest")
+    level = np.percentile(env, 90)
+    if level <= 1e-6:
+        return 0, 0
+    on = np.flatnonzero(env > share * level)
+    return int(on[0]), int(on[-1]) + 1
+
+
+def _autocorr(x: np.ndarray) -> np.ndarray:
+    x = x - x.mean()
+    n = x.size
+    f = np.fft.rfft(x, 2 * n)
+    ac = np.fft.irfft(np.abs(f) ** 2)[:n]
+    return ac / ac[0] if ac[0] > 0 else ac
+
+
+def _coarse_period(hits: np.ndarray, fps: float, bpm_range) -> float:
+    """Beat period in frames from a comb over the autocorrelation with a tempo prior."""
+    ac = _autocorr(hits)
+    lo, hi = 60.0 * fps / bpm_range[1], 60.0 * fps / bpm_range[0]
+    max_lag = min(ac.size - 2, max(4.0 * fps, 2.5 * hi))
+    periods = np.arange(lo, hi + 1e-9, 0.05)
+    lags = np.arange(ac.size)
+    score = np.empty(periods.size)
+    for i, per in enumerate(periods):
+        k = np.arange(1, int(max_lag // per) + 1) * per
+        score[i] = np.interp(k, lags, ac).mean() if k.size else -np.inf
+    bpm = 60.0 * fps / periods
+    prior = np.exp(-0.5 * (np.log2(bpm / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
+    # the comb score can be negative; shift so that the prior only weighs, never flips the sign
+    s = score - score.min()
+    return float(periods[np.argmax(s * prior)])
+
+
+def _periodogram(hits: np.ndarray, t: np.ndarray, periods: np.ndarray, harmonics: int = 3) -> np.ndarray:
+    x = hits - hits.mean()
+    power = np.zeros(periods.size)
+    for h in range(1, harmonics + 1):
+        z = np.exp(-2j * np.pi * h * t[None, :] / periods[:, None]) @ x
+        power += np.abs(z) ** 2 / h
+    return power
+
+
+def _refine(hits: np.ndarray, frames: np.ndarray, period: float, span: float = 0.03) -> float:
+    """Period (frames) maximising the periodogram near ``period``."""
+    for width, n in ((span, 121), (span / 20, 121)):
+        cand = period * np.linspace(1 - width, 1 + width, n)
+        period = float(cand[np.argmax(_periodogram(hits, frames, cand))])
+    return period
+
+
+def _coherence(x: np.ndarray, frames: np.ndarray, period: float) -> complex:
+    """Normalised Fourier coefficient of ``x`` at the beat frequency (|z| <= 1)."""
+    x = x - x.mean()
+    norm = np.sqrt(np.sum(x ** 2) * x.size)
+    return complex(np.sum(x * np.exp(-2j * np.pi * frames / period)) / norm) if norm > 0 else 0j
+
+
+def _phase(hits: np.ndarray, centre_y: np.ndarray, frames: np.ndarray, period: float) -> float:
+    """Beat phase in frames: where the hits peak and the body is lowest.
+
+    Dancers often hit every half beat, which leaves the hits' fundamental weak and its phase
+    uncertain; they also bounce down once per beat, at the hit (the dance loops: down on the
+    beat; WAVEFILE: down at its hits). The two normalised coefficients are added, so the
+    stronger cue leads.
+    """
+    z = _coherence(hits, frames, period) + _coherence(-centre_y, frames, period)
+    # x ~ cos(2 pi (f - phase) / period) gives angle(z) = -2 pi phase / period
+    return float((-np.angle(z) / (2 * np.pi) * period) % period)
+
+
+def _confidence(hits: np.ndarray, frames: np.ndarray, period: float, phase: float) -> float:
+    """Mean over 8-beat windows of the hits' resultant length on the beat circle, weighted by energy."""
+    ang = 2 * np.pi * (frames - phase) / period
+    win = int(round(8 * period))
+    r, w = [], []
+    for s in range(0, max(1, frames.size - win + 1), max(1, win // 2)):
+        h = hits[s:s + win]
+        tot = h.sum()
+        if tot <= 0:
+            continue
+        r.append(np.abs(np.sum(h * np.exp(1j * ang[s:s + win]))) / tot)
+        w.append(tot)
+    if not w:
+        return 0.0
+    return float(np.average(r, weights=w))
+
+
+def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: np.ndarray, meter: int) -> np.ndarray:
+    """Score per beat-in-bar offset: pose novelty across bar lines plus hit strength."""
+    n = p.shape[0]
+    bf = beat_frames[(beat_frames >= 0) & (beat_frames <= n - 1)]
+    # key poses at the beats, relative to the centre bone (the first body joint). A dancer
+    # lands the first pose of a new move on beat 1, so the pose at the downbeat belongs to the
+    # bar after it: the novelty at beat b compares beats b-meter..b-1 with b..b+meter-1
+    rel = p - p[:, :1]
+    pose = np.stack([rel[int(round(f))].ravel() for f in bf])
+    nb = pose.shape[0]
+    d = np.linalg.norm(pose[:, None] - pose[None], axis=2)
+    nov = np.zeros(nb)
+    L = meter
+    for b in range(L, nb - L + 1):
+        before = slice(b - L, b)
+        after = slice(b, b + L)
+        cross = d[before, after].mean()
+        within = 0.5 * (d[before, before].mean() + d[after, after].mean())
+        nov[b] = cross - within
+    valid = np.zeros(nb, bool)
+    valid[L:nb - L + 1] = True
+    # hit strength near each beat (+-2 frames)
+    strength = np.array([hits[max(0, int(round(f)) - 2):int(round(f)) + 3].max() for f in bf])
+
+    def per_offset(x):
+        out = np.array([x[(np.arange(nb) % meter == j) & valid].mean() for j in range(meter)])
+        sd = out.std()
+        return (out - out.mean()) / sd if sd > 0 else out * 0
+
+    return per_offset(nov) + 0.5 * per_offset(strength)
+
+
+def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
+                   start: float | None = None, end: float | None = None, skeleton=None,
+                   min_confidence: float = 0.2, name: str | None = None) -> MotionBeats:
+    """Tempo, beats and bar lines of a dance from its motion; see the module docstring.
+
+    Parameters
+    ----------
+    motion : Motion
+    meter : int
+        Beats per bar.
+    bpm : float, optional
+        Known tempo: only phase and downbeat are estimated (the period is still refined
+        within ±0.5 %).
+    bpm_range : (float, float)
+        Tempi to consider.
+    start, end : float, optional
+        Seconds: the span to analyse (default: the detected dancing span).
+    skeleton : Skeleton, optional
+        For forward kinematics (default: the standard skeleton).
+    min_confidence : float
+        Below this the motion has no steady beat.
+    name : str, optional
+        What to call the motion in messages (a file name).
+
+    Raises
+    ------
+    NoBeatError
+        The motion does not move, dances for less than 8 beats, or has no steady beat.
+    ParameterError
+        Bad arguments.
+    """
+    label = name or motion.model_name or "the motion"
+    meter = int(meter)
+    if meter < 1:
+        raise ParameterError(f"meter must be >= 1, got {meter}")
+    lo_bpm, hi_bpm = float(bpm_range[0]), float(bpm_range[1])
+    if not (0 < lo_bpm < hi_bpm):
+        raise ParameterError(f"bpm_range must be (low, high) with 0 < low < high, got {bpm_range}")
+    if bpm is not None and not (np.isfinite(bpm) and bpm > 0):
+        raise ParameterError(f"bpm must be a positive number, got {bpm}")
+    fps = float(motion.fps)
+    if motion.n_frames < 3:
+        raise NoBeatError(f"no steady beat found in {label}: only {motion.n_frames} frames")
+    p = _world_joints(motion, skeleton)
+    speed = _speed(p, fps)
+    hits = hit_signal(speed, fps)
+    n = speed.size
+
+    if start is None and end is None:
+        a, b = active_span(speed, fps)
+    else:
+        a = 0 if start is None else int(np.clip(round(start * fps), 0, n))
+        b = n if end is None else int(np.clip(round(end * fps), 0, n))
+    if b <= a or speed[a:b].max(initial=0.0) <= 1e-6:
+        raise NoBeatError(f"no steady beat found in {label}: it does not move")
+    slow = 60.0 * fps / (bpm if bpm is not None else lo_bpm)
+    if b - a < 8 * slow:
+        raise NoBeatError(f"no steady beat found in {label}: it moves for only {(b - a) / fps:.1f} s "
+                          f"(need 8 beats, {8 * slow / fps:.1f} s)")
+    level = float(speed[a:b].mean())
+    if level < MIN_DANCE_SPEED:
+        raise NoBeatError(f"no steady beat found in {label}: it barely moves (mean joint speed "
+                          f"{level:.2f} units/s < {MIN_DANCE_SPEED})")
+
+    h = hits[a:b]
+    frames = np.arange(a, b, dtype=np.float64)
+    if h.sum() <= 0:
+        raise NoBeatError(f"no steady beat found in {label}: its speed never dips")
+    if bpm is None:
+        period = _refine(h, frames, _coarse_period(h, fps, (lo_bpm, hi_bpm)))
+    else:
+        period = _refine(h, frames, 60.0 * fps / bpm, span=0.005)
+    phase = _phase(h, p[a:b, 0, 1], frames, period)
+    conf = _confidence(h, frames, period, phase)
+    if conf < min_confidence:
+        raise NoBeatError(f"no steady beat found in {label} (confidence {conf:.2f} < {min_confidence})")
+
+    # beats over the whole motion, extrapolated at the steady tempo
+    k0 = int(np.ceil((0 - phase) / period - 1e-9))
+    k1 = int(np.floor((motion.n_frames - 1 - phase) / period + 1e-9))
+    k = np.arange(k0, k1 + 1)
+    beat_frames = phase + k * period
+    inside = (beat_frames >= a) & (beat_frames < b)
+    if meter > 1 and inside.sum() >= 3 * meter:
+        scores = _downbeat_scores(p[a:b], h, fps, beat_frames[inside] - a, meter)
+        # scores[j]: beats whose index (counted from the first inside beat) = j mod meter
+        first = int(np.flatnonzero(inside)[0])
+        j = int(np.argmax(scores))
+        srt = np.sort(scores)
+        spread = scores.std()
+        margin = float((srt[-1] - srt[-2]) / spread) if spread > 0 else 0.0
+        down_k = k[first] + j
+    else:
+        scores = np.zeros(max(meter, 1))
+        margin = 0.0
+        down_k = k[0]
+    numbers = ((k - down_k) % meter) + 1
+    grid = BeatGrid(beat_frames / fps, numbers)
+    return MotionBeats(grid=grid, tempo=60.0 * fps / period, confidence=conf,
+                       downbeat_scores=scores, downbeat_margin=margin, active=(a / fps, b / fps))
+
+
+def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
+                     start: float | None = None, end: float | None = None, skeleton=None,
+                     min_confidence: float = 0.2, name: str | None = None) -> BeatGrid:
+    """The beat grid of a dance from its motion alone (see :func:`analyze_motion`).
+
+    Returns
+    -------
+    BeatGrid
+        Constant-tempo beats over the whole motion, seconds from frame 0 (``motion.start_frame``
+        is not added), beat numbers 1..meter with 1 = downbeat.
+    """
+    return analyze_motion(motion, meter=meter, bpm=bpm, bpm_range=bpm_range, start=start, end=end,
+                          skeleton=skeleton, min_confidence=min_confidence, name=name).grid

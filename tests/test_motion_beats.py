@@ -1,0 +1,151 @@
+"""Beat grid from a motion: synthetic dances with a known grid, the dance loops, non-dances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import DATA
+from gpchoreo import motion_beats as mb
+from gpchoreo import quat as Q
+from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.errors import NoBeatError, ParameterError
+from gpchoreo.motion import Motion, load_motion
+
+BONES = ["センター", "上半身", "左腕", "右腕", "首"]
+
+
+def _ease(u):
+    return u * u * (3 - 2 * u)
+
+
+def synthetic_dance(bpm=150.0, phase=0.2, meter=4, downbeat=1, duration=40.0, fps=30.0, intro=0.0, seed=0):
+    """A dance whose beats are at ``phase + k * 60 / bpm`` s and whose bars start on beat ``downbeat``.
+
+    The body bounces down on every beat, the arms move from key to key between beats (eased, so
+    they stop on every beat), and the upper body turns to a new pose that it reaches on every downbeat.
+    """
+    rng = np.random.default_rng(seed)
+    n = int(duration * fps)
+    t = np.arange(n) / fps
+    period = 60.0 / bpm
+    u = (t - phase) / period
+    k = np.floor(u).astype(int)
+    frac = u - k
+    pos = np.zeros((n, len(BONES), 3))
+    pos[:, 0, 1] = -0.4 * (1 + np.cos(2 * np.pi * u)) / 2  # lowest (-0.4) on the beat
+    kmin = k.min()
+    arm_keys = rng.uniform(-1.2, 1.2, size=(k.max() - kmin + 3, 2))
+    ang = arm_keys[k - kmin] + (arm_keys[k - kmin + 1] - arm_keys[k - kmin]) * _ease(frac)[:, None]
+    bar = np.floor((k - (downbeat - 1)) / meter).astype(int)
+    in_bar = (k - (downbeat - 1)) % meter
+    bmin = bar.min()
+    body_keys = rng.uniform(-0.8, 0.8, size=bar.max() - bmin + 2)
+    # the upper body turns during the last beat of each bar and lands its new pose on beat 1
+    w = np.where(in_bar == meter - 1, _ease(frac), 0.0)
+    body = body_keys[bar - bmin] + (body_keys[bar - bmin + 1] - body_keys[bar - bmin]) * w
+    quat = np.zeros((n, len(BONES), 4))
+    quat[..., 3] = 1
+    quat[:, 1] = Q.from_axis_angle([0, 1, 0], body)
+    quat[:, 2] = Q.from_axis_angle([0, 0, 1], ang[:, 0])
+    quat[:, 3] = Q.from_axis_angle([0, 0, 1], ang[:, 1])
+    still = t < intro
+    pos[still] = pos[np.argmax(~still)]
+    quat[still] = quat[np.argmax(~still)]
+    return Motion(BONES, pos, quat, fps)
+
+
+def _check_grid(grid: BeatGrid, bpm, phase, downbeat_time, fps=30.0):
+    assert grid.tempo == pytest.approx(bpm, rel=0.01)
+    period = 60.0 / bpm
+    err = (grid.times - phase + period / 2) % period - period / 2
+    assert np.max(np.abs(err)) < 1.0 / fps
+    derr = (grid.downbeats - downbeat_time + 2 * period) % (4 * period) - 2 * period
+    assert np.max(np.abs(derr)) < 1.0 / fps
+
+
+@pytest.mark.parametrize("bpm,phase,downbeat", [(150.0, 0.2, 1), (128.0, 0.31, 3), (96.0, 0.05, 2)])
+def test_synthetic_dance_grid(bpm, phase, downbeat):
+    m = synthetic_dance(bpm=bpm, phase=phase, downbeat=downbeat)
+    r = mb.analyze_motion(m)
+    period = 60.0 / bpm
+    _check_grid(r.grid, bpm, phase, phase + (downbeat - 1) * period)
+    assert r.grid.meter == 4
+    assert 0 <= r.grid.times[0] < period + 1e-9
+    assert r.grid.times[-1] <= m.duration
+
+
+def test_intro_is_skipped_and_grid_extrapolated():
+    m = synthetic_dance(bpm=140.0, phase=0.1, intro=8.0)
+    r = mb.analyze_motion(m)
+    assert r.active[0] == pytest.approx(8.0, abs=1.0)
+    assert r.grid.times[0] < 60 / 140  # the grid covers the still intro too
+    _check_grid(r.grid, 140.0, 0.1, 0.1)
+
+
+def test_known_bpm_and_meter3():
+    m = synthetic_dance(bpm=120.0, phase=0.4, meter=3, downbeat=2)
+    g = mb.grid_from_motion(m, meter=3, bpm=120.0)
+    assert g.meter == 3
+    assert g.tempo == pytest.approx(120.0, rel=0.005)
+    period = 0.5
+    derr = (g.downbeats - (0.4 + period) + 1.5 * period) % (3 * period) - 1.5 * period
+    assert np.max(np.abs(derr)) < 1 / 30
+
+
+def test_motion_speed_shape_and_units():
+    m = synthetic_dance(duration=5.0)
+    speed, fps = mb.motion_speed(m)
+    assert speed.shape == (m.n_frames,) and fps == 30.0
+    assert np.all(speed >= 0) and speed.max() > 1.0
+    still = Motion.rest(BONES, 50)
+    assert np.allclose(mb.motion_speed(still)[0], 0.0)
+
+
+def test_still_and_short_motions():
+    with pytest.raises(NoBeatError, match="no steady beat"):
+        mb.grid_from_motion(Motion.rest(BONES, 600), name="still.vmd")
+    with pytest.raises(NoBeatError, match="no steady beat found in short"):
+        mb.grid_from_motion(synthetic_dance(duration=3.0), name="short")
+    with pytest.raises(ParameterError):
+        mb.grid_from_motion(synthetic_dance(duration=10.0), bpm_range=(200, 70))
+    with pytest.raises(ParameterError):
+        mb.grid_from_motion(synthetic_dance(duration=10.0), meter=0)
+
+
+@pytest.mark.parametrize("name", ["Realistic Standing.vmd", "good_mood_loop_140f_no_movement.vmd",
+                                  "waiting_465f.vmd"])
+def test_non_dances_have_no_beat(name):
+    with pytest.raises(NoBeatError, match="no steady beat found in"):
+        mb.grid_from_motion(load_motion(DATA / "non_dance" / name), name=name)
+
+
+def _tiled_loop(path, reps=8, length=60):
+    m = load_motion(path)
+    pos = np.concatenate([np.tile(m.positions[:length], (reps, 1, 1)), m.positions[:1]])
+    qua = np.concatenate([np.tile(m.quaternions[:length], (reps, 1, 1)), m.quaternions[:1]])
+    return Motion(m.bone_names, pos, qua, m.fps)
+
+
+def test_dance_loops_tempo_and_beats():
+    """120 BPM loops of one bar (60 frames): tempo within 1 %, beats on multiples of 15 frames.
+
+    The downbeat is not asserted: most loops mirror left/right every two beats (see the benchmark).
+    """
+    loops = sorted((DATA / "dances" / "dance_loops").glob("*.vmd"))
+    assert len(loops) == 7
+    on_beat = 0
+    for f in loops:
+        r = mb.analyze_motion(_tiled_loop(f), min_confidence=0.0)
+        assert r.tempo == pytest.approx(120.0, rel=0.01), f.name
+        err = (r.grid.times * 30 + 7.5) % 15 - 7.5
+        on_beat += np.max(np.abs(err)) < 1.5
+    assert on_beat >= 6
+
+
+def test_wavefile_tempo():
+    m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
+    r = mb.analyze_motion(m, name="wavefile_v2.vmd")
+    # the song's tempo from its audio beats (benchmarks/motion_beats.py): 135.1-135.4 BPM
+    assert r.tempo == pytest.approx(135.3, rel=0.01)
+    assert 4.0 < r.active[0] < 8.0
