@@ -42,8 +42,10 @@ def _grid_from_vmd(path: str, args):
         grid = grid.shift_downbeat(args.downbeat_shift)
     curve = None
     if hasattr(motion_beats, "motion_speed"):
-        speed = np.asarray(motion_beats.motion_speed(motion), dtype=float).reshape(-1)
-        curve = (np.arange(speed.size) / float(motion.fps), speed, "motion speed")
+        out = motion_beats.motion_speed(motion)
+        speed, fps = out if isinstance(out, tuple) else (out, motion.fps)  # (speed, fps) or speed
+        speed = np.asarray(speed, dtype=float).reshape(-1)
+        curve = (np.arange(speed.size) / float(fps), speed, "motion speed")
     return grid, curve
 
 
