@@ -178,7 +178,7 @@ def test_resample_equal_steps():
     grid, Yr = gp.resample_equal_steps(ph2, Y2)
     assert gp.is_equally_spaced(grid) and Yr.shape == Y2.shape
     truth = np.c_[np.sin(2 * np.pi * grid), np.cos(4 * np.pi * grid)]
-    assert np.abs(Yr - truth).max() < 0.05
+    assert np.abs(Yr - truth).max() < 0.01
 
 
 def test_predict_from_grid_matches_bar_model(loop_bars):

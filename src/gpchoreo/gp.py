@@ -30,8 +30,10 @@ step and damping; bars are independent, so the summed objective separates). Two 
     ``tr(Yᵀ K⁻¹ Y) = Σ_k P_k / e_k / n`` with ``P_k = Σ_dims |Ŷ_k|²`` — the same likelihood in O(n log n).
     A bar whose frames are not equally spaced over one cycle (a bar that is not a whole number of frames
     long, the normal case at 30 fps) is first RESAMPLED to ``n = number of its frames`` equal phase steps
-    starting at its first frame's phase, by periodic linear interpolation (the model treats the bar as a
-    cycle anyway). The fitted optimum then moves a little; ``benchmarks/gp.py`` measures by how much.
+    starting at its first frame's phase, by a periodic cubic spline (the model treats the bar as a
+    cycle anyway). The fitted optimum then moves a little; ``benchmarks/gp.py`` measures by how much
+    (real 56.25-frame bars: the 16-phase curves the two paths generate differ by a median 0.7 % of the
+    bar's range, 90th percentile 3 %).
 ``auto`` (default)
     ``fft`` (with that resampling where needed).
 
@@ -331,8 +333,10 @@ def is_equally_spaced(phases, tol=1e-7):
 def resample_equal_steps(phases, Y, n=None):
     """Resample a bar to ``n`` equal phase steps starting at its first frame's phase.
 
-    Periodic linear interpolation (the frame after the last one is the first one again, as the model
-    treats the bar as a cycle).
+    Periodic cubic spline through the frames, closed by the first frame one cycle later (the model
+    treats the bar as a cycle anyway). Cubic, not linear: linear interpolation averages neighbouring
+    frames, which removes noise and biases the fitted noise variance down (measured on real 56.25-frame
+    bars: median shift of log σ² 0.35 with linear, 0.15 with cubic; see ``benchmarks/gp.py``).
 
     Parameters
     ----------
@@ -348,17 +352,17 @@ def resample_equal_steps(phases, Y, n=None):
         ``phases[0] + j/n`` (not wrapped into [0, 1); the kernel only sees differences).
     Yr : ndarray, shape (n, d)
     """
+    from scipy.interpolate import CubicSpline
+
     phases = np.asarray(phases, float)
     Y = np.asarray(Y, float)
     n = phases.size if n is None else int(n)
     grid = phases[0] + np.arange(n) / n
     if is_equally_spaced(phases) and n == phases.size:
         return grid, Y.copy()
-    xp = np.concatenate([phases, [phases[0] + 1.0]])
-    fp = np.concatenate([Y, Y[:1]], axis=0)
-    idx = np.clip(np.searchsorted(xp, grid, side="right") - 1, 0, xp.size - 2)
-    w = ((grid - xp[idx]) / (xp[idx + 1] - xp[idx]))[:, None]
-    return grid, (1.0 - w) * fp[idx] + w * fp[idx + 1]
+    spline = CubicSpline(np.concatenate([phases, [phases[0] + 1.0]]), np.concatenate([Y, Y[:1]], axis=0),
+                         bc_type="periodic", axis=0)
+    return grid, spline(grid)
 
 
 def _check_bar(phases, Y, i=None):
