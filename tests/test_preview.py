@@ -124,6 +124,37 @@ def test_mp4_with_audio(tmp_path, data_dir):
     assert not [p for p in tmp_path.iterdir() if p.name != "clip.mp4"]  # no temp file left
 
 
+def _audio_rms(path, fps=30.0):
+    """Per-video-frame RMS of the muxed audio track, shape (n,)."""
+    with av.open(str(path)) as c:
+        chunks = [f.to_ndarray().mean(axis=0) if f.to_ndarray().ndim > 1 else f.to_ndarray()
+                  for f in c.decode(audio=0)]
+        sr = c.streams.audio[0].rate
+    y = np.concatenate([np.asarray(ch, dtype=float).reshape(-1) for ch in chunks])
+    hop = int(sr / fps)
+    n = len(y) // hop
+    return np.sqrt((y[:n * hop].reshape(n, hop) ** 2).mean(axis=1))
+
+
+@pytest.mark.parametrize("offset", [-0.5, 0.5])
+def test_audio_lines_up_with_frames(tmp_path, offset):
+    """Frame 0 plays audio time ``offset``: a tone that starts at audio time 0.5 s is heard at the right frame."""
+    import soundfile as sf
+
+    sr = 22050
+    t = np.arange(int(sr * 3.0)) / sr
+    tone = np.where(t >= 0.5, 0.5 * np.sin(2 * np.pi * 440 * t), 0.0).astype(np.float32)
+    song = tmp_path / "tone.wav"
+    sf.write(song, tone, sr)
+    out = tmp_path / "a.mp4"
+    render(dance(60), PARENTS, out, bone_names=NAMES, audio_path=song, audio_offset=offset, size=(160, 90),
+           quiet=True)
+    rms = _audio_rms(out)
+    onset = int(np.flatnonzero(rms > 0.1)[0])
+    expect = round((0.5 - offset) * 30)  # the tone starts at audio 0.5 s = video (0.5 - offset) s
+    assert abs(onset - expect) <= 2, (onset, expect)
+
+
 def test_mp4_lower_fps_and_clip(tmp_path):
     out = tmp_path / "clip.mp4"
     render(dance(90), PARENTS, out, bone_names=NAMES, size=(321, 181), out_fps=15, start=1.0, end=2.0,
@@ -211,3 +242,13 @@ def test_cli_real_dance_sheet(tmp_path, data_dir):
                "--audio-start-frame", "160", "--frames", "4", "-o", str(out)])
     assert rc == 0 and out.stat().st_size > 1000
     assert preview.output_kind(out) == "png"
+
+
+def test_first_frame_keeps_the_motion_timeline(tmp_path):
+    """A caller passing motion frames 60.. asks for seconds 2.5-3.0 of the motion: 15 frames."""
+    out = tmp_path / "c.mp4"
+    render(dance(30), PARENTS, out, bone_names=NAMES, first_frame=60, start=2.5, end=3.0, size=(160, 90),
+           quiet=True)
+    assert probe(out)["video"]["frames"] == 15
+    with pytest.raises(ParameterError):
+        render(dance(30), PARENTS, tmp_path / "d.mp4", first_frame=60, start=3.5)

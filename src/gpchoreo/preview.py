@@ -259,7 +259,7 @@ def _view_limits(world: np.ndarray, views, heads: np.ndarray | None, radius: flo
     hi = np.nanmax(pts, axis=(0, 1))
     lo = lo - radius
     hi = hi + radius
-    lo[1] = min(lo[1], 0.0)  # the floor is always in view
+    lo[1] = min(lo[1] + radius, 0.0)  # the feet need no head room; the floor is always in view
     hi[1] = max(hi[1], 0.0)
     span = np.maximum(hi - lo, 1e-6)
     margin = 0.06
@@ -432,7 +432,8 @@ def _clip_frames(n_frames: int, fps: float, start, end, out_fps: float):
 def render(world_positions, parents, out_path, fps: float = 30.0, audio_path=None, audio_offset: float = 0.0,
            beat_times=None, downbeat_times=None, bar_numbers: bool = True, title: str = "",
            size=(960, 540), views=("front", "side"), start=None, end=None, bone_names=None,
-           out_fps: float | None = None, n_sheet_frames: int = 12, inputs=(), quiet: bool | None = None):
+           out_fps: float | None = None, n_sheet_frames: int = 12, first_frame: int = 0, inputs=(),
+           quiet: bool | None = None):
     """Render a stick-figure preview of a dance.
 
     Parameters
@@ -464,6 +465,9 @@ def render(world_positions, parents, out_path, fps: float = 30.0, audio_path=Non
         Any of ``"front"``, ``"side"``, ``"top"``, drawn side by side.
     start, end : float, optional
         The clip, in seconds on the motion's timeline (motion frame f is at f / fps).
+    first_frame : int
+        The motion frame number of ``world_positions[0]`` (when a caller passes only part of a motion);
+        labels, ``start``/``end`` and audio times stay on the whole motion's timeline.
     bone_names : list of str, optional
         MMD bone names of the bones: picks the body bones and the left/right colours.
     out_fps : float, optional
@@ -497,14 +501,17 @@ def render(world_positions, parents, out_path, fps: float = 30.0, audio_path=Non
             raise InvalidFileError(ap, "audio file not found" if not ap.exists() else "not a file")
     all_inputs = list(inputs) + ([audio_path] if audio_path is not None else [])
     check_output_path(out_path, all_inputs)
-    idx, t = _clip_frames(world.shape[0], fps, start, end, out_fps if kind != "png" else fps)
+    t_first = int(first_frame) / fps
+    idx, t = _clip_frames(world.shape[0], fps, None if start is None else max(start - t_first, 0.0),
+                          None if end is None else end - t_first, out_fps if kind != "png" else fps)
+    t = t + t_first
     spec = figure_spec(parents, bone_names, world[idx[0]])
     if spec.segments.shape[0] == 0:
         raise ParameterError("the skeleton has no bone links to draw")
     clip = world[idx]
     audio_t = audio_offset + t
     labels = beat_labels(audio_t, beat_times, downbeat_times)
-    ctx = dict(spec=spec, clip=clip, frames=idx, times=t, audio_times=audio_t, labels=labels,
+    ctx = dict(spec=spec, clip=clip, frames=idx + int(first_frame), times=t, audio_times=audio_t, labels=labels,
                bar_numbers=bar_numbers, title=title, views=views, fps=fps,
                show_song=audio_path is not None or audio_offset != 0.0)
     if kind == "png":
@@ -566,7 +573,11 @@ class _FrameDrawer:
         self.size = self.canvas.get_width_height()
 
     def frame(self, i: int) -> np.ndarray:
-        """RGB pixels of output frame ``i``, shape (h, w, 3) uint8."""
+        """RGB pixels of output frame ``i``, shape (h, w, 3) uint8 (a view of :meth:`frame_rgba`)."""
+        return self.frame_rgba(i)[..., :3]
+
+    def frame_rgba(self, i: int) -> np.ndarray:
+        """RGBA pixels of output frame ``i``, shape (h, w, 4) uint8, valid until the next call."""
         ctx = self.ctx
         pose = ctx["clip"][i]
         head = None if self.heads is None else self.heads[i]
@@ -585,8 +596,7 @@ class _FrameDrawer:
             st.update(pose, head)
             for a in st.artists():
                 ax.draw_artist(a)
-        buf = np.asarray(self.canvas.buffer_rgba())
-        return buf[..., :3]
+        return np.asarray(self.canvas.buffer_rgba())
 
     def close(self):
         self.fig.clear()
@@ -679,7 +689,8 @@ def _render_video(ctx, out_path, inputs, kind, size, out_fps, audio_path, audio_
     with contextlib.ExitStack() as stack:
         tmpdir = stack.enter_context(tempfile.TemporaryDirectory(prefix="gpchoreo-preview-"))
         tmp = stack.enter_context(atomic_path(out_path, inputs))
-        cmd = [exe, "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+        # RGBA straight from Agg's buffer: no per-frame copy to drop the alpha channel.
+        cmd = [exe, "-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgba",
                "-s", f"{w}x{h}", "-framerate", f"{out_fps:.6f}", "-i", "pipe:0"]
         if kind == "mp4":
             a_in, a_out = _audio_args(audio_path, audio_start, duration)
@@ -695,7 +706,7 @@ def _render_video(ctx, out_path, inputs, kind, size, out_fps, audio_path, audio_
             proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=err)
             try:
                 for i in progress(range(n), total=n, desc="preview", unit="frame", quiet=quiet):
-                    proc.stdin.write(drawer.frame(i).tobytes())
+                    proc.stdin.write(drawer.frame_rgba(i).data)
                 proc.stdin.close()
                 rc = proc.wait()
             except BrokenPipeError:

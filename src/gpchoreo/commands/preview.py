@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import InvalidFileError, ParameterError
 from ..progress import info
 
@@ -107,7 +109,14 @@ def run(args) -> int:
     # Motion frame f plays at audio time (f - audio_start_frame) / 30.
     audio_offset = -args.audio_start_frame / VMD_FPS
     grid = beat_grid(args, audio_offset, motion.duration)
-    world, _ = forward_kinematics(motion, skeleton, ik=not args.no_ik)
+    # Solve the kinematics of the clip only (IK is the slow part of a long dance).
+    f0 = 0 if args.start is None else int(max(0.0, args.start) * VMD_FPS)
+    f1 = motion.n_frames if args.end is None else int(min(motion.n_frames, np.ceil(args.end * VMD_FPS) + 1))
+    if f0 >= motion.n_frames:
+        raise ParameterError(f"--start {args.start} s is past the end of the motion ({motion.duration:.2f} s)")
+    if args.end is not None and f1 <= f0:
+        raise ParameterError(f"--end {args.end} s must be after --start {args.start} s")
+    world, _ = forward_kinematics(motion.frames(f0, f1), skeleton, ik=not args.no_ik)
     t_fk = time.perf_counter() - t0
     title = args.title
     if title is None:
@@ -117,7 +126,7 @@ def run(args) -> int:
     preview.render(world, skeleton.parents, out, fps=motion.fps, audio_path=audio, audio_offset=audio_offset,
                    beat_times=beat_times, downbeat_times=downbeats, title=title, size=size, views=views,
                    start=args.start, end=args.end, bone_names=list(skeleton.names), out_fps=args.fps,
-                   n_sheet_frames=args.frames,
+                   n_sheet_frames=args.frames, first_frame=f0,
                    inputs=[motion_path, args.model, getattr(args, "beats", None)])
     info(f"wrote {out} ({kind}; motion {motion.n_frames} frames, forward kinematics {t_fk:.1f} s, "
          f"total {time.perf_counter() - t0:.1f} s)")
