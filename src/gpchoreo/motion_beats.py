@@ -71,7 +71,7 @@ class MotionBeats:
     tempo : float
         BPM (refined, not rounded).
     confidence : float
-        Share of hit energy phase-locked to the grid, in [0, 1] (dances: ~0.3-0.7).
+        Share of hit energy phase-locked to the grid, in [0, 1] (real dances: 0.13-0.42).
     downbeat_scores : ndarray, shape (meter,)
         Score of each beat-in-bar offset; the chosen one is the largest.
     downbeat_margin : float
@@ -254,7 +254,7 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
 
 def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
                    start: float | None = None, end: float | None = None, skeleton=None,
-                   min_confidence: float = 0.2, name: str | None = None) -> MotionBeats:
+                   min_confidence: float = 0.1, name: str | None = None) -> MotionBeats:
     """Tempo, beats and bar lines of a dance from its motion; see the module docstring.
 
     Parameters
@@ -272,7 +272,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     skeleton : Skeleton, optional
         For forward kinematics (default: the standard skeleton).
     min_confidence : float
-        Below this the motion has no steady beat.
+        Below this the motion has no steady beat (real dances here: 0.13-0.42; a walk 0.89).
     name : str, optional
         What to call the motion in messages (a file name).
 
@@ -356,7 +356,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
 
 def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
                      start: float | None = None, end: float | None = None, skeleton=None,
-                     min_confidence: float = 0.2, name: str | None = None) -> BeatGrid:
+                     min_confidence: float = 0.1, name: str | None = None) -> BeatGrid:
     """The beat grid of a dance from its motion alone (see :func:`analyze_motion`).
 
     Returns
