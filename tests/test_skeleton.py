@@ -37,7 +37,8 @@ def test_standard_skeleton_matches_miku(miku):
                  "左足ＩＫ", "右つま先ＩＫ"):
         assert name in sk
     assert sk.names[sk.parents[sk.index("グルーブ")]] == "センター"
-    assert sk.names[sk.parents[sk.index("左足ＩＫ")]] == "全ての親"
+    assert sk.names[sk.parents[sk.index("左足ＩＫ")]] == "左足IK親"
+    assert sk.names[sk.parents[sk.index("左足IK親")]] == "全ての親"
     for i, name in enumerate(sk.names):
         if name in miku:
             np.testing.assert_allclose(sk.rest_positions[i], miku.rest_positions[miku.index(name)],

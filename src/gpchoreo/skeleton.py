@@ -228,7 +228,8 @@ class Skeleton:
 
 # Rest positions (MMD units) measured from ../shared/data/models/miku_v2/miku_v2.pmd
 # (Animasa's 初音ミク Ver2) and rounded to 0.01. That model has no 全ての親, グルーブ, 腰 or
-# 上半身2: 全ての親 sits at the origin, グルーブ at センター, and 上半身2 (28% of the way
+# 上半身2: 全ての親 sits at the origin, グルーブ at センター, 足IK親 (as in tsumi_miku_v4.pmx)
+# on the floor below the ankle, and 上半身2 (28% of the way
 # from 上半身 to 首) and 腰 (69% of the way from センター to 上半身) where
 # tsumi_miku_v4.pmx puts them relative to the same bones. Unlike tsumi's model there are
 # no 腰キャンセル bones: a 腰 rotation swings the legs too (leg IK pulls the feet back).
@@ -259,9 +260,11 @@ _STANDARD = [
     ("右ひざ", "右足", (-0.67, 5.93, -0.05)),
     ("右足首", "右ひざ", (-0.88, 1.34, 0.0)),
     ("右つま先", "右足首", (-0.93, 0.0, -2.46)),
-    ("左足ＩＫ", "全ての親", (0.88, 1.34, 0.0)),
+    ("左足IK親", "全ての親", (0.88, 0.0, 0.0)),
+    ("左足ＩＫ", "左足IK親", (0.88, 1.34, 0.0)),
     ("左つま先ＩＫ", "左足ＩＫ", (0.93, 0.0, -2.46)),
-    ("右足ＩＫ", "全ての親", (-0.88, 1.34, 0.0)),
+    ("右足IK親", "全ての親", (-0.88, 0.0, 0.0)),
+    ("右足ＩＫ", "右足IK親", (-0.88, 1.34, 0.0)),
     ("右つま先ＩＫ", "右足ＩＫ", (-0.93, 0.0, -2.46)),
 ]
 
@@ -291,7 +294,7 @@ def standard_skeleton() -> Skeleton:
     flags = []
     for n in names:
         f = base
-        if n in ("全ての親", "センター", "グルーブ") or "ＩＫ" in n:
+        if n in ("全ての親", "センター", "グルーブ") or "ＩＫ" in n or "IK親" in n:
             f |= FLAG_MOVABLE
         if "ＩＫ" in n:
             f |= FLAG_IK
