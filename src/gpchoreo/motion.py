@@ -189,42 +189,56 @@ def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = Non
     # segment k -> k+1 with equal end keys (same bone): nothing moves
     static = np.zeros(len(kb), bool)
     static[:-1] = (kb[1:] == kb[:-1]) & np.all(kpos[1:] == kpos[:-1], axis=1) & np.all(kq[1:] == kq[:-1], axis=1)
-    big = float(2 ** 33)                    # > any u32 frame: bone-major search keys
-    combined = kb * big + kf
     starts = np.searchsorted(kb, np.arange(n_b), "left")
     ends = np.searchsorted(kb, np.arange(n_b), "right")
     keyed = np.nonzero(ends > starts)[0]
     t = np.arange(n_frames) * (VMD_FPS / fps)   # VMD frame of each output frame
 
-    per = max(1, _CHUNK // max(n_frames, 1))
-    for c0 in range(0, len(keyed), per):
-        bs = keyed[c0:c0 + per]
-        # time-major (n_frames, n_chunk) so the results land in contiguous output rows
-        query = bs[None, :] * big + t[:, None]
-        k = np.searchsorted(combined, query, "right") - 1
-        lo = starts[bs][None, :]
-        hi = (ends[bs] - 1)[None, :]
-        k = np.maximum(k, lo)                # before the first key: hold the first
-        nxt = np.minimum(k + 1, hi)          # after the last key: hold the last
-        # Only samples strictly inside a segment whose end keys differ need a curve; the
-        # rest (holds, samples on a key, static segments) take key k as it is.
-        active = (nxt > k) & (t[:, None] > kf[k]) & ~static[k]
-        p_out = kpos[k]
-        q_out = kq[k]
+    # The key in effect at each sample (the last key at or before it, the first key before
+    # it), without a search per sample: key j of a bone covers the samples from its own
+    # frame up to the next key's, so repeating j that many times lays out a bone's row.
+    first = np.zeros(len(kb), bool)
+    first[starts[keyed]] = True
+    last = np.zeros(len(kb), bool)
+    last[ends[keyed] - 1] = True
+    g = np.searchsorted(t, kf, "left")          # samples before each key's frame
+    begin = np.where(first, 0, g)
+    end = np.empty_like(g)
+    end[:-1] = g[1:]
+    end[last] = n_frames
+    cover = np.maximum(end - begin, 0)
+    # segment j -> j+1 moves only when the two keys differ
+    moving = ~last & ~static
+
+    # (n_frames, n_keyed): bone-major rows laid out by repeat, viewed time-major
+    k_all = np.repeat(np.arange(len(kb), dtype=np.int32), cover).reshape(len(keyed), n_frames).T
+    full = len(keyed) == n_b                    # every output bone keyed: write rows in place
+    per = max(1, _CHUNK // max(len(keyed), 1))
+    for a in range(0, n_frames, per):
+        b = min(a + per, n_frames)
+        k = k_all[a:b]
+        tt = t[a:b, None]
+        if full:
+            p_out = np.take(kpos, k, axis=0, out=pos[a:b])
+            q_out = np.take(kq, k, axis=0, out=qua[a:b])
+        else:
+            p_out = kpos[k]
+            q_out = kq[k]
+        # only samples strictly inside a moving segment need a curve; holds, samples on
+        # a key and static segments take key k as it is
+        active = moving[k] & (tt > kf[k])
         if active.any():
-            ka, na = k[active], nxt[active]
-            u = (np.broadcast_to(t[:, None], k.shape)[active] - kf[ka]) / (kf[na] - kf[ka])
+            ka = k[active]
+            na = ka + 1
+            u = (np.broadcast_to(tt, k.shape)[active] - kf[ka]) / (kf[na] - kf[ka])
             cv = curves[na]                  # (n_active, 4, 4): the curve leading into key k+1
             y = bezier_progress(u[:, None], cv[..., 0], cv[..., 1], cv[..., 2], cv[..., 3])
             p0 = kpos[ka]
             p_out[active] = p0 + (kpos[na] - p0) * y[:, :3]
             q_out[active] = Q.slerp(kq[ka], kq[na], y[:, 3])
-        if bs[-1] - bs[0] == len(bs) - 1:    # a contiguous run of bones: slice, no scatter
-            pos[:, bs[0]:bs[-1] + 1] = p_out
-            qua[:, bs[0]:bs[-1] + 1] = q_out
-        else:
-            pos[:, bs] = p_out
-            qua[:, bs] = q_out
+        if not full:
+            pos[a:b, keyed] = p_out
+            qua[a:b, keyed] = q_out
     return Motion(out_names, pos, qua, fps, model)
 
 
