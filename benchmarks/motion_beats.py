@@ -8,7 +8,7 @@ Prints, in one run:
 - The dance loops (120 BPM, one bar of 60 frames from a downbeat), tiled 8 times.
 - Every other real dance: tempo, meter, confidence, downbeat margin, dancing span.
 - The non-dances: the error or the grid.
-Writes benchmarks/out/motion_beats_wavefile.png (speed with beats and downbeats) — look at it.
+Writes out/motion_beats_wavefile.png (speed with beats and downbeats) — look at it.
 
 Run: /work/venv/bin/python benchmarks/motion_beats.py
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"
-OUT = REPO / "benchmarks" / "out"
+OUT = REPO / "out"  # git-ignored
 
 
 def tiled(m, reps=8, length=60):
