@@ -183,3 +183,26 @@ def test_real_dance_sanity(miku):
         assert np.median(fz) < -0.2
         assert np.percentile(fz, 99) < 0.5
     np.testing.assert_allclose(np.linalg.norm(wr, axis=-1), 1.0, atol=1e-9)
+
+
+def test_clamp_euler_matches_scipy():
+    from gpchoreo.skeleton import _clamp_euler
+
+    q = Rotation.random(500, random_state=3).as_quat()
+    lo, hi = np.array([-0.3, -0.2, -1.0]), np.array([0.5, 0.1, 0.2])
+    want = Rotation.from_euler("XYZ", np.clip(Rotation.from_quat(q).as_euler("XYZ"), lo, hi)).as_quat()
+    np.testing.assert_allclose(Q.angle_between(_clamp_euler(q, lo, hi), want), 0, atol=1e-6)
+
+
+def test_limited_link_ik_respects_limits(tsumi):
+    # tsumi's 肩IK chains have 2-axis Euler limits; after FK the link stays inside them.
+    m = load_motion(DATA / "dances" / "tricolor" / "tricolor-motion-yyb-miku-default.vmd").frames(0, 300)
+    wp, wr = forward_kinematics(m, tsumi)
+    for c in tsumi.ik_chains:
+        for link in c.links:
+            if link.limit_min is None or tsumi.names[c.bone].endswith("足ＩＫ"):
+                continue
+            p = tsumi.parents[link.bone]
+            local = Q.multiply(Q.conjugate(wr[:, p]), wr[:, link.bone])
+            e = Rotation.from_quat(local).as_euler("XYZ")
+            assert np.all(e >= link.limit_min - 1e-6) and np.all(e <= link.limit_max + 1e-6)

@@ -358,23 +358,36 @@ def _multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class _Pose:
-    """Working arrays of one FK evaluation, bone-major: (n_bones, n_frames, k)."""
+    """Working state of one FK evaluation: per bone, arrays over frames.
 
-    def __init__(self, skeleton: Skeleton, local_t: np.ndarray, local_q: np.ndarray):
+    ``local_t[b]`` (n_frames, 3) / ``local_q[b]`` (n_frames, 4) are None for a bone at rest
+    in every frame, which saves both memory and work for the many bones a dance never
+    touches. Arrays are never modified in place, so a child may share its parent's world
+    rotation array.
+    """
+
+    def __init__(self, skeleton: Skeleton, local_t: list, local_q: list, n_frames: int):
         sk = skeleton
         self.sk = sk
+        self.n_frames = n_frames
         self.local_t = local_t
         self.local_q = local_q
-        nb, nf = local_t.shape[:2]
-        self.eff_t = np.zeros_like(local_t)
-        self.eff_q = np.zeros_like(local_q)
-        self.wpos = np.zeros((nb, nf, 3))
-        self.wrot = np.zeros((nb, nf, 4))
+        nb = sk.n_bones
+        self.eff_t = [None] * nb
+        self.eff_q = [None] * nb
+        self.wpos = [None] * nb
+        self.wrot = [None] * nb
         par = sk.parents
         rest = sk.rest_positions
         self.offsets = np.where((par >= 0)[:, None], rest - rest[np.maximum(par, 0)], rest)
         self.app_rot = (sk.flags & FLAG_APPEND_ROTATE).astype(bool) & (sk.append_parents >= 0)
         self.app_mov = (sk.flags & FLAG_APPEND_TRANSLATE).astype(bool) & (sk.append_parents >= 0)
+        self._identity = np.broadcast_to(Q.IDENTITY, (n_frames, 4))
+
+    def quat(self, b):
+        """Local rotation (n_frames, 4) of bone b (a read-only identity view at rest)."""
+        q = self.local_q[b]
+        return self._identity if q is None else q
 
     def update(self, bones):
         sk = self.sk
@@ -382,19 +395,22 @@ class _Pose:
             q = self.local_q[b]
             t = self.local_t[b]
             a = sk.append_parents[b]
-            if self.app_rot[b]:
-                q = _multiply(_qpow(self.eff_q[a], float(sk.append_rates[b])), q)
-            if self.app_mov[b]:
-                t = t + self.eff_t[a] * sk.append_rates[b]
+            if self.app_rot[b] and self.eff_q[a] is not None:
+                aq = _qpow(self.eff_q[a], float(sk.append_rates[b]))
+                q = aq if q is None else _multiply(aq, q)
+            if self.app_mov[b] and self.eff_t[a] is not None:
+                at = self.eff_t[a] * sk.append_rates[b]
+                t = at if t is None else t + at
             self.eff_q[b] = q
             self.eff_t[b] = t
+            off = self.offsets[b] if t is None else self.offsets[b] + t
             p = sk.parents[b]
             if p < 0:
-                self.wpos[b] = self.offsets[b] + t
-                self.wrot[b] = q
+                self.wpos[b] = np.broadcast_to(off, (self.n_frames, 3)) if t is None else off
+                self.wrot[b] = self._identity if q is None else q
             else:
-                self.wpos[b] = self.wpos[p] + _rotate(self.wrot[p], self.offsets[b] + t)
-                self.wrot[b] = _multiply(self.wrot[p], q)
+                self.wpos[b] = self.wpos[p] + _rotate(self.wrot[p], off)
+                self.wrot[b] = self.wrot[p] if q is None else _multiply(self.wrot[p], q)
 
 
 def _hinge_axis(link: IKLink):
@@ -456,7 +472,7 @@ def _solve_chain(pose: _Pose, chain: IKChain, tol: float = 1e-4):
                 delta = (delta + np.pi) % (2 * np.pi) - np.pi
                 delta = np.clip(delta, -limit, limit)
             elif axis_k is not None:
-                q = pose.local_q[L]
+                q = pose.quat(L)
                 cur = 2.0 * np.arctan2(q[..., axis_k], q[..., 3])
                 cur = (cur + np.pi) % (2 * np.pi) - np.pi
                 new = np.clip(cur + delta, link.limit_min[axis_k], link.limit_max[axis_k])
@@ -476,7 +492,7 @@ def _solve_chain(pose: _Pose, chain: IKChain, tol: float = 1e-4):
                 ax = ax / np.where(an > 1e-9, an, 1.0)[..., None]
                 half = np.where(ok, ang / 2, 0.0)
                 dq = np.concatenate([ax * np.sin(half)[..., None], np.cos(half)[..., None]], -1)
-                nq = Q.normalize(_multiply(pose.local_q[L], dq))
+                nq = Q.normalize(_multiply(pose.quat(L), dq))
                 if link.limit_min is not None:
                     nq = _clamp_euler(nq, link.limit_min, link.limit_max)
             pose.local_q[L] = nq
@@ -494,12 +510,12 @@ def _hinge_distance(pose: _Pose, link: IKLink, axis_k: int, upper: int, target: 
     """
     L = link.bone
     p = pose.sk.parents[L]
-    F = pose.wrot[p] if p >= 0 else np.broadcast_to(Q.IDENTITY, pose.wrot[L].shape)
+    F = pose.wrot[p] if p >= 0 else pose._identity
     invF = Q.conjugate(F)
     K = pose.wpos[L]
     v = _rotate(invF, pose.wpos[target] - K)
     h = _rotate(invF, pose.wpos[upper] - K)
-    q = pose.local_q[L]
+    q = pose.quat(L)
     cur = 2.0 * np.arctan2(q[..., axis_k], q[..., 3])
     cur = (cur + np.pi) % (2 * np.pi) - np.pi
     # The current rotation is projected on the hinge axis first (as the clamp would do).
@@ -536,13 +552,25 @@ def _hinge_distance(pose: _Pose, link: IKLink, axis_k: int, upper: int, target: 
 
 
 def _clamp_euler(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Clamp rotations (..., 4) to Euler limits (X, Y, Z intrinsic order), radians."""
-    from scipy.spatial.transform import Rotation
+    """Clamp rotations (n, 4) to Euler limits, radians.
 
-    shape = q.shape
-    r = Rotation.from_quat(q.reshape(-1, 4))
-    eul = np.clip(r.as_euler("XYZ"), lo, hi)
-    return Rotation.from_euler("XYZ", eul).as_quat().reshape(shape)
+    The rotation is split as R = Rx(a) Ry(b) Rz(c) (intrinsic X, Y, Z), each angle clipped
+    to [lo, hi] and the rotation rebuilt.
+    """
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    r00 = 1.0 - 2.0 * (y * y + z * z)
+    r01 = 2.0 * (x * y - z * w)
+    r02 = 2.0 * (x * z + y * w)
+    r12 = 2.0 * (y * z - x * w)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    ea = np.clip(np.arctan2(-r12, r22), lo[0], hi[0])
+    eb = np.clip(np.arcsin(np.clip(r02, -1.0, 1.0)), lo[1], hi[1])
+    ec = np.clip(np.arctan2(-r01, r00), lo[2], hi[2])
+    zero = np.zeros_like(ea)
+    qa = np.stack([np.sin(ea / 2), zero, zero, np.cos(ea / 2)], -1)
+    qb = np.stack([zero, np.sin(eb / 2), zero, np.cos(eb / 2)], -1)
+    qc = np.stack([zero, zero, np.sin(ec / 2), np.cos(ec / 2)], -1)
+    return _multiply(_multiply(qa, qb), qc)
 
 
 def forward_kinematics(motion, skeleton: Skeleton, ik: bool = True):
@@ -568,15 +596,18 @@ def forward_kinematics(motion, skeleton: Skeleton, ik: bool = True):
     sk = skeleton
     nf = motion.n_frames
     nb = sk.n_bones
-    local_t = np.zeros((nb, nf, 3))
-    local_q = np.zeros((nb, nf, 4))
-    local_q[..., 3] = 1.0
+    local_t = [None] * nb
+    local_q = [None] * nb
     for j, name in enumerate(motion.bone_names):
         i = sk.get(name)
         if i is not None:
-            local_t[i] = motion.positions[:, j]
-            local_q[i] = Q.normalize(motion.quaternions[:, j])
-    pose = _Pose(sk, local_t, local_q)
+            t = np.ascontiguousarray(motion.positions[:, j])
+            q = np.ascontiguousarray(motion.quaternions[:, j])
+            if np.any(t):
+                local_t[i] = t
+            if np.any(q[:, :3]):
+                local_q[i] = Q.normalize(q)
+    pose = _Pose(sk, local_t, local_q, nf)
     order = sk.deform_order()
     pose.update(order)
     if ik and sk.ik_chains and nf:
@@ -600,5 +631,4 @@ def forward_kinematics(motion, skeleton: Skeleton, ik: bool = True):
                 stack.extend(ch[b])
                 stack.extend(app_children[b])
             pose.update(sorted(seen, key=rank.__getitem__))
-    return np.ascontiguousarray(pose.wpos.transpose(1, 0, 2)), \
-        np.ascontiguousarray(pose.wrot.transpose(1, 0, 2))
+    return np.stack(pose.wpos, axis=1), np.stack(pose.wrot, axis=1)
