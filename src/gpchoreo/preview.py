@@ -486,15 +486,7 @@ def render(world_positions, parents, out_path, fps: float = 30.0, audio_path=Non
     """
     kind = output_kind(out_path)
     world, parents = _check_inputs(world_positions, parents, fps, bone_names)
-    views = tuple(views)
-    if not views or any(v not in _VIEWS for v in views):
-        raise ParameterError(f"views must be some of {', '.join(_VIEWS)}, got {views}")
-    out_fps = float(fps if out_fps is None else out_fps)
-    if not (np.isfinite(out_fps) and 0 < out_fps <= 120):
-        raise ParameterError(f"output fps must be in (0, 120], got {out_fps}")
-    w, h = _even(size[0]), _even(size[1])
-    if not (64 <= w <= 7680 and 64 <= h <= 4320):
-        raise ParameterError(f"size must be between 64x64 and 7680x4320 pixels, got {size[0]}x{size[1]}")
+    views, (w, h), out_fps = check_options(views, size, fps if out_fps is None else out_fps)
     if audio_path is not None:
         ap = Path(audio_path)
         if not ap.is_file():
@@ -514,11 +506,39 @@ def render(world_positions, parents, out_path, fps: float = 30.0, audio_path=Non
     ctx = dict(spec=spec, clip=clip, frames=idx + int(first_frame), times=t, audio_times=audio_t, labels=labels,
                bar_numbers=bar_numbers, title=title, views=views, fps=fps,
                show_song=audio_path is not None or audio_offset != 0.0)
-    if kind == "png":
-        _render_sheet(ctx, out_path, all_inputs, n_sheet_frames, w)
-    else:
-        _render_video(ctx, out_path, all_inputs, kind, (w, h), out_fps, audio_path, audio_offset + t[0], quiet)
+    try:
+        if kind == "png":
+            _render_sheet(ctx, out_path, all_inputs, n_sheet_frames, w)
+        else:
+            _render_video(ctx, out_path, all_inputs, kind, (w, h), out_fps, audio_path, audio_offset + t[0],
+                          quiet)
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):
+            raise
+        raise ParameterError(f"{out_path}: cannot write: {exc.strerror or exc}") from None
     return Path(out_path)
+
+
+def check_options(views=("front", "side"), size=(960, 540), out_fps: float = 30.0):
+    """Validate the view list, frame size and frame rate of :func:`render`.
+
+    Returns
+    -------
+    views : tuple of str
+    size : (int, int)
+        Rounded to even numbers (H.264 with 4:2:0 chroma needs them).
+    out_fps : float
+    """
+    views = tuple(views)
+    if not views or any(v not in _VIEWS for v in views):
+        raise ParameterError(f"views must be some of {', '.join(_VIEWS)}, got {', '.join(views) or 'none'}")
+    out_fps = float(out_fps)
+    if not (np.isfinite(out_fps) and 0 < out_fps <= 120):
+        raise ParameterError(f"frame rate must be in (0, 120] fps, got {out_fps}")
+    w, h = _even(size[0]), _even(size[1])
+    if not (64 <= w <= 7680 and 64 <= h <= 4320):
+        raise ParameterError(f"size must be between 64x64 and 7680x4320 pixels, got {size[0]}x{size[1]}")
+    return views, (w, h), out_fps
 
 
 class _FrameDrawer:
@@ -556,16 +576,18 @@ class _FrameDrawer:
         self.axes[0].legend(handles, ["model's left", "model's right"], loc="upper left", fontsize=fs * 0.75,
                             frameon=False)
         # Header: title (static), time stamp, beat flash and counter (animated).
-        self.fig.text(0.012, 0.93, displayable(ctx["title"]), fontsize=fs * 1.15, ha="left", va="center",
+        title = displayable(ctx["title"])
+        title = title if len(title) <= 36 else title[:35] + "…"
+        self.fig.text(0.012, 0.93, title, fontsize=fs * 1.15, ha="left", va="center",
                       fontfamily=_text_family(),
                       color="#202020")
         # The flash lights a box behind the beat counter only, so it never hides static text.
-        self.flash = Rectangle((0.335, 0.888), 0.33, 0.084, transform=self.fig.transFigure, color=FLASH_COLOR,
+        self.flash = Rectangle((0.30, 0.888), 0.32, 0.084, transform=self.fig.transFigure, color=FLASH_COLOR,
                                alpha=0.0, zorder=0, animated=True)
         self.fig.add_artist(self.flash)
         self.time_text = self.fig.text(0.988, 0.93, "", fontsize=fs, ha="right", va="center",
                                        color="#202020", family="monospace", animated=True)
-        self.beat_text = self.fig.text(0.50, 0.93, "", fontsize=fs * 1.15, ha="center", va="center",
+        self.beat_text = self.fig.text(0.46, 0.93, "", fontsize=fs * 1.15, ha="center", va="center",
                                        color="#202020", weight="bold", animated=True)
         self.animated = [self.flash, self.time_text, self.beat_text]
         self.canvas.draw()

@@ -90,8 +90,9 @@ def run(args) -> int:
         _check_file(args.model, "model")
     size = _parse_size(args.size)
     views = tuple(v.strip() for v in args.views.split(",") if v.strip())
-    if args.fps is not None and not (0 < args.fps <= 120):
-        raise ParameterError(f"--fps must be in (0, 120], got {args.fps}")
+    preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
+    if args.frames < 1:
+        raise ParameterError(f"--frames must be >= 1, got {args.frames}")
     from ..atomic import check_output_path
 
     check_output_path(out, [motion_path, audio, args.model, getattr(args, "beats", None)])
