@@ -92,3 +92,25 @@ def bezier_progress(t, x1, y1, x2, y2, tol: float = 1e-12, max_iter: int = 60) -
         s = np.where(bad, 0.5 * (lo + hi), sn)
     out[todo] = _bx(s, b1, b2)
     return out
+
+
+def interpolation_block(curves) -> np.ndarray:
+    """The 64-byte VMD interpolation blocks for given curves (inverse of curves_from_interpolation).
+
+    Parameters
+    ----------
+    curves : array_like of int 0..127, shape (n, 4, 4) or (4, 4)
+        ``[key, curve (X, Y, Z, R), (x1, y1, x2, y2)]``.
+
+    Returns
+    -------
+    ndarray of uint8, shape (n, 64)
+        Row 0 as described in the module docstring (bytes 2 and 3 hold Z.x1 and R.x1, as
+        MMD before 7.40 and most tools write them), rows 1..3 its shifted copies.
+    """
+    c = np.clip(np.rint(np.asarray(curves, dtype=np.float64)), 0, 127).astype(np.uint8).reshape(-1, 4, 4)
+    row0 = c.transpose(0, 2, 1).reshape(-1, 16)          # param-major: x1 of X,Y,Z,R, then y1...
+    out = np.zeros((len(c), 4, 16), dtype=np.uint8)
+    for r in range(4):
+        out[:, r, :16 - r] = row0[:, r:]
+    return out.reshape(-1, 64)
