@@ -252,3 +252,24 @@ def test_first_frame_keeps_the_motion_timeline(tmp_path):
     assert probe(out)["video"]["frames"] == 15
     with pytest.raises(ParameterError):
         render(dance(30), PARENTS, tmp_path / "d.mp4", first_frame=60, start=3.5)
+
+
+def test_dance_preview_of_a_rest_motion(tmp_path):
+    """The standard skeleton at rest, through forward kinematics: upright, the left side on the viewer's right."""
+    from gpchoreo.motion import Motion
+    from gpchoreo.preview import render_dance_preview
+    from gpchoreo.skeleton import standard_skeleton
+
+    sk = standard_skeleton()
+    out = tmp_path / "rest.png"
+    render_dance_preview(Motion.rest(sk.names, 5), out, n_sheet_frames=1, views=("front",))
+    img = mpimg.imread(out)[..., :3] * 255.0
+    blue = np.linalg.norm(img - hex_rgb(LEFT_COLOR), axis=-1) < 40
+    red = np.linalg.norm(img - hex_rgb(RIGHT_COLOR), axis=-1) < 40
+    head = np.all(np.abs(img - 244.0) < 1.5, axis=-1)  # the head's fill colour #f4f4f4
+    (by, bx), (ry, rx), (hy, hx) = np.nonzero(blue), np.nonzero(red), np.nonzero(head)
+    assert bx.mean() > rx.mean()
+    assert abs(by.mean() - ry.mean()) < 3  # symmetric rest pose
+    # The head sits above the shoulders, between the two sides.
+    assert hy.size > 30 and hy.max() < min(by.min(), ry.min())
+    assert rx.mean() < hx.mean() < bx.mean()

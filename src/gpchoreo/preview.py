@@ -913,3 +913,75 @@ def plot_pose_strips(rows, parents, out_path, row_labels=None, title: str = "", 
         _readable(tmp)
     fig.clear()
     return Path(out_path)
+
+
+# ----------------------------------------------------------------------------------------------- motions
+def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: int = 0, grid=None,
+                         model_path=None, skeleton=None, start=None, end=None, out_fps=None, size=(960, 540),
+                         views=("front", "side"), title=None, ik: bool = True, n_sheet_frames: int = 12,
+                         inputs=(), quiet: bool | None = None):
+    """Preview a :class:`~gpchoreo.motion.Motion`: forward kinematics (with leg IK), then :func:`render`.
+
+    Parameters
+    ----------
+    motion : Motion
+        The dance (VMD semantics, 30 fps).
+    out_path : str or PathLike
+        ``.mp4``, ``.gif`` or ``.png``.
+    audio_path : str or PathLike, optional
+        The song, muxed into an .mp4.
+    audio_start_frame : int
+        The motion frame at which the song starts: motion frame f plays at audio time
+        ``(f - audio_start_frame) / fps``.
+    grid : BeatGrid, optional
+        Beats in audio time (seconds) for the beat counter and bar numbers.
+    model_path : str or PathLike, optional
+        A .pmx/.pmd model for the skeleton; ``skeleton`` gives one directly; default: the standard
+        skeleton.
+    start, end : float, optional
+        The clip in seconds on the motion's timeline; kinematics are solved for the clip only.
+    out_fps, size, views, n_sheet_frames, quiet
+        As in :func:`render`.
+    title : str, optional
+        Default: the model's file name, if any.
+    ik : bool
+        Solve leg IK.
+    inputs : iterable of paths
+        Files that must not be overwritten.
+
+    Returns
+    -------
+    Path
+    """
+    from .skeleton import forward_kinematics, standard_skeleton
+
+    output_kind(out_path)
+    views, size, fr = check_options(views, size, motion.fps if out_fps is None else out_fps)
+    all_inputs = list(inputs) + [p for p in (audio_path, model_path) if p is not None]
+    check_output_path(out_path, all_inputs)
+    if skeleton is None:
+        if model_path is not None:
+            from .io.pmx import read_model
+
+            skeleton = read_model(model_path)
+        else:
+            skeleton = standard_skeleton()
+    n = motion.n_frames
+    if n < 1:
+        raise ParameterError("the motion has no frames")
+    f0 = 0 if start is None else int(np.floor(max(0.0, float(start)) * motion.fps))
+    f1 = n if end is None else int(min(n, np.ceil(float(end) * motion.fps) + 1))
+    if f0 >= n:
+        raise ParameterError(f"start {start} s is past the end of the motion ({motion.duration:.2f} s)")
+    if f1 <= f0:
+        raise ParameterError(f"end {end} s must be after start {start} s")
+    # Solve the kinematics of the clip only: IK is the slow part of a long dance.
+    world, _ = forward_kinematics(motion.frames(f0, f1), skeleton, ik=ik)
+    if title is None:
+        title = f"{Path(model_path).name}" if model_path is not None else ""
+    return render(world, skeleton.parents, out_path, fps=motion.fps, audio_path=audio_path,
+                  audio_offset=-audio_start_frame / motion.fps,
+                  beat_times=None if grid is None else grid.times,
+                  downbeat_times=None if grid is None else grid.downbeats, title=title, size=size,
+                  views=views, start=start, end=end, bone_names=list(skeleton.names), out_fps=fr,
+                  n_sheet_frames=n_sheet_frames, first_frame=f0, inputs=inputs, quiet=quiet)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 
 from ..errors import InvalidFileError, ParameterError
 from ..progress import info
@@ -79,8 +78,8 @@ def beat_grid(args, audio_offset: float, motion_duration: float):
 
 def run(args) -> int:
     from .. import preview
+    from ..atomic import check_output_path
     from ..motion import load_motion
-    from ..skeleton import forward_kinematics, standard_skeleton
 
     out = Path(args.output)
     kind = preview.output_kind(out)  # fail on a bad extension before any work
@@ -93,42 +92,23 @@ def run(args) -> int:
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
     if args.frames < 1:
         raise ParameterError(f"--frames must be >= 1, got {args.frames}")
-    from ..atomic import check_output_path
-
-    check_output_path(out, [motion_path, audio, args.model, getattr(args, "beats", None)])
+    if args.audio_start_frame < 0:
+        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    beats_file = getattr(args, "beats", None)
+    check_output_path(out, [motion_path, audio, args.model, beats_file])
 
     t0 = time.perf_counter()
     motion = load_motion(motion_path)
-    if args.model:
-        from ..io.pmx import read_model
-
-        skeleton = read_model(args.model)
-    else:
-        skeleton = standard_skeleton()
     if motion.fps != VMD_FPS:
         raise ParameterError(f"{motion_path}: expected a 30 fps motion, got {motion.fps}")
     # Motion frame f plays at audio time (f - audio_start_frame) / 30.
-    audio_offset = -args.audio_start_frame / VMD_FPS
-    grid = beat_grid(args, audio_offset, motion.duration)
-    # Solve the kinematics of the clip only (IK is the slow part of a long dance).
-    f0 = 0 if args.start is None else int(max(0.0, args.start) * VMD_FPS)
-    f1 = motion.n_frames if args.end is None else int(min(motion.n_frames, np.ceil(args.end * VMD_FPS) + 1))
-    if f0 >= motion.n_frames:
-        raise ParameterError(f"--start {args.start} s is past the end of the motion ({motion.duration:.2f} s)")
-    if args.end is not None and f1 <= f0:
-        raise ParameterError(f"--end {args.end} s must be after --start {args.start} s")
-    world, _ = forward_kinematics(motion.frames(f0, f1), skeleton, ik=not args.no_ik)
-    t_fk = time.perf_counter() - t0
+    grid = beat_grid(args, -args.audio_start_frame / VMD_FPS, motion.duration)
     title = args.title
     if title is None:
         title = motion_path.name + (f" on {Path(args.model).name}" if args.model else "")
-    beat_times = None if grid is None else grid.times
-    downbeats = None if grid is None else grid.downbeats
-    preview.render(world, skeleton.parents, out, fps=motion.fps, audio_path=audio, audio_offset=audio_offset,
-                   beat_times=beat_times, downbeat_times=downbeats, title=title, size=size, views=views,
-                   start=args.start, end=args.end, bone_names=list(skeleton.names), out_fps=args.fps,
-                   n_sheet_frames=args.frames, first_frame=f0,
-                   inputs=[motion_path, args.model, getattr(args, "beats", None)])
-    info(f"wrote {out} ({kind}; motion {motion.n_frames} frames, forward kinematics {t_fk:.1f} s, "
-         f"total {time.perf_counter() - t0:.1f} s)")
+    preview.render_dance_preview(motion, out, audio_path=audio, audio_start_frame=args.audio_start_frame,
+                                 grid=grid, model_path=args.model, start=args.start, end=args.end,
+                                 out_fps=args.fps, size=size, views=views, title=title, ik=not args.no_ik,
+                                 n_sheet_frames=args.frames, inputs=[motion_path, beats_file])
+    info(f"wrote {out} ({kind}; {motion.n_frames} motion frames, {time.perf_counter() - t0:.1f} s)")
     return 0
