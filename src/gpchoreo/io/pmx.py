@@ -21,7 +21,6 @@ Formats (all little-endian):
 from __future__ import annotations
 
 import math
-import os
 import struct
 from pathlib import Path
 
@@ -32,7 +31,7 @@ from ..skeleton import (FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE, FLAG_FIXED_AX
                         FLAG_MOVABLE, FLAG_OPERABLE, FLAG_ROTATABLE, FLAG_VISIBLE, IKChain,
                         IKLink, Skeleton)
 
-__all__ = ["read_model", "read_pmx", "read_pmd"]
+__all__ = ["read_model", "read_model_bytes", "read_pmx", "read_pmd"]
 
 # PMD stores the IK "control weight" in units of 4 radians per step (as MMD and the
 # common viewers interpret it); PMX stores the limit angle in radians.
@@ -517,13 +516,16 @@ def read_model(path) -> Skeleton:
     InvalidFileError
         Missing, empty, truncated or malformed file (names the section and byte offset).
     """
-    data = _read_bytes(path)
+    return read_model_bytes(_read_bytes(path), path)
+
+
+def read_model_bytes(data: bytes, path="<memory>") -> Skeleton:
+    """:func:`read_model` on bytes already in memory (``path`` names them in messages)."""
+    if not data:
+        raise InvalidFileError(path, "empty file", "header", 0)
     if data[:4] == b"PMX ":
         return read_pmx(path, data)
     if data[:3] == b"Pmd":
         return read_pmd(path, data)
     raise InvalidFileError(path, f"not a PMX or PMD model: signature {data[:4]!r}", "header", 0)
 
-
-def _fspath(path) -> str:
-    return os.fspath(path)
