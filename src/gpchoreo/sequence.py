@@ -51,7 +51,7 @@ def transition_log_prob(counts: np.ndarray, alpha: float = 0.5) -> np.ndarray:
 
 def choose_sequence(n_bars: int, cost: np.ndarray, log_trans: np.ndarray, rng: np.random.Generator,
                     variety: float = 1.0, pins: dict | None = None, max_repeat: int = 2,
-                    evidence_weight: float = 0.5) -> np.ndarray:
+                    evidence_weight: float = 0.5, eligible: np.ndarray | None = None) -> np.ndarray:
     """One cluster per bar.
 
     Parameters
@@ -69,6 +69,10 @@ def choose_sequence(n_bars: int, cost: np.ndarray, log_trans: np.ndarray, rng: n
         Bar index -> cluster that must be used there.
     max_repeat : int
         Longest run of one cluster unless pinned.
+    evidence_weight : float
+        Weight of the real-dance transition evidence against the join cost.
+    eligible : ndarray of bool, shape (K,), optional
+        Clusters that may be chosen automatically (pins may use any cluster).
 
     Returns
     -------
@@ -107,11 +111,19 @@ def choose_sequence(n_bars: int, cost: np.ndarray, log_trans: np.ndarray, rng: n
     for k in range(K):
         A_pinned_stay[k * R + R - 1] = S[k, k] / temp
 
+    free = np.zeros(n_states)
+    if eligible is not None:
+        eligible = np.asarray(eligible, dtype=bool)
+        if not eligible.any():
+            raise ParameterError("the style has no cluster eligible for automatic choice")
+        free[~eligible[ks]] = neg
+
     def allowed(t: int) -> np.ndarray:
-        m = np.zeros(n_states)
         if t in pins:
+            m = np.zeros(n_states)
             m[ks != pins[t]] = neg
-        return m
+            return m
+        return free
 
     def trans(t_next: int) -> np.ndarray:
         if t_next in pins and K > 1:

@@ -86,6 +86,21 @@ class Style:
     def n_dims(self) -> int:
         return self.centroids.shape[2]
 
+    def cluster_support(self) -> np.ndarray:
+        """Distinct real bars behind each cluster, shape (K,).
+
+        Two model fits of one dance (same ``dance_id``) give identical bars; they count once.
+        """
+        dance = [s.get("dance_id", s.get("path", "")) for s in self.metadata.get("sources", [])]
+        support = np.zeros(self.n_clusters, dtype=np.int64)
+        seen = set()
+        for k, src, bar in zip(self.member_cluster, self.member_source, self.member_bar):
+            key = (int(k), dance[int(src)] if int(src) < len(dance) else int(src), int(bar))
+            if key not in seen:
+                seen.add(key)
+                support[int(k)] += 1
+        return support
+
     def encoder(self):
         """The PoseEncoder the curves were made with."""
         from .pose import PoseEncoder

@@ -140,7 +140,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
 def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
                pins: dict | None = None, zip_amount: float = 0.0, render: str = "medoid",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
-               max_repeat: int = 2) -> tuple[Motion, np.ndarray]:
+               max_repeat: int = 2, min_support: int = 3) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -162,6 +162,13 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         Which curve represents a cluster.
     audio_start_frame : int
         The VMD frame that plays at audio time 0.
+    max_repeat : int
+        Longest run of one cluster unless pinned.
+    min_support : int
+        A cluster is chosen automatically only when at least this many distinct real bars
+        stand behind it: tiny clusters hold one-off moves (a dancer sitting on the floor at
+        the start of a song, a pose fitted to another model's legs) rather than a style's moves.
+        Pins may still use them.
 
     Returns
     -------
@@ -175,7 +182,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     rng = np.random.default_rng(seed)
     cost = join_costs(style.curves(render), style.feature_scale)
     clusters = choose_sequence(grid.n_bars, cost, transition_log_prob(style.transitions), rng,
-                               variety=variety, pins=pins, max_repeat=max_repeat)
+                               variety=variety, pins=pins, max_repeat=max_repeat,
+                               eligible=_eligible(style, min_support))
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
     plan = plan_frames(grid, times, zip_amount)
@@ -184,6 +192,12 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)
     return motion, clusters
+
+
+def _eligible(style: Style, min_support: int) -> np.ndarray:
+    """Clusters with enough support; all of them when none has (a tiny style)."""
+    ok = style.cluster_support() >= min_support
+    return ok if ok.any() else np.ones(style.n_clusters, dtype=bool)
 
 
 def _keep_feet_above_floor(motion: Motion) -> None:

@@ -73,7 +73,6 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
 def _dance_bars(entries, encoder, report: TrainReport):
     """Load every entry and cut it into bars; failures are reported and skipped."""
     from .motion import load_motion
-    from .pose import fold_root
 
     all_bars: list[Bar] = []
     owners: list[int] = []
@@ -83,7 +82,7 @@ def _dance_bars(entries, encoder, report: TrainReport):
         try:
             motion = load_motion(entry.motion)
             grid, src = grid_for_entry(entry, motion)
-            poses = encoder.transform(fold_root(motion))
+            poses = encoder.transform(motion)  # folds 全ての親/グルーブ into センター/足ＩＫ
             bars, n_still = segment_bars(poses, motion.fps, grid, encoder.bar_normalise)
         except GpchoreoError as exc:
             report.left_out.append((str(entry.motion), str(exc)))
