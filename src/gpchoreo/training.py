@@ -70,8 +70,21 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
     return grid_from_motion(motion, meter=entry.meter or 4), "motion"
 
 
-def _dance_bars(entries, encoder, report: TrainReport):
-    """Load every entry and cut it into bars; failures are reported and skipped."""
+def corpus_bars(entries, encoder, report: TrainReport):
+    """Load every entry and cut it into bars; failures are reported in ``report`` and skipped.
+
+    Returns
+    -------
+    bars : list of Bar
+        Every moving full bar of every usable motion, in corpus order.
+    owners : ndarray of int, shape (n_bars,)
+        Index into ``sources`` of each bar's motion.
+    tempos : list of float
+        Tempo (BPM) of each usable motion.
+    sources : list of dict
+        Per usable motion: ``path`` (file name), ``dance_id``, ``grid`` (where its grid came from),
+        ``tempo_bpm`` and credits.
+    """
     from .motion import load_motion
 
     all_bars: list[Bar] = []
@@ -142,7 +155,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     t0 = time.perf_counter()
     encoder = encoder or PoseEncoder()
     report = TrainReport()
-    bars, owners, tempos, sources = _dance_bars(entries, encoder, report)
+    bars, owners, tempos, sources = corpus_bars(entries, encoder, report)
     if len(bars) < 2:
         reasons = "; ".join(f"{p}: {why}" for p, why in report.left_out[:5]) or "no input"
         raise ParameterError(f"no dance with a usable beat grid ({reasons})")
