@@ -186,3 +186,14 @@ def test_load_motion_and_round_trip():
     assert back.bone_names == part.bone_names and back.n_frames == 120
     np.testing.assert_allclose(back.positions, part.positions, atol=1e-5)
     assert Q.angle_between(back.quaternions, part.quaternions).max() < 1e-5
+
+
+def test_names_that_decode_alike_are_one_bone():
+    cut = "右スカートＡ".encode("cp932") + b"\x82"      # a lead byte cut by the 15-byte field
+    full = "右スカートＡ".encode("cp932")
+    keys = make_bone_keys([cut, full], [0, 10], [[0, 0, 0], [10, 0, 0]], [I, I], np.array([LIN, LIN]))
+    vmd = VmdMotion(bone_keys=keys)
+    assert vmd.bone_names == ["右スカートＡ"] and vmd.bone_key_counts() == {"右スカートＡ": 2}
+    m = sample_vmd(vmd)
+    assert m.bone_names == ["右スカートＡ"]
+    np.testing.assert_allclose(m.positions[:, 0, 0], np.arange(11), atol=1e-9)

@@ -17,7 +17,7 @@ from gpchoreo.motion import load_motion
 ORACLE = Path(__file__).parent / "oracle"
 NODE = shutil.which("node")
 
-pytestmark = pytest.mark.skipif(
+needs_node = pytest.mark.skipif(
     NODE is None or not (ORACLE / "node_modules" / "mmd-parser").is_dir(),
     reason="node or tests/oracle/node_modules missing (run: cd tests/oracle && npm install)")
 
@@ -58,11 +58,13 @@ FILES = [f for f in all_vmd_files() if f.name in
          {"wavefile_v2.vmd", "GFRIEND_Rough.vmd", "02_dance_loop.vmd", "motion_small.vmd", "walk.vmd"}]
 
 
+@needs_node
 @pytest.mark.parametrize("path", FILES, ids=[f.name for f in FILES])
 def test_real_files_match_oracle(path):
     compare(path)
 
 
+@needs_node
 def test_written_motion_loads_in_oracle(tmp_path):
     m = load_motion([f for f in FILES if f.name == "wavefile_v2.vmd"][0]).frames(0, 90)
     m.model_name = "初音ミク"
@@ -72,3 +74,18 @@ def test_written_motion_loads_in_oracle(tmp_path):
     assert ref["motionCount"] == 90 * m.n_bones and ref["name"] == "初音ミク"
     assert ref["lastMotion"]["frame"] == 89
     assert ref["lastMotion"]["interpolation"][:16] == [20] * 8 + [107] * 8
+
+
+def test_every_record_matches_mmd_bone_tools():
+    """A second independent reader (PyPI mmd-bone-tools, pure Python): every bone and morph record."""
+    mbt = pytest.importorskip("mmd_bone_tools.vmd")
+    for path in FILES:
+        ref = mbt.read_vmd(path.read_bytes())
+        vmd = read_vmd(path)
+        assert ref.model_name == vmd.model_name
+        assert [b.frame for b in ref.bones] == vmd.bone_keys["frame"].tolist()
+        np.testing.assert_array_equal(np.float32([b.position for b in ref.bones]), vmd.bone_keys["position"])
+        np.testing.assert_array_equal(np.float32([b.rotation for b in ref.bones]), vmd.bone_keys["quaternion"])
+        assert [b.raw_name for b in ref.bones] == [bytes(n) for n in vmd.bone_keys["name"]]
+        assert [m.frame for m in ref.morphs] == vmd.morph_keys["frame"].tolist()
+        assert ref.bone_names() == vmd.bone_names

@@ -154,9 +154,11 @@ def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = Non
     from .io.vmd import decode_name
     uniq_names = [decode_name(u) for u in uniq]
     if bones is None:
-        out_names = [uniq_names[i] for i in np.argsort(first)]
+        out_names = list(dict.fromkeys(uniq_names[i] for i in np.argsort(first)))
     else:
         out_names = list(bones)
+        if len(set(out_names)) != len(out_names):
+            raise ParameterError("bones must not repeat a name")
     col_of = {nm: j for j, nm in enumerate(out_names)}
     # Two raw names may decode to the same text (junk bytes): they are the same bone.
     col = np.array([col_of.get(nm, -1) for nm in uniq_names], dtype=np.int64)[inv] \

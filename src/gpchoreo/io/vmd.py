@@ -189,9 +189,7 @@ class VmdMotion:
     @property
     def bone_names(self) -> list[str]:
         """Decoded names of the bones with keys, unique, in order of first appearance."""
-        keys = self.bone_name_keys()
-        uniq, first = np.unique(keys, return_index=True)
-        return [decode_name(uniq[i]) for i in np.argsort(first)]
+        return list(self.bone_key_counts())
 
     def keys_for_bone(self, name: str) -> np.ndarray:
         """The bone keys of ``name`` in file order (structured array)."""
@@ -209,7 +207,12 @@ class VmdMotion:
         """``{bone name: number of keys}`` in order of first appearance."""
         keys = self.bone_name_keys()
         uniq, first, counts = np.unique(keys, return_index=True, return_counts=True)
-        return {decode_name(uniq[i]): int(counts[i]) for i in np.argsort(first)}
+        out: dict = {}
+        # two raw names can decode alike (a cut multi-byte character): one bone
+        for i in np.argsort(first):
+            name = decode_name(uniq[i])
+            out[name] = out.get(name, 0) + int(counts[i])
+        return out
 
     # -- timing ---------------------------------------------------------------------
     @property
