@@ -225,3 +225,34 @@ def test_bad_encoding_and_undecodable_name(tmp_path):
     p.write_bytes(bytes(bad))
     with pytest.raises(InvalidFileError, match="not valid utf-8"):
         read_model(p)
+
+
+def _pmd_ik_end(data: bytes) -> int:
+    """Byte offset just after the IK list of a PMD (walking the fixed-size sections)."""
+    off = 283
+    for size in (38, 2, 70):
+        (n,) = struct.unpack_from("<I", data, off)
+        off += 4 + size * n
+    (n,) = struct.unpack_from("<H", data, off)
+    off += 2 + 39 * n
+    (n_ik,) = struct.unpack_from("<H", data, off)
+    off += 2
+    for _ in range(n_ik):
+        n_links = data[off + 4]
+        off += 11 + 2 * n_links
+    return off
+
+
+def test_pmd_without_english_names(tmp_path, miku):
+    data = PMD.read_bytes()
+    end = _pmd_ik_end(data)
+    p = tmp_path / "old.pmd"
+    p.write_bytes(data[:end])  # an old PMD: nothing after the IK list
+    sk = read_model(p)
+    assert sk.names == miku.names and set(sk.english_names) == {""}
+    assert len(sk.ik_chains) == len(miku.ik_chains)
+    # Cutting inside the morphs that follow is an error naming the section.
+    p.write_bytes(data[:end + 30])
+    with pytest.raises(InvalidFileError) as ei:
+        read_model(p)
+    assert ei.value.section == "morphs"

@@ -13,11 +13,21 @@ bone, vectorised over frames. MMD's rule, for bone ``i`` with parent ``p``::
 
 (a root uses ``rest[i] + t[i]`` and ``q[i]``). Bone axes at rest are the world axes.
 IK chains are then solved by cyclic coordinate descent like MMD, in deform order, with
-angle limits (the knee may bend one way only).
+angle limits (the knee may bend one way only), starting from the motion's own rotations of
+the links. One deliberate difference: a one-axis link that has a link above it (the knee
+under the hip) takes a closed-form step -- the hinge angle that puts the hip at the goal's
+distance from the ankle -- instead of the plain CCD step, which creeps for a nearly straight
+leg (hundreds of iterations for a 0.5 unit error); the hip's CCD step then lands the foot
+exactly. When the goal is out of reach the leg points straight at it, as in MMD.
+Iterations stop early once every frame is on target or no frame improves.
+
+Append (付与) rotation and translation are applied (shoulder cancel 肩C, twist bones,
+腰キャンセル, D bones, eyes), taken from the source's effective local rotation/translation
+(after its own append and IK), in deform order.
 
 Known gaps: the PMX "local append" flag (0x80), fixed/local axes and external parents are
-read but not used by FK (append is always taken from the source's local rotation/
-translation); physics bones stay kinematic.
+read but not used by FK; VMD IK on/off keys are not honoured (IK is all on or all off);
+physics bones stay kinematic.
 """
 
 from __future__ import annotations
