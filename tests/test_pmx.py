@@ -256,3 +256,13 @@ def test_pmd_without_english_names(tmp_path, miku):
     with pytest.raises(InvalidFileError) as ei:
         read_model(p)
     assert ei.value.section == "morphs"
+
+
+def test_parent_cycle_refused(tmp_path):
+    good = build_pmx()
+    pos = good.index(struct.pack("<3f", 0, 8, 0))
+    bad = good[:pos + 12] + struct.pack("<b", 1) + good[pos + 13:]  # 0 -> 1 -> 0
+    p = tmp_path / "cycle.pmx"
+    p.write_bytes(bad)
+    with pytest.raises(InvalidFileError, match="cycle"):
+        read_model(p)
