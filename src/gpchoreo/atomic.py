@@ -10,6 +10,13 @@ from pathlib import Path
 from .errors import ParameterError
 
 
+def _umask_mode() -> int:
+    """The permissions a plain ``open(path, "w")`` would give: 0o666 minus the umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def check_output_path(path, inputs=()) -> Path:
     """Refuse an output path that is an input, a directory, or in a missing/unwritable folder.
 
@@ -60,6 +67,7 @@ def atomic_write(path, mode: str = "wb", inputs=()):
     try:
         with os.fdopen(fd, mode) as f:
             yield f
+        os.chmod(tmp, _umask_mode())  # mkstemp makes files owner-only
         os.replace(tmp, out)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -79,6 +87,7 @@ def atomic_path(path, inputs=(), suffix: str | None = None):
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, _umask_mode())
         os.replace(tmp, out)
     except BaseException:
         with contextlib.suppress(OSError):

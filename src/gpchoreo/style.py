@@ -101,6 +101,19 @@ class Style:
                 support[int(k)] += 1
         return support
 
+    def neutral_pose(self) -> np.ndarray:
+        """The style's relaxed standing pose, shape (d,): the support-weighted mean of all
+        cluster curves over the whole bar, quaternions renormalised.
+
+        Dances ease in from and out to this pose. The model's rest pose (arms out in an A or
+        T pose) would look like a mannequin rather than a dancer waiting for the music.
+        """
+        from . import pose_ops
+        w = self.cluster_support().astype(np.float64)
+        w = w / w.sum() if w.sum() > 0 else np.full(self.n_clusters, 1.0 / self.n_clusters)
+        mean = np.einsum("k,kpd->d", w, self.centroids) / self.centroids.shape[1]
+        return pose_ops.renormalise(self.encoder(), mean)
+
     def encoder(self):
         """The PoseEncoder the curves were made with."""
         from .pose import PoseEncoder

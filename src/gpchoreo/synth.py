@@ -1,5 +1,5 @@
 """Rendering a new dance: each bar by its cluster's GP at the bar's own frame phases, joined
-over the last beat of the bar, eased in from and out to a standing pose at the song's edges.
+over the last beat of the bar, eased in from and out to the style's neutral standing pose at the song's edges.
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend linearly
     toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
-    last move blends with the rest pose, which is all zeros in the bar-normalised space.
+    last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
     """
     from .gp import predict_from_grid
 
@@ -110,7 +110,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     out = np.zeros((len(plan.bar), d))
     from . import pose_ops
     encoder = style.encoder()
-    rest = pose_ops.rest_pose(encoder)
+    rest = style.neutral_pose()
 
     def model(k, ph):
         return predict_from_grid(curves[k], style.lam[k], style.noise_var[k], ph)

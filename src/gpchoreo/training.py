@@ -7,6 +7,7 @@ poses it generates on a fixed phase grid; X-means with BIC (:mod:`gpchoreo.clust
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -46,6 +47,15 @@ class TrainReport:
         return "\n".join(lines)
 
 
+@functools.lru_cache(maxsize=8)
+def _song_grid(path: str) -> BeatGrid:
+    """Tracked beats of a song, cached: several motions (model fits, dancers) often share one."""
+    from .beats import track_beats
+    from .io.audio import load_audio
+    samples, sr = load_audio(path)
+    return track_beats(samples, sr, name=path)
+
+
 def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
     """The beat grid of a training motion in motion time (seconds from VMD frame 0).
 
@@ -57,16 +67,21 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
         from .io.beats import read_beats
         return read_beats(entry.beats).offset(shift), "beats file"
     if entry.audio is not None:
-        from .beats import track_beats
-        from .io.audio import load_audio
-        samples, sr = load_audio(entry.audio)
-        grid = track_beats(samples, sr)
-        return grid.offset(shift), "audio"
+        return _song_grid(str(entry.audio)).offset(shift), "audio"
     if entry.bpm is not None and entry.offset is not None:
         return BeatGrid.from_bpm(entry.bpm, entry.offset, entry.meter or 4, motion.duration), "fixed bpm"
+    from .errors import NoBeatError
     from .motion_beats import grid_from_motion
     if entry.bpm is not None:
-        return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm), "bpm + motion phase"
+        try:
+            return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm), "bpm + motion phase"
+        except NoBeatError:
+            meter = entry.meter or 4
+            if motion.duration + 0.5 / motion.fps < meter * 60.0 / entry.bpm:
+                raise
+            # Too short to find a bar phase (a one-bar loop): loops and clips start on a downbeat.
+            return BeatGrid.from_bpm(entry.bpm, 0.0, meter, motion.duration + 1.0 / motion.fps), \
+                "bpm, starting on a downbeat"
     return grid_from_motion(motion, meter=entry.meter or 4), "motion"
 
 

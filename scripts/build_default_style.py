@@ -1,0 +1,46 @@
+"""Rebuild the built-in default style from the shared corpus.
+
+Only motions whose terms allow redistributing derived data (``derivatives_ok = true`` in
+``../shared/data/corpus.toml``) are used, so the trained style may ship inside the package.
+
+Usage::
+
+    python scripts/build_default_style.py [--data ../shared/data] [-o src/gpchoreo/styles/default.npz]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main(argv=None) -> int:
+    from gpchoreo.corpus import load_manifest
+    from gpchoreo.style import save_style
+    from gpchoreo.training import train_style
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")
+    ap.add_argument("-o", "--output", type=Path, default=REPO / "src" / "gpchoreo" / "styles" / "default.npz")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    entries = [e for e in load_manifest(args.data / "corpus.toml") if e.derivatives_ok]
+    t0 = time.perf_counter()
+    style, report = train_style(entries, seed=args.seed)
+    style.metadata["name"] = "gpchoreo default"
+    style.metadata["description"] = ("Trained by scripts/build_default_style.py on the shared corpus's motions "
+                                     "whose terms allow derived data (derivatives_ok = true).")
+    save_style(style, args.output)
+    print(report.summary())
+    print(f"credits: {', '.join(sorted({s.get('author') or s.get('song') or s['dance_id'] for s in style.metadata['sources']}))}")
+    print(f"wrote {args.output} ({args.output.stat().st_size / 1024:.0f} KiB) in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
