@@ -228,3 +228,68 @@ def load_default_style() -> Style:
     if not p.is_file():
         raise InvalidFileError(p, "the built-in default style is missing from this installation")
     return load_style(p)
+
+
+def cluster_poses(style: Style, cluster: int, phases, render: str = "medoid", skeleton=None) -> np.ndarray:
+    """World joint positions of a cluster's model at some phases, shape (n_phases, n_bones, 3).
+
+    The bar-normalised poses are decoded to a Motion and run through forward kinematics with
+    leg IK (the standard skeleton unless ``skeleton`` is given).
+    """
+    from .gp import predict_from_grid
+    from .skeleton import forward_kinematics, standard_skeleton
+
+    sk = skeleton or standard_skeleton()
+    poses = predict_from_grid(style.curves(render)[cluster], style.lam[cluster], style.noise_var[cluster],
+                              np.asarray(phases, dtype=np.float64))
+    motion = style.encoder().inverse_transform(poses)
+    world, _ = forward_kinematics(motion, sk, ik=True)
+    return world
+
+
+def describe_style(path, plot=None, n_phases: int = 8) -> str:
+    """A text summary of a style file; with ``plot``, also a PNG of every cluster's move.
+
+    The plot has one row per cluster (as numbered for ``gpchoreo dance --pin``) and ``n_phases``
+    front-view stick figures across the bar.
+    """
+    style = load_style(path)
+    meta = style.metadata
+    support = style.cluster_support()
+    sources = meta.get("sources", [])
+    lo, hi = style.tempo_range
+    lines = [
+        f"{path}",
+        f"  style:      {meta.get('name', '(unnamed)')} (schema {meta.get('schema')} v{meta.get('schema_version')})",
+        f"  clusters:   {style.n_clusters} from {len(style.member_cluster)} bars of {len(sources)} motions",
+        f"  pose dims:  {style.n_dims} on {len(style.phases)} phases per bar",
+        f"  tempo seen: {lo:.0f}-{hi:.0f} BPM",
+    ]
+    credits = meta.get("credits") or []
+    if credits:
+        lines.append(f"  credits:    {', '.join(credits)}")
+    lines.append("  sources:")
+    for s in sources:
+        lines.append(f"    {s.get('path')} ({s.get('dance_id')}, {s.get('tempo_bpm', 0):.1f} BPM, grid from {s.get('grid')})")
+    lines.append("  clusters (id: distinct bars, spread, main dances):")
+    for k in range(style.n_clusters):
+        members = np.nonzero(style.member_cluster == k)[0]
+        counts: dict[str, int] = {}
+        for j in members:
+            did = sources[int(style.member_source[j])].get("dance_id", "?")
+            counts[did] = counts.get(did, 0) + 1
+        top = ", ".join(f"{d} {n}" for d, n in sorted(counts.items(), key=lambda x: -x[1])[:3])
+        flag = "" if support[k] >= 3 else "  (rare: used only when pinned)"
+        lines.append(f"    {k:3d}: {support[k]:4d} bars, spread {style.spread[k]:.2f}, {top}{flag}")
+    if plot:
+        from .preview import plot_pose_strips
+        from .skeleton import standard_skeleton
+        sk = standard_skeleton()
+        phases = np.arange(n_phases) / n_phases
+        rows = [cluster_poses(style, k, phases, skeleton=sk) for k in range(style.n_clusters)]
+        labels = [f"cluster {k} ({support[k]} bars)" for k in range(style.n_clusters)]
+        plot_pose_strips(rows, sk.parents, plot, row_labels=labels, bone_names=sk.names,
+                         title=f"{Path(path).name}: the move of each cluster (medoid) across one bar",
+                         phase_labels=[f"{p:.3g}" for p in phases], inputs=[path])
+        lines.append(f"  wrote {plot}")
+    return "\n".join(lines)

@@ -7,7 +7,11 @@ from ..progress import info
 
 
 def parse_pins(text: str | None) -> dict[int, int]:
-    """``"12=5,13=5"`` -> {12: 5, 13: 5} (bar -> cluster, both 0-based as ``info`` lists them)."""
+    """``"12=5,13=5"`` -> {12: 5, 13: 5}: bar number -> cluster.
+
+    Bars count from 1, as the preview labels them; clusters are numbered as
+    ``gpchoreo info STYLE`` lists them (from 0).
+    """
     pins: dict[int, int] = {}
     if not text:
         return pins
@@ -35,7 +39,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="same song + seed = the same dance, byte for byte")
     p.add_argument("--variety", type=float, default=1.0,
                    help="0 = always the best-connected move; higher = more varied (default 1)")
-    p.add_argument("--pin", metavar="BAR=CLUSTER,...", help="force bars to clusters, e.g. 12=5,13=5")
+    p.add_argument("--pin", metavar="BAR=CLUSTER,...",
+                   help="force bars to clusters, e.g. 12=5,13=5 (bars count from 1 as the preview shows them; "
+                        "clusters as `gpchoreo info STYLE` lists them)")
     p.add_argument("--zip", type=float, default=0.0, metavar="Z",
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
     p.add_argument("--render", choices=("medoid", "centroid"), default="medoid",
@@ -71,10 +77,14 @@ def run(args) -> int:
     samples, sr = load_audio(args.song)
     duration = len(samples) / sr
     grid = grid_for_song(args.song, args, samples=samples, sr=sr)
-    for b in pins:
-        if b >= grid.n_bars or b < 0:
-            raise ParameterError(f"--pin {b}=...: the song has {grid.n_bars} bars (0..{grid.n_bars - 1})")
-    motion, clusters = synthesize(style, grid, duration, seed=args.seed, variety=args.variety, pins=pins,
+    for b, c in pins.items():
+        if not 1 <= b <= grid.n_bars:
+            raise ParameterError(f"--pin {b}={c}: the song has {grid.n_bars} bars, numbered 1..{grid.n_bars}")
+        if not 0 <= c < style.n_clusters:
+            raise ParameterError(f"--pin {b}={c}: the style has {style.n_clusters} clusters, "
+                                 f"numbered 0..{style.n_clusters - 1}")
+    motion, clusters = synthesize(style, grid, duration, seed=args.seed, variety=args.variety,
+                                  pins={b - 1: c for b, c in pins.items()},
                                   zip_amount=args.zip, render=args.render,
                                   audio_start_frame=args.audio_start_frame, model_name=args.model_name,
                                   max_repeat=args.max_repeat)
