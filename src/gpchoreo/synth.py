@@ -177,8 +177,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     clusters : ndarray of int, shape (n_bars,)
         The cluster of every bar.
     """
-    if grid.n_bars < 1:
-        raise ParameterError(f"the song ({duration:.1f} s) is shorter than one bar: no full bar in its beat grid")
+    grid = fit_grid_to_song(grid, -audio_start_frame / fps, duration)
     rng = np.random.default_rng(seed)
     cost = join_costs(style.curves(render), style.feature_scale)
     clusters = choose_sequence(grid.n_bars, cost, transition_log_prob(style.transitions), rng,
@@ -192,6 +191,42 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)
     return motion, clusters
+
+
+def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
+    """The grid cut to the bars that the song (and the motion's frames) cover.
+
+    A bar may run past the end of the audio by half a beat (songs often end on a downbeat
+    a little after the file's last sample would allow); later bars are dropped.
+
+    Parameters
+    ----------
+    grid : BeatGrid
+        Audio seconds.
+    start : float
+        Audio time of the motion's first frame (``-audio_start_frame / fps``).
+    duration : float
+        Song length, seconds.
+
+    Raises
+    ------
+    ParameterError
+        When no full bar fits: the song is shorter than one bar.
+    """
+    bars = np.asarray(grid.bars).reshape(-1, 2)
+    half_beat = 0.5 * grid.period if len(grid.times) > 1 else 0.0
+    ok = (bars[:, 0] >= start - 1e-9) & (bars[:, 1] <= duration + half_beat)
+    if not ok.any():
+        raise ParameterError(f"the song ({duration:.1f} s) is shorter than one bar: no full bar in its beat grid")
+    if ok.all():
+        return grid
+    first, last = bars[ok][0, 0], bars[ok][-1, 1]
+    keep = (grid.times >= first - 1e-9) & (grid.times <= last + 1e-9)
+    times, numbers = grid.times[keep], grid.beat_numbers[keep]
+    if times[-1] < last - 1e-9:   # the last bar's end was extrapolated: keep it as a closing downbeat
+        times = np.append(times, last)
+        numbers = np.append(numbers, 1)
+    return BeatGrid(times, numbers)
 
 
 def _eligible(style: Style, min_support: int) -> np.ndarray:

@@ -65,7 +65,7 @@ def run(args) -> int:
     from ..io.vmd import write_vmd
     from ..output import dance_to_vmd
     from ..style import load_default_style, load_style
-    from ..synth import synthesize
+    from ..synth import fit_grid_to_song, synthesize
 
     if args.audio_start_frame < 0:
         raise ParameterError("--audio-start-frame must be >= 0")
@@ -76,7 +76,8 @@ def run(args) -> int:
     pins = parse_pins(args.pin)
     samples, sr = load_audio(args.song)
     duration = len(samples) / sr
-    grid = grid_for_song(args.song, args, samples=samples, sr=sr)
+    grid = fit_grid_to_song(grid_for_song(args.song, args, samples=samples, sr=sr),
+                            -args.audio_start_frame / 30.0, duration)
     for b, c in pins.items():
         if not 1 <= b <= grid.n_bars:
             raise ParameterError(f"--pin {b}={c}: the song has {grid.n_bars} bars, numbered 1..{grid.n_bars}")

@@ -1,0 +1,132 @@
+"""The style file: training on real dances, safe save/load, refusal of foreign or damaged files."""
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from gpchoreo.corpus import CorpusEntry, collect_entries, load_manifest
+from gpchoreo.errors import InvalidFileError, ParameterError
+from gpchoreo.style import default_style_path, load_default_style, load_style, save_style
+from gpchoreo.training import train_style
+
+
+@pytest.fixture(scope="session")
+def small_style(data_dir):
+    entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias"),
+               CorpusEntry(data_dir / "dances/magic_of_xyz/magic_of_xyz.vmd", dance_id="magic_of_xyz"),
+               CorpusEntry(data_dir / "non_dance/Realistic Standing.vmd", dance_id="standing")]
+    return train_style(entries, seed=0)
+
+
+def test_training_on_real_dances_reports_what_it_used(small_style):
+    style, report = small_style
+    assert [u[0].split("/")[-1] for u in report.used] == ["galaxias_miku_v2.vmd", "magic_of_xyz.vmd"]
+    assert len(report.left_out) == 1 and "Realistic Standing" in report.left_out[0][0]
+    assert style.n_clusters >= 2
+    assert len(style.member_cluster) == report.n_bars > 50
+    # every bar belongs to a cluster and transitions only count consecutive bars of one dance
+    assert style.transitions.sum() <= report.n_bars - len(report.used)
+    assert np.all(np.bincount(style.member_cluster, minlength=style.n_clusters) > 0)
+    # a medoid is a real member of its own cluster
+    assert np.all(style.member_cluster[style.medoid_member] == np.arange(style.n_clusters))
+    # stored quaternions are unit length after averaging
+    enc = style.encoder()
+    qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
+    q = style.centroids[..., qcols].reshape(style.n_clusters, style.centroids.shape[1], -1, 4)
+    assert np.allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-6)
+
+
+def test_training_is_deterministic(small_style, data_dir):
+    entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias"),
+               CorpusEntry(data_dir / "dances/magic_of_xyz/magic_of_xyz.vmd", dance_id="magic_of_xyz")]
+    a, _ = train_style(entries, seed=0)
+    b, _ = train_style(entries, seed=0)
+    assert np.array_equal(a.member_cluster, b.member_cluster)
+    assert np.allclose(a.medoids, b.medoids)
+
+
+def test_save_load_round_trip(small_style, tmp_path):
+    style, _ = small_style
+    path = tmp_path / "s.npz"
+    save_style(style, path)
+    back = load_style(path)
+    assert back.n_clusters == style.n_clusters
+    assert np.allclose(back.medoids, style.medoids, atol=1e-5)
+    assert back.metadata["encoder"] == style.metadata["encoder"]
+    assert np.array_equal(back.member_cluster, style.member_cluster)
+    # no pickled objects inside: every array loads with allow_pickle=False
+    with np.load(path, allow_pickle=False) as z:
+        assert all(z[n].dtype != object for n in z.files)
+
+
+def test_damaged_and_foreign_style_files_are_refused(small_style, tmp_path):
+    style, _ = small_style
+    good = tmp_path / "good.npz"
+    save_style(style, good)
+    data = good.read_bytes()
+    for cut in (0, 10, len(data) // 2, len(data) - 5):
+        bad = tmp_path / f"cut{cut}.npz"
+        bad.write_bytes(data[:cut])
+        with pytest.raises(InvalidFileError):
+            load_style(bad)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, a=np.arange(3))
+    with pytest.raises(InvalidFileError, match="not a gpchoreo style"):
+        load_style(foreign)
+    # another schema version
+    newer = tmp_path / "newer.npz"
+    with zipfile.ZipFile(good) as zin, zipfile.ZipFile(newer, "w") as zout:
+        for item in zin.namelist():
+            raw = zin.read(item)
+            if item == "metadata.npy":
+                from io import BytesIO
+                meta = json.loads(np.load(BytesIO(raw)).tobytes().decode())
+                meta["schema_version"] = 99
+                buf = BytesIO()
+                np.save(buf, np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
+                raw = buf.getvalue()
+            zout.writestr(item, raw)
+    with pytest.raises(InvalidFileError, match="version 99"):
+        load_style(newer)
+    with pytest.raises(InvalidFileError):
+        load_style(tmp_path)
+    with pytest.raises(InvalidFileError, match="not found"):
+        load_style(tmp_path / "missing.npz")
+
+
+def test_no_usable_dance_is_a_clear_error(data_dir):
+    entries = [CorpusEntry(data_dir / "non_dance/Realistic Standing.vmd"),
+               CorpusEntry(data_dir / "non_dance/good_mood_loop_140f_no_movement.vmd")]
+    with pytest.raises(ParameterError, match="no dance with a usable beat grid"):
+        train_style(entries)
+
+
+def test_manifest_reading_and_errors(data_dir, tmp_path):
+    entries = load_manifest(data_dir / "corpus.toml")
+    wave = [e for e in entries if e.dance_id == "wavefile"]
+    assert len(wave) == 2 and wave[0].audio.name == "wavefile_short.mp3" and wave[0].audio_start_frame == 160
+    loops = [e for e in entries if e.dance_id == "dance_loops"]
+    assert loops and all(e.bpm == 120 for e in loops)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[dance]]\nmotions = ["nope.vmd"]\n')
+    with pytest.raises(InvalidFileError, match="not found"):
+        load_manifest(bad)
+    bad.write_text('[[dance]]\nmotions = ["x.vmd"]\ntempo = 3\n')
+    with pytest.raises(InvalidFileError, match="unknown field"):
+        load_manifest(bad)
+    bad.write_text("this is = = not toml")
+    with pytest.raises(InvalidFileError, match="TOML"):
+        load_manifest(bad)
+    with pytest.raises(ParameterError, match="no .vmd"):
+        collect_entries([tmp_path])
+
+
+def test_default_style_ships_and_loads():
+    assert default_style_path().stat().st_size < 2 * 1024 * 1024
+    style = load_default_style()
+    # trained only on motions whose terms allow derived data
+    ids = {s["dance_id"] for s in style.metadata["sources"]}
+    assert ids <= {"wavefile", "galaxias", "magic_of_xyz", "suki_yuki_maji_magic", "spring_shower"}
+    assert (style.cluster_support() >= 3).sum() >= 5

@@ -1,0 +1,114 @@
+"""Rendering new dances: bar phases, joins on the last beat, edges, pins, determinism, speed warp."""
+
+import numpy as np
+import pytest
+
+from gpchoreo import quat
+from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.errors import ParameterError
+from gpchoreo.gp import predict_from_grid
+from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
+from gpchoreo.output import dance_to_vmd
+from gpchoreo.style import load_default_style
+from gpchoreo.synth import plan_frames, speed_warp, synthesize
+
+
+@pytest.fixture(scope="module")
+def style():
+    return load_default_style()
+
+
+def test_speed_warp_is_slow_after_and_fast_before_the_beat():
+    u = np.linspace(0, 1, 1001)
+    assert np.array_equal(speed_warp(u, 0.0), u)
+    w = speed_warp(u, 0.6)
+    v = np.gradient(w, u)
+    assert w[0] == 0 and np.isclose(w[-1], 1) and np.all(np.diff(w) > 0)
+    assert np.isclose(v[1], 0.4, atol=0.01) and np.isclose(v[-2], 1.6, atol=0.01)
+    with pytest.raises(ParameterError):
+        speed_warp(u, 1.5)
+
+
+def test_plan_frames_phases_blends_and_edges():
+    grid = BeatGrid.from_bpm(120, offset=1.0, meter=4, duration=10.0)   # bars of 2 s from 1 s
+    times = np.arange(0, 10.5, 1 / 30)
+    plan = plan_frames(grid, times)
+    i = np.searchsorted(times, 1.0 - 1e-9)
+    assert plan.bar[i] == 0 and plan.phase[i] == pytest.approx(0, abs=1e-6)
+    mid = np.searchsorted(times, 2.0 - 1e-9)
+    assert plan.phase[mid] == pytest.approx(0.5, abs=1e-6) and plan.blend[mid] == 0
+    # blend ramps over the last beat only (the 4th beat of a 4/4 bar)
+    in_bar0 = plan.bar == 0
+    ramp = in_bar0 & (plan.blend > 0)
+    assert times[ramp].min() >= 2.5 - 1e-9 and times[ramp].max() < 3.0
+    assert np.all(np.diff(plan.blend[ramp]) > 0)
+    # before the first downbeat: a one-beat lead-in ending at weight 1 on the downbeat
+    pre = plan.bar == -1
+    assert np.all(plan.blend[pre & (times < 0.5 - 1e-9)] == 0)
+    assert plan.blend[pre][-1] > 0.9
+
+
+def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
+    grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
+    motion, clusters = synthesize(style, grid, 40.0, seed=3)
+    enc = style.encoder()
+    poses = enc.transform(motion)
+    bars = grid.bars
+    for k in range(1, len(clusters) - 1):
+        f = int(np.ceil(bars[k, 0] * 30 - 1e-9))
+        phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0])
+        want = predict_from_grid(style.medoids[clusters[k]], style.lam[clusters[k]],
+                                 style.noise_var[clusters[k]], [phase])[0]
+        qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
+        got_q = poses[f, qcols].reshape(-1, 4)
+        want_q = quat.normalize(want[qcols].reshape(-1, 4))
+        assert np.degrees(quat.angle_between(got_q, want_q)).max() < 0.5
+
+
+def test_joins_are_not_rougher_than_the_moves(style):
+    grid = BeatGrid.from_bpm(130, offset=1.0, meter=4, duration=60.0)
+    motion, _ = synthesize(style, grid, 60.0, seed=1)
+    q = motion.quaternions
+    ang_speed = quat.angle_between(q[1:], q[:-1]).max(axis=1) * 30   # rad/s, worst bone
+    # no frame-to-frame jump: the fastest bone never turns more than 40 degrees in one frame
+    assert np.degrees(ang_speed / 30).max() < 40
+    t = (np.arange(len(ang_speed)) + 0.5) / 30
+    near_join = np.zeros(len(t), bool)
+    for s in grid.bars[1:, 0]:
+        near_join |= np.abs(t - s) < 1 / 30
+    assert np.percentile(ang_speed[near_join], 99) <= 1.5 * np.percentile(ang_speed[~near_join], 99)
+
+
+def test_seed_makes_identical_bytes_and_pins_hold(style):
+    grid = BeatGrid.from_bpm(140, offset=0.3, meter=4, duration=30.0)
+    a, ca = synthesize(style, grid, 30.0, seed=7)
+    b, cb = synthesize(style, grid, 30.0, seed=7)
+    c, cc = synthesize(style, grid, 30.0, seed=8)
+    va, vb = vmd_to_bytes(dance_to_vmd(a, "m")), vmd_to_bytes(dance_to_vmd(b, "m"))
+    assert va == vb
+    assert not np.array_equal(ca, cc) or not np.allclose(a.quaternions, c.quaternions)
+    pinned, cp = synthesize(style, grid, 30.0, seed=7, pins={2: 0, 3: 0, 4: 0})
+    assert list(cp[2:5]) == [0, 0, 0]
+
+
+def test_output_vmd_has_every_bone_ik_on_and_feet_above_floor(style):
+    grid = BeatGrid.from_bpm(120, offset=1.0, meter=3, duration=20.0)   # a waltz, first downbeat at 1 s
+    motion, clusters = synthesize(style, grid, 20.0, seed=0, audio_start_frame=15)
+    assert motion.n_frames == 15 + 600 + 1
+    vmd = read_vmd_bytes(vmd_to_bytes(dance_to_vmd(motion, "テスト")))
+    assert vmd.model_name == "テスト"
+    assert set(style.encoder().bone_names_) <= set(vmd.bone_names)
+    ik = vmd.show_ik_keys[0].ik_states()
+    assert ik["左足ＩＫ"] and ik["右足ＩＫ"]
+    for name in ("左足ＩＫ", "右足ＩＫ"):
+        assert motion.positions[:, motion.bone_index(name), 1].min() >= 0
+    # the intro holds still until one beat (0.5 s) before the first downbeat, then the dance moves
+    lead_in = 15 + 15   # VMD frame of audio time 0.5 s
+    assert np.allclose(motion.quaternions[0], motion.quaternions[lead_in])
+    assert not np.allclose(motion.quaternions[lead_in], motion.quaternions[lead_in + 15])
+
+
+def test_a_song_shorter_than_a_bar_is_refused(style):
+    grid = BeatGrid(np.array([0.0, 0.5, 1.0]), np.array([1, 2, 3]))
+    with pytest.raises(ParameterError, match="shorter than one bar"):
+        synthesize(style, grid, 1.2)
