@@ -1,0 +1,142 @@
+"""``gpchoreo evaluate``: dance-quality metrics of a dance against its song, or of a baseline's dance.
+
+    gpchoreo evaluate DANCE.vmd --audio SONG [--audio-start-frame N] [--beats FILE ...] [--model X.pmx] [--json]
+    gpchoreo evaluate --system paper|gpchoreo --audio SONG [--style STYLE] [--seed N] [-o OUT.vmd]
+    gpchoreo evaluate --system random-bars --audio SONG --corpus corpus.toml [--leave-out ID] [--seed N]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from ..errors import ParameterError
+
+
+def register(sub) -> None:
+    from ..beats import add_grid_arguments
+
+    p = sub.add_parser(
+        "evaluate", help="dance-quality metrics of a dance (or a baseline's dance) for a song",
+        description="Measure a dance against its song: beat alignment (Bailando and FACT), smoothness at bar "
+                    "joins, foot contact, motion energy, diversity and (with --reference) the Fréchet distance "
+                    "of its bars to real bars. With --system instead of a DANCE, first make the dance with a "
+                    "baseline: random-bars (real bars pasted onto the song's bars), paper (Fukayama & Goto "
+                    "as written) or gpchoreo (the defaults of `gpchoreo dance`).")
+    p.add_argument("dance", nargs="?", metavar="DANCE.vmd", help="the dance to evaluate (omit with --system)")
+    p.add_argument("--audio", required=True, metavar="SONG", help="the song the dance is for")
+    p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
+                   help="motion frame at which the song starts (default 0)")
+    p.add_argument("--model", metavar="X.pmx", help="measure on this model's skeleton (default: standard bones)")
+    p.add_argument("--system", choices=("random-bars", "paper", "gpchoreo"),
+                   help="evaluate the dance this system makes for the song instead of a DANCE file")
+    p.add_argument("--style", help="style for --system paper/gpchoreo (default: the built-in style)")
+    p.add_argument("--corpus", metavar="MANIFEST", help="corpus (TOML) for --system random-bars, and for --reference")
+    p.add_argument("--leave-out", metavar="ID", action="append", default=[],
+                   help="drop this dance id from --corpus (repeatable), e.g. the dance of the song evaluated")
+    p.add_argument("--reference", action="store_true",
+                   help="also the Fréchet distance of the dance's bars to the --corpus dances' bars (slow)")
+    p.add_argument("--seed", type=int, default=0, help="seed for --system")
+    p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_grid_arguments(p)
+    p.set_defaults(func=run)
+
+
+def _corpus(args):
+    from ..corpus import load_manifest
+
+    if not args.corpus:
+        return None
+    entries = load_manifest(args.corpus)
+    keep = [e for e in entries if e.dance_id not in set(args.leave_out)]
+    if not keep:
+        raise ParameterError(f"--corpus {args.corpus}: no dance left after --leave-out {','.join(args.leave_out)}")
+    return keep
+
+
+def reference_features(entries, skeleton=None):
+    """Kinetic bar features of every corpus entry's real bars, stacked (m, D)."""
+    import numpy as np
+
+    from ..errors import GpchoreoError
+    from ..evaluate import motion_bar_features
+    from ..motion import load_motion
+    from ..progress import progress
+    from ..training import grid_for_entry
+
+    feats = []
+    for e in progress(entries, desc="reference bars", unit="dance"):
+        try:
+            m = load_motion(e.motion)
+            grid, _ = grid_for_entry(e, m)  # already in motion time
+            f = motion_bar_features(m, grid, 0, skeleton)
+        except GpchoreoError:
+            continue
+        if len(f):
+            feats.append(f)
+    if not feats:
+        raise ParameterError("--reference: no corpus dance gave a full bar")
+    return np.concatenate(feats)
+
+
+def run(args) -> int:
+    from ..beats import grid_for_song
+    from ..evaluate import METRICS, evaluate_motion, format_table
+    from ..io.audio import load_audio
+
+    if args.audio_start_frame < 0:
+        raise ParameterError("--audio-start-frame must be >= 0")
+    if args.dance and args.system:
+        raise ParameterError("give either a DANCE.vmd or --system, not both")
+    if not args.dance and not args.system:
+        raise ParameterError("give a DANCE.vmd to evaluate, or --system random-bars|paper|gpchoreo")
+    if args.output and not args.system:
+        raise ParameterError("-o/--output writes the dance made by --system; there is none to write")
+    if args.reference and not args.corpus:
+        raise ParameterError("--reference needs --corpus MANIFEST (the real dances to compare with)")
+    if args.system == "random-bars" and not args.corpus:
+        raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
+    if args.output:
+        from ..atomic import check_output_path
+        check_output_path(args.output, [args.audio, args.style])
+    skeleton = None
+    if args.model:
+        from ..io.pmx import read_model
+        skeleton = read_model(args.model)
+    entries = _corpus(args)
+
+    clusters = None
+    if args.dance:
+        from ..motion import load_motion
+        motion = load_motion(args.dance)
+    samples, sr = load_audio(args.audio)
+    duration = len(samples) / sr
+    grid = grid_for_song(args.audio, args, samples=samples, sr=sr)
+    if args.system:
+        from ..baselines import generate
+        from ..style import load_default_style, load_style
+        style = None
+        if args.system != "random-bars" or args.style:
+            style = load_style(args.style) if args.style else load_default_style()
+        motion, clusters = generate(args.system, grid, duration, seed=args.seed, style=style, corpus=entries,
+                                    audio_start_frame=args.audio_start_frame, model_name="gpchoreo")
+        if args.output:
+            from ..io.vmd import write_vmd
+            from ..output import dance_to_vmd
+            write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=[args.audio, args.style])
+    ref = reference_features(entries, skeleton) if args.reference else None
+    result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
+                             clusters=clusters, reference_features=ref)
+    if args.json:
+        doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
+               "audio_start_frame": args.audio_start_frame, "metrics": result,
+               "descriptions": {k: METRICS[k][0] for k in result}}
+        json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
+        sys.stdout.write("\n")
+    else:
+        name = args.system or "dance"
+        table = format_table({name: result}).splitlines()
+        desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
+        print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
+    return 0
