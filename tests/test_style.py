@@ -130,3 +130,17 @@ def test_default_style_ships_and_loads():
     ids = {s["dance_id"] for s in style.metadata["sources"]}
     assert ids <= {"wavefile", "galaxias", "magic_of_xyz", "suki_yuki_maji_magic", "spring_shower"}
     assert (style.cluster_support() >= 3).sum() >= 5
+
+
+@pytest.mark.parametrize("shape", [(40, 300), (300, 40)])
+def test_pca_scores_match_scikit_learn(shape):
+    from sklearn.decomposition import PCA
+
+    from gpchoreo.training import _pca
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=shape) * np.linspace(5, 0.1, shape[1])
+    ours = _pca(X, var_kept=0.9)
+    ref = PCA(n_components=ours.shape[1], svd_solver="full").fit(X)
+    assert np.isclose(ref.explained_variance_ratio_[:-1].sum(), 0.9, atol=0.05) or \
+        ref.explained_variance_ratio_.sum() >= 0.9
+    assert np.allclose(np.abs(ours), np.abs(ref.transform(X)), atol=1e-8)

@@ -26,6 +26,22 @@ def speed_warp(u: np.ndarray, zip_amount: float) -> np.ndarray:
     return (1.0 - zip_amount) * u + zip_amount * u * u
 
 
+def blend_weight(u: np.ndarray, shape: str = "smooth") -> np.ndarray:
+    """Weight of the next move at progress ``u`` in [0, 1] through the blending beat.
+
+    ``"linear"`` is the paper's linear interpolation; its weight starts and stops moving
+    abruptly, so the joint velocity jumps by (next - current) / beat where the blend begins and
+    ends. ``"smooth"`` (default) is the quintic smootherstep 6u⁵ - 15u⁴ + 10u³, whose first and
+    second derivatives vanish at both ends: velocity and acceleration stay continuous at the join.
+    """
+    u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    if shape == "linear":
+        return u
+    if shape == "smooth":
+        return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
+    raise ParameterError(f"blend must be 'smooth' or 'linear', got {shape!r}")
+
+
 @dataclass
 class FramePlan:
     """Where each output frame sits in the song's bars.
@@ -37,7 +53,8 @@ class FramePlan:
     phase : ndarray, shape (n_frames,)
         Bar phase in [0, 1) (warped), continuing past the edges for lead-in/out.
     blend : ndarray, shape (n_frames,)
-        Weight of the *next* model (the following bar's, or rest at the edges) in [0, 1].
+        Progress in [0, 1] through the blend into the *next* model (the following bar's, or the
+        neutral pose at the edges); :func:`blend_weight` turns it into a weight.
     """
 
     bar: np.ndarray
@@ -94,11 +111,12 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0) -> F
     return FramePlan(bar_of, phase, blend)
 
 
-def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "medoid") -> np.ndarray:
+def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "medoid",
+                  blend: str = "smooth") -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
-    Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend linearly
-    toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
+    Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend
+    (:func:`blend_weight`) toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
     """
@@ -120,7 +138,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
         if len(sel) == 0:
             continue
         ph = plan.phase[sel]
-        w = plan.blend[sel][:, None]
+        w = blend_weight(plan.blend[sel], blend)[:, None]
         if b == -1:
             cur = np.broadcast_to(rest, (len(sel), d))
             nxt = model(clusters[0], ph)
@@ -140,7 +158,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
 def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
                pins: dict | None = None, zip_amount: float = 0.0, render: str = "medoid",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
-               max_repeat: int = 2, min_support: int = 3) -> tuple[Motion, np.ndarray]:
+               max_repeat: int = 2, min_support: int = 3, blend: str = "smooth") -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -169,6 +187,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         stand behind it: tiny clusters hold one-off moves (a dancer sitting on the floor at
         the start of a song, a pose fitted to another model's legs) rather than a style's moves.
         Pins may still use them.
+    blend : {"smooth", "linear"}
+        Weight curve of the last-beat join (:func:`blend_weight`); "linear" is the paper's.
 
     Returns
     -------
@@ -186,7 +206,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
     plan = plan_frames(grid, times, zip_amount)
-    poses = render_curves(style, clusters, plan, render)
+    poses = render_curves(style, clusters, plan, render, blend)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)

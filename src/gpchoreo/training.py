@@ -130,12 +130,34 @@ def corpus_bars(entries, encoder, report: TrainReport):
 
 
 def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.ndarray:
-    """Project rows of X onto the principal axes that keep ``var_kept`` of the variance."""
+    """Scores of the rows of X on the principal axes that keep ``var_kept`` of the variance.
+
+    Computed from the eigendecomposition of the smaller Gram/covariance matrix, which gives
+    the same scores as an SVD of the centred data at a fraction of the cost for wide X
+    (thousands of bars x thousands of curve samples).
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, D)
+
+    Returns
+    -------
+    ndarray, shape (N, k)
+    """
     Xc = X - X.mean(axis=0)
-    _, s, vt = np.linalg.svd(Xc, full_matrices=False)
-    ratio = np.cumsum(s ** 2) / max(np.sum(s ** 2), 1e-300)
-    k = int(min(max_components, np.searchsorted(ratio, var_kept) + 1, len(s)))
-    return Xc @ vt[:k].T
+    N, D = Xc.shape
+    if N <= D:
+        evals, evecs = np.linalg.eigh(Xc @ Xc.T)          # G = U S² Uᵀ, scores = U S
+    else:
+        evals, evecs = np.linalg.eigh(Xc.T @ Xc)          # C = V S² Vᵀ, scores = Xc V
+    order = np.argsort(evals)[::-1]
+    evals = np.clip(evals[order], 0.0, None)
+    evecs = evecs[:, order]
+    ratio = np.cumsum(evals) / max(float(np.sum(evals)), 1e-300)
+    k = int(min(max_components, np.searchsorted(ratio, var_kept) + 1, len(evals)))
+    if N <= D:
+        return evecs[:, :k] * np.sqrt(evals[:k])
+    return Xc @ evecs[:, :k]
 
 
 def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHASES, seed: int = 0,
