@@ -1,11 +1,12 @@
 """Beat grids read from motions alone, checked against what we know.
 
 Prints, in one run:
-- WAVEFILE: the motion's tempo and grid against its song's grid (librosa's beat tracker on the mp3,
-  tempo by a line fit through the tracked beats, motion time = audio time + 160/30 s); the beat
-  offset in frames and, for each of the 4 possible bar phases of the audio beats, how far the motion
-  downbeats are from them (the audio side has no downbeat tracker here: all four are listed).
-- The dance loops (120 BPM, one bar of 60 frames from a downbeat), tiled 8 times.
+- WAVEFILE (both model fits): the motion's tempo and grid against its song's grids from
+  gpchoreo.beats.track_beats and, when the optional extra is installed, madmom's downbeat tracker
+  (motion time = audio time + 160/30 s): tempo error %, beat offset, the share of motion downbeats
+  within 1/3/5 frames of an audio downbeat, and the audio beat number at each motion downbeat.
+- The dance loops (120 BPM, one bar of 60 frames from a downbeat), tiled 8 times: bar phase and
+  beat parity right, and how mirror-symmetric each loop is at half a bar.
 - Every other real dance: tempo, meter, confidence, downbeat margin, dancing span.
 - The non-dances: the error or the grid.
 Writes out/motion_beats_wavefile.png (speed with beats and downbeats) — look at it.
@@ -32,20 +33,6 @@ def tiled(m, reps=8, length=60):
     return Motion(m.bone_names, pos, qua, m.fps)
 
 
-def audio_grid(path, start_frame=160, fps=30.0):
-    """Beat times (motion seconds) and tempo of a song from librosa, tempo by a robust line fit."""
-    import librosa
-    y, sr = librosa.load(path, sr=22050)
-    _, beats = librosa.beat.beat_track(y=y, sr=sr, units="time")
-    k = np.arange(beats.size)
-    keep = np.ones(beats.size, bool)
-    for _ in range(3):  # drop tracker slips, refit
-        a = np.polyfit(k[keep], beats[keep], 1)
-        res = beats - np.polyval(a, k)
-        keep = np.abs(res) < 2.5 * np.std(res[keep]) + 1e-9
-    return beats + start_frame / fps, 60.0 / a[0], np.polyval(a, k) + start_frame / fps
-
-
 def main() -> int:
     from gpchoreo import motion_beats as mb
     from gpchoreo.errors import NoBeatError
@@ -54,32 +41,48 @@ def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     fps = 30.0
     # ------------------------------------------------------------------ wavefile
-    wf = DATA / "dances" / "wavefile" / "wavefile_v2.vmd"
-    m = load_motion(wf)
-    r = mb.analyze_motion(m, name=wf.name)
-    beats_a, tempo_a, fit_a = audio_grid(DATA / "songs" / "wavefile_short.mp3")
-    g = r.grid
-    print("== WAVEFILE (wavefile_v2.vmd vs librosa on wavefile_short.mp3, audio_start_frame=160)")
-    print(f"audio tempo (line fit through {beats_a.size} librosa beats): {tempo_a:.2f} BPM")
-    print(f"motion tempo: {r.tempo:.2f} BPM  error {100 * (r.tempo / tempo_a - 1):+.2f} %  "
-          f"confidence {r.confidence:.2f}  downbeat margin {r.downbeat_margin:.2f}  "
-          f"dancing {r.active[0]:.1f}-{r.active[1]:.1f} s")
-    inside = (beats_a > r.active[0]) & (beats_a < r.active[1])
-    d = np.array([(g.times - x)[np.argmin(np.abs(g.times - x))] for x in beats_a[inside]]) * fps
-    print(f"motion beat - audio beat (frames): median {np.median(d):+.2f}  p10 {np.percentile(d, 10):+.2f}  "
-          f"p90 {np.percentile(d, 90):+.2f}  first half {np.median(d[:d.size // 2]):+.2f}  "
-          f"second half {np.median(d[d.size // 2:]):+.2f}")
-    db = g.downbeats[(g.downbeats > r.active[0]) & (g.downbeats < r.active[1])]
-    for j in range(4):
-        cand = fit_a[j::4]
-        dd = np.array([(x - cand)[np.argmin(np.abs(x - cand))] for x in db]) * fps
-        print(f"  if audio beat {j} (mod 4) were the downbeat: motion downbeats off by median {np.median(dd):+.2f} "
-              f"frames, within 1 frame {np.mean(np.abs(dd) <= 1):.0%}")
+    from gpchoreo.beats import track_beats
+    from gpchoreo.io.audio import load_audio
+    song = DATA / "songs" / "wavefile_short.mp3"
+    samples, sr = load_audio(song)
+    refs = {"gpchoreo.beats.track_beats": track_beats(samples, sr, name=str(song))}
+    try:
+        from gpchoreo.beats import track_beats_madmom
+        refs["madmom (optional extra)"] = track_beats_madmom(samples, sr, name=str(song))
+    except Exception as e:  # the optional extra may be missing
+        print(f"(madmom reference skipped: {e})")
+    shift = 160 / fps
+    print("== WAVEFILE motion grid vs the audio grids of wavefile_short.mp3 (motion time = audio + 160/30 s)")
+    r = None
+    for wf in ("wavefile_v2.vmd", "wavefile_lat.vmd"):
+        m = load_motion(DATA / "dances" / "wavefile" / wf)
+        r = mb.analyze_motion(m, name=wf)
+        g = r.grid
+        print(f"{wf}: motion tempo {r.tempo:.2f} BPM, confidence {r.confidence:.2f}, downbeat margin "
+              f"{r.downbeat_margin:.2f}, dancing {r.active[0]:.1f}-{r.active[1]:.1f} s")
+        for ref_name, ref in refs.items():
+            at = ref.times + shift
+            k = np.arange(at.size)
+            line_bpm = 60.0 / np.polyfit(k, at, 1)[0]
+            lo, hi = max(r.active[0], at[0]), min(r.active[1], at[-1])
+            bt = g.times[(g.times > lo) & (g.times < hi)]
+            bd = np.array([(x - at)[np.argmin(np.abs(x - at))] for x in bt]) * fps
+            db = g.downbeats[(g.downbeats > lo) & (g.downbeats < hi)]
+            adb = ref.downbeats + shift
+            dd = np.array([(x - adb)[np.argmin(np.abs(x - adb))] for x in db]) * fps
+            nums = ref.beat_numbers[[np.argmin(np.abs(x - at)) for x in db]]
+            phase = np.bincount((nums - 1) % ref.meter, minlength=ref.meter)
+            print(f"  vs {ref_name}: audio tempo {line_bpm:.2f} BPM (line fit), motion tempo error "
+                  f"{100 * (r.tempo / line_bpm - 1):+.2f} %; beats median {np.median(bd):+.1f} fr; downbeats within "
+                  f"1/3/5 frames: {np.mean(np.abs(dd) <= 1):.0%}/{np.mean(np.abs(dd) <= 3):.0%}/"
+                  f"{np.mean(np.abs(dd) <= 5):.0%}; bar phase = audio beat 1 in {phase[0]}/{phase.sum()} bars "
+                  f"(audio beat numbers at the motion downbeats: {phase.tolist()})")
+    beats_a = next(iter(refs.values())).times + shift
     plot_wavefile(m, r, beats_a, OUT / "motion_beats_wavefile.png")
 
     # ------------------------------------------------------------------ loops
     print("\n== dance loops (120 BPM, one bar = 60 frames from a downbeat), tiled 8x")
-    n_db = 0
+    n_db = n_par = 0
     loops = sorted((DATA / "dances" / "dance_loops").glob("*.vmd"))
     for f in loops:
         rl = mb.analyze_motion(tiled(load_motion(f)), min_confidence=0.0, name=f.name)
@@ -88,9 +91,16 @@ def main() -> int:
         down_err = (down + 30) % 60 - 30
         ok = np.all(np.abs(down_err) <= 1)
         n_db += ok
+        half_err = (down + 15) % 30 - 15
+        n_par += np.all(np.abs(half_err) <= 1)
         print(f"{f.name:22s} tempo {rl.tempo:7.2f}  conf {rl.confidence:.2f}  beat err {np.median(beat_err):+5.1f} fr  "
               f"downbeat at {down[0]:5.1f} fr (mod 60: {down_err[0]:+5.1f}) {'ok' if ok else 'WRONG'}")
-    print(f"downbeats on multiples of 60 frames: {n_db}/{len(loops)}")
+    print(f"downbeats on multiples of 60 frames (bar phase right): {n_db}/{len(loops)}; on multiples of 30 "
+          f"(beat 1 or 3, parity right): {n_par}/{len(loops)}")
+    print("mirror symmetry (pose at t vs the left/right mirror of the pose at t + 30 frames; 0 = beats 1 and 3 are "
+          "mirror images, so no motion cue can tell them apart):")
+    for f in loops:
+        print(f"  {f.name:22s} {mirror_residual(load_motion(f)):.2f}")
 
     # ------------------------------------------------------------------ all dances
     print("\n== all real dances")
@@ -112,6 +122,22 @@ def main() -> int:
         except NoBeatError as e:
             print(f"{f.name:40s} NoBeatError: {e}")
     return 0
+
+
+def mirror_residual(m, half=30):
+    """Mean distance between body poses (relative to the centre) at t and mirrored at t + half,
+    over the mean distance between poses at t and t + half unmirrored (both over one bar)."""
+    from gpchoreo import motion_beats as mb
+    from gpchoreo.skeleton import standard_skeleton
+    sk = standard_skeleton()
+    names = [j for j in mb.BODY_JOINTS if j in sk.names]
+    p = mb._world_joints(m)
+    rel = p - p[:, :1]
+    swap = [names.index(n.replace("左", "#").replace("右", "左").replace("#", "右")) for n in names]
+    mir = rel[:, swap] * np.array([-1.0, 1.0, 1.0])
+    t = np.arange(2 * half)
+    a, b, c = rel[t], mir[(t + half) % (2 * half)], rel[(t + half) % (2 * half)]
+    return float(np.linalg.norm(a - b, axis=2).mean() / max(np.linalg.norm(a - c, axis=2).mean(), 1e-9))
 
 
 def plot_wavefile(m, r, beats_a, path):

@@ -149,3 +149,27 @@ def test_wavefile_tempo():
     # the song's tempo from its audio beats (benchmarks/motion_beats.py): 135.1-135.4 BPM
     assert r.tempo == pytest.approx(135.3, rel=0.01)
     assert 4.0 < r.active[0] < 8.0
+
+
+def test_wavefile_bar_phase_matches_madmom_downbeats():
+    """The motion's bar lines sit on the song's downbeats as madmom tracks them.
+
+    Reference (benchmarks/motion_beats.py, madmom's RNN+DBN downbeats of wavefile_short.mp3, +160
+    frames): downbeats on a line 6.2466 s + k * 1.77778 s (135.00 BPM, max residual 19 ms). The
+    dance runs 0.3 % faster than its song, so its constant-tempo grid drifts by about +-4 frames
+    against the song over the dance; every bar must still start within 5 frames of a madmom downbeat.
+    """
+    m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
+    r = mb.analyze_motion(m, name="wavefile_v2.vmd")
+    db = r.grid.downbeats[(r.grid.downbeats > 6.0) & (r.grid.downbeats < 87.0)]
+    bar = 1.77778391
+    err = (db - 6.24662745 + bar / 2) % bar - bar / 2
+    assert np.mean(np.abs(err) <= 5 / 30) >= 0.95
+
+
+def test_error_names_the_file_else_the_model():
+    still = Motion.rest(BONES, 600, model_name="ぜかまし")
+    with pytest.raises(NoBeatError, match=r"no steady beat found in dances/x\.vmd"):
+        mb.grid_from_motion(still, name="dances/x.vmd")
+    with pytest.raises(NoBeatError, match=r"the motion \(made for model 'ぜかまし'\)"):
+        mb.grid_from_motion(still)

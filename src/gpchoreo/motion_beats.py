@@ -31,10 +31,16 @@ The grid covers the whole motion at a constant tempo (extrapolated over intro an
 changes are rare in MMD dances. A walk cycle is periodic too and gets a (walking-pace) grid: the
 steadiness check rejects motion without rhythm, not rhythm without dance.
 
-Known limits: the beats land where the dancer hits, which may be a few frames off the music
-(WAVEFILE hits about 5 frames before its song's beats); when a dance is symmetric every two beats
-(left/right mirrored moves, as in the short dance loops) the downbeat is a guess between two
-half-bar offsets.
+Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the song. WAVEFILE runs
+0.3 % faster (135.4 BPM) than its song (135.0 BPM by madmom and by the onset periodogram), so its
+bar lines drift by about +-4 frames against the song's downbeats (98 % within 5 frames, 24 % within
+one frame) while the bar phase matches madmom's downbeats in every bar; gpchoreo's own audio tracker
+puts the song's bar lines one beat later. When a dance is a move plus its left/right mirror two beats
+later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
+nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
+novelty at all, so the loops' downbeat is right in only 2 of 7. The hit weight (0.5) was kept
+because it made the downbeats of the two halves of each real dance agree most often (12 of 22
+dances, against 8 with novelty alone or hits alone).
 """
 
 from __future__ import annotations
@@ -58,6 +64,9 @@ MIN_DANCE_SPEED = 1.0
 #: Centre and spread (octaves) of the log-normal tempo prior used to pick the beat level.
 PRIOR_BPM = 130.0
 PRIOR_OCTAVES = 0.8
+
+#: Weight of the hit strength against the bar-line pose novelty in the downbeat score.
+HIT_WEIGHT = 0.5
 
 
 @dataclass(frozen=True)
@@ -249,7 +258,19 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
         sd = out.std()
         return (out - out.mean()) / sd if sd > 0 else out * 0
 
-    return per_offset(nov) + 0.5 * per_offset(strength)
+    return per_offset(nov) + HIT_WEIGHT * per_offset(strength)
+
+
+def _label(motion, name) -> str:
+    """What to call the motion in messages: the caller's name (a file), else its model name.
+
+    A VMD's model name is the model it was made for (often the same for many dances), so it is
+    only a last resort and says so.
+    """
+    if name:
+        return str(name)
+    model = getattr(motion, "model_name", "")
+    return f"the motion (made for model {model!r})" if model else "the motion"
 
 
 def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
@@ -274,7 +295,8 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     min_confidence : float
         Below this the motion has no steady beat (real dances here: 0.13-0.42; a walk 0.89).
     name : str, optional
-        What to call the motion in messages (a file name).
+        What to call the motion in messages: pass its file path. Without it the messages can only
+        say which model the motion was made for.
 
     Raises
     ------
@@ -283,7 +305,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     ParameterError
         Bad arguments.
     """
-    label = name or motion.model_name or "the motion"
+    label = _label(motion, name)
     meter = int(meter)
     if meter < 1:
         raise ParameterError(f"meter must be >= 1, got {meter}")
