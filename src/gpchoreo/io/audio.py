@@ -20,31 +20,55 @@ _BLOCK = 1 << 16  # input frames per block
 
 
 class _Collector:
-    """Collects float32 output chunks, stopping at an optional sample limit."""
+    """Writes float32 output blocks into one buffer, stopping at an optional sample limit.
 
-    def __init__(self, limit: int | None):
-        self.chunks: list[np.ndarray] = []
+    The buffer is sized from the file's announced length (plus a margin) so that the decoded song is held
+    once: collecting blocks in a list and concatenating at the end would need twice the output's memory
+    (~640 MB for an hour). When the announced length is missing or wrong the buffer grows by half.
+    """
+
+    def __init__(self, limit: int | None, expected: int | None = None, channels: int = 1):
         self.n = 0
         self.limit = limit
+        self.channels = channels
+        # a header may promise anything: trust it up to 4 hours, grow beyond
+        size = min(expected, 4 * 3600 * 48000) if expected and expected > 0 else 1 << 20
+        size = int(size * 1.01) + 8192  # resampler/decoder delay and rounding
+        if limit is not None:
+            size = min(size, limit)
+        self.buf = None
+        self._size = max(1, size)
 
     @property
     def full(self) -> bool:
         return self.limit is not None and self.n >= self.limit
+
+    def _shape(self, n: int):
+        return (n,) if self.channels == 1 else (n, self.channels)
 
     def add(self, x: np.ndarray) -> None:
         if x.shape[0] == 0:
             return
         if self.limit is not None:
             x = x[: max(0, self.limit - self.n)]
-        self.chunks.append(np.ascontiguousarray(x, dtype=np.float32))
-        self.n += x.shape[0]
+        if self.buf is None:
+            self.channels = 1 if x.ndim == 1 else x.shape[1]
+            self.buf = np.empty(self._shape(self._size), dtype=np.float32)
+        end = self.n + x.shape[0]
+        if end > self.buf.shape[0]:
+            grown = np.empty(self._shape(max(end, int(self.buf.shape[0] * 1.5))), dtype=np.float32)
+            grown[: self.n] = self.buf[: self.n]
+            self.buf = grown
+        self.buf[self.n:end] = x
+        self.n = end
 
     def result(self, channels: int) -> np.ndarray:
-        if not self.chunks:
+        if self.buf is None:
             return np.zeros((0,) if channels == 1 else (0, channels), dtype=np.float32)
-        out = np.concatenate(self.chunks, axis=0)
-        self.chunks = []
-        return out
+        out, self.buf = self.buf, None
+        if out.shape[0] - self.n > (1 << 16) + out.shape[0] // 50:
+            return out[: self.n].copy()  # far over-allocated (a wrong length in the header): give it back
+        return out[: self.n]  # the untouched tail was never paged in
 
 
 def _check_path(path: str) -> None:
@@ -66,7 +90,7 @@ def _load_soundfile(path: str, sr: int, mono: bool, limit: int | None) -> np.nda
         in_sr = int(f.samplerate)
         channels = int(f.channels)
         out_ch = 1 if mono else channels
-        coll = _Collector(limit)
+        coll = _Collector(limit, expected=int(np.ceil(f.frames * sr / in_sr)), channels=out_ch)
         stream = None if in_sr == sr else soxr.ResampleStream(in_sr, sr, out_ch, dtype="float32")
         while not coll.full:
             block = f.read(_BLOCK, dtype="float32", always_2d=True)
@@ -94,7 +118,12 @@ def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
         stream = streams[0]
         if stream.codec_context is None:
             raise InvalidFileError(path, "no decoder for this file's audio codec")
-        coll = _Collector(limit)
+        expected = None
+        if stream.duration is not None and stream.time_base is not None:
+            expected = int(float(stream.duration * stream.time_base) * sr)
+        elif container.duration is not None:
+            expected = int(container.duration / 1e6 * sr)  # microseconds
+        coll = _Collector(limit, expected=expected, channels=1 if mono else 2)
         # keep the source layout and mix down here: FFmpeg's stereo->mono downmix scales by 1/sqrt(2),
         # which would make the level depend on the decoder; the mean matches the soundfile path
         resampler = av.AudioResampler(format="flt", layout=None, rate=sr)
