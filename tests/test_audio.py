@@ -97,3 +97,86 @@ def test_truncated_wav_and_no_samples(tmp_path):
     (tmp_path / "hdr.wav").write_bytes(data[:44])
     with pytest.raises(InvalidFileError):
         load_audio(tmp_path / "hdr.wav")
+
+
+def _encode_av(path, x, sr, codec):
+    """Encode stereo float32 ``x`` (n, 2) with PyAV's encoder ``codec`` (skip the test if it is missing)."""
+    av = pytest.importorskip("av")
+    try:
+        av.codec.Codec(codec, "w")
+    except Exception:
+        pytest.skip(f"no {codec} encoder in this FFmpeg build")
+    with av.open(str(path), "w") as out:
+        st = out.add_stream(codec, rate=sr, layout="stereo")
+        st.bit_rate = 128000
+        step = 10 * sr
+        for a in range(0, x.shape[0], step):
+            fr = av.AudioFrame.from_ndarray(np.ascontiguousarray(x[a:a + step].T), format="fltp", layout="stereo")
+            fr.sample_rate = sr
+            fr.pts = a
+            for pkt in st.encode(fr):
+                out.mux(pkt)
+        for pkt in st.encode(None):
+            out.mux(pkt)
+
+
+def _envelope(y, hop=512):
+    n = y.shape[0] // hop * hop
+    return np.sqrt(np.mean(y[:n].reshape(-1, hop) ** 2, axis=1))
+
+
+def test_aac_of_a_real_clip_decodes_like_the_source(tmp_path, data_dir):
+    """A real song excerpt through PyAV's AAC encoder: same length, same loudness envelope, same beats."""
+    from gpchoreo.beats import track_beats
+
+    src = data_dir / "beats/gtzan/country.00000.wav"
+    x, sr = load_audio(src, sr=SR_IN, mono=False, max_duration=12.0)
+    x = x.reshape(x.shape[0], -1)
+    x = np.repeat(x[:, :1], 2, axis=1) if x.shape[1] == 1 else x[:, :2]  # GTZAN is mono
+    p = tmp_path / "clip.m4a"
+    _encode_av(p, x.astype(np.float32), SR_IN, "aac")
+    y, sr2 = load_audio(p)
+    ref, _ = load_audio(src, max_duration=12.0)
+    assert sr2 == 22050 and abs(y.shape[0] - ref.shape[0]) < 0.05 * sr2  # encoder priming/padding only
+    e1, e2 = _envelope(y), _envelope(ref)
+    n = min(e1.size, e2.size)
+    # AAC's priming delay is ~1024 samples at 44.1 kHz: allow a lag of a few envelope frames
+    best = max(np.corrcoef(e1[lag:n], e2[:n - lag])[0, 1] for lag in range(0, 4))
+    assert best > 0.95
+    g, g_ref = track_beats(y, sr2), track_beats(ref, 22050)
+    assert g.tempo == pytest.approx(g_ref.tempo, rel=0.02)
+
+
+@pytest.mark.parametrize("ext", ["wav", "flac", "ogg", "mp3", "m4a"])
+def test_corrupt_file_of_each_format(tmp_path, ext):
+    """Real files of each format, damaged: refused with one line naming the file, or a defined result."""
+    x = _tone(2.0)
+    p = tmp_path / f"good.{ext}"
+    if ext in ("wav", "flac", "ogg"):
+        sf.write(p, x, SR_IN, format={"wav": "WAV", "flac": "FLAC", "ogg": "OGG"}[ext])
+    else:
+        _encode_av(p, x, SR_IN, {"mp3": "libmp3lame", "m4a": "aac"}[ext])
+    good = p.read_bytes()
+    assert load_audio(p)[0].shape[0] > 0
+    rng = np.random.default_rng(3)
+
+    def damaged(name, data):
+        q = tmp_path / f"{name}.{ext}"
+        q.write_bytes(bytes(data))
+        return q
+
+    # every byte garbage (same length, the right extension): refused
+    with pytest.raises(InvalidFileError) as exc:
+        load_audio(damaged("garbage", rng.bytes(len(good))))
+    assert f"garbage.{ext}" in str(exc.value) and "\n" not in str(exc.value)
+    # the header smashed, or the file cut in half: FFmpeg may re-synchronise on the frames that are left
+    # (flac, mp3 do); then the samples are part of the song, never more, never NaN
+    head = bytearray(good)
+    head[:1024] = rng.bytes(1024)
+    for q in (damaged("header", head), damaged("cut", good[: len(good) // 2])):
+        try:
+            y, _ = load_audio(q)
+        except InvalidFileError as e:
+            assert q.name in str(e) and "\n" not in str(e)
+        else:
+            assert 0 < y.shape[0] <= 2.1 * 22050 and np.all(np.isfinite(y)) and np.abs(y).max() < 1.0

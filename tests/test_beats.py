@@ -88,6 +88,56 @@ def test_hi_hats_between_beats_do_not_capture_the_tracker():
     assert est.tempo == pytest.approx(bpm, rel=0.02)
 
 
+def test_grid_runs_to_the_end_of_the_music_not_over_silence():
+    """The last bars of a song still get beats (the tracker trims weak endings); trailing silence does not."""
+    y, sr = _audio("songs/wavefile_short.mp3")  # 90 s; the music ends at ~89 s, weak onsets after ~81 s
+    g = _tracked("songs/wavefile_short.mp3")
+    assert 87.0 < g.times[-1] < 89.0
+    assert np.ptp(np.diff(g.times[-20:])) < 0.02  # continued at the tracked tempo
+    # kicks for 16 s, a held chord (no onsets) for 6 s, then 4 s of silence
+    sr, bpm = 22050, 120.0
+    t = np.arange(int(0.15 * sr)) / sr
+    kick = (np.sin(2 * np.pi * 60 * t) * np.exp(-t * 25)).astype(np.float32)
+    y = np.zeros(26 * sr, np.float32)
+    kicks = np.arange(0.5, 16.0, 60 / bpm)
+    for k in kicks:
+        y[int(k * sr):int(k * sr) + kick.size] += 0.6 * kick
+    tt = np.arange(int(16.2 * sr), 22 * sr) / sr
+    y[int(16.2 * sr):22 * sr] += (0.3 * np.sin(2 * np.pi * 220 * tt) + 0.2 * np.sin(2 * np.pi * 330 * tt))
+    g = track_beats(y, sr)
+    assert 21.0 <= g.times[-1] <= 22.0, g.times[-5:]
+    tail = g.times[g.times > 16.0]
+    np.testing.assert_allclose(np.diff(tail), 0.5, atol=0.02)
+
+
+def _madmom_available():
+    import importlib.util
+
+    return importlib.util.find_spec("madmom") is not None
+
+
+@pytest.mark.skipif(not _madmom_available(), reason="madmom (pip install gpchoreo[madmom]) not installed")
+def test_madmom_tracker_on_the_waltz():
+    mir_eval = pytest.importorskip("mir_eval")
+    audio, beats, meter = CLIPS["waltz"]
+    ref = read_beats(DATA / beats)
+    g = grid_for_song(DATA / audio, _args(["--tracker", "madmom"]), *_audio(audio))
+    assert g.meter == meter
+    assert mir_eval.beat.f_measure(ref.times, g.times) >= 0.9
+    assert mir_eval.beat.f_measure(ref.downbeats, g.downbeats) >= 0.8
+    g4 = grid_for_song(DATA / audio, _args(["--tracker", "madmom", "--meter", "4"]), *_audio(audio))
+    assert g4.meter == 4  # a fixed meter is passed on to the bar-pointer model
+
+
+def test_madmom_missing_is_one_line(monkeypatch):
+    for mod in [m for m in sys.modules if m.startswith("madmom.")]:
+        monkeypatch.delitem(sys.modules, mod)
+    monkeypatch.setitem(sys.modules, "madmom", None)  # makes every `import madmom...` fail
+    y, sr = _audio(CLIPS["country"][0])
+    with pytest.raises(ParameterError, match=r"pip install gpchoreo\[madmom\]"):
+        grid_for_song("x.wav", _args(["--tracker", "madmom"]), samples=y, sr=sr)
+
+
 def _args(argv):
     p = argparse.ArgumentParser()
     add_grid_arguments(p)

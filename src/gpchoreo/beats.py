@@ -58,6 +58,8 @@ class Features:
         Chroma energy per frame.
     rms : ndarray (n_frames,)
         Mean log-mel level per frame (dB).
+    level : ndarray (n_frames,)
+        Frame power in dB (full scale sine ~ +50 dB, digital silence -100 dB): what tells sound from silence.
     fps : float
         Frames per second.
     duration : float
@@ -68,6 +70,7 @@ class Features:
     low: np.ndarray
     chroma: np.ndarray
     rms: np.ndarray
+    level: np.ndarray
     fps: float
     duration: float
 
@@ -99,6 +102,7 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     chunk = max(1, int(CHUNK_SECONDS * sr / HOP))  # frames per chunk
     logmel = np.empty((N_MELS, n_frames), dtype=np.float32)
     chroma = np.empty((12, n_frames), dtype=np.float32)
+    level = np.empty(n_frames, dtype=np.float32)
     for f0 in range(0, n_frames, chunk):
         f1 = min(n_frames, f0 + chunk)
         # frame f covers padded samples [f*HOP, f*HOP + N_FFT); padding of N_FFT/2 zeros on both sides
@@ -109,10 +113,12 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
             seg[lo - a:hi - a] = y[lo - half:hi - half]
         frames = np.lib.stride_tricks.sliding_window_view(seg, N_FFT)[::HOP][: f1 - f0]
         spec = np.abs(np.fft.rfft(frames * window, axis=1)).astype(np.float32) ** 2  # (frames, bins)
-        logmel[:, f0:f1] = 10.0 * np.log10(np.maximum(spec @ mel_fb.T, 1e-10)).T
+        mel = spec @ mel_fb.T
+        level[f0:f1] = 10.0 * np.log10(np.maximum(mel.sum(axis=1), 1e-10))
+        logmel[:, f0:f1] = 10.0 * np.log10(np.maximum(mel, 1e-10)).T
         c = spec @ chroma_fb.T
         chroma[:, f0:f1] = c.T
-        del spec, frames
+        del spec, frames, mel
     # clip the dynamic range per song (as power_to_db with top_db=80 would)
     np.maximum(logmel, logmel.max() - 80.0, out=logmel)
     flux = np.maximum(0.0, np.diff(logmel, axis=1, prepend=logmel[:, :1]))
@@ -123,7 +129,7 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     cnorm = chroma.max(axis=0, keepdims=True)
     chroma = chroma / np.maximum(cnorm, 1e-10)
     return Features(onset=_detrend(onset), low=_detrend(low), chroma=chroma, rms=rms,
-                    fps=sr / HOP, duration=n / sr)
+                    level=level, fps=sr / HOP, duration=n / sr)
 
 
 def _detrend(x: np.ndarray) -> np.ndarray:
@@ -239,6 +245,48 @@ def _track_beat_times(feat: Features, bpm: float) -> np.ndarray:
         t = mids
     # a centred frame's flux rises as the onset enters the window, a little before the onset itself
     return _smooth_times(t, half=2) + 0.5 / feat.fps
+
+
+SOUND_DB = 30.0  # "still sound": within this many dB of the song's loud level (95th percentile)
+
+
+def sound_span(feat: Features) -> tuple[float, float]:
+    """First and last time (seconds) with audible sound: the level, smoothed over 0.5 s, within
+    ``SOUND_DB`` of the song's loud level (so a fade-out counts, trailing silence or hiss does not)."""
+    from scipy.ndimage import uniform_filter1d
+
+    level = uniform_filter1d(feat.level.astype(np.float64), size=max(1, int(0.5 * feat.fps)), mode="nearest")
+    loud = np.flatnonzero(level > np.percentile(level, 95) - SOUND_DB)
+    if loud.size == 0:
+        return 0.0, feat.duration
+    return loud[0] / feat.fps, min(feat.duration, (loud[-1] + 1) / feat.fps)
+
+
+def extend_to_sound(t: np.ndarray, feat: Features, n_fit: int = 8) -> tuple[np.ndarray, int]:
+    """Continue the beats at the tracked tempo over the sound before the first and after the last.
+
+    The dynamic-programming tracker trims beats where the onsets grow weak (an intro, a fade-out, a
+    sustained last chord), yet the music still plays there and a dance must go on; beats are added at
+    the local period of the first / last ``n_fit`` beats while they fall inside :func:`sound_span`.
+
+    Returns
+    -------
+    times : ndarray (n_before + n + n_after,)
+    n_before : int
+        How many beats were added at the start.
+    """
+    if t.size < 2:
+        return t, 0
+    start, end = sound_span(feat)
+    k = min(n_fit, t.size)
+    p_head = float(np.median(np.diff(t[:k])))
+    p_tail = float(np.median(np.diff(t[-k:])))
+    # a beat needs half a period of sound after it to be heard at all
+    n_after = max(0, int(np.floor((end - 0.5 * p_tail - t[-1]) / p_tail))) if p_tail > 0 else 0
+    n_before = max(0, int(np.floor((t[0] - max(0.0, start - 0.05)) / p_head))) if p_head > 0 else 0
+    before = t[0] - p_head * np.arange(n_before, 0, -1)
+    after = t[-1] + p_tail * np.arange(1, n_after + 1)
+    return np.concatenate([before, t, after]), n_before
 
 
 # ---------------------------------------------------------------------------------------------- meter
@@ -365,15 +413,16 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
         raise NoBeatError(f"no steady beat found in {name}: only {t.size} beats")
     if np.any(np.diff(t) <= 0):
         t = t[np.concatenate([[True], np.diff(t) > 0])]
-    sync = _beat_sync(feat, t)
+    sync = _beat_sync(feat, t)  # bar phase from the tracked beats only, not the extrapolated ones
     if meter is None:
         m, phase, info = infer_meter_phase(sync)
     else:
         m = int(meter)
         sc = _phase_scores(sync, m)
         phase, info = int(np.argmax(sc)), {m: {"phase_scores": sc}}
-    numbers = ((np.arange(t.size) - phase) % m) + 1
-    grid = BeatGrid(t, numbers)
+    t_all, n_before = extend_to_sound(t, feat)
+    numbers = ((np.arange(t_all.size) - n_before - phase) % m) + 1
+    grid = BeatGrid(t_all, numbers)
     if return_info:
         return grid, {"features": feat, "bpm_acf": bpm, "strength": strength, "meter_info": info, "sync": sync}
     return grid

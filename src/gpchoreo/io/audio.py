@@ -30,7 +30,7 @@ class _Collector:
     def __init__(self, limit: int | None, expected: int | None = None, channels: int = 1):
         self.n = 0
         self.limit = limit
-        self.channels = channels
+        self._tail = () if channels == 1 else (channels,)
         # a header may promise anything: trust it up to 4 hours, grow beyond
         size = min(expected, 4 * 3600 * 48000) if expected and expected > 0 else 1 << 20
         size = int(size * 1.01) + 8192  # resampler/decoder delay and rounding
@@ -44,7 +44,8 @@ class _Collector:
         return self.limit is not None and self.n >= self.limit
 
     def _shape(self, n: int):
-        return (n,) if self.channels == 1 else (n, self.channels)
+        return (n,) + self._tail
+
 
     def add(self, x: np.ndarray) -> None:
         if x.shape[0] == 0:
@@ -52,7 +53,7 @@ class _Collector:
         if self.limit is not None:
             x = x[: max(0, self.limit - self.n)]
         if self.buf is None:
-            self.channels = 1 if x.ndim == 1 else x.shape[1]
+            self._tail = tuple(x.shape[1:])  # () for mono, (channels,) otherwise
             self.buf = np.empty(self._shape(self._size), dtype=np.float32)
         end = self.n + x.shape[0]
         if end > self.buf.shape[0]:
