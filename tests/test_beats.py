@@ -110,6 +110,23 @@ def test_grid_runs_to_the_end_of_the_music_not_over_silence():
     np.testing.assert_allclose(np.diff(tail), 0.5, atol=0.02)
 
 
+def test_tempo_change_is_followed():
+    """Two songs back to back (a DJ mix, a one-hour file): the grid follows each one's tempo."""
+    sr = 22050
+    t = np.arange(int(0.15 * sr)) / sr
+    kick = (np.sin(2 * np.pi * 60 * t) * np.exp(-t * 25)).astype(np.float32)
+    y = np.zeros(150 * sr, np.float32)
+    kicks = np.concatenate([np.arange(0.5, 75, 60 / 128), np.arange(75.3, 149, 60 / 90)])
+    for k in kicks:
+        y[int(k * sr):int(k * sr) + kick.size] += 0.6 * kick
+    g = track_beats(y, sr)
+    for a, b, bpm in ((5, 65, 128), (85, 145, 90)):
+        m = (g.times > a) & (g.times < b)
+        assert 60 / np.median(np.diff(g.times[m])) == pytest.approx(bpm, rel=0.02)
+    err = np.array([np.min(np.abs(kicks - b)) for b in g.times])
+    assert np.mean(err < 0.05) > 0.9
+
+
 def _madmom_available():
     import importlib.util
 

@@ -203,6 +203,53 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
     return bpm, float(val[i])
 
 
+LOCAL_WINDOW = 60.0   # seconds of onset envelope per local tempo estimate
+LOCAL_TOLERANCE = 0.04  # a local tempo this close to the song's is the song's
+
+
+def local_tempo(onset: np.ndarray, fps: float, bpm: float, bpm_range=(60.0, 200.0)):
+    """Per-frame tempo for songs (or mixes) whose tempo changes, or the scalar ``bpm`` if it does not.
+
+    The onset envelope is cut into windows of ``LOCAL_WINDOW`` s (half overlapping). A window keeps the
+    song's tempo unless its own estimate differs by more than ``LOCAL_TOLERANCE``, is steady
+    (``MIN_ACF_PEAK``), and explains the window clearly better than the song's tempo does (its
+    autocorrelation is > 1.25 times that at the song's period) -- so an octave slip in a quiet passage does
+    not split a steady song.
+
+    Returns
+    -------
+    float or ndarray (n_frames,)
+        BPM, per frame when the tempo changes.
+    """
+    win = int(LOCAL_WINDOW * fps)
+    if onset.size < 2 * win:
+        return bpm
+    starts = np.arange(0, onset.size - win // 2, win // 2)
+    centres, local = [], []
+    changed = False
+    for a in starts:
+        seg = onset[a:a + win]
+        if seg.size < win // 2:
+            break
+        b, strength = estimate_tempo(seg, fps, bpm_range)
+        value = bpm
+        if np.isfinite(b) and strength >= MIN_ACF_PEAK and abs(b / bpm - 1) > LOCAL_TOLERANCE:
+            r = _acf(seg, int(60 * fps / bpm_range[0]) + 2)
+            at_song = float(np.interp(60 * fps / bpm, np.arange(r.size), r))
+            if strength > 1.25 * max(at_song, 0.0):
+                value, changed = b, True
+        centres.append(a + seg.size / 2)
+        local.append(value)
+    if not changed:
+        return bpm
+    # a step between windows, not a ramp: each frame takes the tempo of the nearest window centre
+    idx = np.clip(np.searchsorted(np.asarray(centres), np.arange(onset.size)), 0, len(local) - 1)
+    prev = np.clip(idx - 1, 0, len(local) - 1)
+    c = np.asarray(centres)
+    nearest = np.where(np.abs(np.arange(onset.size) - c[prev]) < np.abs(c[idx] - np.arange(onset.size)), prev, idx)
+    return np.asarray(local)[nearest]
+
+
 # ---------------------------------------------------------------------------------------------- beats
 def _smooth_times(t: np.ndarray, half: int = 4) -> np.ndarray:
     """Local straight-line fit of beat time vs. index (window 2*half+1); keeps tempo changes."""
@@ -228,7 +275,8 @@ def _sample_at(x: np.ndarray, times: np.ndarray, fps: float, width: int = 2) -> 
     return out
 
 
-def _track_beat_times(feat: Features, bpm: float) -> np.ndarray:
+def _track_beat_times(feat: Features, bpm) -> np.ndarray:
+    """Beat times (seconds) at ``bpm`` (scalar, or per frame: librosa >= 0.11 follows a varying tempo)."""
     import librosa
 
     env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
@@ -408,7 +456,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     if not np.isfinite(bpm) or strength < MIN_ACF_PEAK:
         raise NoBeatError(f"no steady beat found in {name}: the onset periodicity is {strength:.2f} "
                           f"(steady music > {MIN_ACF_PEAK})")
-    t = _track_beat_times(feat, bpm)
+    t = _track_beat_times(feat, local_tempo(feat.onset + feat.low, feat.fps, bpm, bpm_range))
     if t.size < MIN_BEATS:
         raise NoBeatError(f"no steady beat found in {name}: only {t.size} beats")
     if np.any(np.diff(t) <= 0):
