@@ -49,6 +49,15 @@ def test_f_measures_against_human_annotations(clip):
     assert est.tempo == pytest.approx(ref.tempo, rel=0.03)
 
 
+def test_short_clip_tempo():
+    """madmom's 2.8 s sample (88 BPM, 4 beats): the tempo, not 4/3 of it; too short to tell the meter -> 4."""
+    mir_eval = pytest.importorskip("mir_eval")
+    ref = read_beats(DATA / "beats/madmom_tests/sample.beats")
+    est = track_beats(*_audio("beats/madmom_tests/sample.wav"))
+    assert mir_eval.beat.f_measure(ref.times, est.times) >= 0.9
+    assert est.meter == 4
+
+
 def test_fixed_meter_keeps_phase():
     est = track_beats(*_audio(CLIPS["waltz"][0]), meter=3)
     assert est.meter == 3

@@ -41,6 +41,7 @@ PRIOR_BPM = 110.0       # centre of the tempo prior (dance music 70-180 BPM)
 PRIOR_OCTAVES = 0.9     # its width (standard deviation in octaves)
 MIN_ACF_PEAK = 0.12     # steadiness: normalised onset autocorrelation at the beat period
 MIN_BEATS = 4
+MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
 
 
@@ -189,7 +190,10 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
     val = np.interp(lags, np.arange(r.size), r)
     # a beat period also shows at its double: reward candidates whose 2x-lag is strong too
     lag2 = np.minimum(2 * lags, r.size - 1)
-    score = val + 0.5 * np.interp(lag2, np.arange(r.size), r)
+    # the 2x-lag autocorrelation of a short clip rests on a few overlapping beats and is noise (the
+    # 2.8 s madmom sample scored 4/3 of its tempo through it): use it only with 3 slowest double periods
+    use2 = onset.size >= 3 * 2 * 60.0 * fps / lo
+    score = val + (0.5 * np.interp(lag2, np.arange(r.size), r) if use2 else 0.0)
     prior = np.exp(-0.5 * (np.log2(bpms / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
     i = int(np.argmax(np.maximum(score, 0) * prior))
     # parabolic refinement on the (log-spaced) grid
@@ -462,6 +466,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     if np.any(np.diff(t) <= 0):
         t = t[np.concatenate([[True], np.diff(t) > 0])]
     sync = _beat_sync(feat, t)  # bar phase from the tracked beats only, not the extrapolated ones
+    if meter is None and t.size < MIN_BEATS_FOR_METER:
+        meter = 4  # too few bars to compare meters: take the common one (the phase is still inferred)
     if meter is None:
         m, phase, info = infer_meter_phase(sync)
     else:
