@@ -143,8 +143,11 @@ def _write_hour(tmp: Path) -> list[Path]:
 
 def hour():
     print("== one-hour input: `gpchoreo beats FILE -o OUT` in a fresh process (wall time, peak RSS)")
-    code = ("import resource, sys\nfrom gpchoreo.cli import main\nrc = main(sys.argv[1:])\n"
-            "print('MAXRSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)\nsys.exit(rc)")
+    # VmHWM (peak RSS of this address space) starts afresh at exec; ru_maxrss of a child would start from
+    # this benchmark's own peak at fork time
+    code = ("import sys\nfrom gpchoreo.cli import main\nrc = main(sys.argv[1:])\n"
+            "hwm = [l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')]\n"
+            "print('MAXRSS', hwm[0] if hwm else 'nan', file=sys.stderr)\nsys.exit(rc)")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         files = _write_hour(Path(d))
@@ -155,7 +158,7 @@ def hour():
                                capture_output=True, text=True)
             dt = time.perf_counter() - t0
             rss = [ln for ln in r.stderr.splitlines() if ln.startswith("MAXRSS")]
-            mb = int(rss[0].split()[1]) / 1024 if rss else float("nan")
+            mb = float(rss[0].split()[1]) / 1024 if rss else float("nan")
             print(f"  {p.name:10s} {os.path.getsize(p) / 2**20:5.0f} MB file: {dt:5.1f} s, peak RSS {mb:4.0f} MB, "
                   f"exit {r.returncode}: {r.stdout.strip() or r.stderr.strip()[-200:]}")
 
