@@ -127,13 +127,13 @@ def main(argv=None) -> int:
     r_real = evaluate_motion(real, grid, asf, duration=duration)
     b_real, s_real = slide_share(real.frames(asf, real.n_frames))
     rows = {"real WAVEFILE": (r_real, b_real, s_real)}
-    energy = {"medoid": [], "centroid": []}
-    for render in ("medoid", "centroid"):
+    energy = {"sharp": [], "medoid": [], "centroid": []}
+    for render in ("sharp", "medoid", "centroid"):
         for seed in (0, 1, 2):
             m, clusters = synthesize(style, grid, duration, seed=seed, render=render, audio_start_frame=asf)
             r = evaluate_motion(m, grid, asf, duration=duration, clusters=clusters)
             energy[render].append(r["energy"])
-            if render == "medoid" and seed == 0:
+            if render == "sharp" and seed == 0:
                 b, s = slide_share(m.frames(asf, m.n_frames))
                 rows["gpchoreo (seed 0)"] = (r, b, s)
     print(f"\n2. wavefile_short.mp3 ({grid.n_bars} bars), style trained without the WAVEFILE dance "

@@ -5,10 +5,16 @@ from gpchoreo.errors import ParameterError
 from gpchoreo.sequence import choose_sequence, join_costs, transition_log_prob
 
 
+def _periodic_renderer(curves):
+    """render(k, phases) by nearest sample of periodic curves (K, P, d)."""
+    P = curves.shape[1]
+    return lambda k, ph: curves[k][np.floor(np.mod(ph, 1.0) * P).astype(int) % P]
+
+
 def _toy(K=6, seed=0):
     rng = np.random.default_rng(seed)
     curves = rng.normal(size=(K, 16, 5))
-    cost = join_costs(curves, np.ones(5))
+    cost = join_costs(_periodic_renderer(curves), K, np.ones(5))
     return cost, transition_log_prob(np.zeros((K, K)))
 
 
@@ -26,6 +32,18 @@ def test_join_costs_zero_on_diagonal_and_symmetric():
     assert np.allclose(cost, cost.T)
     off = cost[~np.eye(len(cost), dtype=bool)]
     assert np.isclose(np.median(off), 1.0)
+
+
+def test_join_costs_ignore_quaternion_sign_but_not_half_turns():
+    from scipy.spatial.transform import Rotation
+    P = 16
+    base = Rotation.from_euler("y", np.linspace(0, 0.3, P)[:, None]).as_quat()     # (P, 4)
+    half = Rotation.from_euler("y", np.linspace(0, 0.3, P)[:, None] + np.pi).as_quat()
+    small = Rotation.from_euler("y", np.linspace(0, 0.3, P)[:, None] + 0.2).as_quat()
+    curves = np.stack([base, -base, half, small])                                  # (4, P, 4)
+    cost = join_costs(_periodic_renderer(curves), 4, np.ones(4), quat_groups=np.array([[0, 1, 2, 3]]))
+    assert cost[0, 1] < 1e-12                 # the same rotations with the other sign
+    assert cost[0, 2] > 20 * cost[0, 3] > 0   # half a turn costs far more than 11 degrees
 
 
 def test_same_seed_same_sequence_and_different_seed_differs():

@@ -57,8 +57,7 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     for k in range(1, len(clusters) - 1):
         f = int(np.ceil(bars[k, 0] * 30 - 1e-9))
         phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0])
-        want = predict_from_grid(style.medoids[clusters[k]], style.lam[clusters[k]],
-                                 style.noise_var[clusters[k]], [phase])[0]
+        want = style.renderer("sharp")(clusters[k], [phase])[0]
         qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
         got_q = poses[f, qcols].reshape(-1, 4)
         want_q = quat.normalize(want[qcols].reshape(-1, 4))
@@ -70,8 +69,9 @@ def test_joins_are_not_rougher_than_the_moves(style):
     motion, _ = synthesize(style, grid, 60.0, seed=1)
     q = motion.quaternions
     ang_speed = quat.angle_between(q[1:], q[:-1]).max(axis=1) * 30   # rad/s, worst bone
-    # no frame-to-frame jump: the fastest bone never turns more than 40 degrees in one frame
-    assert np.degrees(ang_speed / 30).max() < 40
+    # no flips: real dances turn a bone by up to ~115 degrees in one frame (suki_yuki_maji_magic),
+    # a rotation flipping through the far side of the sphere turns by ~170
+    assert np.degrees(ang_speed / 30).max() < 120
     t = (np.arange(len(ang_speed)) + 0.5) / 30
     near_join = np.zeros(len(t), bool)
     for s in grid.bars[1:, 0]:

@@ -23,6 +23,9 @@ class Bar:
         Bar phase of each frame in [0, 1).
     poses : ndarray, shape (n, n_dims)
         Encoded poses, horizontal positions relative to the bar's mean centre.
+    change : ndarray, shape (n_dims,)
+        Pose at the bar's end (the next downbeat) minus pose at its start, both interpolated
+        at the exact bar-line times: how far the bar travels on its way into the next one.
     """
 
     index: int
@@ -30,6 +33,7 @@ class Bar:
     end: float
     phases: np.ndarray
     poses: np.ndarray
+    change: np.ndarray
 
 
 def bar_phases(times: np.ndarray, beat_times: np.ndarray) -> np.ndarray:
@@ -99,5 +103,15 @@ def segment_bars(poses: np.ndarray, fps: float, grid: BeatGrid, normalise, min_m
         if float(np.mean(np.std(rel, axis=0))) < min_motion:
             n_still += 1
             continue
-        bars.append(Bar(i, float(s), float(e), ph, rel))
+        change = _pose_at(poses, fps, start_time, e) - _pose_at(poses, fps, start_time, s)
+        bars.append(Bar(i, float(s), float(e), ph, rel, change))
     return bars, n_still
+
+
+def _pose_at(poses: np.ndarray, fps: float, start_time: float, t: float) -> np.ndarray:
+    """Poses linearly interpolated at time ``t`` (clamped to the motion), shape (n_dims,)."""
+    x = (t - start_time) * fps
+    i = int(np.clip(np.floor(x), 0, len(poses) - 1))
+    j = min(i + 1, len(poses) - 1)
+    a = float(np.clip(x - i, 0.0, 1.0))
+    return (1.0 - a) * poses[i] + a * poses[j]

@@ -159,13 +159,16 @@ def paper(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_fra
     rng = np.random.default_rng(seed)
     K = style.n_clusters
     first = int(rng.integers(0, K))
-    cost = join_costs(style.curves("centroid"), style.feature_scale)
+    from .pose_ops import quat_groups
+    # The paper's bar model is purely circular: no drift term, a linear last-beat blend.
+    cost = join_costs(style.renderer("centroid", drift=False), K, style.feature_scale,
+                      quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     # Connectivity alone: the real-dance transition evidence is gpchoreo's addition.
     clusters = choose_sequence(grid.n_bars, cost, np.zeros((K, K)), rng, variety=variety,
                                pins={0: first}, max_repeat=max_repeat, evidence_weight=0.0)
     times = _frame_times(duration, audio_start_frame, fps)
     plan = plan_frames(grid, times, 0.0)
-    poses = render_curves(style, clusters, plan, "centroid")
+    poses = render_curves(style, clusters, plan, "centroid", blend="linear", drift=False)
     motion = style.encoder().inverse_transform(poses, fps=fps, model_name=model_name)
     return motion, clusters
 

@@ -48,13 +48,40 @@ def rest_pose(encoder) -> np.ndarray:
     return rest
 
 
-def blend(encoder, a: np.ndarray, b: np.ndarray, w) -> np.ndarray:
-    """Blend poses ``a`` and ``b`` (n, d) with weight ``w`` (n,) of ``b``: lerp positions, slerp rotations."""
+def blend(encoder, a: np.ndarray, b: np.ndarray, w, consistent: bool = False) -> np.ndarray:
+    """Blend poses ``a`` and ``b`` (n, d) with weight ``w`` (n,) of ``b``: lerp positions, slerp rotations.
+
+    Parameters
+    ----------
+    consistent : bool
+        Put each bone's quaternions of ``b`` on ``a``'s hemisphere once for the whole run of
+        frames (by the sign of their summed dot products) instead of frame by frame. Blending
+        two rotations about half a turn apart, the per-frame shortest arc switches sides when
+        their dot product crosses zero and the blend jumps by ~180 degrees in one frame; one
+        sign for the run keeps the blend continuous.
+    """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     w = np.asarray(w, dtype=np.float64)
     out = (1.0 - w[..., None]) * a + w[..., None] * b
     g = quat_groups(encoder)
     if len(g):
-        out[..., g] = quat.slerp(a[..., g], b[..., g], w[..., None])
+        qa, qb = quat.normalize(a[..., g]), quat.normalize(b[..., g])
+        if consistent and qa.ndim == 3:
+            sign = np.where(np.sum(qa * qb, axis=(0, 2)) < 0, -1.0, 1.0)      # (n_bones,)
+            out[..., g] = _slerp_as_given(qa, qb * sign[None, :, None], w[..., None, None])
+        else:
+            out[..., g] = quat.slerp(qa, qb, w[..., None])
     return out
+
+
+def _slerp_as_given(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Slerp from unit ``a`` to unit ``b`` along the arc through their given signs (no flipping)."""
+    dot = np.clip(np.sum(a * b, axis=-1, keepdims=True), -1.0, 1.0)
+    theta = np.arccos(dot)
+    sin_t = np.sin(theta)
+    small = sin_t < 1e-6
+    safe = np.where(small, 1.0, sin_t)
+    wa = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(small, t, np.sin(t * theta) / safe)
+    return quat.normalize(wa * a + wb * b)

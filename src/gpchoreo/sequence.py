@@ -15,29 +15,50 @@ from scipy.special import logsumexp
 from .errors import ParameterError
 
 
-def join_costs(curves: np.ndarray, scale: np.ndarray, velocity_weight: float = 0.5) -> np.ndarray:
+def join_costs(render, n_clusters: int, scale: np.ndarray, quat_groups: np.ndarray | None = None,
+               blend_fraction: float = 0.25, n_samples: int = 8) -> np.ndarray:
     """Cost of following cluster i with cluster j, shape (K, K).
 
-    A bar model is periodic in its phase, so a bar ends in the pose (and phase-velocity) it
-    starts with. The cost compares cluster i's start/end state with cluster j's: the mean squared
-    difference of the scaled poses at phase 0 plus ``velocity_weight`` times that of the
-    phase-velocities. It is normalised so that the median off-diagonal cost is 1.
+    The join blends bar i's move into bar j's over the last beat of the bar, so the cost is how
+    far apart the two are during that beat: move i at phases in [1 - f, 1) against move j leading
+    into its own downbeat (phases - 1), as the mean squared difference of their scaled poses.
+    Each bone's quaternion of move j is first put on move i's hemisphere (q and -q are one
+    rotation), and all quaternion components share one pooled scale, so a foot turned half
+    around costs what such a turn deserves whatever the sign conventions of the two dances.
+    Normalised so that the median off-diagonal cost is 1.
 
     Parameters
     ----------
-    curves : ndarray, shape (K, P, d)
-        Cluster curves on P equally spaced phases.
+    render : callable
+        ``render(k, phases) -> (m, d)`` poses of cluster k (:meth:`Style.renderer`).
+    n_clusters : int
     scale : ndarray, shape (d,)
         Per-dimension scale (the style's ``feature_scale``).
+    quat_groups : ndarray of int, shape (n_bones, 4), optional
+        Columns of each quaternion (:func:`gpchoreo.pose_ops.quat_groups`).
+    blend_fraction : float
+        Share of the bar that is blended (1 / beats per bar).
+    n_samples : int
+        Phases sampled across the blended beat.
     """
-    c = curves / scale
-    pose0 = c[:, 0, :]
-    P = c.shape[1]
-    vel0 = (c[:, 1, :] - c[:, -1, :]) * (P / 2.0)   # central difference across the wrap, per cycle
-    dp = np.mean((pose0[:, None, :] - pose0[None, :, :]) ** 2, axis=-1)
-    dv = np.mean((vel0[:, None, :] - vel0[None, :, :]) ** 2, axis=-1)
-    cost = dp + velocity_weight * dv / max(P, 1)
-    off = cost[~np.eye(len(cost), dtype=bool)]
+    K = n_clusters
+    ph = 1.0 - blend_fraction + blend_fraction * (np.arange(n_samples) + 0.5) / n_samples
+    ends = np.stack([render(k, ph) for k in range(K)])            # (K, w, d) move i in its last beat
+    leads = np.stack([render(k, ph - 1.0) for k in range(K)])     # (K, w, d) move j leading into beat 1
+    d = ends.shape[-1]
+    sc = np.array(scale, dtype=np.float64, copy=True)
+    g = np.asarray(quat_groups if quat_groups is not None else np.zeros((0, 4), int), dtype=np.int64)
+    if len(g):
+        sc[g.reshape(-1)] = np.sqrt(np.mean(sc[g.reshape(-1)] ** 2))
+    a = ends[:, None, :, :] / sc                                   # (K, 1, w, d)
+    b = np.broadcast_to(leads[None, :, :, :] / sc, (K, K, n_samples, d)).copy()
+    if len(g):
+        qa = ends[:, None][..., g]                                 # (K, 1, w, nb, 4)
+        qb = leads[None, :][..., g]                                # (1, K, w, nb, 4)
+        sign = np.where(np.sum(qa * qb, axis=(-1, 2), keepdims=True) < 0, -1.0, 1.0)   # (K, K, 1, nb, 1)
+        b[..., g] = np.broadcast_to(qb * sign / sc[g], (K, K, n_samples) + g.shape)
+    cost = np.mean((a - b) ** 2, axis=(2, 3))
+    off = cost[~np.eye(K, dtype=bool)]
     med = float(np.median(off)) if off.size else 1.0
     return cost / (med if med > 0 else 1.0)
 

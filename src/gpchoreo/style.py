@@ -26,15 +26,19 @@ ARRAYS = {
     "phases": ("f", 1),            # (P,) canonical phase grid
     "centroids": ("f", 3),         # (K, P, d) mean of the members' curves
     "medoids": ("f", 3),           # (K, P, d) curve of the member nearest each centroid
+    "sharps": ("f", 3),            # (K, P, d) curve of the member nearest the centroid among the livelier half
     "medoid_member": ("i", 1),     # (K,) index into members
-    "lam": ("f", 1),               # (K,) kernel λ for rendering (the medoid's)
-    "noise_var": ("f", 1),         # (K,) noise variance for rendering (standardised units)
+    "sharp_member": ("i", 1),      # (K,) index into members
+    "lam": ("f", 1),               # (K,) kernel λ for rendering a centroid (median of its members')
+    "noise_var": ("f", 1),         # (K,) noise variance for rendering a centroid (standardised units)
     "spread": ("f", 1),            # (K,) RMS distance of members to the centroid (feature units)
     "member_cluster": ("i", 1),    # (N,) cluster of each training bar
     "member_source": ("i", 1),     # (N,) index into metadata["sources"]
     "member_bar": ("i", 1),        # (N,) bar index inside its source's grid
     "member_lam": ("f", 1),        # (N,) fitted λ of each bar
     "member_noise_var": ("f", 1),  # (N,) fitted σ² of each bar
+    "member_drift": ("f", 2),      # (N, d) each bar's pose change from downbeat to downbeat, removed before the GP
+    "centroid_drift": ("f", 2),    # (K, d) mean drift of each cluster's members
     "transitions": ("f", 2),       # (K, K) how often cluster j followed cluster i in real dances
     "feature_scale": ("f", 1),     # (d,) per-dimension scale used for join costs and clustering
     "tempo_range": ("f", 1),       # (2,) slowest and fastest training tempo, BPM
@@ -49,11 +53,19 @@ class Style:
     ----------
     phases : ndarray, shape (P,)
         Canonical bar phases ``arange(P) / P`` on which every curve is stored.
-    centroids, medoids : ndarray, shape (K, P, d)
-        Per cluster, the mean curve of its members and the curve of its most typical member,
-        in the encoder's bar-normalised pose space.
+    centroids, medoids, sharps : ndarray, shape (K, P, d)
+        Per cluster, in the encoder's bar-normalised pose space: the mean curve of its members
+        (the paper's centroid model), the curve of the member nearest the centroid, and the curve
+        of the member nearest the centroid among the members that move at least as much as the
+        cluster's median member (see :func:`gpchoreo.training.train_style`).
     lam, noise_var : ndarray, shape (K,)
-        GP hyperparameters used to render a cluster's curve at any phase.
+        GP hyperparameters used to render a centroid at any phase (median of its members');
+        a member's own are in ``member_lam`` / ``member_noise_var``.
+    member_drift, centroid_drift : ndarray, shape (N, d) and (K, d)
+        A real bar does not end where it started (the next bar starts where it ended), so each
+        bar's poses are split into a linear drift (its pose change from downbeat to downbeat;
+        zero for horizontal positions) and a periodic part that the GP models. A bar model
+        renders as ``GP(φ) + drift · (φ - 1/2)``.
     transitions : ndarray, shape (K, K)
         Counts of cluster j following cluster i in consecutive real bars.
     metadata : dict
@@ -64,7 +76,9 @@ class Style:
     phases: np.ndarray
     centroids: np.ndarray
     medoids: np.ndarray
+    sharps: np.ndarray
     medoid_member: np.ndarray
+    sharp_member: np.ndarray
     lam: np.ndarray
     noise_var: np.ndarray
     spread: np.ndarray
@@ -73,6 +87,8 @@ class Style:
     member_bar: np.ndarray
     member_lam: np.ndarray
     member_noise_var: np.ndarray
+    member_drift: np.ndarray
+    centroid_drift: np.ndarray
     transitions: np.ndarray
     feature_scale: np.ndarray
     tempo_range: np.ndarray
@@ -111,7 +127,7 @@ class Style:
         from . import pose_ops
         w = self.cluster_support().astype(np.float64)
         w = w / w.sum() if w.sum() > 0 else np.full(self.n_clusters, 1.0 / self.n_clusters)
-        mean = np.einsum("k,kpd->d", w, self.centroids) / self.centroids.shape[1]
+        mean = np.einsum("k,kpd->d", w, self.centroids) / self.centroids.shape[1]   # drift averages to 0
         return pose_ops.renormalise(self.encoder(), mean)
 
     def encoder(self):
@@ -119,22 +135,65 @@ class Style:
         from .pose import PoseEncoder
         return PoseEncoder.from_config(self.metadata["encoder"])
 
-    def curves(self, render: str = "medoid") -> np.ndarray:
-        """Cluster curves ``(K, P, d)`` for ``render`` = ``"medoid"`` or ``"centroid"``."""
-        if render == "medoid":
-            return self.medoids
+    #: What a cluster can render as (``gpchoreo dance --render``).
+    RENDERS = ("sharp", "medoid", "centroid")
+
+    def model(self, render: str = "sharp") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Curves, GP hyperparameters and drifts that represent each cluster.
+
+        Parameters
+        ----------
+        render : {"sharp", "medoid", "centroid"}
+
+        Returns
+        -------
+        curves : ndarray, shape (K, P, d)
+            The periodic part on the canonical phases.
+        lam, noise_var : ndarray, shape (K,)
+        drift : ndarray, shape (K, d)
+        """
         if render == "centroid":
-            return self.centroids
-        raise ParameterError(f"render must be 'medoid' or 'centroid', got {render!r}")
+            return self.centroids, self.lam, self.noise_var, self.centroid_drift
+        if render == "medoid":
+            m = self.medoid_member
+            return self.medoids, self.member_lam[m], self.member_noise_var[m], self.member_drift[m]
+        if render == "sharp":
+            m = self.sharp_member
+            return self.sharps, self.member_lam[m], self.member_noise_var[m], self.member_drift[m]
+        raise ParameterError(f"render must be one of {', '.join(self.RENDERS)}, got {render!r}")
+
+    def renderer(self, render: str = "sharp", drift: bool = True):
+        """A function ``f(cluster, phases (m,)) -> poses (m, d)`` for the cluster models.
+
+        Phases may run outside [0, 1): the periodic part wraps, the drift continues, so
+        ``f(k, φ - 1)`` is how bar k's move leads into its own downbeat. ``drift=False``
+        renders the periodic part alone (the paper's purely circular model).
+        """
+        from .gp import predict_from_grid
+        curves, lam, noise, drift_ = self.model(render)
+        if not drift:
+            drift_ = np.zeros_like(drift_)
+
+        def render_cluster(k: int, phases) -> np.ndarray:
+            ph = np.asarray(phases, dtype=np.float64)
+            periodic = predict_from_grid(curves[k], lam[k], noise[k], np.mod(ph, 1.0))
+            return periodic + (ph - 0.5)[:, None] * drift_[k][None, :]
+
+        return render_cluster
+
+    def curves(self, render: str = "sharp") -> np.ndarray:
+        """Cluster curves ``(K, P, d)`` for ``render`` (see :meth:`model`)."""
+        return self.model(render)[0]
 
     def validate(self, path="<style>") -> None:
         """Check shapes agree; raise InvalidFileError naming ``path`` otherwise."""
         K, P, d = self.centroids.shape
         N = self.member_cluster.shape[0]
         want = {
-            "phases": (P,), "medoids": (K, P, d), "medoid_member": (K,), "lam": (K,), "noise_var": (K,),
+            "phases": (P,), "medoids": (K, P, d), "sharps": (K, P, d), "medoid_member": (K,),
+            "sharp_member": (K,), "lam": (K,), "noise_var": (K,),
             "spread": (K,), "member_source": (N,), "member_bar": (N,), "member_lam": (N,),
-            "member_noise_var": (N,), "transitions": (K, K), "feature_scale": (d,), "tempo_range": (2,),
+            "member_noise_var": (N,), "member_drift": (N, d), "centroid_drift": (K, d), "transitions": (K, K), "feature_scale": (d,), "tempo_range": (2,),
         }
         for name, shape in want.items():
             got = getattr(self, name).shape
@@ -142,13 +201,16 @@ class Style:
                 raise InvalidFileError(path, f"array '{name}' has shape {got}, expected {shape}", "style arrays")
         if K < 1 or P < 4:
             raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
-        for name in ("centroids", "medoids", "lam", "noise_var", "feature_scale"):
+        for name in ("centroids", "medoids", "sharps", "lam", "noise_var", "member_lam", "member_noise_var",
+                     "feature_scale"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise InvalidFileError(path, f"array '{name}' holds NaN or inf", "style arrays")
         if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
             raise InvalidFileError(path, "member_cluster refers to a cluster that does not exist", "style arrays")
-        if self.medoid_member.min() < 0 or (N and self.medoid_member.max() >= N):
-            raise InvalidFileError(path, "medoid_member refers to a member that does not exist", "style arrays")
+        for name in ("medoid_member", "sharp_member"):
+            m = getattr(self, name)
+            if m.min() < 0 or m.max() >= N:
+                raise InvalidFileError(path, f"{name} refers to a member that does not exist", "style arrays")
         n_src = len(self.metadata.get("sources", []))
         if N and (self.member_source.min() < 0 or self.member_source.max() >= n_src):
             raise InvalidFileError(path, "member_source refers to a source that does not exist", "style arrays")
@@ -230,18 +292,16 @@ def load_default_style() -> Style:
     return load_style(p)
 
 
-def cluster_poses(style: Style, cluster: int, phases, render: str = "medoid", skeleton=None) -> np.ndarray:
+def cluster_poses(style: Style, cluster: int, phases, render: str = "sharp", skeleton=None) -> np.ndarray:
     """World joint positions of a cluster's model at some phases, shape (n_phases, n_bones, 3).
 
     The bar-normalised poses are decoded to a Motion and run through forward kinematics with
     leg IK (the standard skeleton unless ``skeleton`` is given).
     """
-    from .gp import predict_from_grid
     from .skeleton import forward_kinematics, standard_skeleton
 
     sk = skeleton or standard_skeleton()
-    poses = predict_from_grid(style.curves(render)[cluster], style.lam[cluster], style.noise_var[cluster],
-                              np.asarray(phases, dtype=np.float64))
+    poses = style.renderer(render)(cluster, phases)
     motion = style.encoder().inverse_transform(poses)
     world, _ = forward_kinematics(motion, sk, ik=True)
     return world
@@ -289,7 +349,7 @@ def describe_style(path, plot=None, n_phases: int = 8) -> str:
         rows = [cluster_poses(style, k, phases, skeleton=sk) for k in range(style.n_clusters)]
         labels = [f"cluster {k} ({support[k]} bars)" for k in range(style.n_clusters)]
         plot_pose_strips(rows, sk.parents, plot, row_labels=labels, bone_names=sk.names,
-                         title=f"{Path(path).name}: the move of each cluster (medoid) across one bar",
+                         title=f"{Path(path).name}: the move of each cluster (as rendered by default) across one bar",
                          phase_labels=[f"{p:.3g}" for p in phases], inputs=[path])
         lines.append(f"  wrote {plot}")
     return "\n".join(lines)

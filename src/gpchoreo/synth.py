@@ -62,8 +62,9 @@ class FramePlan:
     blend: np.ndarray
 
 
-def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0) -> FramePlan:
-    """Bar, phase and blend weight of every output frame.
+def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
+                blend_beats: float = 1.0) -> FramePlan:
+    """Bar, phase and blend progress of every output frame.
 
     Parameters
     ----------
@@ -71,6 +72,11 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0) -> F
         The song's beats in audio seconds.
     times : ndarray, shape (n_frames,)
         Audio time of each output frame, seconds.
+    zip_amount : float
+        Speed warp (:func:`speed_warp`).
+    blend_beats : float
+        How many beats at the end of each bar blend into the next move (1 = the paper's last
+        beat; at most the bar's length minus one beat, so the downbeat stays the bar's own).
     """
     bars = np.asarray(grid.bars)
     n_bars = len(bars)
@@ -91,9 +97,11 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0) -> F
         u = (t - knots[i]) / (knots[i + 1] - knots[i])
         phase[sel] = (i + speed_warp(u, zip_amount)) / m
         bar_of[sel] = k
-        # Blend into the next move during the bar's last beat (the paper's "fourth beat").
-        last = i == m - 1
-        blend[np.nonzero(sel)[0][last]] = u[last]
+        # Blend into the next move during the bar's last beat(s) (the paper's "fourth beat").
+        nb = float(np.clip(blend_beats, 1e-3, max(1.0, m - 1.0)))
+        pos = i + u                                   # beats since the downbeat
+        into = pos >= m - nb
+        blend[np.nonzero(sel)[0][into]] = (pos[into] - (m - nb)) / nb
     # Before the first bar: rest, then one beat of lead-in where the first move fades in.
     s0, e0 = bars[0]
     beat0 = (e0 - s0) / max(1, grid.meter)
@@ -111,8 +119,8 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0) -> F
     return FramePlan(bar_of, phase, blend)
 
 
-def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "medoid",
-                  blend: str = "smooth") -> np.ndarray:
+def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
+                  blend: str = "smooth", drift: bool = True) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend
@@ -122,7 +130,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     """
     from .gp import predict_from_grid
 
-    curves = style.curves(render)
+    model = style.renderer(render, drift=drift)
     n_bars = len(clusters)
     d = style.n_dims
     out = np.zeros((len(plan.bar), d))
@@ -130,9 +138,8 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     encoder = style.encoder()
     rest = style.neutral_pose()
 
-    def model(k, ph):
-        return predict_from_grid(curves[k], style.lam[k], style.noise_var[k], ph)
-
+    # Phases run past the bar where a move leads into its own downbeat (phase - 1) or carries on
+    # after the song's last bar (phase + 1): the periodic part wraps, the drift continues.
     for b in range(-1, n_bars + 1):
         sel = np.nonzero(plan.bar == b)[0]
         if len(sel) == 0:
@@ -141,22 +148,22 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
         w = blend_weight(plan.blend[sel], blend)[:, None]
         if b == -1:
             cur = np.broadcast_to(rest, (len(sel), d))
-            nxt = model(clusters[0], ph)
+            nxt = model(clusters[0], ph - 1.0)
         elif b == n_bars:
-            cur = model(clusters[-1], ph)
+            cur = model(clusters[-1], ph + 1.0)
             nxt = np.broadcast_to(rest, (len(sel), d))
         else:
             cur = model(clusters[b], ph)
             if b + 1 < n_bars:
-                nxt = model(clusters[b + 1], ph)
+                nxt = model(clusters[b + 1], ph - 1.0)
             else:
                 nxt = cur  # the last bar's last beat: keep going, the ease-out follows
-        out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0])
+        out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0], consistent=True)
     return out
 
 
 def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
-               pins: dict | None = None, zip_amount: float = 0.0, render: str = "medoid",
+               pins: dict | None = None, zip_amount: float = 0.0, render: str = "sharp",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
                max_repeat: int = 2, min_support: int = 3, blend: str = "smooth") -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
@@ -176,8 +183,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         Bar index -> cluster.
     zip_amount : float
         Speed warp in [0, 1] (:func:`speed_warp`).
-    render : {"medoid", "centroid"}
-        Which curve represents a cluster.
+    render : {"sharp", "medoid", "centroid"}
+        Which curve represents a cluster (:meth:`Style.model`).
     audio_start_frame : int
         The VMD frame that plays at audio time 0.
     max_repeat : int
@@ -199,7 +206,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     """
     grid = fit_grid_to_song(grid, -audio_start_frame / fps, duration)
     rng = np.random.default_rng(seed)
-    cost = join_costs(style.curves(render), style.feature_scale)
+    from . import pose_ops
+    cost = join_costs(style.renderer(render), style.n_clusters, style.feature_scale,
+                      pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     clusters = choose_sequence(grid.n_bars, cost, transition_log_prob(style.transitions), rng,
                                variety=variety, pins=pins, max_repeat=max_repeat,
                                eligible=_eligible(style, min_support))
@@ -256,8 +265,27 @@ def _eligible(style: Style, min_support: int) -> np.ndarray:
 
 
 def _keep_feet_above_floor(motion: Motion) -> None:
-    """Clamp the foot IK targets' height offsets at 0 so feet never sink below their rest height."""
-    for name in ("左足ＩＫ", "右足ＩＫ"):
-        i = motion.bone_index(name)
-        if i is not None:
-            np.maximum(motion.positions[:, i, 1], 0.0, out=motion.positions[:, i, 1])
+    """Raise the foot IK targets wherever the heel or the toe would go below the floor.
+
+    The ankle sits at the 足ＩＫ target and the toe follows the つま先ＩＫ target, a child of
+    足ＩＫ, so a foot tilted toe-down on a target at floor height pushes the toe into the floor.
+    With the standard skeleton's proportions the lowest of ankle and toe is computed from the
+    target's height offset and rotation, and the offset is raised by the deficit.
+    """
+    from .quat import rotate
+    from .skeleton import standard_skeleton
+
+    sk = standard_skeleton()
+    for side in ("左", "右"):
+        i = motion.bone_index(f"{side}足ＩＫ")
+        if i is None:
+            continue
+        ik = sk.index(f"{side}足ＩＫ")
+        toe = sk.index(f"{side}つま先ＩＫ")
+        rest_y = sk.rest_positions[ik, 1]
+        toe_offset = sk.rest_positions[toe] - sk.rest_positions[ik]
+        # Heights above the floor of the ankle/target (offset 0 = standing) and of the toe.
+        heel = motion.positions[:, i, 1]
+        toe_y = rest_y + heel + rotate(motion.quaternions[:, i], toe_offset)[:, 1]
+        lift = np.maximum(0.0, -np.minimum(heel, toe_y))
+        motion.positions[:, i, 1] += lift

@@ -23,6 +23,12 @@ from .style import Style
 
 #: Phases per bar on which bar models are compared and cluster curves stored.
 N_PHASES = 32
+#: Bars whose model moves less than this fraction of the median bar's are dropped as still.
+STILL_FRACTION = 0.1
+#: The "sharp" representative is chosen among members moving at least this quantile of their cluster.
+SHARP_QUANTILE = 0.25
+#: Bar models whose quaternion curves come closer than this to zero are dropped (see train_style).
+MIN_QUAT_NORM = 0.5
 
 
 @dataclass
@@ -33,6 +39,7 @@ class TrainReport:
     left_out: list = field(default_factory=list)  # (path, reason)
     n_bars: int = 0
     n_still: int = 0
+    n_unfaithful: int = 0
     n_clusters: int = 0
     seconds: float = 0.0
 
@@ -42,8 +49,8 @@ class TrainReport:
             lines.append(f"  used  {path}: {n} bars at {bpm:.1f} BPM (grid from {src})")
         for path, why in self.left_out:
             lines.append(f"  left out  {path}: {why}")
-        lines.append(f"bars: {self.n_bars} (dropped {self.n_still} still bars), clusters: {self.n_clusters}, "
-                     f"time: {self.seconds:.1f} s")
+        lines.append(f"bars: {self.n_bars} (dropped {self.n_still} still bars and {self.n_unfaithful} whose "
+                     f"turns a bar model cannot follow), clusters: {self.n_clusters}, time: {self.seconds:.1f} s")
         return "\n".join(lines)
 
 
@@ -74,7 +81,8 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
     from .motion_beats import grid_from_motion
     if entry.bpm is not None:
         try:
-            return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm), "bpm + motion phase"
+            return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm, name=str(entry.motion)), \
+                "bpm + motion phase"
         except NoBeatError:
             meter = entry.meter or 4
             if motion.duration + 0.5 / motion.fps < meter * 60.0 / entry.bpm:
@@ -82,7 +90,7 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
             # Too short to find a bar phase (a one-bar loop): loops and clips start on a downbeat.
             return BeatGrid.from_bpm(entry.bpm, 0.0, meter, motion.duration + 1.0 / motion.fps), \
                 "bpm, starting on a downbeat"
-    return grid_from_motion(motion, meter=entry.meter or 4), "motion"
+    return grid_from_motion(motion, meter=entry.meter or 4, name=str(entry.motion)), "motion"
 
 
 def corpus_bars(entries, encoder, report: TrainReport):
@@ -127,6 +135,45 @@ def corpus_bars(entries, encoder, report: TrainReport):
         report.used.append((str(entry.motion), len(bars), float(grid.tempo), src))
         report.n_still += n_still
     return all_bars, np.asarray(owners, dtype=np.int64), tempos, sources
+
+
+def drift_columns(encoder) -> np.ndarray:
+    """Pose columns that get a drift term: all but the horizontal (X, Z) positions.
+
+    Horizontal positions are relative to the bar's own centre and stay periodic, so a generated
+    dancer keeps to their spot instead of walking off the stage bar after bar.
+    """
+    return np.array([not (kind == "pos" and comp in ("x", "z")) for _, kind, comp in encoder.columns_])
+
+
+def bar_drift(bar, columns: np.ndarray) -> np.ndarray:
+    """The drift of a bar per cycle, shape (d,): its pose change from downbeat to next downbeat.
+
+    A bar flows into the next one, so it does not end where it started. Removing
+    ``drift · (φ - 1/2)`` leaves poses that return to their start at φ = 1, so the GP's circular
+    trajectory meets no seam at the downbeat; the drift is added back when the bar is rendered.
+    Columns where ``columns`` is False (horizontal positions) get 0.
+    """
+    return np.where(columns, bar.change, 0.0)
+
+
+def activity(curves: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """How much each bar model moves: mean step between neighbouring phases of its curve.
+
+    Parameters
+    ----------
+    curves : ndarray, shape (N, P, d)
+        Bar models on P equally spaced phases (the cycle wraps).
+    scale : ndarray, shape (d,)
+        Per-dimension scale, so positions and rotations count alike.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        Mean Euclidean distance (scaled units) between consecutive phases.
+    """
+    c = curves / scale
+    return np.mean(np.linalg.norm(np.roll(c, -1, axis=1) - c, axis=-1), axis=1)
 
 
 def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.ndarray:
@@ -197,12 +244,33 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         reasons = "; ".join(f"{p}: {why}" for p, why in report.left_out[:5]) or "no input"
         raise ParameterError(f"no dance with a usable beat grid ({reasons})")
 
-    gp = BarGP().fit([b.phases for b in bars], [b.poses for b in bars])
+    drift_cols = drift_columns(encoder)
+    drifts = np.stack([bar_drift(b, drift_cols) for b in bars])                      # (N, d)
+    periodic = [b.poses - (b.phases - 0.5)[:, None] * dr[None, :] for b, dr in zip(bars, drifts)]
+    gp = BarGP().fit([b.phases for b in bars], periodic)
     phases = np.arange(n_phases) / n_phases
     curves = np.asarray(gp.predict(phases))                      # (N, P, d)
     N, P, d = curves.shape
     scale = curves.reshape(-1, d).std(axis=0)
     scale = np.where(scale > 1e-6, scale, 1.0)
+    act = activity(curves, scale)
+    # A bar whose model barely moves (a held pose, a pause) is no dance move to sample.
+    moving = act >= STILL_FRACTION * np.median(act)
+    report.n_still += int(np.count_nonzero(~moving))
+    # A rotation that turns far and does not come back within the bar (a pivot of the foot, a
+    # spin) cannot be a periodic curve on the quaternion's components: the regression cuts
+    # through the inside of the unit sphere and the renormalised rotation flips. Such bar
+    # models are dropped rather than rendered as a twitch.
+    g = pose_ops.quat_groups(encoder)
+    qnorm = np.linalg.norm(curves[..., g], axis=-1).min(axis=(1, 2)) if len(g) else np.ones(N)
+    faithful = qnorm >= MIN_QUAT_NORM
+    report.n_unfaithful = int(np.count_nonzero(moving & ~faithful))
+    keep = np.nonzero(moving & faithful)[0]
+    curves, act, owners = curves[keep], act[keep], owners[keep]
+    bars = [bars[i] for i in keep]
+    bar_lam, bar_noise = np.asarray(gp.lam_)[keep], np.asarray(gp.noise_var_)[keep]
+    drifts = drifts[keep]
+    N = len(bars)
     feats = (curves / scale).reshape(N, P * d)
     reduced = _pca(feats)
     km = XMeans(max_clusters=min(max_clusters, max(1, N // 2)), seed=seed).fit(reduced)
@@ -216,17 +284,27 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     K = len(order)
 
     centroids = np.zeros((K, P, d))
-    medoids = np.zeros((K, P, d))
     medoid_member = np.zeros(K, dtype=np.int64)
+    sharp_member = np.zeros(K, dtype=np.int64)
+    lam = np.zeros(K)
+    noise = np.zeros(K)
+    centroid_drift = np.zeros((K, d))
     spread = np.zeros(K)
     for k in range(K):
         idx = np.nonzero(labels == k)[0]
         c = curves[idx].mean(axis=0)
         centroids[k] = pose_ops.renormalise(encoder, c)
         dist = np.sqrt(np.mean(((feats[idx] - (c / scale).reshape(-1)) ** 2), axis=1))
-        j = idx[int(np.argmin(dist))]
-        medoid_member[k] = j
-        medoids[k] = curves[j]
+        medoid_member[k] = idx[int(np.argmin(dist))]
+        # The member nearest the centroid is also the one that moves least: averaging cancels
+        # motion, so the centre of a cluster is its quietest corner. The "sharp" representative
+        # is the member nearest the centroid among those moving at least as much as the
+        # SHARP_QUANTILE member of the cluster.
+        lively = act[idx] >= np.quantile(act[idx], SHARP_QUANTILE)
+        sharp_member[k] = idx[lively][int(np.argmin(dist[lively]))]
+        centroid_drift[k] = drifts[idx].mean(axis=0)
+        lam[k] = float(np.median(bar_lam[idx]))
+        noise[k] = float(np.median(bar_noise[idx]))
         spread[k] = float(np.sqrt(np.mean(dist ** 2)))
 
     transitions = np.zeros((K, K))
@@ -239,10 +317,10 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     report.seconds = time.perf_counter() - t0
     credits = sorted({s.get("author", "") for s in sources if s.get("author")})
     style = Style(
-        phases=phases, centroids=centroids, medoids=medoids, medoid_member=medoid_member,
-        lam=np.asarray(gp.lam_)[medoid_member], noise_var=np.asarray(gp.noise_var_)[medoid_member],
+        phases=phases, centroids=centroids, medoids=curves[medoid_member], sharps=curves[sharp_member],
+        medoid_member=medoid_member, sharp_member=sharp_member, lam=lam, noise_var=noise,
         spread=spread, member_cluster=labels, member_source=owners, member_bar=bar_index,
-        member_lam=np.asarray(gp.lam_), member_noise_var=np.asarray(gp.noise_var_),
+        member_lam=bar_lam, member_noise_var=bar_noise, member_drift=drifts, centroid_drift=centroid_drift,
         transitions=transitions, feature_scale=scale,
         tempo_range=np.array([min(tempos), max(tempos)]),
         metadata={"encoder": encoder.get_config(), "sources": sources, "credits": credits,

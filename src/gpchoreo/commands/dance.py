@@ -44,8 +44,10 @@ def register(sub) -> None:
                         "clusters as `gpchoreo info STYLE` lists them)")
     p.add_argument("--zip", type=float, default=0.0, metavar="Z",
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
-    p.add_argument("--render", choices=("medoid", "centroid"), default="medoid",
-                   help="what a cluster plays: its most typical member (default) or the paper's centroid")
+    p.add_argument("--render", choices=("sharp", "medoid", "centroid"), default="sharp",
+                   help="what a cluster plays: a typical member that moves at least as much as the cluster's "
+                        "median (sharp, default), the member nearest the centroid (medoid), or the paper's "
+                        "centroid (the members' mean, which moves least)")
     p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
     p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
