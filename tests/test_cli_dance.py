@@ -93,3 +93,25 @@ def test_bad_input_is_one_line_exit_2_and_no_output(capsys, tmp_path, clip, case
         assert not out.exists()
     assert clip.read_bytes() == before
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_train_reports_a_corrupt_motion_and_trains_on_the_rest(capsys, data_dir, tmp_path):
+    good = data_dir / "dances/galaxias/galaxias_miku_v2.vmd"
+    corrupt = tmp_path / "corrupt.vmd"
+    corrupt.write_bytes(good.read_bytes()[:5000])
+    style = tmp_path / "s.npz"
+    rc, _, err = run(capsys, "train", good, data_dir / "dances/magic_of_xyz/magic_of_xyz.vmd", corrupt, "-o", style)
+    assert rc == 0, err
+    assert "left out  " in err and "corrupt.vmd" in err and "dances used: 2" in err
+    assert style.is_file()
+
+
+def test_train_with_nothing_usable_fails_cleanly(capsys, data_dir, tmp_path):
+    style = tmp_path / "s.npz"
+    rc, _, err = run(capsys, "train", data_dir / "non_dance/Realistic Standing.vmd", "-o", style)
+    assert rc == 2 and "no dance with a usable beat grid" in err and len(err.strip().splitlines()) == 1
+    assert not style.exists()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    rc, _, err = run(capsys, "train", empty, "-o", style)
+    assert rc == 2 and "no .vmd" in err and not style.exists()
