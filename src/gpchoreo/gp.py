@@ -196,9 +196,38 @@ def _exact_terms(phases, S, d, theta, want="fgh"):
 # ----------------------------------------------------------------------------------------------
 
 def _power(Y):
-    """P_k = Σ_dims |DFT_k(Y)|², shape (B, n) for Y (B, n, d)."""
-    F = np.fft.fft(Y, axis=1)
-    return (F.real ** 2 + F.imag ** 2).sum(axis=2)
+    """P_k = Σ_dims |DFT_k(Y)|², shape (B, n) for Y (B, n, d).
+
+    Y is real, so its DFT is conjugate-symmetric (|F_k| = |F_{n-k}|): the real FFT's half
+    spectrum is computed and mirrored, at half the cost of a complex FFT.
+    """
+    n = Y.shape[1]
+    F = np.fft.rfft(Y, axis=1)
+    half = (F.real ** 2 + F.imag ** 2).sum(axis=2)           # (B, n // 2 + 1)
+    k = np.arange(n)
+    return half[:, np.minimum(k, n - k)]
+
+
+def _grid_loglik(P, n, d, grid):
+    """Circulant log-likelihood of every bar at every grid point, shape (B, G).
+
+    On equally spaced phases the kernel's eigenvalues depend on the hyperparameters only, not on
+    the bar, so a grid of G points costs G small FFTs and one (B, n) x (n, G) product.
+
+    Parameters
+    ----------
+    P : ndarray, shape (B, n)
+        Power spectra of the standardised bars (:func:`_power`).
+    grid : ndarray, shape (G, p)
+        Log-parameters (log σ², log λ[, log s²]).
+    """
+    G, p = grid.shape
+    lam = np.exp(grid[:, 1])
+    s2 = np.exp(grid[:, 2]) if p == 3 else np.ones(G)
+    c = kernel(np.zeros((G, 1)), np.broadcast_to(np.arange(n) / n, (G, n)), lam, s2)[:, 0, :]
+    e = np.maximum(np.fft.fft(c, axis=1).real + np.exp(grid[:, 0])[:, None], 1e-300)      # (G, n)
+    return (-0.5 * d * np.log(e).sum(axis=1)[None, :] - 0.5 * (P @ (1.0 / e).T) / n
+            - 0.5 * n * d * _LOG2PI)
 
 
 def _fft_terms(P, n, d, theta, want="fgh"):
@@ -446,8 +475,9 @@ def _alpha_exact(phases, Z, lam, sig2, s2):
 def _alpha_fft(n, Z, lam, sig2, s2):
     """K⁻¹ Z for circulant K (equally spaced phases), Z (B, n, d)."""
     c = kernel(np.zeros((len(lam), 1)), (np.arange(n) / n)[None, :].repeat(len(lam), 0), lam, s2)[:, 0, :]
-    e = np.fft.fft(c, axis=1).real + sig2[:, None]
-    return np.fft.ifft(np.fft.fft(Z, axis=1) / e[:, :, None], axis=1).real
+    # The eigenvalues are real and symmetric, so real FFTs of the data suffice (half the work).
+    e = np.fft.rfft(c, axis=1).real + sig2[:, None]
+    return np.fft.irfft(np.fft.rfft(Z, axis=1) / e[:, :, None], n=n, axis=1)
 
 
 def predict_from_grid(curve, lam, noise_var, phases_new, signal_var=1.0):
@@ -602,7 +632,9 @@ class BarGP:
     def _fft_fun(P, n, d):
         def fun(theta, idx, want):
             return _fft_terms(P[idx], n, d, theta, want)
-        return _rows(fun)
+        wrapped = _rows(fun)
+        wrapped.power, wrapped.n, wrapped.d = P, n, d   # for the vectorised grid scan
+        return wrapped
 
     @staticmethod
     def _exact_fun(phases, S, d):
@@ -621,8 +653,7 @@ class BarGP:
         amp = np.log(np.array([0.25, 1.0, 4.0])) if p == 3 else np.zeros(1)
         grid = np.array([(a, b, c) for a in sig for b in lam for c in amp])[:, :p]
         grid = np.clip(grid, lo, hi)
-        idx = np.arange(B)
-        F = np.stack([fft_fun(np.broadcast_to(g, (B, p)).copy(), idx, "f")[0] for g in grid], axis=1)
+        F = _grid_loglik(fft_fun.power, fft_fun.n, fft_fun.d, grid)       # (B, G)
         order = np.argsort(-F, axis=1)
         ranked = grid[order]                                  # (B, G, p) best first
         far = np.ones(order.shape, bool)
