@@ -165,7 +165,8 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
 def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
                pins: dict | None = None, zip_amount: float = 0.0, render: str = "sharp",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
-               max_repeat: int = 2, min_support: int = 3, blend: str = "smooth") -> tuple[Motion, np.ndarray]:
+               max_repeat: int = 2, min_support: int = 3, blend: str = "smooth",
+               foot_lock: bool = True) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -196,6 +197,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         Pins may still use them.
     blend : {"smooth", "linear"}
         Weight curve of the last-beat join (:func:`blend_weight`); "linear" is the paper's.
+    foot_lock : bool
+        Hold planted feet still (:func:`gpchoreo.footlock.lock_feet`).
 
     Returns
     -------
@@ -219,6 +222,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)
+    if foot_lock:
+        from .footlock import lock_feet
+        lock_feet(motion)
     return motion, clusters
 
 
