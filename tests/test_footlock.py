@@ -31,9 +31,16 @@ def test_planted_feet_stop_sliding_and_swinging_feet_keep_their_path():
     lock_feet(m)
     x = m.positions[:, 0, 0]
     a, b = contact_runs(before[:, 0, 1], 30.0)[0]
-    assert np.allclose(x[a:b], x[a])                     # held while planted
+    v = np.diff(x) * 30
+    assert np.all(np.abs(v[a + 1:b - 2]) < 1e-9)         # held while planted (away from the soft edges)
+    assert np.abs(v[a:b - 1]).max() < 3.0                # and never faster than the original slide
     c, d = contact_runs(before[:, 0, 1], 30.0)[1]
     assert np.isclose(x[c], before[c, 0, 0])             # lands where the move puts the next step
-    assert np.all(np.abs(np.diff(x[b - 1:c + 1])) < 0.3)  # the correction is handed back smoothly
+    # landing decelerates over the soft edge instead of stopping dead (3.25 units/s to 0 in one frame)
+    assert np.abs(np.diff(v)).max() < 3.0
+    m2 = _motion()
+    lock_feet(m2, edge_frames=4)
+    v2 = np.diff(m2.positions[:, 0, 0]) * 30
+    assert np.abs(np.diff(v2)).max() < np.abs(np.diff(v)).max()   # wider edges, gentler landing
     assert np.array_equal(m.positions[:, 1], before[:, 1])  # a foot in the air is untouched
     assert np.array_equal(m.positions[:, :, 1], before[:, :, 1])  # heights never change

@@ -38,13 +38,15 @@ def contact_runs(height: np.ndarray, fps: float, contact_height: float = 0.5,
     return [(int(a), int(b)) for a, b in runs if b - a >= min_frames]
 
 
-def lock_feet(motion: Motion, **contact) -> Motion:
-    """Lock each planted foot at its touch-down point (in place), returning ``motion``.
+def lock_feet(motion: Motion, edge_frames: int = 1, **contact) -> Motion:
+    """Stop each planted foot from sliding (in place), returning ``motion``.
 
-    Inside a contact run the horizontal (X, Z) position of the 足ＩＫ target is held at its
-    value on the run's first frame. The offset this needs is zero at every touch-down and is
-    eased back to zero (smoothstep) over the frames between runs, so nothing accumulates and
-    the swing of the foot absorbs the correction.
+    Works on velocities, so the foot's speed stays continuous: inside a contact run the
+    horizontal (X, Z) velocity of the 足ＩＫ target is scaled by ``1 - c``, where the contact
+    weight ``c`` ramps from 0 to 1 over the run's first ``edge_frames`` frames and back over its
+    last ones (a foot slows down as it lands and speeds up as it lifts). The offset this builds
+    up is handed back with a smoothstep while the foot is in the air, reaching zero at the next
+    touch-down, so nothing accumulates and the move still puts the next step where it wants it.
     """
     n = motion.n_frames
     for name in FOOT_IK:
@@ -55,22 +57,34 @@ def lock_feet(motion: Motion, **contact) -> Motion:
         runs = contact_runs(pos[:, 1], motion.fps, **contact)
         if not runs:
             continue
+        xz = pos[:, [0, 2]]
+        step = np.diff(xz, axis=0)                     # (n - 1, 2): motion from frame f to f + 1
         offset = np.zeros((n, 2))
-        for a, b in runs:
-            offset[a:b] = pos[a, [0, 2]] - pos[a:b][:, [0, 2]]
-        # Between runs (and after the last), ease the offset from its last value back to zero
-        # at the next touch-down (or hold it after the last run).
-        for (a0, b0), nxt in zip(runs, runs[1:] + [None]):
-            end = b0 - 1
+        prev_end = -1
+        for (a, b), nxt in zip(runs, runs[1:] + [None]):
+            length = b - a
+            k = max(1, min(edge_frames, length // 2))
+            c = np.ones(length)
+            ramp = (np.arange(1, k + 1) / (k + 1))
+            c[:k] = ramp
+            c[length - k:] = np.minimum(c[length - k:], ramp[::-1])
+            # the step f -> f + 1 (f in [a, b - 1)) is damped by the mean contact weight of its two frames
+            damp = -(0.5 * (c[:-1] + c[1:])[:, None] * step[a:b - 1])
+            # the hand-back of the previous run ends at zero on this touch-down (offset[a] = 0);
+            # runs that follow each other directly carry their offset on
+            offset[a] = offset[a - 1] if a > 0 and prev_end == a else 0.0
+            offset[a + 1:b] = offset[a] + np.cumsum(damp, axis=0)
+            prev_end = b
             stop = nxt[0] if nxt is not None else n
-            if stop <= b0:
+            if stop <= b:
                 continue
+            start_offset = offset[b - 1]
             if nxt is None:
-                offset[b0:stop] = offset[end]
+                offset[b:] = start_offset
                 continue
-            u = (np.arange(b0, stop) - end) / (stop - end)
+            u = (np.arange(b, stop) - (b - 1)) / (stop - (b - 1))
             w = u * u * (3.0 - 2.0 * u)
-            offset[b0:stop] = (1.0 - w)[:, None] * offset[end]
+            offset[b:stop] = (1.0 - w)[:, None] * start_offset
         motion.positions[:, i, 0] += offset[:, 0]
         motion.positions[:, i, 2] += offset[:, 1]
     return motion
