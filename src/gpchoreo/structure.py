@@ -14,10 +14,15 @@ Method
 2. **Bar-to-bar similarity.** For the chroma block and the MFCC block separately, the cosine similarity
    of the bar vectors after subtracting the song's mean bar (the centring makes what all bars share, e.g.
    the key and the mix, not count as a repeat); the matrix ``S`` is the mean of the two cosines.
-3. **Threshold, adaptive per song.** ``thr = max(percentile_{PERCENTILE}(off-diagonal S), FLOOR)``: the
-   percentile adapts to how homogeneous a song is (a loop-based track is similar everywhere, a ballad
-   less so); the floor keeps a song without repetition (noise, a through-composed piece) from turning
-   its top few percent of chance similarities into repeats.
+3. **Threshold, adaptive per song.** The off-diagonal similarities (lags >= ``min_run``) are mostly pairs of
+   unrelated bars; their spread is estimated from the lower half of the distribution only, which the
+   repeats (the upper tail) do not reach: ``sigma = median - percentile_15.87`` (one standard deviation
+   for a normal), and ``thr = clip(median + K_SIGMA * sigma, FLOOR, CAP)``. A song whose bars are all
+   alike in parts (a loop-based track, blocky sections) has a wide background and gets a higher
+   threshold; the floor keeps chance similarities of noise-like songs out (white noise: 99th percentile
+   0.3), the cap keeps real but not sample-identical repeats in even when the spread is large. A plain
+   percentile of all pairs fails when a song repeats exactly for more than that share of its pairs
+   (the threshold climbs to ~1 and only bit-identical copies count).
 4. **Repeated sections, not single similar bars.** In the lag domain, the diagonal ``S[j, j - L]`` for
    every lag ``L >= min_run``: bars above ``thr`` form runs (a single bar below it between two above is
    bridged: a fill or a variation inside a repeated section); runs of at least ``min_run`` bars are
@@ -40,8 +45,9 @@ HOP = 512
 N_MELS = 40
 N_MFCC = 13             # MFCC 1..13 (0 dropped: loudness)
 CHUNK_SECONDS = 60.0
-PERCENTILE = 90.0       # adaptive part of the threshold: the top 10 % of off-diagonal similarities
-FLOOR = 0.5             # absolute part: centred cosines of unrelated bars sit near 0
+K_SIGMA = 3.0           # threshold: this many background standard deviations above the median ...
+FLOOR = 0.35            # ... but at least this (centred cosines of unrelated bars sit near 0; noise p99 0.3)
+CAP = 0.7               # ... and at most this
 SILENCE_RMS = 1e-4      # below this the song (or a bar) counts as silent
 
 
@@ -161,12 +167,18 @@ def bar_similarity(chroma: np.ndarray, mfcc: np.ndarray) -> np.ndarray:
 
 
 def adaptive_threshold(similarity: np.ndarray, min_lag: int = 1) -> float:
-    """``max(percentile PERCENTILE of S[j, i] for j - i >= min_lag, FLOOR)``."""
+    """``clip(median + K_SIGMA * (median - percentile_15.87), FLOOR, CAP)`` of ``S[j, i]``, ``j - i >= min_lag``.
+
+    The spread comes from the lower half of the distribution, which the repeats do not reach.
+    """
     n = similarity.shape[0]
     j, i = np.tril_indices(n, k=-max(1, min_lag))
     if j.size == 0:
         return float("inf")
-    return float(max(np.percentile(similarity[j, i], PERCENTILE), FLOOR))
+    v = similarity[j, i]
+    med = float(np.median(v))
+    sigma = med - float(np.percentile(v, 15.87))
+    return float(np.clip(med + K_SIGMA * sigma, FLOOR, CAP))
 
 
 def find_sections(similarity: np.ndarray, threshold: float, min_run: int = 4) -> list[tuple[int, int, int, int]]:
