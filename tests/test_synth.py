@@ -112,3 +112,15 @@ def test_a_song_shorter_than_a_bar_is_refused(style):
     grid = BeatGrid(np.array([0.0, 0.5, 1.0]), np.array([1, 2, 3]))
     with pytest.raises(ParameterError, match="shorter than one bar"):
         synthesize(style, grid, 1.2)
+
+
+def test_repeated_music_repeats_the_moves_and_pins_win(style):
+    grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=60.0)
+    repeats = {j: j - 8 for j in range(16, 24)}          # bars 16..23 repeat bars 8..15
+    _, free = synthesize(style, grid, 60.0, seed=4)
+    _, cl = synthesize(style, grid, 60.0, seed=4, repeats=repeats, pins={20: 1})
+    assert cl[20] == 1
+    for j, i in repeats.items():
+        if j != 20:
+            assert cl[j] == cl[i]
+    assert not all(free[j] == free[i] for j, i in repeats.items())   # without it they differ

@@ -166,7 +166,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
                pins: dict | None = None, zip_amount: float = 0.0, render: str = "sharp",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
                max_repeat: int = 2, min_support: int = 3, blend: str = "smooth",
-               foot_lock: bool = True) -> tuple[Motion, np.ndarray]:
+               foot_lock: bool = True, repeats: dict | None = None) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -199,6 +199,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         Weight curve of the last-beat join (:func:`blend_weight`); "linear" is the paper's.
     foot_lock : bool
         Hold planted feet still (:func:`gpchoreo.footlock.lock_feet`).
+    repeats : dict of int -> int, optional
+        Bar j -> an earlier bar i whose music it repeats (:func:`gpchoreo.structure.repeated_bars`):
+        bar j dances bar i's move, as choreographies repeat a chorus. User pins win.
 
     Returns
     -------
@@ -212,9 +215,21 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     from . import pose_ops
     cost = join_costs(style.renderer(render), style.n_clusters, style.feature_scale,
                       pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
-    clusters = choose_sequence(grid.n_bars, cost, transition_log_prob(style.transitions), rng,
-                               variety=variety, pins=pins, max_repeat=max_repeat,
-                               eligible=_eligible(style, min_support))
+    log_trans = transition_log_prob(style.transitions)
+    eligible = _eligible(style, min_support)
+    clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=pins,
+                               max_repeat=max_repeat, eligible=eligible)
+    copies = {j: i for j, i in (repeats or {}).items()
+              if 0 <= i < j < grid.n_bars and j not in (pins or {})}
+    if copies:
+        # Second pass: the repeated bars copy their source's move; the sources keep theirs, and
+        # the bars in between are drawn again around these pins (connectivity still holds).
+        fixed = dict(pins or {})
+        for j, i in sorted(copies.items()):
+            fixed.setdefault(i, int(clusters[i]))
+            fixed[j] = fixed[i]
+        clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=fixed,
+                                   max_repeat=max_repeat, eligible=eligible)
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
     plan = plan_frames(grid, times, zip_amount)

@@ -49,6 +49,8 @@ def register(sub) -> None:
                         "median (sharp, default), the member nearest the centroid (medoid), or the paper's "
                         "centroid (the members' mean, which moves least)")
     p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
+    p.add_argument("--no-structure", action="store_true",
+                   help="do not repeat the dance where the music repeats (a second chorus gets new moves)")
     p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="VMD frame at which the song starts (default 0)")
@@ -86,15 +88,21 @@ def run(args) -> int:
         if not 0 <= c < style.n_clusters:
             raise ParameterError(f"--pin {b}={c}: the style has {style.n_clusters} clusters, "
                                  f"numbered 0..{style.n_clusters - 1}")
+    repeats = {}
+    if not args.no_structure:
+        from ..structure import repeated_bars
+        repeats = repeated_bars(samples, sr, grid)
     motion, clusters = synthesize(style, grid, duration, seed=args.seed, variety=args.variety,
+                                  repeats=repeats,
                                   pins={b - 1: c for b, c in pins.items()},
                                   zip_amount=args.zip, render=args.render,
                                   audio_start_frame=args.audio_start_frame, model_name=args.model_name,
                                   max_repeat=args.max_repeat)
     vmd = dance_to_vmd(motion, args.model_name, args.keys)
     write_vmd(vmd, args.output, inputs=[args.song, args.style])
-    info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
-         f"{len(set(clusters.tolist()))} distinct moves of {style.n_clusters}")
+    info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
+         + (f" ({len(repeats)} repeat earlier music and their moves)" if repeats else "")
+         + f"; {len(set(clusters.tolist()))} distinct moves of {style.n_clusters}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
     if args.preview:
         from ..preview import render_dance_preview
