@@ -136,6 +136,34 @@ def test_tempo_change_is_followed():
     assert np.mean(err < 0.05) > 0.9
 
 
+def _beat_numbers_at(downbeats, ref: BeatGrid, tol: float) -> np.ndarray:
+    """The reference's beat number at each of ``downbeats`` (those with a reference beat within ``tol`` s)."""
+    j = np.abs(ref.times[None, :] - downbeats[:, None]).argmin(axis=1)
+    near = np.abs(ref.times[j] - downbeats) < tol
+    return ref.beat_numbers[j[near]]
+
+
+def test_wavefile_bar_lines_match_the_real_dance():
+    """WAVEFILE's dancer lands beat 1 where the song's bar starts (the motion's downbeats agree with madmom's in
+    every bar); our downbeats must fall on the motion's beat 1 (motion time = audio time + 160/30 s).
+
+    Four-on-the-floor: every beat carries the same kick, so only the bass-note change tells the bar line
+    (without it the bar line came one beat late)."""
+    from gpchoreo.motion import load_motion
+    from gpchoreo.motion_beats import grid_from_motion
+
+    g = _tracked("songs/wavefile_short.mp3")
+    motion_grid = grid_from_motion(load_motion(DATA / "dances/wavefile/wavefile_v2.vmd"))
+    in_audio = BeatGrid(motion_grid.times - 160 / 30, motion_grid.beat_numbers)
+    nums = _beat_numbers_at(g.downbeats, in_audio, tol=0.5 * g.period)
+    assert nums.size >= 40
+    assert np.mean(nums == 1) >= 0.9, np.bincount(nums)
+    # and within a few frames: the bar phase is right, not merely the beat
+    lines = in_audio.downbeats
+    err = np.array([np.min(np.abs(lines - d)) for d in g.downbeats if lines[0] - 0.1 < d < lines[-1] + 0.1])
+    assert np.median(err) < 3 / 30, np.median(err)
+
+
 def _madmom_available():
     import importlib.util
 
@@ -153,6 +181,17 @@ def test_madmom_tracker_on_the_waltz():
     assert mir_eval.beat.f_measure(ref.downbeats, g.downbeats) >= 0.8
     g4 = grid_for_song(DATA / audio, _args(["--tracker", "madmom", "--meter", "4"]), *_audio(audio))
     assert g4.meter == 4  # a fixed meter is passed on to the bar-pointer model
+
+
+@pytest.mark.skipif(not _madmom_available(), reason="madmom (pip install gpchoreo[madmom]) not installed")
+def test_wavefile_downbeats_on_madmoms_beat_one():
+    from gpchoreo.beats import track_beats_madmom
+
+    ref = track_beats_madmom(*_audio("songs/wavefile_short.mp3"))
+    g = _tracked("songs/wavefile_short.mp3")
+    nums = _beat_numbers_at(g.downbeats, ref, tol=0.1)
+    assert nums.size >= 40
+    assert np.mean(nums == 1) >= 0.9, np.bincount(nums)
 
 
 def test_madmom_missing_is_one_line(monkeypatch):

@@ -56,7 +56,9 @@ class Features:
     low : ndarray (n_frames,)
         Spectral flux of the bands below ``LOW_HZ``.
     chroma : ndarray (12, n_frames)
-        Chroma energy per frame.
+        Chroma energy per frame (normalised to a maximum of 1).
+    bass : ndarray (12, n_frames)
+        Chroma of the spectrum below ``LOW_HZ`` only: the bass note (normalised the same way).
     rms : ndarray (n_frames,)
         Mean log-mel level per frame (dB).
     level : ndarray (n_frames,)
@@ -70,6 +72,7 @@ class Features:
     onset: np.ndarray
     low: np.ndarray
     chroma: np.ndarray
+    bass: np.ndarray
     rms: np.ndarray
     level: np.ndarray
     fps: float
@@ -95,6 +98,10 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     chroma_fb = librosa.filters.chroma(sr=sr, n_fft=N_FFT)
     mel_freqs = librosa.mel_frequencies(n_mels=N_MELS + 2, fmax=min(8000.0, sr / 2))[1:-1]
     low_bands = mel_freqs < LOW_HZ
+    # the bass note: FFT bins from 30 Hz (below, rumble) up to LOW_HZ folded onto pitch classes
+    fft_freqs = np.fft.rfftfreq(N_FFT, 1.0 / sr)
+    bass_bins = (fft_freqs >= 30.0) & (fft_freqs <= LOW_HZ)
+    bass_fb = chroma_fb[:, bass_bins]
     if low_bands.sum() < 2:
         low_bands[:2] = True
     window = np.hanning(N_FFT + 1)[:-1].astype(np.float32)
@@ -103,6 +110,7 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     chunk = max(1, int(CHUNK_SECONDS * sr / HOP))  # frames per chunk
     logmel = np.empty((N_MELS, n_frames), dtype=np.float32)
     chroma = np.empty((12, n_frames), dtype=np.float32)
+    bass = np.empty((12, n_frames), dtype=np.float32)
     level = np.empty(n_frames, dtype=np.float32)
     for f0 in range(0, n_frames, chunk):
         f1 = min(n_frames, f0 + chunk)
@@ -119,6 +127,7 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
         logmel[:, f0:f1] = 10.0 * np.log10(np.maximum(mel, 1e-10)).T
         c = spec @ chroma_fb.T
         chroma[:, f0:f1] = c.T
+        bass[:, f0:f1] = (spec[:, bass_bins] @ bass_fb.T).T
         del spec, frames, mel
     # clip the dynamic range per song (as power_to_db with top_db=80 would)
     np.maximum(logmel, logmel.max() - 80.0, out=logmel)
@@ -129,7 +138,8 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     del flux
     cnorm = chroma.max(axis=0, keepdims=True)
     chroma = chroma / np.maximum(cnorm, 1e-10)
-    return Features(onset=_detrend(onset), low=_detrend(low), chroma=chroma, rms=rms,
+    bass /= np.maximum(bass.max(axis=0, keepdims=True), 1e-10)
+    return Features(onset=_detrend(onset), low=_detrend(low), chroma=chroma, bass=bass, rms=rms,
                     level=level, fps=sr / HOP, duration=n / sr)
 
 
@@ -342,20 +352,31 @@ def extend_to_sound(t: np.ndarray, feat: Features, n_fit: int = 8) -> tuple[np.n
 
 
 # ---------------------------------------------------------------------------------------------- meter
+def _per_beat_chroma(chroma: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """(n_beats, 12) unit-length mean chroma from each beat to the next (frame ``bounds`` (n_beats + 1,))."""
+    c = np.stack([chroma[:, a:max(a + 1, b)].mean(axis=1) for a, b in zip(bounds[:-1], bounds[1:])])
+    return c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-9)
+
+
+def _change(cn: np.ndarray) -> np.ndarray:
+    """(n_beats,) cosine distance of each beat's chroma from the previous beat's (0 for the first)."""
+    out = np.zeros(cn.shape[0])
+    out[1:] = 1.0 - np.sum(cn[1:] * cn[:-1], axis=1)
+    return out
+
+
 def _beat_sync(feat: Features, t: np.ndarray) -> dict:
-    """Per-beat features: low onset, onset, loudness, chroma change at the beat, chroma per beat."""
+    """Per-beat features: low onset, onset, loudness, chroma and bass-note change at the beat, chroma per beat."""
     fps = feat.fps
     idx = np.clip(np.round(t * fps).astype(np.int64), 0, feat.onset.size - 1)
     bounds = np.concatenate([idx, [feat.onset.size]])
-    chroma = np.stack([feat.chroma[:, a:max(a + 1, b)].mean(axis=1) for a, b in zip(bounds[:-1], bounds[1:])])
-    cn = chroma / np.maximum(np.linalg.norm(chroma, axis=1, keepdims=True), 1e-9)
-    change = np.zeros(t.size)
-    change[1:] = 1.0 - np.sum(cn[1:] * cn[:-1], axis=1)
+    cn = _per_beat_chroma(feat.chroma, bounds)
     loud = np.array([feat.rms[a:max(a + 1, b)].mean() for a, b in zip(bounds[:-1], bounds[1:])])
     return {
         "low": _sample_at(feat.low, t, fps),
         "onset": _sample_at(feat.onset, t, fps),
-        "change": change,
+        "change": _change(cn),
+        "bass_change": _change(_per_beat_chroma(feat.bass, bounds)),
         "loud": loud,
         "chroma": cn,
     }
@@ -366,7 +387,10 @@ def _z(x: np.ndarray) -> np.ndarray:
     return (x - x.mean()) / s if s > 0 else np.zeros_like(x)
 
 
-WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "loud": 0.25}
+#: Weights of the per-beat cues (z-scored over the song) in the downbeat score. The bass note changes
+#: mostly on beat 1 (the chord root moves with the bar); it is what tells the bar line in songs whose
+#: kick and full-band onsets are the same on every beat (four-on-the-floor) -- see benchmarks/beats.py.
+WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
 
 
 def _phase_scores(sync: dict, meter: int) -> np.ndarray:
