@@ -58,6 +58,48 @@ def clips(trackers):
                   f"(ref {ref.meter})  tempo {regression_bpm(est.times):.1f} (ref {ref.tempo:.1f})")
 
 
+def bar_phase_counts(est, ref, tol=0.1):
+    """(ref.meter,) how many of ``est``'s downbeats fall on the reference's beat 1, 2, ... (within ``tol`` s)."""
+    if len(ref) == 0 or est.downbeats.size == 0:
+        return np.zeros(ref.meter, int)
+    j = np.abs(ref.times[None, :] - est.downbeats[:, None]).argmin(axis=1)
+    near = np.abs(ref.times[j] - est.downbeats) < tol
+    return np.bincount(ref.beat_numbers[j[near]] - 1, minlength=ref.meter)[: ref.meter]
+
+
+def bar_phase(trackers):
+    """Which beat of the reference bar the default tracker's downbeats land on: madmom's on the real songs
+    (and the real dance's motion downbeats on wavefile), the human annotation on the annotated clips."""
+    from gpchoreo.motion import load_motion
+    from gpchoreo.motion_beats import grid_from_motion
+    from gpchoreo.beatgrid import BeatGrid
+
+    print("== bar phase: default tracker's downbeats counted on the reference's beat 1, 2, ... "
+          "(nearest reference beat within 0.1 s)")
+    agree = total = 0
+    for label, audio, beats in CLIPS[:2]:
+        est = track_beats(*load_audio(DATA / audio))
+        c = bar_phase_counts(est, read_beats(DATA / beats))
+        print(f"  {label:30s} vs annotation: {c.tolist()}  majority beat {c.argmax() + 1}")
+    for label, path, _ in SONGS:
+        y, sr = load_audio(DATA / path)
+        est = track_beats(y, sr)
+        if label == "wavefile_short":
+            mg = grid_from_motion(load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd"))
+            c = bar_phase_counts(est, BeatGrid(mg.times - 160 / 30, mg.beat_numbers), tol=0.5 * est.period)
+            print(f"  {label:30s} vs the dance's motion downbeats (audio = motion - 160/30 s): {c.tolist()}  "
+                  f"majority beat {c.argmax() + 1}")
+        if "madmom" not in trackers:
+            continue
+        c = bar_phase_counts(est, trackers["madmom"](y, sr))
+        total += 1
+        agree += int(c.argmax() == 0)
+        print(f"  {label:30s} vs madmom: {c.tolist()}  majority beat {c.argmax() + 1}  "
+              f"({100 * c[0] / max(c.sum(), 1):.0f} % on beat 1)")
+    if total:
+        print(f"  real songs whose majority bar phase agrees with madmom: {agree}/{total}")
+
+
 def songs(trackers):
     print("== tempo and meter on the real songs (BPM from a line fit over all beats; last beat vs. duration; "
           "onset-ACF at the tempo's 4/3 and 3/2 multiples for the default)")
@@ -174,6 +216,7 @@ def main():
     else:
         print("(madmom not installed or skipped: pip install gpchoreo[madmom] for the comparison)")
     clips(trackers)
+    bar_phase(trackers)
     songs(trackers)
     speed(trackers)
     if a.hour:

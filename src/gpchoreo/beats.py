@@ -15,8 +15,9 @@ involved):
    the frame quantisation so tempo is accurate to well under 1 %.
 4. **Meter and bar phase** from beat-synchronous features: for each meter ``M`` in 3, 4 (coprime, so a
    true 4/4 shows no structure at period 3 and vice versa) and each phase, how much more low-band onset,
-   harmonic (chroma) change and loudness the beats at that phase carry than the others; plus how much
-   more the beat-synchronous chroma repeats at a lag of ``M`` beats than at the other meter's lag.
+   harmonic (chroma) change, bass-note change and loudness the beats at that phase carry than the others;
+   plus how much more the beat-synchronous chroma repeats at a lag of ``M`` beats than at the other
+   meter's lag.
 
 :func:`add_grid_arguments` / :func:`grid_for_song` give every command ``--beats``, ``--bpm``, ``--offset``,
 ``--meter`` and ``--downbeat-shift``.
