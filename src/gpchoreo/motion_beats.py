@@ -34,8 +34,8 @@ steadiness check rejects motion without rhythm, not rhythm without dance.
 Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the song. WAVEFILE runs
 0.3 % faster (135.4 BPM) than its song (135.0 BPM by madmom and by the onset periodogram), so its
 bar lines drift by about +-4 frames against the song's downbeats (98 % within 5 frames, 24 % within
-one frame) while the bar phase matches madmom's downbeats in every bar; gpchoreo's own audio tracker
-puts the song's bar lines one beat later. When a dance is a move plus its left/right mirror two beats
+one frame) while the bar phase matches madmom's downbeats (and gpchoreo's own audio tracker's) in
+every bar. When a dance is a move plus its left/right mirror two beats
 later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
 nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
 novelty at all, so the loops' downbeat is right in only 2 of 7. The hit weight (0.5) was kept
