@@ -31,3 +31,20 @@ def corpus() -> dict:
 def all_vmd_files() -> list[Path]:
     """Every real .vmd under ../shared/data (dances and non-dances), sorted."""
     return sorted(DATA.rglob("*.vmd"))
+
+
+#: The real models: the MMD-bundled PMD (standard bones) and a PMX 2.0 with the full standard set.
+PMD = DATA / "models" / "miku_v2" / "miku_v2.pmd"
+PMX = DATA / "models" / "tsumi_miku_v4" / "tsumi_miku_v4.pmx"
+
+
+@pytest.fixture(scope="session")
+def miku():
+    from gpchoreo.io.pmx import read_model
+    return read_model(PMD)
+
+
+@pytest.fixture(scope="session")
+def tsumi():
+    from gpchoreo.io.pmx import read_model
+    return read_model(PMX)

@@ -12,18 +12,7 @@ from gpchoreo.errors import InvalidFileError
 from gpchoreo.io.pmx import read_model
 from gpchoreo.skeleton import FLAG_APPEND_ROTATE, FLAG_IK
 
-PMD = DATA / "models" / "miku_v2" / "miku_v2.pmd"
-PMX = DATA / "models" / "tsumi_miku_v4" / "tsumi_miku_v4.pmx"
-
-
-@pytest.fixture(scope="module")
-def miku():
-    return read_model(PMD)
-
-
-@pytest.fixture(scope="module")
-def tsumi():
-    return read_model(PMX)
+from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
 
 
 def test_pmd_bones(miku):

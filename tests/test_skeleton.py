@@ -12,18 +12,7 @@ from gpchoreo.io.pmx import read_model
 from gpchoreo.motion import Motion, load_motion
 from gpchoreo.skeleton import forward_kinematics, standard_skeleton
 
-PMD = DATA / "models" / "miku_v2" / "miku_v2.pmd"
-PMX = DATA / "models" / "tsumi_miku_v4" / "tsumi_miku_v4.pmx"
-
-
-@pytest.fixture(scope="module")
-def miku():
-    return read_model(PMD)
-
-
-@pytest.fixture(scope="module")
-def tsumi():
-    return read_model(PMX)
+from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
 
 
 def _motion(bones, n=1):
