@@ -181,10 +181,6 @@ class Style:
 
         return render_cluster
 
-    def curves(self, render: str = "sharp") -> np.ndarray:
-        """Cluster curves ``(K, P, d)`` for ``render`` (see :meth:`model`)."""
-        return self.model(render)[0]
-
     def validate(self, path="<style>") -> None:
         """Check shapes agree; raise InvalidFileError naming ``path`` otherwise."""
         K, P, d = self.centroids.shape
