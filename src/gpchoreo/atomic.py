@@ -40,6 +40,7 @@ def check_output_path(path, inputs=()) -> Path:
         raise ParameterError(f"{out}: output folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise ParameterError(f"{out}: output folder {parent} is not writable")
+    _probe_writable(out, parent)
     for inp in inputs:
         if inp is None:
             continue
@@ -53,6 +54,25 @@ def check_output_path(path, inputs=()) -> Path:
     return out
 
 
+def _probe_writable(out: Path, parent: Path) -> None:
+    """Create and delete a temporary file in ``parent``: os.access says yes to root, and /proc lies."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".probe", dir=parent)
+    except OSError as exc:
+        raise ParameterError(f"{out}: cannot write in output folder {parent} ({exc.strerror})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+
+
+def _mkstemp(out: Path, **kw) -> tuple[int, str]:
+    """tempfile.mkstemp beside ``out``, with the target (not the temporary name) in the error."""
+    try:
+        return tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", **kw)
+    except OSError as exc:
+        raise ParameterError(f"{out}: cannot write in output folder {out.parent} ({exc.strerror})") from None
+
+
 @contextlib.contextmanager
 def atomic_write(path, mode: str = "wb", inputs=()):
     """Open a temporary file beside ``path``; rename it onto ``path`` only on success.
@@ -63,7 +83,7 @@ def atomic_write(path, mode: str = "wb", inputs=()):
     ...     f.write(data)
     """
     out = check_output_path(path, inputs)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent if str(out.parent) else ".")
+    fd, tmp = _mkstemp(out, prefix=f".{out.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, mode) as f:
             yield f
@@ -83,7 +103,7 @@ def atomic_path(path, inputs=(), suffix: str | None = None):
     """
     out = check_output_path(path, inputs)
     sfx = suffix if suffix is not None else out.suffix
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=sfx, dir=out.parent if str(out.parent) else ".")
+    fd, tmp = _mkstemp(out, prefix=f".{out.stem}.", suffix=sfx)
     os.close(fd)
     try:
         yield Path(tmp)

@@ -607,6 +607,35 @@ def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "
     return BeatGrid(beats[:, 0].astype(np.float64), beats[:, 1].astype(int))
 
 
+# What the grid options accept: a bar of one beat would play a learned 4-beat move four times too fast,
+# and tempi outside this range leave fewer than ~4 video frames per beat (or one move per minute).
+METER_RANGE = (2, 12)
+BPM_RANGE = (20.0, 400.0)
+
+
+def check_grid_arguments(args) -> None:
+    """Refuse nonsense in --beats/--bpm/--offset/--meter (ParameterError naming the option).
+
+    Every command that takes :func:`add_grid_arguments` calls this before any work, whether the grid
+    then comes from a song, a motion or a fixed tempo.
+    """
+    beats_file = getattr(args, "beats", None)
+    bpm = getattr(args, "bpm", None)
+    offset = getattr(args, "offset", None)
+    meter = getattr(args, "meter", None)
+    if meter is not None and not METER_RANGE[0] <= meter <= METER_RANGE[1]:
+        raise ParameterError(f"--meter must be {METER_RANGE[0]}..{METER_RANGE[1]} beats per bar, got {meter}")
+    if beats_file is not None and bpm is not None:
+        raise ParameterError("give either --beats or --bpm, not both")
+    if bpm is not None and not (np.isfinite(bpm) and BPM_RANGE[0] <= bpm <= BPM_RANGE[1]):
+        raise ParameterError(f"--bpm must be a tempo of {BPM_RANGE[0]:g}..{BPM_RANGE[1]:g} beats per minute, "
+                             f"got {bpm}")
+    if offset is not None and bpm is None:
+        raise ParameterError("--offset needs --bpm")
+    if offset is not None and not np.isfinite(offset):
+        raise ParameterError(f"--offset must be a finite number of seconds, got {offset}")
+
+
 def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
     """The beat grid the user asked for: a beat file, a fixed grid, or tracking; then --downbeat-shift.
 
@@ -627,12 +656,7 @@ def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
     meter = getattr(args, "meter", None)
     shift = int(getattr(args, "downbeat_shift", 0) or 0)
     tracker = getattr(args, "tracker", "default") or "default"
-    if meter is not None and meter < 1:
-        raise ParameterError(f"--meter must be >= 1, got {meter}")
-    if beats_file is not None and bpm is not None:
-        raise ParameterError("give either --beats or --bpm, not both")
-    if offset is not None and bpm is None:
-        raise ParameterError("--offset needs --bpm")
+    check_grid_arguments(args)
     name = os.fspath(path) if path is not None else "<audio>"
     if beats_file is not None:
         grid = read_beats(beats_file, meter=meter or 4)

@@ -244,6 +244,8 @@ def load_style(path) -> Style:
         raise InvalidFileError(path, "is a directory, not a style file")
     if not path.is_file():
         raise InvalidFileError(path, "style file not found")
+    if not zipfile.is_zipfile(path):  # else np.load takes any other bytes for a pickle and says so
+        raise InvalidFileError(path, "not a style file (.npz from `gpchoreo train`): not a zip archive")
     try:
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)

@@ -88,12 +88,13 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
 
 
 def run(args) -> int:
-    from ..beats import compute_features, grid_for_song
+    from ..beats import check_grid_arguments, compute_features, grid_for_song
     from ..io.audio import load_audio
     from ..io.beats import write_beats
     from ..progress import info
 
     path = args.input
+    check_grid_arguments(args)  # also for a .vmd, whose grid does not go through grid_for_song
     inputs = [path] + ([args.beats] if getattr(args, "beats", None) else [])
     for out in (args.output, args.plot):
         if out is not None:

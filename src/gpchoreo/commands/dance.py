@@ -21,10 +21,31 @@ def parse_pins(text: str | None) -> dict[int, int]:
             continue
         try:
             bar, cluster = item.split("=")
-            pins[int(bar)] = int(cluster)
+            bar, cluster = int(bar), int(cluster)
         except ValueError:
             raise ParameterError(f"--pin: expected BAR=CLUSTER items like 12=5, got {item!r}") from None
+        if bar in pins and pins[bar] != cluster:
+            raise ParameterError(f"--pin: bar {bar} is pinned twice ({bar}={pins[bar]} and {item})")
+        pins[bar] = cluster
     return pins
+
+
+def check_options(args) -> None:
+    """Refuse nonsense option values before any work (ParameterError naming the option)."""
+    import math
+
+    if args.audio_start_frame < 0:
+        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    if not 0 <= args.seed < 2 ** 63:
+        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
+    if not (math.isfinite(args.variety) and args.variety >= 0):
+        raise ParameterError(f"--variety must be a number >= 0, got {args.variety}")
+    if not (math.isfinite(args.zip) and 0 <= args.zip <= 1):
+        raise ParameterError(f"--zip must be between 0 and 1, got {args.zip}")
+    if not str(args.output).lower().endswith(".vmd"):  # e.g. -o dance.mp4 meant as the video
+        raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
+    if args.max_repeat < 1:
+        raise ParameterError(f"--max-repeat must be >= 1 (bars in a row), got {args.max_repeat}")
 
 
 def register(sub) -> None:
@@ -71,13 +92,24 @@ def run(args) -> int:
     from ..style import load_default_style, load_style
     from ..synth import fit_grid_to_song, synthesize
 
-    if args.audio_start_frame < 0:
-        raise ParameterError("--audio-start-frame must be >= 0")
-    check_output_path(args.output, [args.song, args.style])
-    if args.preview:
-        check_output_path(args.preview, [args.song, args.style, args.output])
-    style = load_style(args.style) if args.style else load_default_style()
+    from ..beats import check_grid_arguments
+
+    check_options(args)
+    check_grid_arguments(args)
     pins = parse_pins(args.pin)
+    check_output_path(args.output, [args.song, args.style])
+    preview_skeleton = None
+    if args.preview:
+        # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either
+        from ..preview import output_kind
+        output_kind(args.preview)
+        check_output_path(args.preview, [args.song, args.style, args.output, args.preview_model])
+        if args.preview_model:
+            from ..io.pmx import read_model
+            preview_skeleton = read_model(args.preview_model)
+    elif args.preview_model:
+        raise ParameterError("--preview-model is the skeleton of the --preview; give --preview OUT too")
+    style = load_style(args.style) if args.style else load_default_style()
     samples, sr = load_audio(args.song)
     duration = len(samples) / sr
     grid = fit_grid_to_song(grid_for_song(args.song, args, samples=samples, sr=sr),
@@ -108,6 +140,6 @@ def run(args) -> int:
         from ..preview import render_dance_preview
         render_dance_preview(motion, args.preview, audio_path=args.song,
                              audio_start_frame=args.audio_start_frame, grid=grid,
-                             model_path=args.preview_model)
+                             model_path=args.preview_model, skeleton=preview_skeleton)
         info(f"wrote {args.preview}")
     return 0

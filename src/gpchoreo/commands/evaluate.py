@@ -49,6 +49,9 @@ def _corpus(args):
     if not args.corpus:
         return None
     entries = load_manifest(args.corpus)
+    unknown = sorted(set(args.leave_out) - {e.dance_id for e in entries})
+    if unknown:  # a typo would silently leave the evaluated dance in the corpus
+        raise ParameterError(f"--leave-out {','.join(unknown)}: no such dance id in {args.corpus}")
     keep = [e for e in entries if e.dance_id not in set(args.leave_out)]
     if not keep:
         raise ParameterError(f"--corpus {args.corpus}: no dance left after --leave-out {','.join(args.leave_out)}")
@@ -85,8 +88,15 @@ def run(args) -> int:
     from ..evaluate import METRICS, evaluate_motion, format_table
     from ..io.audio import load_audio
 
+    from ..beats import check_grid_arguments
+
     if args.audio_start_frame < 0:
-        raise ParameterError("--audio-start-frame must be >= 0")
+        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    if not 0 <= args.seed < 2 ** 63:
+        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
+    if args.leave_out and not args.corpus:
+        raise ParameterError("--leave-out drops dances from --corpus; give --corpus MANIFEST too")
+    check_grid_arguments(args)
     if args.dance and args.system:
         raise ParameterError("give either a DANCE.vmd or --system, not both")
     if not args.dance and not args.system:
@@ -97,6 +107,8 @@ def run(args) -> int:
         raise ParameterError("--reference needs --corpus MANIFEST (the real dances to compare with)")
     if args.system == "random-bars" and not args.corpus:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
+    if args.output and not str(args.output).lower().endswith(".vmd"):
+        raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
     if args.output:
         from ..atomic import check_output_path
         check_output_path(args.output, [args.audio, args.style])

@@ -24,6 +24,8 @@ def run(args) -> int:
     if not path.exists():
         raise InvalidFileError(path, "no such file")
     ext = path.suffix.lower()
+    if args.plot is not None and ext != ".npz":
+        raise ParameterError(f"--plot draws the clusters of a style file (.npz); {path} is not one")
     if ext == ".vmd":
         print(describe_vmd(path))
     elif ext in (".pmx", ".pmd"):

@@ -90,6 +90,8 @@ def run(args) -> int:
     size = _parse_size(args.size)
     views = tuple(v.strip() for v in args.views.split(",") if v.strip())
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
+    from ..beats import check_grid_arguments
+    check_grid_arguments(args)  # before any work, and also without a song (no grid_for_song then)
     if args.frames < 1:
         raise ParameterError(f"--frames must be >= 1, got {args.frames}")
     if args.audio_start_frame < 0:

@@ -30,8 +30,17 @@ def run(args) -> int:
     from ..style import save_style
     from ..training import train_style
 
-    if args.offset is not None and args.bpm is None:
-        raise ParameterError("--offset needs --bpm")
+    from ..beats import check_grid_arguments
+
+    check_grid_arguments(args)  # --bpm/--offset/--meter as the other commands take them
+    if args.audio_start_frame < 0:
+        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    if not str(args.output).lower().endswith(".npz"):
+        raise ParameterError(f"{args.output}: a style file is written as .npz (name it e.g. mystyle.npz)")
+    if args.max_clusters < 1:
+        raise ParameterError(f"--max-clusters must be >= 1, got {args.max_clusters}")
+    if not 0 <= args.seed < 2 ** 63:
+        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
     entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
                               offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
     inputs = [e.motion for e in entries] + [e.audio for e in entries if e.audio] + list(args.inputs)

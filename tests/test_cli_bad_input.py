@@ -1,0 +1,104 @@
+"""User mistakes on every command: one line on stderr naming the option or file, exit 2, no file left.
+
+Each case fails before any decoding or synthesis, so the whole file runs in a few seconds.
+"""
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from gpchoreo.atomic import check_output_path
+from gpchoreo.cli import main
+from gpchoreo.errors import ParameterError
+
+
+@pytest.fixture
+def files(tmp_path, data_dir):
+    """Inputs in ``tmp_path/in`` and an empty ``tmp_path/out`` that must stay empty."""
+    src = tmp_path / "in"
+    src.mkdir()
+    sf.write(src / "song.wav", np.random.default_rng(0).normal(0, 0.1, 22050 * 3), 22050)
+    (src / "text.npz").write_text("hello world\n")
+    (src / "text.pmx").write_text("hello world\n")
+    (src / "text.beats").write_text("hello world\n")
+    out = tmp_path / "out"
+    out.mkdir()
+    return {"song": src / "song.wav", "style": src / "text.npz", "pmx": src / "text.pmx",
+            "beatsfile": src / "text.beats", "out": out, "dir": src,
+            "vmd": data_dir / "dances/galaxias/galaxias_miku_v2.vmd",
+            "corpus": data_dir / "corpus.toml"}
+
+
+# (argv with {placeholders}, a piece of the expected message)
+CASES = {
+    # dance
+    "dance seed -1": ("dance {song} -o {out}/a.vmd --seed -1", "--seed"),
+    "dance variety nan": ("dance {song} -o {out}/a.vmd --variety nan", "--variety"),
+    "dance variety -1": ("dance {song} -o {out}/a.vmd --variety -1", "--variety"),
+    "dance max-repeat 0": ("dance {song} -o {out}/a.vmd --max-repeat 0", "--max-repeat"),
+    "dance pin twice": ("dance {song} -o {out}/a.vmd --pin 1=1,1=2", "pinned twice"),
+    "dance meter 1": ("dance {song} -o {out}/a.vmd --meter 1", "--meter"),
+    "dance meter 13": ("dance {song} -o {out}/a.vmd --meter 13", "--meter"),
+    "dance bpm 100000": ("dance {song} -o {out}/a.vmd --bpm 100000", "--bpm"),
+    "dance offset nan": ("dance {song} -o {out}/a.vmd --bpm 120 --offset nan", "--offset"),
+    "dance -o not .vmd": ("dance {song} -o {out}/a.mp4", ".vmd"),
+    "dance preview .xyz": ("dance {song} -o {out}/a.vmd --preview {out}/a.xyz", "a.xyz"),
+    "dance preview model bad": ("dance {song} -o {out}/a.vmd --preview {out}/a.png --preview-model {pmx}",
+                                "text.pmx"),
+    "dance preview model alone": ("dance {song} -o {out}/a.vmd --preview-model {pmx}", "--preview"),
+    "dance style not zip": ("dance {song} -o {out}/a.vmd --style {style}", "not a zip archive"),
+    "dance into /proc": ("dance {song} -o /proc/gpchoreo-qa.vmd", "cannot write in output folder /proc"),
+    # beats of a motion: the same grid options as for a song
+    "beats vmd meter 0": ("beats {vmd} -o {out}/a.beats --meter 0", "--meter"),
+    "beats vmd offset alone": ("beats {vmd} -o {out}/a.beats --offset 1", "--offset needs --bpm"),
+    "beats vmd beats+bpm": ("beats {vmd} -o {out}/a.beats --beats {beatsfile} --bpm 120", "not both"),
+    # evaluate
+    "evaluate seed -1": ("evaluate --system paper --audio {song} --seed -1", "--seed"),
+    "evaluate leave-out typo": ("evaluate --system random-bars --audio {song} --corpus {corpus} "
+                                "--leave-out nosuch", "nosuch"),
+    "evaluate leave-out alone": ("evaluate {vmd} --audio {song} --leave-out wavefile", "--corpus"),
+    "evaluate -o not .vmd": ("evaluate --system paper --audio {song} -o {out}/a.txt", ".vmd"),
+    # info
+    "info plot of a vmd": ("info {vmd} --plot {out}/a.png", "--plot"),
+    # train
+    "train bpm -5": ("train {vmd} -o {out}/s.npz --bpm -5", "--bpm"),
+    "train meter 13": ("train {vmd} -o {out}/s.npz --meter 13", "--meter"),
+    "train max-clusters 0": ("train {vmd} -o {out}/s.npz --max-clusters 0", "--max-clusters"),
+    "train seed -1": ("train {vmd} -o {out}/s.npz --seed -1", "--seed"),
+    "train -o not .npz": ("train {vmd} -o {out}/s.vmd", ".npz"),
+    "train audio-start-frame -3": ("train {vmd} -o {out}/s.npz --audio {song} --audio-start-frame -3",
+                                   "--audio-start-frame"),
+    # preview without a song: the fixed grid's options are still checked
+    "preview meter 0": ("preview {vmd} -o {out}/a.png --bpm 120 --meter 0", "--meter"),
+    "preview offset alone": ("preview {vmd} -o {out}/a.png --offset 1", "--offset needs --bpm"),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_bad_input_is_one_line_exit_2_and_no_output(capsys, files, case):
+    template, expected = CASES[case]
+    if "/proc" in template and not os.path.isdir("/proc"):
+        pytest.skip("no /proc here")
+    argv = [a.format(**files) for a in template.split()]
+    before = {p: p.stat().st_mtime_ns for p in files["dir"].iterdir()}
+    rc = main(["-q", *argv])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("gpchoreo: error: "), err
+    assert expected in lines[0], lines[0]
+    assert list(files["out"].iterdir()) == [], "a file was left behind"
+    assert {p: p.stat().st_mtime_ns for p in files["dir"].iterdir()} == before, "an input was touched"
+
+
+def test_an_unwritable_folder_is_found_before_any_work(tmp_path):
+    # os.access says yes to root and /proc refuses new files anyway: the check really tries.
+    if not os.path.isdir("/proc"):
+        pytest.skip("no /proc here")
+    with pytest.raises(ParameterError, match="cannot write"):
+        check_output_path("/proc/gpchoreo-qa.vmd")
+    assert check_output_path(tmp_path / "ok.vmd") == Path(tmp_path / "ok.vmd")
+    assert list(tmp_path.iterdir()) == []  # the probe file is gone
