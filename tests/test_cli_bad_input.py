@@ -102,3 +102,39 @@ def test_an_unwritable_folder_is_found_before_any_work(tmp_path):
         check_output_path("/proc/gpchoreo-qa.vmd")
     assert check_output_path(tmp_path / "ok.vmd") == Path(tmp_path / "ok.vmd")
     assert list(tmp_path.iterdir()) == []  # the probe file is gone
+
+
+def _npz_with_metadata(path, header_shape, n_bytes):
+    """An .npz with every style array present and a 'metadata' member of ``n_bytes`` under a forged header."""
+    import io
+    import zipfile
+
+    from gpchoreo.style import ARRAYS
+
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": header_shape})
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in ARRAYS:
+            b = io.BytesIO()
+            np.save(b, np.zeros(2))
+            z.writestr(name + ".npy", b.getvalue())
+        with z.open("metadata.npy", "w", force_zip64=True) as f:
+            f.write(header.getvalue())
+            chunk = bytes(1 << 22)
+            for _ in range(n_bytes // len(chunk)):
+                f.write(chunk)
+            f.write(bytes(n_bytes % len(chunk)))
+
+
+@pytest.mark.parametrize("kind", ["zip bomb", "forged header"])
+def test_a_hostile_style_is_refused_before_it_is_inflated(capsys, tmp_path, kind):
+    bad = tmp_path / "bad.npz"
+    if kind == "zip bomb":    # ~100 kB that would inflate to 80 MB
+        _npz_with_metadata(bad, (10_000_000,), 80_000_000)
+        expected = "inflates to"
+    else:                     # 16 bytes of data under a header that asks for 8 GB
+        _npz_with_metadata(bad, (1_000_000_000,), 16)
+        expected = "declares"
+    rc = main(["-q", "info", str(bad)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and expected in err[0], err

@@ -49,6 +49,11 @@ def main(argv=None) -> int:
         name = exc.filename if exc.filename is not None else ""
         print(f"gpchoreo: error: {name}: {exc.strerror}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # `gpchoreo info X | head`: the reader left; stop quietly (and keep Python's exit flush quiet too)
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("gpchoreo: interrupted", file=sys.stderr)
         return 130

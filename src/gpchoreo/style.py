@@ -231,6 +231,34 @@ def save_style(style: Style, path, inputs=()) -> None:
         f.write(buf.getvalue())
 
 
+def _check_npz_sizes(path) -> None:
+    """Refuse an .npz whose arrays claim more memory than the file can hold (a zip bomb, a forged header).
+
+    np.load allocates what an array header declares before reading; a real style compresses its float
+    arrays far less than 20:1, and every array must fit in its member's declared (read-bounded) size.
+    """
+    limit = 20 * Path(path).stat().st_size + (64 << 20)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            for item in zf.infolist():
+                if item.file_size > limit:
+                    raise InvalidFileError(path, f"member {item.filename} inflates to {item.file_size} bytes "
+                                                 f"from a {Path(path).stat().st_size}-byte file")
+                if not item.filename.endswith(".npy"):
+                    continue
+                with zf.open(item) as f:
+                    version = np.lib.format.read_magic(f)
+                    read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                                   else np.lib.format.read_array_header_2_0)
+                    shape, _, dtype = read_header(f)
+                need = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize
+                if need > item.file_size:
+                    raise InvalidFileError(path, f"array {item.filename} declares {need} bytes but its member "
+                                                 f"holds {item.file_size}")
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as exc:
+        raise InvalidFileError(path, f"not a readable style file (.npz): {exc}") from None
+
+
 def load_style(path) -> Style:
     """Read a style file, validating schema, version, dtypes and shapes.
 
@@ -246,6 +274,7 @@ def load_style(path) -> Style:
         raise InvalidFileError(path, "style file not found")
     if not zipfile.is_zipfile(path):  # else np.load takes any other bytes for a pickle and says so
         raise InvalidFileError(path, "not a style file (.npz from `gpchoreo train`): not a zip archive")
+    _check_npz_sizes(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
