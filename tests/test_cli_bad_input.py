@@ -73,6 +73,7 @@ CASES = {
                                    "--audio-start-frame"),
     # preview without a song: the fixed grid's options are still checked
     "preview meter 0": ("preview {vmd} -o {out}/a.png --bpm 120 --meter 0", "--meter"),
+    "preview frames 100000": ("preview {vmd} -o {out}/a.png --frames 100000", "--frames"),
     "preview offset alone": ("preview {vmd} -o {out}/a.png --offset 1", "--offset needs --bpm"),
 }
 

@@ -10,6 +10,7 @@ from ..errors import InvalidFileError, ParameterError
 from ..progress import info
 
 VMD_FPS = 30.0
+MAX_SHEET_FRAMES = 200
 
 
 def register(subparsers) -> None:
@@ -92,8 +93,8 @@ def run(args) -> int:
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
     from ..beats import check_grid_arguments
     check_grid_arguments(args)  # before any work, and also without a song (no grid_for_song then)
-    if args.frames < 1:
-        raise ParameterError(f"--frames must be >= 1, got {args.frames}")
+    if not 1 <= args.frames <= MAX_SHEET_FRAMES:  # each frame is a ~470x270 px cell of one PNG in memory
+        raise ParameterError(f"--frames must be 1..{MAX_SHEET_FRAMES}, got {args.frames}")
     if args.audio_start_frame < 0:
         raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
     beats_file = getattr(args, "beats", None)
