@@ -26,7 +26,7 @@ ARRAYS = {
     "phases": ("f", 1),            # (P,) canonical phase grid
     "centroids": ("f", 3),         # (K, P, d) mean of the members' curves
     "medoids": ("f", 3),           # (K, P, d) curve of the member nearest each centroid
-    "sharps": ("f", 3),            # (K, P, d) curve of the member nearest the centroid among the livelier half
+    "sharps": ("f", 3),            # (K, P, d) curve of the member nearest the centroid among the livelier ones
     "medoid_member": ("i", 1),     # (K,) index into members
     "sharp_member": ("i", 1),      # (K,) index into members
     "lam": ("f", 1),               # (K,) kernel λ for rendering a centroid (median of its members')
@@ -57,7 +57,7 @@ class Style:
         Per cluster, in the encoder's bar-normalised pose space: the mean curve of its members
         (the paper's centroid model), the curve of the member nearest the centroid, and the curve
         of the member nearest the centroid among the members that move at least as much as the
-        cluster's median member (see :func:`gpchoreo.training.train_style`).
+        cluster's lower quartile (``SHARP_QUANTILE``; see :func:`gpchoreo.training.train_style`).
     lam, noise_var : ndarray, shape (K,)
         GP hyperparameters used to render a centroid at any phase (median of its members');
         a member's own are in ``member_lam`` / ``member_noise_var``.

@@ -102,14 +102,14 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
         pos = i + u                                   # beats since the downbeat
         into = pos >= m - nb
         blend[np.nonzero(sel)[0][into]] = (pos[into] - (m - nb)) / nb
-    # Before the first bar: rest, then one beat of lead-in where the first move fades in.
+    # Before the first bar: the neutral pose, then one beat of lead-in where the first move fades in.
     s0, e0 = bars[0]
     beat0 = (e0 - s0) / max(1, grid.meter)
     pre = times < s0
     bar_of[pre] = -1
     phase[pre] = np.mod((times[pre] - s0) / (e0 - s0), 1.0)
     blend[pre] = np.clip((times[pre] - (s0 - beat0)) / beat0, 0.0, 1.0)
-    # After the last bar: the last move continues for one beat while fading to rest.
+    # After the last bar: the last move carries on for one beat while fading to the neutral pose.
     sl, el = bars[-1]
     beatl = (el - sl) / max(1, grid.meter)
     post = times >= el

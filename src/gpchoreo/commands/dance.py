@@ -67,7 +67,7 @@ def register(sub) -> None:
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
     p.add_argument("--render", choices=("sharp", "medoid", "centroid"), default="sharp",
                    help="what a cluster plays: a typical member that moves at least as much as the cluster's "
-                        "median (sharp, default), the member nearest the centroid (medoid), or the paper's "
+                        "lower quartile (sharp, default), the member nearest the centroid (medoid), or the paper's "
                         "centroid (the members' mean, which moves least)")
     p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
     p.add_argument("--no-structure", action="store_true",
