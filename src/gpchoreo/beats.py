@@ -32,6 +32,7 @@ import numpy as np
 
 from .beatgrid import BeatGrid
 from .errors import NoBeatError, ParameterError
+from .spectrum import power_chunks
 
 HOP = 512
 N_FFT = 2048
@@ -105,31 +106,18 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     bass_fb = chroma_fb[:, bass_bins]
     if low_bands.sum() < 2:
         low_bands[:2] = True
-    window = np.hanning(N_FFT + 1)[:-1].astype(np.float32)
-    half = N_FFT // 2
-    padded_len = n + 2 * half
-    chunk = max(1, int(CHUNK_SECONDS * sr / HOP))  # frames per chunk
     logmel = np.empty((N_MELS, n_frames), dtype=np.float32)
     chroma = np.empty((12, n_frames), dtype=np.float32)
     bass = np.empty((12, n_frames), dtype=np.float32)
     level = np.empty(n_frames, dtype=np.float32)
-    for f0 in range(0, n_frames, chunk):
-        f1 = min(n_frames, f0 + chunk)
-        # frame f covers padded samples [f*HOP, f*HOP + N_FFT); padding of N_FFT/2 zeros on both sides
-        a, b = f0 * HOP, (f1 - 1) * HOP + N_FFT
-        seg = np.zeros(b - a, dtype=np.float32)
-        lo, hi = max(a, half), min(b, padded_len - half)
-        if hi > lo:
-            seg[lo - a:hi - a] = y[lo - half:hi - half]
-        frames = np.lib.stride_tricks.sliding_window_view(seg, N_FFT)[::HOP][: f1 - f0]
-        spec = np.abs(np.fft.rfft(frames * window, axis=1)).astype(np.float32) ** 2  # (frames, bins)
+    for f0, f1, spec in power_chunks(y, sr, N_FFT, HOP, CHUNK_SECONDS):  # spec: (frames, bins)
         mel = spec @ mel_fb.T
         level[f0:f1] = 10.0 * np.log10(np.maximum(mel.sum(axis=1), 1e-10))
         logmel[:, f0:f1] = 10.0 * np.log10(np.maximum(mel, 1e-10)).T
         c = spec @ chroma_fb.T
         chroma[:, f0:f1] = c.T
         bass[:, f0:f1] = (spec[:, bass_bins] @ bass_fb.T).T
-        del spec, frames, mel
+        del spec, mel
     # clip the dynamic range per song (as power_to_db with top_db=80 would)
     np.maximum(logmel, logmel.max() - 80.0, out=logmel)
     flux = np.maximum(0.0, np.diff(logmel, axis=1, prepend=logmel[:, :1]))

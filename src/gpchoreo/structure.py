@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .beatgrid import BeatGrid
+from .spectrum import power_chunks
 
 N_FFT = 2048
 HOP = 512
@@ -82,22 +83,9 @@ def _frame_features(y: np.ndarray, sr: int) -> tuple[np.ndarray, np.ndarray]:
     n_frames = 1 + n // HOP
     chroma_fb = librosa.filters.chroma(sr=sr, n_fft=N_FFT).astype(np.float32)
     mel_fb = librosa.filters.mel(sr=sr, n_fft=N_FFT, n_mels=N_MELS, fmax=min(8000.0, sr / 2)).astype(np.float32)
-    window = np.hanning(N_FFT + 1)[:-1].astype(np.float32)
-    half = N_FFT // 2
     chroma = np.empty((n_frames, 12), dtype=np.float32)
     mfcc = np.empty((n_frames, N_MFCC), dtype=np.float32)
-    chunk = max(1, int(CHUNK_SECONDS * sr / HOP))
-    for f0 in range(0, n_frames, chunk):
-        f1 = min(n_frames, f0 + chunk)
-        # frame f covers samples [f*HOP - half, f*HOP + half) of the zero-padded signal
-        a, b = f0 * HOP - half, (f1 - 1) * HOP + half
-        seg = np.zeros(b - a, dtype=np.float32)
-        lo, hi = max(a, 0), min(b, n)
-        if hi > lo:
-            seg[lo - a:hi - a] = y[lo:hi]
-        frames = np.lib.stride_tricks.sliding_window_view(seg, N_FFT)[::HOP][: f1 - f0]
-        spec = np.abs(np.fft.rfft(frames * window, axis=1)) ** 2
-        spec = spec.astype(np.float32)
+    for f0, f1, spec in power_chunks(y, sr, N_FFT, HOP, CHUNK_SECONDS):
         chroma[f0:f1] = spec @ chroma_fb.T
         logmel = 10.0 * np.log10(np.maximum(spec @ mel_fb.T, 1e-10))
         mfcc[f0:f1] = scipy.fft.dct(logmel, type=2, norm="ortho", axis=1)[:, 1:N_MFCC + 1]
