@@ -22,7 +22,7 @@ from pathlib import Path
 import mir_eval
 import numpy as np
 
-from gpchoreo.beats import _acf, track_beats, track_beats_madmom
+from gpchoreo.music.tracking import _acf, track_beats, track_beats_madmom
 from gpchoreo.io.audio import load_audio
 from gpchoreo.io.beats import read_beats
 
@@ -70,9 +70,9 @@ def bar_phase_counts(est, ref, tol=0.1):
 def bar_phase(trackers):
     """Which beat of the reference bar the default tracker's downbeats land on: madmom's on the real songs
     (and the real dance's motion downbeats on wavefile), the human annotation on the annotated clips."""
-    from gpchoreo.motion import load_motion
-    from gpchoreo.motion_beats import grid_from_motion
-    from gpchoreo.beatgrid import BeatGrid
+    from gpchoreo.body.motion import load_motion
+    from gpchoreo.music.motion_beats import grid_from_motion
+    from gpchoreo.music.beatgrid import BeatGrid
 
     print("== bar phase: default tracker's downbeats counted on the reference's beat 1, 2, ... "
           "(nearest reference beat within 0.1 s)")

@@ -46,12 +46,12 @@ def four_minute_song(path: Path) -> float:
 
 
 def end_to_end(style_path: Path, song: Path, out: Path) -> dict:
-    from gpchoreo.beats import track_beats
+    from gpchoreo.music.tracking import track_beats
     from gpchoreo.io.audio import load_audio
     from gpchoreo.io.vmd import write_vmd
-    from gpchoreo.output import dance_to_vmd
-    from gpchoreo.style import load_style
-    from gpchoreo.synth import synthesize
+    from gpchoreo.make.output import dance_to_vmd
+    from gpchoreo.learn.style import load_style
+    from gpchoreo.make.synth import synthesize
 
     t = {}
     t0 = time.perf_counter()
@@ -77,8 +77,8 @@ def end_to_end(style_path: Path, song: Path, out: Path) -> dict:
 
 def slide_share(motion) -> tuple[float, float]:
     """Share of frames with a foot below the floor, share of planted foot samples that slide."""
-    from gpchoreo.evaluate import FEET, world_positions
-    from gpchoreo.skeleton import standard_skeleton
+    from gpchoreo.measure.evaluate import FEET, world_positions
+    from gpchoreo.body.skeleton import standard_skeleton
 
     sk = standard_skeleton()
     pos, names, _ = world_positions(motion, sk)
@@ -111,12 +111,12 @@ def main(argv=None) -> int:
     print(f"   peak memory (ru_maxrss, whole process incl. making the test song): {peak_mb:.0f} MB")
 
     # ---- 2. WAVEFILE, leave one out
-    from gpchoreo.baselines import real_dance
-    from gpchoreo.beats import track_beats
-    from gpchoreo.evaluate import evaluate_motion
+    from gpchoreo.measure.baselines import real_dance
+    from gpchoreo.music.tracking import track_beats
+    from gpchoreo.measure.evaluate import evaluate_motion
     from gpchoreo.io.audio import load_audio
-    from gpchoreo.style import load_style
-    from gpchoreo.synth import synthesize
+    from gpchoreo.learn.style import load_style
+    from gpchoreo.make.synth import synthesize
 
     style = load_style(style_path)
     samples, sr = load_audio(Q.WAVEFILE_SONG)

@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gpchoreo import gp, quat
-from gpchoreo.motion import load_motion
+from gpchoreo.learn import gp
+from gpchoreo.body import quat
+from gpchoreo.body.motion import load_motion
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 POS = ["センター", "左足ＩＫ", "右足ＩＫ"]

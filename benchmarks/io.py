@@ -48,7 +48,7 @@ def main(argv=None) -> int:
 
     sys.path.insert(0, str(REPO / "src"))
     from gpchoreo.io.vmd import read_vmd_bytes
-    from gpchoreo.motion import sample_vmd
+    from gpchoreo.body.motion import sample_vmd
 
     files = sorted(DATA.rglob("*.vmd"))
     blobs = [f.read_bytes() for f in files]

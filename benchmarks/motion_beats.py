@@ -2,7 +2,7 @@
 
 Prints, in one run:
 - WAVEFILE (both model fits): the motion's tempo and grid against its song's grids from
-  gpchoreo.beats.track_beats and, when the optional extra is installed, madmom's downbeat tracker
+  gpchoreo.music.tracking.track_beats and, when the optional extra is installed, madmom's downbeat tracker
   (motion time = audio time + 160/30 s): tempo error %, beat offset, the share of motion downbeats
   within 1/3/5 frames of an audio downbeat, and the audio beat number at each motion downbeat.
 - The dance loops (120 BPM, one bar of 60 frames from a downbeat), tiled 8 times: bar phase and
@@ -27,27 +27,27 @@ OUT = REPO / "out"  # git-ignored
 
 
 def tiled(m, reps=8, length=60):
-    from gpchoreo.motion import Motion
+    from gpchoreo.body.motion import Motion
     pos = np.concatenate([np.tile(m.positions[:length], (reps, 1, 1)), m.positions[:1]])
     qua = np.concatenate([np.tile(m.quaternions[:length], (reps, 1, 1)), m.quaternions[:1]])
     return Motion(m.bone_names, pos, qua, m.fps)
 
 
 def main() -> int:
-    from gpchoreo import motion_beats as mb
+    from gpchoreo.music import motion_beats as mb
     from gpchoreo.errors import NoBeatError
-    from gpchoreo.motion import load_motion
+    from gpchoreo.body.motion import load_motion
 
     OUT.mkdir(parents=True, exist_ok=True)
     fps = 30.0
     # ------------------------------------------------------------------ wavefile
-    from gpchoreo.beats import track_beats
+    from gpchoreo.music.tracking import track_beats
     from gpchoreo.io.audio import load_audio
     song = DATA / "songs" / "wavefile_short.mp3"
     samples, sr = load_audio(song)
-    refs = {"gpchoreo.beats.track_beats": track_beats(samples, sr, name=str(song))}
+    refs = {"gpchoreo.music.tracking.track_beats": track_beats(samples, sr, name=str(song))}
     try:
-        from gpchoreo.beats import track_beats_madmom
+        from gpchoreo.music.tracking import track_beats_madmom
         refs["madmom (optional extra)"] = track_beats_madmom(samples, sr, name=str(song))
     except Exception as e:  # the optional extra may be missing
         print(f"(madmom reference skipped: {e})")
@@ -127,8 +127,8 @@ def main() -> int:
 def mirror_residual(m, half=30):
     """Mean distance between body poses (relative to the centre) at t and mirrored at t + half,
     over the mean distance between poses at t and t + half unmirrored (both over one bar)."""
-    from gpchoreo import motion_beats as mb
-    from gpchoreo.skeleton import standard_skeleton
+    from gpchoreo.music import motion_beats as mb
+    from gpchoreo.body.skeleton import standard_skeleton
     sk = standard_skeleton()
     names = [j for j in mb.BODY_JOINTS if j in sk.names]
     p = mb._world_joints(m)
@@ -144,7 +144,7 @@ def plot_wavefile(m, r, beats_a, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from gpchoreo import motion_beats as mb
+    from gpchoreo.music import motion_beats as mb
     speed, fps = mb.motion_speed(m)
     t = np.arange(speed.size) / fps
     spans = [(12, 20), (40, 48), (70, 78)]

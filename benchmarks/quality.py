@@ -2,14 +2,14 @@
 
 Trains a style on every shared dance except WAVEFILE (cached in the git-ignored ``out/``; pass
 ``--retrain`` to rebuild it), then for ../shared/data/songs/wavefile_short.mp3 and the four
-ballroom songs generates a dance with each system of :mod:`gpchoreo.baselines`:
+ballroom songs generates a dance with each system of :mod:`gpchoreo.measure.baselines`:
 
 - ``real``: the real WAVEFILE dance for its own song (audio_start_frame 160; wavefile only),
 - ``random_bars``: random real training bars pasted onto the song's bars (no GP, no blending),
 - ``paper``: the paper as written (centroids, 4th-beat blend, connectivity only),
 - ``gpchoreo``: ``synthesize`` with its defaults,
 
-and evaluates each with :func:`gpchoreo.evaluate.evaluate_motion` (standard skeleton, Fréchet
+and evaluates each with :func:`gpchoreo.measure.evaluate.evaluate_motion` (standard skeleton, Fréchet
 distance against the training corpus' real bars). Prints one table: per song, and the mean
 over songs (the mean of ``real`` is over wavefile only).
 
@@ -39,19 +39,19 @@ BALLROOM = ["C_2", "R_2", "T_5", "W_1"]
 
 def training_entries():
     """Every corpus entry except the held-out dance."""
-    from gpchoreo.corpus import load_manifest
+    from gpchoreo.learn.corpus import load_manifest
     return [e for e in load_manifest(DATA / "corpus.toml") if e.dance_id != HELD_OUT]
 
 
 def held_out_entries():
-    from gpchoreo.corpus import load_manifest
+    from gpchoreo.learn.corpus import load_manifest
     return [e for e in load_manifest(DATA / "corpus.toml") if e.dance_id == HELD_OUT]
 
 
 def cached_style(retrain: bool = False):
     """The leave-WAVEFILE-out style, trained once and cached in out/."""
-    from gpchoreo.style import load_style, save_style
-    from gpchoreo.training import train_style
+    from gpchoreo.learn.style import load_style, save_style
+    from gpchoreo.learn.training import train_style
 
     if STYLE_CACHE.is_file() and not retrain:
         return load_style(STYLE_CACHE)
@@ -90,7 +90,7 @@ def songs(names):
     return out
 
 
-#: Columns of the table (see gpchoreo.evaluate.METRICS for their meaning).
+#: Columns of the table (see gpchoreo.measure.evaluate.METRICS for their meaning).
 COLUMNS = ["beat_align", "beat_align_fact", "accel_ratio_p99", "jerk_ratio_p99", "foot_below_floor",
            "foot_slide_mean", "pfc", "energy", "diversity", "fid_k", "distinct_clusters"]
 SHORT = {"beat_align": "BAS", "beat_align_fact": "BAS-F", "accel_ratio_p99": "acc j/i", "jerk_ratio_p99": "jerk j/i",
@@ -100,9 +100,9 @@ SYSTEM_ROWS = ["real", "random-bars", "paper", "gpchoreo"]
 
 
 def evaluate_all(style, ref, song_list, seeds):
-    from gpchoreo import baselines as B
-    from gpchoreo.beats import track_beats
-    from gpchoreo.evaluate import evaluate_motion
+    from gpchoreo.measure import baselines as B
+    from gpchoreo.music.tracking import track_beats
+    from gpchoreo.measure.evaluate import evaluate_motion
     from gpchoreo.io.audio import load_audio
 
     bars = B.corpus_bars_of(training_entries(), style.encoder())

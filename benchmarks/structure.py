@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gpchoreo.atomic import atomic_path
-from gpchoreo.beats import track_beats
+from gpchoreo.io.atomic import atomic_path
+from gpchoreo.music.tracking import track_beats
 from gpchoreo.io.audio import load_audio
-from gpchoreo.structure import analyse_structure
+from gpchoreo.music.structure import analyse_structure
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"

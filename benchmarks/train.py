@@ -23,9 +23,9 @@ PAPER_POSTURES = 640_000
 
 
 def child(times: int) -> dict:
-    from gpchoreo.corpus import load_manifest
-    from gpchoreo.motion import load_motion
-    from gpchoreo.training import train_style
+    from gpchoreo.learn.corpus import load_manifest
+    from gpchoreo.body.motion import load_motion
+    from gpchoreo.learn.training import train_style
 
     entries = load_manifest(DATA / "corpus.toml") * times
     frames = sum(load_motion(e.motion).n_frames for e in entries[: len(entries) // times])

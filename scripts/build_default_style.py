@@ -19,9 +19,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def main(argv=None) -> int:
-    from gpchoreo.corpus import load_manifest
-    from gpchoreo.style import save_style
-    from gpchoreo.training import train_style
+    from gpchoreo.learn.corpus import load_manifest
+    from gpchoreo.learn.style import save_style
+    from gpchoreo.learn.training import train_style
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")

@@ -22,11 +22,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from gpchoreo.atomic import atomic_path  # noqa: E402
+from gpchoreo.io.atomic import atomic_path  # noqa: E402
 from gpchoreo.errors import GpchoreoError  # noqa: E402
 from gpchoreo.io.pmx import read_model  # noqa: E402
-from gpchoreo.motion import load_motion  # noqa: E402
-from gpchoreo.skeleton import forward_kinematics, standard_skeleton  # noqa: E402
+from gpchoreo.body.motion import load_motion  # noqa: E402
+from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton  # noqa: E402
 
 _LIMBS = [
     ["センター", "下半身"], ["下半身", "上半身"], ["上半身", "上半身2", "首", "頭"],

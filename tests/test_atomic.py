@@ -3,7 +3,7 @@ import stat
 
 import pytest
 
-from gpchoreo.atomic import atomic_path, atomic_write, check_output_path
+from gpchoreo.io.atomic import atomic_path, atomic_write, check_output_path
 from gpchoreo.errors import ParameterError
 
 

@@ -127,7 +127,7 @@ def _envelope(y, hop=512):
 
 def test_aac_of_a_real_clip_decodes_like_the_source(tmp_path, data_dir):
     """A real song excerpt through PyAV's AAC encoder: same length, same loudness envelope, same beats."""
-    from gpchoreo.beats import track_beats
+    from gpchoreo.music.tracking import track_beats
 
     src = data_dir / "beats/gtzan/country.00000.wav"
     x, sr = load_audio(src, sr=SR_IN, mono=False, max_duration=12.0)

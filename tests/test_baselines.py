@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gpchoreo import baselines as B
-from gpchoreo.beatgrid import BeatGrid
-from gpchoreo.corpus import load_manifest
+from gpchoreo.measure import baselines as B
+from gpchoreo.music.beatgrid import BeatGrid
+from gpchoreo.learn.corpus import load_manifest
 from gpchoreo.errors import ParameterError
-from gpchoreo.pose import PoseEncoder
-from gpchoreo.synth import plan_frames
+from gpchoreo.body.pose import PoseEncoder
+from gpchoreo.make.synth import plan_frames
 
 DANCES = ("galaxias", "magic_of_xyz")
 
@@ -27,7 +27,7 @@ def bars(entries):
 
 @pytest.fixture(scope="session")
 def tiny_style(entries):
-    from gpchoreo.training import train_style
+    from gpchoreo.learn.training import train_style
     style, _ = train_style(entries)
     return style
 
@@ -92,7 +92,7 @@ def test_paper_and_default_make_full_length_dances(tiny_style, song):
     d, dc = B.gpchoreo_default(tiny_style, grid, duration, seed=5, audio_start_frame=30)
     assert d.n_frames == m.n_frames and dc.shape == c.shape
     # both dance (and evaluate) over the whole song
-    from gpchoreo.evaluate import evaluate_motion
+    from gpchoreo.measure.evaluate import evaluate_motion
     e_paper = evaluate_motion(m, grid, 30, duration=duration)["energy"]
     e_default = evaluate_motion(d, grid, 30, duration=duration)["energy"]
     assert e_paper > 0 and e_default > 0

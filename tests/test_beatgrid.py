@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.errors import InvalidFileError, ParameterError
 from gpchoreo.io.beats import read_beats, write_beats
 

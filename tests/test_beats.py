@@ -10,8 +10,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from gpchoreo.beatgrid import BeatGrid
-from gpchoreo.beats import add_grid_arguments, grid_for_song, track_beats
+from gpchoreo.music.beatgrid import BeatGrid
+from gpchoreo.music.tracking import add_grid_arguments, grid_for_song, track_beats
 from gpchoreo.errors import NoBeatError, ParameterError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.io.beats import read_beats, write_beats
@@ -149,8 +149,8 @@ def test_wavefile_bar_lines_match_the_real_dance():
 
     Four-on-the-floor: every beat carries the same kick, so only the bass-note change tells the bar line
     (without it the bar line came one beat late)."""
-    from gpchoreo.motion import load_motion
-    from gpchoreo.motion_beats import grid_from_motion
+    from gpchoreo.body.motion import load_motion
+    from gpchoreo.music.motion_beats import grid_from_motion
 
     g = _tracked("songs/wavefile_short.mp3")
     motion_grid = grid_from_motion(load_motion(DATA / "dances/wavefile/wavefile_v2.vmd"))
@@ -185,7 +185,7 @@ def test_madmom_tracker_on_the_waltz():
 
 @pytest.mark.skipif(not _madmom_available(), reason="madmom (pip install gpchoreo[madmom]) not installed")
 def test_wavefile_downbeats_on_madmoms_beat_one():
-    from gpchoreo.beats import track_beats_madmom
+    from gpchoreo.music.tracking import track_beats_madmom
 
     ref = track_beats_madmom(*_audio("songs/wavefile_short.mp3"))
     g = _tracked("songs/wavefile_short.mp3")

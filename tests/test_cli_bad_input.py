@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import soundfile as sf
 
-from gpchoreo.atomic import check_output_path
+from gpchoreo.io.atomic import check_output_path
 from gpchoreo.cli import main
 from gpchoreo.errors import ParameterError
 
@@ -110,7 +110,7 @@ def _npz_with_metadata(path, header_shape, n_bytes):
     import io
     import zipfile
 
-    from gpchoreo.style import ARRAYS
+    from gpchoreo.learn.style import ARRAYS
 
     header = io.BytesIO()
     np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": header_shape})

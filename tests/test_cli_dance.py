@@ -6,7 +6,7 @@ import soundfile as sf
 
 from gpchoreo.cli import main
 from gpchoreo.io.vmd import read_vmd
-from gpchoreo.motion import load_motion
+from gpchoreo.body.motion import load_motion
 
 
 def run(capsys, *argv):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from sklearn.metrics import adjusted_rand_score as ari
 
-from gpchoreo.cluster import XMeans, bic_spherical, kmeans
+from gpchoreo.learn.cluster import XMeans, bic_spherical, kmeans
 from gpchoreo.errors import NotFittedError, ParameterError
 
 

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.cli import main
 from gpchoreo.errors import NoBeatError, ParameterError
-from gpchoreo.evaluate import METRICS, evaluate_motion, world_positions
-from gpchoreo.motion import Motion, load_motion
+from gpchoreo.measure.evaluate import METRICS, evaluate_motion, world_positions
+from gpchoreo.body.motion import Motion, load_motion
 
 START = 160  # WAVEFILE's audio_start_frame (corpus.toml)
 CROP = 20.0  # seconds of the song evaluated, to stay fast
@@ -20,7 +20,7 @@ CROP = 20.0  # seconds of the song evaluated, to stay fast
 @pytest.fixture(scope="session")
 def wavefile(data_dir):
     """The real WAVEFILE dance cropped to the first 20 s of its song, and the song's tracked grid."""
-    from gpchoreo.beats import track_beats
+    from gpchoreo.music.tracking import track_beats
     from gpchoreo.io.audio import load_audio
 
     samples, sr = load_audio(data_dir / "songs" / "wavefile_short.mp3")
@@ -75,7 +75,7 @@ def test_real_dance_beat_align_depends_on_phase(wavefile):
 
 
 def test_fid_against_own_bars_is_zero_and_other_dance_is_not(wavefile, data_dir):
-    from gpchoreo.evaluate import bar_features, motion_bar_features
+    from gpchoreo.measure.evaluate import bar_features, motion_bar_features
     motion, grid, pos = wavefile
     own = bar_features(pos[START:], 30.0, np.asarray(grid.bars))
     r = evaluate_motion(motion, grid, START, duration=CROP, positions=pos, reference_features=own)

@@ -1,7 +1,7 @@
 import numpy as np
 
-from gpchoreo.footlock import contact_runs, lock_feet
-from gpchoreo.motion import Motion
+from gpchoreo.make.footlock import contact_runs, lock_feet
+from gpchoreo.body.motion import Motion
 
 
 def _motion(n=90):

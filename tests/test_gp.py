@@ -7,9 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-from gpchoreo import gp, quat
+from gpchoreo.learn import gp
+from gpchoreo.body import quat
 from gpchoreo.errors import NotFittedError, ParameterError
-from gpchoreo.motion import load_motion
+from gpchoreo.body.motion import load_motion
 
 from conftest import DATA
 

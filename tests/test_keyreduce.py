@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from conftest import all_vmd_files
-from gpchoreo import quat as Q
+from gpchoreo.body import quat as Q
 from gpchoreo.errors import ParameterError
 from gpchoreo.io.bezier import curves_from_interpolation, interpolation_block
 from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
-from gpchoreo.keyreduce import reduce_keys
-from gpchoreo.motion import Motion, load_motion, sample_vmd
+from gpchoreo.make.keyreduce import reduce_keys
+from gpchoreo.body.motion import Motion, load_motion, sample_vmd
 
 WAVEFILE = [f for f in all_vmd_files() if f.name == "wavefile_v2.vmd"][0]
 

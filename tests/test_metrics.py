@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from gpchoreo import metrics
+from gpchoreo.measure import metrics
 from gpchoreo.errors import NoBeatError, ParameterError
 
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import DATA
-from gpchoreo import motion_beats as mb
-from gpchoreo import quat as Q
-from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.music import motion_beats as mb
+from gpchoreo.body import quat as Q
+from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.errors import NoBeatError, ParameterError
-from gpchoreo.motion import Motion, load_motion
+from gpchoreo.body.motion import Motion, load_motion
 
 BONES = ["センター", "上半身", "左腕", "右腕", "首"]
 

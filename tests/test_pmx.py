@@ -10,7 +10,7 @@ import pytest
 from conftest import DATA
 from gpchoreo.errors import InvalidFileError
 from gpchoreo.io.pmx import read_model
-from gpchoreo.skeleton import FLAG_APPEND_ROTATE, FLAG_IK
+from gpchoreo.body.skeleton import FLAG_APPEND_ROTATE, FLAG_IK
 
 from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
 

@@ -17,8 +17,8 @@ from hypothesis import strategies as st
 from conftest import DATA
 from gpchoreo.errors import InvalidFileError
 from gpchoreo.io.pmx import read_model_bytes
-from gpchoreo.motion import Motion
-from gpchoreo.skeleton import Skeleton, forward_kinematics
+from gpchoreo.body.motion import Motion
+from gpchoreo.body.skeleton import Skeleton, forward_kinematics
 
 FILES = {
     "pmd": DATA / "models" / "miku_v2" / "miku_v2.pmd",

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
-from gpchoreo import preview
+from gpchoreo.show import preview
 from gpchoreo.errors import GpchoreoError, ParameterError
-from gpchoreo.preview import LEFT_COLOR, RIGHT_COLOR, beat_labels, figure_spec, plot_pose_strips, render
+from gpchoreo.show.preview import LEFT_COLOR, RIGHT_COLOR, beat_labels, figure_spec, plot_pose_strips, render
 
 # A hand-made MMD-like figure: (name, parent, world rest position); Y up, the model faces -Z, left = +X.
 BONES = [
@@ -256,9 +256,9 @@ def test_first_frame_keeps_the_motion_timeline(tmp_path):
 
 def test_dance_preview_of_a_rest_motion(tmp_path):
     """The standard skeleton at rest, through forward kinematics: upright, the left side on the viewer's right."""
-    from gpchoreo.motion import Motion
-    from gpchoreo.preview import render_dance_preview
-    from gpchoreo.skeleton import standard_skeleton
+    from gpchoreo.body.motion import Motion
+    from gpchoreo.show.preview import render_dance_preview
+    from gpchoreo.body.skeleton import standard_skeleton
 
     sk = standard_skeleton()
     out = tmp_path / "rest.png"

@@ -1,7 +1,7 @@
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from gpchoreo import quat
+from gpchoreo.body import quat
 
 
 def test_multiply_and_rotate_match_scipy():

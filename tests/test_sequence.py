@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from gpchoreo.errors import ParameterError
-from gpchoreo.sequence import choose_sequence, join_costs, transition_log_prob
+from gpchoreo.make.sequence import choose_sequence, join_costs, transition_log_prob
 
 
 def _periodic_renderer(curves):

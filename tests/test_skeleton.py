@@ -7,10 +7,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import DATA
-from gpchoreo import quat as Q
+from gpchoreo.body import quat as Q
 from gpchoreo.io.pmx import read_model
-from gpchoreo.motion import Motion, load_motion
-from gpchoreo.skeleton import forward_kinematics, standard_skeleton
+from gpchoreo.body.motion import Motion, load_motion
+from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
 
 from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
 
@@ -175,7 +175,7 @@ def test_real_dance_sanity(miku):
 
 
 def test_clamp_euler_matches_scipy():
-    from gpchoreo.skeleton import _clamp_euler
+    from gpchoreo.body.skeleton import _clamp_euler
 
     q = Rotation.random(500, random_state=3).as_quat()
     lo, hi = np.array([-0.3, -0.2, -1.0]), np.array([0.5, 0.1, 0.2])

@@ -1,6 +1,6 @@
 import numpy as np
 
-from gpchoreo.spectrum import power_chunks
+from gpchoreo.music.spectrum import power_chunks
 
 
 def test_chunked_power_matches_librosa_stft():

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gpchoreo.beatgrid import BeatGrid
-from gpchoreo.structure import analyse_structure, find_sections, repeated_bars, resolve_sources
+from gpchoreo.music.beatgrid import BeatGrid
+from gpchoreo.music.structure import analyse_structure, find_sections, repeated_bars, resolve_sources
 
 SR = 22050
 N_SEG = 8  # bars per section
@@ -15,7 +15,7 @@ N_SEG = 8  # bars per section
 
 @pytest.fixture(scope="module")
 def wavefile(data_dir):
-    from gpchoreo.beats import track_beats
+    from gpchoreo.music.tracking import track_beats
     from gpchoreo.io.audio import load_audio
 
     y, sr = load_audio(data_dir / "songs" / "wavefile_short.mp3", sr=SR)

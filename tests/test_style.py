@@ -6,10 +6,10 @@ import zipfile
 import numpy as np
 import pytest
 
-from gpchoreo.corpus import CorpusEntry, collect_entries, load_manifest
+from gpchoreo.learn.corpus import CorpusEntry, collect_entries, load_manifest
 from gpchoreo.errors import InvalidFileError, ParameterError
-from gpchoreo.style import default_style_path, load_default_style, load_style, save_style
-from gpchoreo.training import train_style
+from gpchoreo.learn.style import default_style_path, load_default_style, load_style, save_style
+from gpchoreo.learn.training import train_style
 
 
 @pytest.fixture(scope="session")
@@ -136,7 +136,7 @@ def test_default_style_ships_and_loads():
 def test_pca_scores_match_scikit_learn(shape):
     from sklearn.decomposition import PCA
 
-    from gpchoreo.training import _pca
+    from gpchoreo.learn.training import _pca
     rng = np.random.default_rng(0)
     X = rng.normal(size=shape) * np.linspace(5, 0.1, shape[1])
     ours = _pca(X, var_kept=0.9)

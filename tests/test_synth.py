@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from gpchoreo import quat
-from gpchoreo.beatgrid import BeatGrid
+from gpchoreo.body import quat
+from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.errors import ParameterError
-from gpchoreo.gp import predict_from_grid
+from gpchoreo.learn.gp import predict_from_grid
 from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
-from gpchoreo.output import dance_to_vmd
-from gpchoreo.style import load_default_style
-from gpchoreo.synth import plan_frames, speed_warp, synthesize
+from gpchoreo.make.output import dance_to_vmd
+from gpchoreo.learn.style import load_default_style
+from gpchoreo.make.synth import plan_frames, speed_warp, synthesize
 
 
 @pytest.fixture(scope="module")

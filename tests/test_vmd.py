@@ -12,7 +12,7 @@ from gpchoreo.errors import InvalidFileError, ParameterError
 from gpchoreo.io.vmd import (BONE_DTYPE, LINEAR_INTERPOLATION, SIGNATURE_V1, VmdMotion, decode_name,
                              encode_name, motion_to_vmd, read_vmd, read_vmd_bytes, vmd_to_bytes,
                              write_vmd)
-from gpchoreo.motion import Motion
+from gpchoreo.body.motion import Motion
 
 FILES = all_vmd_files()
 WAVEFILE = [f for f in FILES if f.name == "wavefile_v2.vmd"][0]

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from conftest import all_vmd_files
 from gpchoreo.errors import InvalidFileError
 from gpchoreo.io.vmd import motion_to_vmd, read_vmd_bytes, vmd_to_bytes, ShowIkKey, encode_name
-from gpchoreo.motion import Motion
+from gpchoreo.body.motion import Motion
 
 # small real files (fast) plus one with every section present, incl. show/IK keys
 _SMALL = [f.read_bytes() for f in all_vmd_files() if f.stat().st_size < 80_000][:4]

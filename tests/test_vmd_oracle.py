@@ -12,7 +12,7 @@ import pytest
 
 from conftest import all_vmd_files
 from gpchoreo.io.vmd import decode_name, motion_to_vmd, read_vmd, write_vmd
-from gpchoreo.motion import load_motion
+from gpchoreo.body.motion import load_motion
 
 ORACLE = Path(__file__).parent / "oracle"
 NODE = shutil.which("node")

@@ -13,7 +13,8 @@ import importlib
 import pkgutil
 import sys
 
-from . import __version__, progress
+from . import __version__
+from .io import progress
 from .errors import GpchoreoError
 
 

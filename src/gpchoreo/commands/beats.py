@@ -11,7 +11,7 @@ from ..errors import ParameterError
 
 
 def register(subparsers) -> None:
-    from ..beats import add_grid_arguments
+    from ..music.tracking import add_grid_arguments
 
     p = subparsers.add_parser("beats", help="beats, downbeats and meter of a song (or of a dance .vmd)",
                               description="Track the beats and bar lines of a song, or estimate them from a "
@@ -25,10 +25,10 @@ def register(subparsers) -> None:
 
 def _grid_from_vmd(path: str, args):
     """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion."""
-    from .. import motion_beats  # helper module for motion tempo; imported only for .vmd input
-    from ..beatgrid import BeatGrid
+    from ..music import motion_beats  # helper module for motion tempo; imported only for .vmd input
+    from ..music.beatgrid import BeatGrid
     from ..io.beats import read_beats
-    from ..motion import load_motion
+    from ..body.motion import load_motion
 
     motion = load_motion(path)
     duration = motion.positions.shape[0] / float(motion.fps)
@@ -55,7 +55,7 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..atomic import atomic_path
+    from ..io.atomic import atomic_path
 
     times, values, label = curve if curve is not None else (None, None, None)
     dur = grid.times[-1] + grid.period if times is None else max(times[-1], grid.times[-1])
@@ -88,17 +88,17 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
 
 
 def run(args) -> int:
-    from ..beats import check_grid_arguments, compute_features, grid_for_song
+    from ..music.tracking import check_grid_arguments, compute_features, grid_for_song
     from ..io.audio import load_audio
     from ..io.beats import write_beats
-    from ..progress import info
+    from ..io.progress import info
 
     path = args.input
     check_grid_arguments(args)  # also for a .vmd, whose grid does not go through grid_for_song
     inputs = [path] + ([args.beats] if getattr(args, "beats", None) else [])
     for out in (args.output, args.plot):
         if out is not None:
-            from ..atomic import check_output_path
+            from ..io.atomic import check_output_path
 
             check_output_path(out, inputs)
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):

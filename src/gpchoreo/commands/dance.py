@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import ParameterError
-from ..progress import info
+from ..io.progress import info
 
 
 def parse_pins(text: str | None) -> dict[int, int]:
@@ -49,7 +49,7 @@ def check_options(args) -> None:
 
 
 def register(sub) -> None:
-    from ..beats import add_grid_arguments
+    from ..music.tracking import add_grid_arguments
 
     p = sub.add_parser("dance", help="make a dance (.vmd) for a song",
                        description="Make an MMD dance for a song: beats and bars from the audio, one learned "
@@ -84,15 +84,15 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..atomic import check_output_path
-    from ..beats import grid_for_song
+    from ..io.atomic import check_output_path
+    from ..music.tracking import grid_for_song
     from ..io.audio import load_audio
     from ..io.vmd import write_vmd
-    from ..output import dance_to_vmd
-    from ..style import load_default_style, load_style
-    from ..synth import fit_grid_to_song, synthesize
+    from ..make.output import dance_to_vmd
+    from ..learn.style import load_default_style, load_style
+    from ..make.synth import fit_grid_to_song, synthesize
 
-    from ..beats import check_grid_arguments
+    from ..music.tracking import check_grid_arguments
 
     check_options(args)
     check_grid_arguments(args)
@@ -101,7 +101,7 @@ def run(args) -> int:
     preview_skeleton = None
     if args.preview:
         # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either
-        from ..preview import output_kind
+        from ..show.preview import output_kind
         output_kind(args.preview)
         check_output_path(args.preview, [args.song, args.style, args.output, args.preview_model])
         if args.preview_model:
@@ -122,7 +122,7 @@ def run(args) -> int:
                                  f"numbered 0..{style.n_clusters - 1}")
     repeats = {}
     if not args.no_structure:
-        from ..structure import repeated_bars
+        from ..music.structure import repeated_bars
         repeats = repeated_bars(samples, sr, grid)
     motion, clusters = synthesize(style, grid, duration, seed=args.seed, variety=args.variety,
                                   repeats=repeats,
@@ -137,7 +137,7 @@ def run(args) -> int:
          + f"; {len(set(clusters.tolist()))} distinct moves of {style.n_clusters}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
     if args.preview:
-        from ..preview import render_dance_preview
+        from ..show.preview import render_dance_preview
         render_dance_preview(motion, args.preview, audio_path=args.song,
                              audio_start_frame=args.audio_start_frame, grid=grid,
                              model_path=args.preview_model, skeleton=preview_skeleton)

@@ -14,7 +14,7 @@ from ..errors import ParameterError
 
 
 def register(sub) -> None:
-    from ..beats import add_grid_arguments
+    from ..music.tracking import add_grid_arguments
 
     p = sub.add_parser(
         "evaluate", help="dance-quality metrics of a dance (or a baseline's dance) for a song",
@@ -44,7 +44,7 @@ def register(sub) -> None:
 
 
 def _corpus(args):
-    from ..corpus import load_manifest
+    from ..learn.corpus import load_manifest
 
     if not args.corpus:
         return None
@@ -63,10 +63,10 @@ def reference_features(entries, skeleton=None):
     import numpy as np
 
     from ..errors import GpchoreoError
-    from ..evaluate import motion_bar_features
-    from ..motion import load_motion
-    from ..progress import progress
-    from ..training import grid_for_entry
+    from ..measure.evaluate import motion_bar_features
+    from ..body.motion import load_motion
+    from ..io.progress import progress
+    from ..learn.training import grid_for_entry
 
     feats = []
     for e in progress(entries, desc="reference bars", unit="dance"):
@@ -84,11 +84,11 @@ def reference_features(entries, skeleton=None):
 
 
 def run(args) -> int:
-    from ..beats import grid_for_song
-    from ..evaluate import METRICS, evaluate_motion, format_table
+    from ..music.tracking import grid_for_song
+    from ..measure.evaluate import METRICS, evaluate_motion, format_table
     from ..io.audio import load_audio
 
-    from ..beats import check_grid_arguments
+    from ..music.tracking import check_grid_arguments
 
     if args.audio_start_frame < 0:
         raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
@@ -110,7 +110,7 @@ def run(args) -> int:
     if args.output and not str(args.output).lower().endswith(".vmd"):
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
     if args.output:
-        from ..atomic import check_output_path
+        from ..io.atomic import check_output_path
         check_output_path(args.output, [args.audio, args.style])
     skeleton = None
     if args.model:
@@ -120,14 +120,14 @@ def run(args) -> int:
 
     clusters = None
     if args.dance:
-        from ..motion import load_motion
+        from ..body.motion import load_motion
         motion = load_motion(args.dance)
     samples, sr = load_audio(args.audio)
     duration = len(samples) / sr
     grid = grid_for_song(args.audio, args, samples=samples, sr=sr)
     if args.system:
-        from ..baselines import generate
-        from ..style import load_default_style, load_style
+        from ..measure.baselines import generate
+        from ..learn.style import load_default_style, load_style
         style = None
         if args.system != "random-bars" or args.style:
             style = load_style(args.style) if args.style else load_default_style()
@@ -135,7 +135,7 @@ def run(args) -> int:
                                     audio_start_frame=args.audio_start_frame, model_name="gpchoreo")
         if args.output:
             from ..io.vmd import write_vmd
-            from ..output import dance_to_vmd
+            from ..make.output import dance_to_vmd
             write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=[args.audio, args.style])
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,

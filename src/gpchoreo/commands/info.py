@@ -31,7 +31,7 @@ def run(args) -> int:
     elif ext in (".pmx", ".pmd"):
         print(describe_model(path))
     elif ext == ".npz":
-        from ..style import describe_style
+        from ..learn.style import describe_style
         text = describe_style(path, plot=args.plot)
         if text:
             print(text)
@@ -42,7 +42,7 @@ def run(args) -> int:
 
 def describe_vmd(path) -> str:
     """A text description of a .vmd file (several lines)."""
-    from ..bones import ALIASES
+    from ..body.bones import ALIASES
     from ..io.vmd import read_vmd
 
     vmd = read_vmd(path)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 from ..errors import InvalidFileError, ParameterError
-from ..progress import info
+from ..io.progress import info
 
 VMD_FPS = 30.0
 MAX_SHEET_FRAMES = 200
@@ -36,7 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--views", default="front,side", help="comma-separated views: front, side, top")
     p.add_argument("--no-ik", action="store_true", help="do not solve leg IK (show plain forward kinematics)")
     p.add_argument("--title", default=None, help="title line (default: the file name)")
-    from ..beats import add_grid_arguments
+    from ..music.tracking import add_grid_arguments
 
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -61,8 +61,8 @@ def _check_file(path, what: str) -> Path:
 
 def beat_grid(args, audio_offset: float, motion_duration: float):
     """The beat grid asked for, or None: from --beats, --bpm, or the song's tracked beats."""
-    from ..beatgrid import BeatGrid
-    from ..beats import grid_for_song
+    from ..music.beatgrid import BeatGrid
+    from ..music.tracking import grid_for_song
 
     if getattr(args, "beats", None) is not None:
         _check_file(args.beats, "beat file")
@@ -78,9 +78,9 @@ def beat_grid(args, audio_offset: float, motion_duration: float):
 
 
 def run(args) -> int:
-    from .. import preview
-    from ..atomic import check_output_path
-    from ..motion import load_motion
+    from ..show import preview
+    from ..io.atomic import check_output_path
+    from ..body.motion import load_motion
 
     out = Path(args.output)
     kind = preview.output_kind(out)  # fail on a bad extension before any work
@@ -91,7 +91,7 @@ def run(args) -> int:
     size = _parse_size(args.size)
     views = tuple(v.strip() for v in args.views.split(",") if v.strip())
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
-    from ..beats import check_grid_arguments
+    from ..music.tracking import check_grid_arguments
     check_grid_arguments(args)  # before any work, and also without a song (no grid_for_song then)
     if not 1 <= args.frames <= MAX_SHEET_FRAMES:  # each frame is a ~470x270 px cell of one PNG in memory
         raise ParameterError(f"--frames must be 1..{MAX_SHEET_FRAMES}, got {args.frames}")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..progress import info
+from ..io.progress import info
 
 
 def register(sub) -> None:
@@ -25,12 +25,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..corpus import collect_entries
+    from ..learn.corpus import collect_entries
     from ..errors import ParameterError
-    from ..style import save_style
-    from ..training import train_style
+    from ..learn.style import save_style
+    from ..learn.training import train_style
 
-    from ..beats import check_grid_arguments
+    from ..music.tracking import check_grid_arguments
 
     check_grid_arguments(args)  # --bpm/--offset/--meter as the other commands take them
     if args.audio_start_frame < 0:
@@ -44,7 +44,7 @@ def run(args) -> int:
     entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
                               offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
     inputs = [e.motion for e in entries] + [e.audio for e in entries if e.audio] + list(args.inputs)
-    from ..atomic import check_output_path
+    from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
     style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters)
     save_style(style, args.output, inputs=inputs)

@@ -19,8 +19,8 @@ import re
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..beatgrid import BeatGrid
+from .atomic import atomic_write
+from ..music.beatgrid import BeatGrid
 from ..errors import GpchoreoError, InvalidFileError
 
 _BAR_BEAT = re.compile(r"^\s*\d+\s*[.:]\s*(\d+)\s*$")

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidFileError
-from ..skeleton import (FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE, FLAG_FIXED_AXIS, FLAG_IK,
+from ..body.skeleton import (FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE, FLAG_FIXED_AXIS, FLAG_IK,
                         FLAG_MOVABLE, FLAG_OPERABLE, FLAG_ROTATABLE, FLAG_VISIBLE, IKChain,
                         IKLink, Skeleton)
 

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_write
+from .atomic import atomic_write
 from ..errors import InvalidFileError, ParameterError
 
 SIGNATURE_V2 = b"Vocaloid Motion Data 0002"
@@ -425,7 +425,7 @@ def make_bone_keys(names, frames, positions, quaternions, interpolation=None) ->
 
 
 def motion_to_vmd(motion, model_name: str | None = None, bones=None) -> VmdMotion:
-    """A VMD with one linear key per frame and bone of a dense :class:`~gpchoreo.motion.Motion`.
+    """A VMD with one linear key per frame and bone of a dense :class:`~gpchoreo.body.motion.Motion`.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Dance quality metrics on world joint positions.
 
 Every function takes world joint positions ``positions`` of shape ``(n_frames, n_joints, 3)``
-(MMD units, Y up; e.g. from :func:`gpchoreo.skeleton.forward_kinematics`), the frame rate
+(MMD units, Y up; e.g. from :func:`gpchoreo.body.skeleton.forward_kinematics`), the frame rate
 ``fps`` and, where needed, times in seconds. None of them returns a silent NaN: inputs that
 leave a metric undefined raise :class:`~gpchoreo.errors.ParameterError` or
 :class:`~gpchoreo.errors.NoBeatError` with a message saying what is missing; degenerate but
@@ -28,7 +28,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.distance import pdist
 
-from .errors import NoBeatError, ParameterError
+from ..errors import NoBeatError, ParameterError
 
 #: Beat Align Score of the AIST++ ground-truth dances, Bailando variant (Bailando, Table 1).
 AISTPP_GT_BEAT_ALIGN = 0.2374
@@ -154,7 +154,7 @@ def kinematic_beats(positions, fps: float, sigma_frames: float | None = None,
         Gaussian smoothing width in frames; default ``fps / 12`` (5 frames at 60 fps).
     refine : bool
         Place each minimum between samples by a parabola through its neighbours (sub-frame
-        times). The reference metric does not; :mod:`gpchoreo.motion_beats` does.
+        times). The reference metric does not; :mod:`gpchoreo.music.motion_beats` does.
 
     Returns
     -------

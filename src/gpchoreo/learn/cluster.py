@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import NotFittedError, ParameterError
+from ..errors import NotFittedError, ParameterError
 
 __all__ = ["XMeans", "kmeans", "bic_spherical"]
 

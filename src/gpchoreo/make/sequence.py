@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import logsumexp
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 
 def join_costs(render, n_clusters: int, scale: np.ndarray, quat_groups: np.ndarray | None = None,
@@ -35,7 +35,7 @@ def join_costs(render, n_clusters: int, scale: np.ndarray, quat_groups: np.ndarr
     scale : ndarray, shape (d,)
         Per-dimension scale (the style's ``feature_scale``).
     quat_groups : ndarray of int, shape (n_bones, 4), optional
-        Columns of each quaternion (:func:`gpchoreo.pose_ops.quat_groups`).
+        Columns of each quaternion (:func:`gpchoreo.body.pose_ops.quat_groups`).
     blend_fraction : float
         Share of the bar that is blended (1 / beats per bar).
     n_samples : int

@@ -7,7 +7,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 
 def _umask_mode() -> int:

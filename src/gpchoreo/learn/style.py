@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
-from .errors import InvalidFileError, ParameterError
+from ..io.atomic import atomic_write
+from ..errors import InvalidFileError, ParameterError
 
 SCHEMA = "gpchoreo-style"
 SCHEMA_VERSION = 1
@@ -57,7 +57,7 @@ class Style:
         Per cluster, in the encoder's bar-normalised pose space: the mean curve of its members
         (the paper's centroid model), the curve of the member nearest the centroid, and the curve
         of the member nearest the centroid among the members that move at least as much as the
-        cluster's lower quartile (``SHARP_QUANTILE``; see :func:`gpchoreo.training.train_style`).
+        cluster's lower quartile (``SHARP_QUANTILE``; see :func:`gpchoreo.learn.training.train_style`).
     lam, noise_var : ndarray, shape (K,)
         GP hyperparameters used to render a centroid at any phase (median of its members');
         a member's own are in ``member_lam`` / ``member_noise_var``.
@@ -124,7 +124,7 @@ class Style:
         Dances ease in from and out to this pose. The model's rest pose (arms out in an A or
         T pose) would look like a mannequin rather than a dancer waiting for the music.
         """
-        from . import pose_ops
+        from ..body import pose_ops
         w = self.cluster_support().astype(np.float64)
         w = w / w.sum() if w.sum() > 0 else np.full(self.n_clusters, 1.0 / self.n_clusters)
         mean = np.einsum("k,kpd->d", w, self.centroids) / self.centroids.shape[1]   # drift averages to 0
@@ -132,7 +132,7 @@ class Style:
 
     def encoder(self):
         """The PoseEncoder the curves were made with."""
-        from .pose import PoseEncoder
+        from ..body.pose import PoseEncoder
         return PoseEncoder.from_config(self.metadata["encoder"])
 
     #: What a cluster can render as (``gpchoreo dance --render``).
@@ -309,7 +309,7 @@ def load_style(path) -> Style:
 
 def default_style_path() -> Path:
     """The built-in style shipped as package data."""
-    return Path(__file__).parent / "styles" / "default.npz"
+    return Path(__file__).resolve().parent.parent / "styles" / "default.npz"
 
 
 def load_default_style() -> Style:
@@ -325,7 +325,7 @@ def cluster_poses(style: Style, cluster: int, phases, render: str = "sharp", ske
     The bar-normalised poses are decoded to a Motion and run through forward kinematics with
     leg IK (the standard skeleton unless ``skeleton`` is given).
     """
-    from .skeleton import forward_kinematics, standard_skeleton
+    from ..body.skeleton import forward_kinematics, standard_skeleton
 
     sk = skeleton or standard_skeleton()
     poses = style.renderer(render)(cluster, phases)
@@ -369,8 +369,8 @@ def describe_style(path, plot=None, n_phases: int = 8) -> str:
         flag = "" if support[k] >= 3 else "  (rare: used only when pinned)"
         lines.append(f"    {k:3d}: {support[k]:4d} bars, spread {style.spread[k]:.2f}, {top}{flag}")
     if plot:
-        from .preview import plot_pose_strips
-        from .skeleton import standard_skeleton
+        from ..show.preview import plot_pose_strips
+        from ..body.skeleton import standard_skeleton
         sk = standard_skeleton()
         phases = np.arange(n_phases) / n_phases
         rows = [cluster_poses(style, k, phases, skeleton=sk) for k in range(style.n_clusters)]

@@ -1,7 +1,7 @@
 """Dense motions: per-bone local positions and rotations on a regular frame grid.
 
 A :class:`Motion` is what every later stage works on. It is made from a sparse VMD
-(see :func:`gpchoreo.motion.sample_vmd`) and written back with
+(see :func:`gpchoreo.body.motion.sample_vmd`) and written back with
 :func:`gpchoreo.io.vmd.motion_to_vmd`.
 
 Values follow VMD semantics: ``positions`` are the bone's translation *offset from its
@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 VMD_FPS = 30.0
 
@@ -143,7 +143,7 @@ def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = Non
     Motion
         positions (n_frames, n_bones, 3), quaternions (n_frames, n_bones, 4) xyzw.
     """
-    from .io.bezier import bezier_progress, curves_from_interpolation
+    from ..io.bezier import bezier_progress, curves_from_interpolation
     from . import quat as Q
 
     if not fps > 0:
@@ -151,7 +151,7 @@ def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = Non
     keys = vmd.bone_keys
     name_keys = vmd.bone_name_keys()
     uniq, first, inv = np.unique(name_keys, return_index=True, return_inverse=True)
-    from .io.vmd import decode_name
+    from ..io.vmd import decode_name
     uniq_names = [decode_name(u) for u in uniq]
     if bones is None:
         out_names = list(dict.fromkeys(uniq_names[i] for i in np.argsort(first)))
@@ -246,5 +246,5 @@ def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = Non
 
 def load_motion(path, fps: float = VMD_FPS, bones=None) -> Motion:
     """Read a .vmd and sample it densely (frame 0 = VMD frame 0), see :func:`sample_vmd`."""
-    from .io.vmd import read_vmd
+    from ..io.vmd import read_vmd
     return sample_vmd(read_vmd(path), fps=fps, bones=bones)

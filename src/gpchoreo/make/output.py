@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .io.vmd import ShowIkKey, VmdMotion, encode_name, motion_to_vmd
+from ..io.vmd import ShowIkKey, VmdMotion, encode_name, motion_to_vmd
 
 #: IK bones of the standard set that a generated dance relies on (feet follow the 足ＩＫ targets).
 IK_BONES = ("左足ＩＫ", "右足ＩＫ", "左つま先ＩＫ", "右つま先ＩＫ")

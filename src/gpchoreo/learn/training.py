@@ -1,8 +1,8 @@
 """Learning a Style from a corpus: grids, bars, one GP per bar, X-means over the bar models.
 
 The steps follow Fukayama & Goto (2014): every full bar of every dance gets a GP mapping the
-circular beat trajectory to poses (:mod:`gpchoreo.gp`); each bar model is represented by the
-poses it generates on a fixed phase grid; X-means with BIC (:mod:`gpchoreo.cluster`) groups them.
+circular beat trajectory to poses (:mod:`gpchoreo.learn.gp`); each bar model is represented by the
+poses it generates on a fixed phase grid; X-means with BIC (:mod:`gpchoreo.learn.cluster`) groups them.
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import pose_ops
+from ..body import pose_ops
 from .bars import Bar, segment_bars
-from .beatgrid import BeatGrid
+from ..music.beatgrid import BeatGrid
 from .corpus import CorpusEntry
-from .errors import GpchoreoError, ParameterError
-from .progress import progress
+from ..errors import GpchoreoError, ParameterError
+from ..io.progress import progress
 from .style import Style
 
 #: Phases per bar on which bar models are compared and cluster curves stored.
@@ -57,8 +57,8 @@ class TrainReport:
 @functools.lru_cache(maxsize=8)
 def _song_grid(path: str) -> BeatGrid:
     """Tracked beats of a song, cached: several motions (model fits, dancers) often share one."""
-    from .beats import track_beats
-    from .io.audio import load_audio
+    from ..music.tracking import track_beats
+    from ..io.audio import load_audio
     samples, sr = load_audio(path)
     return track_beats(samples, sr, name=path)
 
@@ -71,14 +71,14 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
     """
     shift = entry.audio_start_frame / motion.fps
     if entry.beats is not None:
-        from .io.beats import read_beats
+        from ..io.beats import read_beats
         return read_beats(entry.beats).offset(shift), "beats file"
     if entry.audio is not None:
         return _song_grid(str(entry.audio)).offset(shift), "audio"
     if entry.bpm is not None and entry.offset is not None:
         return BeatGrid.from_bpm(entry.bpm, entry.offset, entry.meter or 4, motion.duration), "fixed bpm"
-    from .errors import NoBeatError
-    from .motion_beats import grid_from_motion
+    from ..errors import NoBeatError
+    from ..music.motion_beats import grid_from_motion
     if entry.bpm is not None:
         try:
             return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm, name=str(entry.motion)), \
@@ -108,7 +108,7 @@ def corpus_bars(entries, encoder, report: TrainReport):
         Per usable motion: ``path`` (file name), ``dance_id``, ``grid`` (where its grid came from),
         ``tempo_bpm`` and credits.
     """
-    from .motion import load_motion
+    from ..body.motion import load_motion
 
     all_bars: list[Bar] = []
     owners: list[int] = []
@@ -234,7 +234,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     """
     from .cluster import XMeans
     from .gp import BarGP
-    from .pose import PoseEncoder
+    from ..body.pose import PoseEncoder
 
     t0 = time.perf_counter()
     encoder = encoder or PoseEncoder()

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import quat as Q
-from .errors import ParameterError
+from ..errors import ParameterError
 from .motion import VMD_FPS, Motion
 
 __all__ = ["PoseEncoder", "fold_root", "DEFAULT_BONES", "DEFAULT_POSITION_BONES"]
@@ -70,7 +70,7 @@ def fold_root(motion: Motion, skeleton=None) -> Motion:
     ----------
     motion : Motion
     skeleton : Skeleton, optional
-        Hierarchy and rest positions; :func:`~gpchoreo.skeleton.standard_skeleton` when
+        Hierarchy and rest positions; :func:`~gpchoreo.body.skeleton.standard_skeleton` when
         None. It must have センター and 足ＩＫ; ancestors it lacks are ignored.
 
     Returns

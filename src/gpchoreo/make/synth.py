@@ -8,11 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beatgrid import BeatGrid
-from .errors import ParameterError
-from .motion import Motion
+from ..music.beatgrid import BeatGrid
+from ..errors import ParameterError
+from ..body.motion import Motion
 from .sequence import choose_sequence, join_costs, transition_log_prob
-from .style import Style
+from ..learn.style import Style
 
 
 def speed_warp(u: np.ndarray, zip_amount: float) -> np.ndarray:
@@ -128,13 +128,13 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
     """
-    from .gp import predict_from_grid
+    from ..learn.gp import predict_from_grid
 
     model = style.renderer(render, drift=drift)
     n_bars = len(clusters)
     d = style.n_dims
     out = np.zeros((len(plan.bar), d))
-    from . import pose_ops
+    from ..body import pose_ops
     encoder = style.encoder()
     rest = style.neutral_pose()
 
@@ -198,9 +198,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     blend : {"smooth", "linear"}
         Weight curve of the last-beat join (:func:`blend_weight`); "linear" is the paper's.
     foot_lock : bool
-        Hold planted feet still (:func:`gpchoreo.footlock.lock_feet`).
+        Hold planted feet still (:func:`gpchoreo.make.footlock.lock_feet`).
     repeats : dict of int -> int, optional
-        Bar j -> an earlier bar i whose music it repeats (:func:`gpchoreo.structure.repeated_bars`):
+        Bar j -> an earlier bar i whose music it repeats (:func:`gpchoreo.music.structure.repeated_bars`):
         bar j dances bar i's move, as choreographies repeat a chorus. User pins win.
 
     Returns
@@ -212,7 +212,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     """
     grid = fit_grid_to_song(grid, -audio_start_frame / fps, duration)
     rng = np.random.default_rng(seed)
-    from . import pose_ops
+    from ..body import pose_ops
     cost = join_costs(style.renderer(render), style.n_clusters, style.feature_scale,
                       pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     log_trans = transition_log_prob(style.transitions)
@@ -293,8 +293,8 @@ def _keep_feet_above_floor(motion: Motion) -> None:
     With the standard skeleton's proportions the lowest of ankle and toe is computed from the
     target's height offset and rotation, and the offset is raised by the deficit.
     """
-    from .quat import rotate
-    from .skeleton import standard_skeleton
+    from ..body.quat import rotate
+    from ..body.skeleton import standard_skeleton
 
     sk = standard_skeleton()
     for side in ("左", "右"):

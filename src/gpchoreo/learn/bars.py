@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beatgrid import BeatGrid
+from ..music.beatgrid import BeatGrid
 
 
 @dataclass

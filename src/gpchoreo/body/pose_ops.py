@@ -1,6 +1,6 @@
 """Operations on encoded pose arrays that respect which columns are quaternions.
 
-Pose arrays are laid out by a :class:`gpchoreo.pose.PoseEncoder` (its ``columns_``: one
+Pose arrays are laid out by a :class:`gpchoreo.body.pose.PoseEncoder` (its ``columns_``: one
 ``(bone, kind, component)`` per column, kind ``"pos"`` or ``"quat"``). Averaging or regressing
 quaternion columns leaves non-unit quaternions; blending them linearly is not a rotation blend.
 These helpers do it right.

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .beatgrid import BeatGrid
-from .errors import NoBeatError, ParameterError
+from ..errors import NoBeatError, ParameterError
 from .spectrum import power_chunks
 
 HOP = 512
@@ -513,7 +513,7 @@ def add_grid_arguments(parser) -> None:
 
 
 def _duration_of(path) -> float:
-    from .io.audio import load_audio
+    from ..io.audio import load_audio
 
     y, sr = load_audio(path)
     return y.shape[0] / sr
@@ -636,7 +636,7 @@ def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
     samples, sr : ndarray (n,), int, optional
         The already decoded song.
     """
-    from .io.beats import read_beats
+    from ..io.beats import read_beats
 
     beats_file = getattr(args, "beats", None)
     bpm = getattr(args, "bpm", None)
@@ -658,7 +658,7 @@ def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
         grid = BeatGrid.from_bpm(bpm, offset or 0.0, meter or 4, duration)
     else:
         if samples is None:
-            from .io.audio import load_audio
+            from ..io.audio import load_audio
 
             samples, sr = load_audio(path)
         if tracker == "madmom":

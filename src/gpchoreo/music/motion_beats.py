@@ -51,7 +51,7 @@ import numpy as np
 from scipy.ndimage import median_filter, uniform_filter1d
 
 from .beatgrid import BeatGrid
-from .errors import NoBeatError, ParameterError
+from ..errors import NoBeatError, ParameterError
 
 #: Body bones whose world positions make the speed signal (those the skeleton has).
 BODY_JOINTS = ("センター", "上半身", "首", "頭", "左肩", "左腕", "左ひじ", "左手首", "右肩", "右腕", "右ひじ",
@@ -99,7 +99,7 @@ class MotionBeats:
 
 def _world_joints(motion, skeleton=None) -> np.ndarray:
     """World positions of the body joints, shape (n_frames, n_joints, 3)."""
-    from .skeleton import forward_kinematics, standard_skeleton
+    from ..body.skeleton import forward_kinematics, standard_skeleton
     sk = standard_skeleton() if skeleton is None else skeleton
     idx = [sk.names.index(j) for j in BODY_JOINTS if j in sk.names]
     if not idx:
@@ -115,7 +115,7 @@ def motion_speed(motion, skeleton=None) -> tuple[np.ndarray, float]:
     ----------
     motion : Motion
     skeleton : Skeleton, optional
-        Default :func:`gpchoreo.skeleton.standard_skeleton`.
+        Default :func:`gpchoreo.body.skeleton.standard_skeleton`.
 
     Returns
     -------

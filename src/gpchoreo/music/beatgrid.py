@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 
 def _label_at(numbers: np.ndarray, j: int, meter: int) -> int:

@@ -1,7 +1,7 @@
 """Stick-figure previews of dances: video (.mp4, .gif), contact sheets (.png) and pose strips.
 
 Input is always world bone positions in MMD space (Y up, left-handed, the model faces -Z), as
-:func:`gpchoreo.skeleton.forward_kinematics` returns them, plus each bone's parent index. Views:
+:func:`gpchoreo.body.skeleton.forward_kinematics` returns them, plus each bone's parent index. Views:
 
 - ``"front"``: the camera stands in front of the model (at -Z) looking at it. Horizontal = +X to the
   right, vertical = +Y. MMD is left-handed, so the model's *left* side (bones named 左...) appears on the
@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_path, check_output_path
-from .bones import ALIASES
-from .errors import GpchoreoError, InvalidFileError, ParameterError
-from .progress import progress
+from ..io.atomic import atomic_path, check_output_path
+from ..body.bones import ALIASES
+from ..errors import GpchoreoError, InvalidFileError, ParameterError
+from ..io.progress import progress
 
 #: Output formats by file extension.
 VIDEO_EXTENSIONS = (".mp4", ".gif")
@@ -920,7 +920,7 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
                          model_path=None, skeleton=None, start=None, end=None, out_fps=None, size=(960, 540),
                          views=("front", "side"), title=None, ik: bool = True, n_sheet_frames: int = 12,
                          inputs=(), quiet: bool | None = None):
-    """Preview a :class:`~gpchoreo.motion.Motion`: forward kinematics (with leg IK), then :func:`render`.
+    """Preview a :class:`~gpchoreo.body.motion.Motion`: forward kinematics (with leg IK), then :func:`render`.
 
     Parameters
     ----------
@@ -953,7 +953,7 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
     -------
     Path
     """
-    from .skeleton import forward_kinematics, standard_skeleton
+    from ..body.skeleton import forward_kinematics, standard_skeleton
 
     output_kind(out_path)
     views, size, fr = check_options(views, size, motion.fps if out_fps is None else out_fps)
@@ -961,7 +961,7 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
     check_output_path(out_path, all_inputs)
     if skeleton is None:
         if model_path is not None:
-            from .io.pmx import read_model
+            from ..io.pmx import read_model
 
             skeleton = read_model(model_path)
         else:

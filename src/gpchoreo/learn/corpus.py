@@ -12,7 +12,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import InvalidFileError, ParameterError
+from ..errors import InvalidFileError, ParameterError
 
 _DANCE_FIELDS = {"id", "motions", "audio", "audio_start_frame", "bpm", "offset", "beats", "meter",
                  "author", "song", "terms", "derivatives_ok"}

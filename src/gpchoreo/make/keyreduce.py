@@ -3,7 +3,7 @@
 Greedy per bone: from the current key at frame i, the next key goes at the farthest
 frame j (found by doubling, then bisection) for which one VMD segment i -> j -- four
 fitted curves, positions per axis and rotation by slerp, exactly as
-:func:`gpchoreo.motion.sample_vmd` plays it back -- stays within tolerance of every
+:func:`gpchoreo.body.motion.sample_vmd` plays it back -- stays within tolerance of every
 dense frame in between. The curves use x handles (42, 85) / 127, which make x(s) almost
 s, so the y handles are a linear least-squares fit to each channel's progress; the fit
 is then checked on the quantised curve with the real solver, so the tolerance holds for
@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import quat as Q
-from .errors import ParameterError
-from .io.bezier import bezier_progress, interpolation_block
-from .io.vmd import VmdMotion, encode_name, make_bone_keys
+from ..body import quat as Q
+from ..errors import ParameterError
+from ..io.bezier import bezier_progress, interpolation_block
+from ..io.vmd import VmdMotion, encode_name, make_bone_keys
 
 _X1, _X2 = 42, 85            # x handles: x(s) ~ s
 _LINEAR = np.array([20, 20, 107, 107])

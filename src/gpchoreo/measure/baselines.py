@@ -10,7 +10,7 @@ Four systems, each a plain function returning ``(Motion, per-bar labels or None)
   by its centroid, a uniformly random first cluster, then a sequence chosen by the connectivity
   of joins alone (no real-dance transition evidence, no support floor), linear interpolation
   (slerp for rotations) into the next bar during its last beat ("the fourth beat");
-- :func:`gpchoreo_default`: :func:`gpchoreo.synth.synthesize` with its defaults.
+- :func:`gpchoreo_default`: :func:`gpchoreo.make.synth.synthesize` with its defaults.
 
 Where the paper is silent, :func:`paper` keeps gpchoreo's choices: how freely the sequence is
 sampled (``variety``), the repeat cap (without one, pure connectivity keeps one cluster for the
@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .beatgrid import BeatGrid
-from .errors import ParameterError
-from .motion import Motion
+from ..music.beatgrid import BeatGrid
+from ..errors import ParameterError
+from ..body.motion import Motion
 
 #: System names as the CLI and benchmarks spell them.
 SYSTEMS = ("real", "random-bars", "paper", "gpchoreo")
@@ -41,14 +41,14 @@ def _frame_times(duration: float, audio_start_frame: int, fps: float) -> np.ndar
 
 def real_dance(path) -> Motion:
     """A real dance (.vmd) as a dense 30 fps motion; evaluate it with the song's own audio_start_frame."""
-    from .motion import load_motion
+    from ..body.motion import load_motion
     return load_motion(path)
 
 
 def corpus_bars_of(entries, encoder=None) -> list:
-    """Every moving full bar of the corpus entries (:class:`gpchoreo.bars.Bar`, bar-normalised poses)."""
-    from .pose import PoseEncoder
-    from .training import TrainReport, corpus_bars
+    """Every moving full bar of the corpus entries (:class:`gpchoreo.learn.bars.Bar`, bar-normalised poses)."""
+    from ..body.pose import PoseEncoder
+    from ..learn.training import TrainReport, corpus_bars
 
     bars, _, _, _ = corpus_bars(list(entries), encoder or PoseEncoder(), TrainReport())
     if not bars:
@@ -98,10 +98,10 @@ def random_bars(source, grid: BeatGrid, duration: float, seed: int = 0, encoder=
     picks : ndarray of int, shape (n_bars,)
         Index into the source bars of the bar pasted onto each song bar.
     """
-    from . import pose_ops
-    from .bars import Bar
-    from .pose import PoseEncoder
-    from .synth import plan_frames
+    from ..body import pose_ops
+    from ..learn.bars import Bar
+    from ..body.pose import PoseEncoder
+    from ..make.synth import plan_frames
 
     encoder = encoder or PoseEncoder()
     source = list(source)
@@ -151,15 +151,15 @@ def paper(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_fra
     motion : Motion
     clusters : ndarray of int, shape (n_bars,)
     """
-    from .sequence import choose_sequence, join_costs
-    from .synth import plan_frames, render_curves
+    from ..make.sequence import choose_sequence, join_costs
+    from ..make.synth import plan_frames, render_curves
 
     if grid.n_bars < 1:
         raise ParameterError(f"the song ({duration:.1f} s) is shorter than one bar: no full bar in its beat grid")
     rng = np.random.default_rng(seed)
     K = style.n_clusters
     first = int(rng.integers(0, K))
-    from .pose_ops import quat_groups
+    from ..body.pose_ops import quat_groups
     # The paper's bar model is purely circular: no drift term, a linear last-beat blend.
     cost = join_costs(style.renderer("centroid", drift=False), K, style.feature_scale,
                       quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
@@ -175,8 +175,8 @@ def paper(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_fra
 
 def gpchoreo_default(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_frame: int = 0,
                      fps: float = 30.0, model_name: str = "") -> tuple[Motion, np.ndarray]:
-    """gpchoreo's own dance: :func:`gpchoreo.synth.synthesize` with its defaults."""
-    from .synth import synthesize
+    """gpchoreo's own dance: :func:`gpchoreo.make.synth.synthesize` with its defaults."""
+    from ..make.synth import synthesize
     return synthesize(style, grid, duration, seed=seed, audio_start_frame=audio_start_frame, fps=fps,
                       model_name=model_name)
 

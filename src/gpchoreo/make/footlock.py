@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .motion import Motion
+from ..body.motion import Motion
 
 FOOT_IK = ("左足ＩＫ", "右足ＩＫ")
 

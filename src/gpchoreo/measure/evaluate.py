@@ -1,4 +1,4 @@
-"""Evaluating a dance against its song: every metric of :mod:`gpchoreo.metrics` in one dict.
+"""Evaluating a dance against its song: every metric of :mod:`gpchoreo.measure.metrics` in one dict.
 
 :func:`evaluate_motion` poses the motion with forward kinematics (leg IK on; the built-in
 standard skeleton unless a model's is given), keeps the part that overlaps the song, and
@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import metrics
-from .errors import GpchoreoError, NoBeatError, ParameterError
-from .progress import info
+from ..errors import GpchoreoError, NoBeatError, ParameterError
+from ..io.progress import info
 
 #: Joints the metrics look at (in the spirit of the paper's 20 joints): the body's real joints,
 #: not MMD's control bones (全ての親, IK targets, IK parents) or a model's hair and skirt bones.
@@ -77,7 +77,7 @@ def world_positions(motion, skeleton=None):
 
     Forward kinematics with leg IK on ``skeleton`` (default: the standard skeleton).
     """
-    from .skeleton import forward_kinematics, standard_skeleton
+    from ..body.skeleton import forward_kinematics, standard_skeleton
 
     sk = skeleton if skeleton is not None else standard_skeleton()
     idx = body_joint_indices(sk)
@@ -186,7 +186,7 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
     if positions is None:
         positions, names, sk = world_positions(motion, skeleton)
     else:
-        from .skeleton import standard_skeleton
+        from ..body.skeleton import standard_skeleton
         sk = skeleton if skeleton is not None else standard_skeleton()
         names = [sk.names[i] for i in body_joint_indices(sk)]
     f0, f1 = _overlap(positions.shape[0], fps, grid, audio_start_frame, duration)

@@ -4,7 +4,7 @@ A :class:`Skeleton` holds what gpchoreo needs of a model: bone names, parents, w
 positions, flags, IK chains, deform layers and append (付与) rotation. It comes from
 :func:`gpchoreo.io.pmx.read_model` or :func:`standard_skeleton` (a built-in typical model).
 
-:func:`forward_kinematics` turns a :class:`~gpchoreo.motion.Motion` (VMD semantics: local
+:func:`forward_kinematics` turns a :class:`~gpchoreo.body.motion.Motion` (VMD semantics: local
 translation offsets from rest, local rotations) into world positions and rotations of every
 bone, vectorised over frames. MMD's rule, for bone ``i`` with parent ``p``::
 
@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import quat as Q
-from .errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = ["Skeleton", "IKChain", "IKLink", "standard_skeleton", "forward_kinematics",
            "FLAG_ROTATABLE", "FLAG_MOVABLE", "FLAG_VISIBLE", "FLAG_OPERABLE", "FLAG_IK",
