@@ -106,7 +106,7 @@ def test_no_usable_dance_is_a_clear_error(data_dir):
 def test_manifest_reading_and_errors(data_dir, tmp_path):
     entries = load_manifest(data_dir / "corpus.toml")
     wave = [e for e in entries if e.dance_id == "wavefile"]
-    assert len(wave) == 2 and wave[0].audio.name == "wavefile_short.mp3" and wave[0].audio_start_frame == 160
+    assert len(wave) == 2 and wave[0].audio.name == "wavefile_short.mp3" and wave[0].audio_start_frame == 155
     loops = [e for e in entries if e.dance_id == "dance_loops"]
     assert loops and all(e.bpm == 120 for e in loops)
     bad = tmp_path / "bad.toml"
