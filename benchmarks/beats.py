@@ -24,7 +24,7 @@ import numpy as np
 
 from gpchoreo.music.tracking import _acf, track_beats, track_beats_madmom
 from gpchoreo.io.audio import load_audio
-from gpchoreo.io.beats import read_beats
+from gpchoreo.music.beatgrid import read_grid
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 CLIPS = [("Ballroom Media-105901 (waltz)", "beats/ballroom/Media-105901.wav", "beats/ballroom/Media-105901.beats"),
@@ -45,7 +45,7 @@ def clips(trackers):
     print("== beat / downbeat F-measure vs human annotations (mir_eval, ±70 ms, no trimming)")
     for label, audio, beats in CLIPS:
         y, sr = load_audio(DATA / audio)
-        ref = read_beats(DATA / beats)
+        ref = read_grid(DATA / beats)
         for tname, track in trackers.items():
             try:
                 est = track(y, sr)
@@ -79,7 +79,7 @@ def bar_phase(trackers):
     agree = total = 0
     for label, audio, beats in CLIPS[:2]:
         est = track_beats(*load_audio(DATA / audio))
-        c = bar_phase_counts(est, read_beats(DATA / beats))
+        c = bar_phase_counts(est, read_grid(DATA / beats))
         print(f"  {label:30s} vs annotation: {c.tolist()}  majority beat {c.argmax() + 1}")
     for label, path, _ in SONGS:
         y, sr = load_audio(DATA / path)

@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 from gpchoreo.io.atomic import atomic_path  # noqa: E402
 from gpchoreo.errors import GpchoreoError  # noqa: E402
-from gpchoreo.io.pmx import read_model  # noqa: E402
+from gpchoreo.body.skeleton import load_skeleton  # noqa: E402
 from gpchoreo.body.motion import load_motion  # noqa: E402
 from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton  # noqa: E402
 
@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         motion = load_motion(args.motion)
-        sk = read_model(args.model) if args.model else standard_skeleton()
+        sk = load_skeleton(args.model) if args.model else standard_skeleton()
     except GpchoreoError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -40,11 +40,11 @@ PMX = DATA / "models" / "tsumi_miku_v4" / "tsumi_miku_v4.pmx"
 
 @pytest.fixture(scope="session")
 def miku():
-    from gpchoreo.io.pmx import read_model
-    return read_model(PMD)
+    from gpchoreo.body.skeleton import load_skeleton
+    return load_skeleton(PMD)
 
 
 @pytest.fixture(scope="session")
 def tsumi():
-    from gpchoreo.io.pmx import read_model
-    return read_model(PMX)
+    from gpchoreo.body.skeleton import load_skeleton
+    return load_skeleton(PMX)

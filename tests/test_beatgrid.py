@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.errors import InvalidFileError, ParameterError
-from gpchoreo.io.beats import read_beats, write_beats
+from gpchoreo.music.beatgrid import read_grid, write_grid
 
 
 def test_bars_of_a_4_4_grid_and_the_last_bar_rule():
@@ -79,25 +79,25 @@ def test_fixed_grids_property(meter, first, bpm, offset, k):
 
 
 def test_round_trip_and_formats(tmp_path, data_dir):
-    g = read_beats(data_dir / "beats/ballroom/Media-105901.beats")
+    g = read_grid(data_dir / "beats/ballroom/Media-105901.beats")
     assert g.meter == 3 and len(g) == 40
     p = tmp_path / "x.beats"
-    write_beats(g, p)
-    assert read_beats(p) == g
-    assert read_beats(data_dir / "beats/madmom_tests/sample.beats").meter == 4
+    write_grid(g, p)
+    assert read_grid(p) == g
+    assert read_grid(data_dir / "beats/madmom_tests/sample.beats").meter == 4
     # times only -> numbered by meter
     (tmp_path / "t.txt").write_text("0.5\n1.0\n1.5\n2.0\n")
-    np.testing.assert_array_equal(read_beats(tmp_path / "t.txt", meter=3).beat_numbers, [1, 2, 3, 1])
+    np.testing.assert_array_equal(read_grid(tmp_path / "t.txt", meter=3).beat_numbers, [1, 2, 3, 1])
     # Audacity labels (start, end, label) incl. a spectral line
     (tmp_path / "a.txt").write_text("0.5\t0.5\t1\n\\\t100\t2000\n1.0\t1.0\t2\n1.5\t1.5\t3\n")
-    np.testing.assert_array_equal(read_beats(tmp_path / "a.txt").beat_numbers, [1, 2, 3])
+    np.testing.assert_array_equal(read_grid(tmp_path / "a.txt").beat_numbers, [1, 2, 3])
     (tmp_path / "an.txt").write_text("0.5\t0.5\tbeat\n1.0\t1.0\tbeat\n")
-    np.testing.assert_array_equal(read_beats(tmp_path / "an.txt").beat_numbers, [1, 2])
+    np.testing.assert_array_equal(read_grid(tmp_path / "an.txt").beat_numbers, [1, 2])
     # Sonic Visualiser CSV, with header, bar.beat labels
     (tmp_path / "s.csv").write_text('TIME,LABEL\n0.25,"1.1"\n0.75,"1.2"\n1.25,"2.1"\n')
-    np.testing.assert_array_equal(read_beats(tmp_path / "s.csv").beat_numbers, [1, 2, 1])
+    np.testing.assert_array_equal(read_grid(tmp_path / "s.csv").beat_numbers, [1, 2, 1])
     (tmp_path / "s2.csv").write_text("0.25,0,1\n0.75,0,2\n")
-    np.testing.assert_array_equal(read_beats(tmp_path / "s2.csv").beat_numbers, [1, 2])
+    np.testing.assert_array_equal(read_grid(tmp_path / "s2.csv").beat_numbers, [1, 2])
 
 
 @pytest.mark.parametrize("text,line", [("0.5 1\nabc 2\n", 2), ("0.5 1\n0.4 2\n", 2), ("0.5 1\n1.0\n", 2),
@@ -106,17 +106,17 @@ def test_bad_lines_name_the_line(tmp_path, text, line):
     p = tmp_path / "bad.beats"
     p.write_text(text)
     with pytest.raises(InvalidFileError, match=f"line {line}"):
-        read_beats(p)
+        read_grid(p)
 
 
 def test_bad_files(tmp_path):
     (tmp_path / "e.beats").write_text("# nothing\n")
     with pytest.raises(InvalidFileError, match="no beats"):
-        read_beats(tmp_path / "e.beats")
+        read_grid(tmp_path / "e.beats")
     with pytest.raises(InvalidFileError, match="no such file"):
-        read_beats(tmp_path / "missing.beats")
+        read_grid(tmp_path / "missing.beats")
     (tmp_path / "b.beats").write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(InvalidFileError):
-        read_beats(tmp_path / "b.beats")
+        read_grid(tmp_path / "b.beats")
     with pytest.raises(InvalidFileError):
-        read_beats(tmp_path)
+        read_grid(tmp_path)

@@ -14,7 +14,7 @@ from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.music.tracking import add_grid_arguments, grid_for_song, track_beats
 from gpchoreo.errors import NoBeatError, ParameterError
 from gpchoreo.io.audio import load_audio
-from gpchoreo.io.beats import read_beats, write_beats
+from gpchoreo.music.beatgrid import read_grid, write_grid
 
 from conftest import DATA
 
@@ -39,7 +39,7 @@ def _tracked(rel):
 def test_f_measures_against_human_annotations(clip):
     mir_eval = pytest.importorskip("mir_eval")
     audio, beats, meter = CLIPS[clip]
-    ref = read_beats(DATA / beats)
+    ref = read_grid(DATA / beats)
     est = _tracked(audio)
     f_beat = mir_eval.beat.f_measure(ref.times, est.times)  # ±70 ms window
     f_down = mir_eval.beat.f_measure(ref.downbeats, est.downbeats)
@@ -52,7 +52,7 @@ def test_f_measures_against_human_annotations(clip):
 def test_short_clip_tempo():
     """madmom's 2.8 s sample (88 BPM, 4 beats): the tempo, not 4/3 of it; too short to tell the meter -> 4."""
     mir_eval = pytest.importorskip("mir_eval")
-    ref = read_beats(DATA / "beats/madmom_tests/sample.beats")
+    ref = read_grid(DATA / "beats/madmom_tests/sample.beats")
     est = track_beats(*_audio("beats/madmom_tests/sample.wav"))
     assert mir_eval.beat.f_measure(ref.times, est.times) >= 0.9
     assert est.meter == 4
@@ -174,7 +174,7 @@ def _madmom_available():
 def test_madmom_tracker_on_the_waltz():
     mir_eval = pytest.importorskip("mir_eval")
     audio, beats, meter = CLIPS["waltz"]
-    ref = read_beats(DATA / beats)
+    ref = read_grid(DATA / beats)
     g = grid_for_song(DATA / audio, _args(["--tracker", "madmom"]), *_audio(audio))
     assert g.meter == meter
     assert mir_eval.beat.f_measure(ref.times, g.times) >= 0.9
@@ -215,7 +215,7 @@ def test_grid_for_song_sources(tmp_path):
     g = grid_for_song(song, _args(["--bpm", "120", "--offset", "0.5", "--meter", "3"]))
     assert g.meter == 3 and g.tempo == pytest.approx(120) and g.downbeats[0] == pytest.approx(0.5)
     assert g.times[-1] <= y.shape[0] / sr
-    ref = read_beats(DATA / CLIPS["country"][1])
+    ref = read_grid(DATA / CLIPS["country"][1])
     g2 = grid_for_song(song, _args(["--beats", str(DATA / CLIPS["country"][1]), "--downbeat-shift", "1"]))
     np.testing.assert_allclose(g2.downbeats[:2], ref.times[[1, 5]])
     g3 = grid_for_song(song, _args(["--downbeat-shift", "-1"]), samples=y, sr=sr)
@@ -233,7 +233,7 @@ def test_beats_command(tmp_path):
                         "--plot", str(png)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "meter 3" in r.stdout and "BPM" in r.stdout
-    g = read_beats(out)
+    g = read_grid(out)
     assert g.meter == 3 and png.stat().st_size > 10_000
     # a bad file: one line, exit 2, no output written
     bad = tmp_path / "bad.mp3"
@@ -247,6 +247,6 @@ def test_beats_command(tmp_path):
 def test_write_refuses_to_overwrite_input(tmp_path):
     p = tmp_path / "a.beats"
     g = BeatGrid.from_bpm(100, 0, 4, 5)
-    write_beats(g, p)
+    write_grid(g, p)
     with pytest.raises(ParameterError):
-        write_beats(g, p, inputs=[p])
+        write_grid(g, p, inputs=[p])

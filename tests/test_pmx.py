@@ -10,6 +10,7 @@ import pytest
 from conftest import DATA
 from gpchoreo.errors import InvalidFileError
 from gpchoreo.io.pmx import read_model
+from gpchoreo.body.skeleton import load_skeleton
 from gpchoreo.body.skeleton import FLAG_APPEND_ROTATE, FLAG_IK
 
 from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
@@ -253,5 +254,7 @@ def test_parent_cycle_refused(tmp_path):
     bad = good[:pos + 12] + struct.pack("<b", 1) + good[pos + 13:]  # 0 -> 1 -> 0
     p = tmp_path / "cycle.pmx"
     p.write_bytes(bad)
-    with pytest.raises(InvalidFileError, match="cycle"):
-        read_model(p)
+    bones = read_model(p)  # the file reader returns the records as they are ...
+    assert list(bones.parents[:2]) == [1, 0]
+    with pytest.raises(InvalidFileError, match="cycle.pmx.*cycle"):
+        load_skeleton(p)  # ... and building a skeleton from them refuses the cycle

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from conftest import DATA
 from gpchoreo.errors import InvalidFileError
-from gpchoreo.io.pmx import read_model_bytes
+from gpchoreo.body.skeleton import skeleton_from_bytes
 from gpchoreo.body.motion import Motion
 from gpchoreo.body.skeleton import Skeleton, forward_kinematics
 
@@ -34,7 +34,7 @@ def _model(kind):
 
         def section_at(n):
             try:
-                read_model_bytes(data[:n])
+                skeleton_from_bytes(data[:n])
             except InvalidFileError as e:
                 return e.section
             return None
@@ -68,7 +68,7 @@ def _model(kind):
 
 def _check(data):
     try:
-        sk = read_model_bytes(data, "fuzz.model")
+        sk = skeleton_from_bytes(data, "fuzz.model")
     except InvalidFileError as e:
         assert str(e).startswith("fuzz.model")
         return

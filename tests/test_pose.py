@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from conftest import DATA
 from gpchoreo.body import quat as Q
 from gpchoreo.errors import ParameterError
-from gpchoreo.io.pmx import read_model
+from gpchoreo.body.skeleton import load_skeleton
 from gpchoreo.body.motion import Motion, load_motion
 from gpchoreo.body.pose import DEFAULT_BONES, DEFAULT_POSITION_BONES, PoseEncoder, fold_root
 from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
@@ -26,7 +26,7 @@ FOLD_DANCES = ["step/1_step-motion1.vmd", "rough/GFRIEND_Rough.vmd",
 
 @pytest.fixture(scope="module")
 def tsumi():
-    return read_model(PMX)
+    return load_skeleton(PMX)
 
 
 def test_default_table():

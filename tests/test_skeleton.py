@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from conftest import DATA
 from gpchoreo.body import quat as Q
-from gpchoreo.io.pmx import read_model
+from gpchoreo.body.skeleton import load_skeleton
 from gpchoreo.body.motion import Motion, load_motion
 from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
 

@@ -2,7 +2,7 @@
 
 A :class:`Skeleton` holds what gpchoreo needs of a model: bone names, parents, world rest
 positions, flags, IK chains, deform layers and append (付与) rotation. It comes from
-:func:`gpchoreo.io.pmx.read_model` or :func:`standard_skeleton` (a built-in typical model).
+:func:`load_skeleton` (a .pmx/.pmd file, read by :mod:`gpchoreo.io.pmx`) or :func:`standard_skeleton` (a built-in typical model).
 
 :func:`forward_kinematics` turns a :class:`~gpchoreo.body.motion.Motion` (VMD semantics: local
 translation offsets from rest, local rotations) into world positions and rotations of every
@@ -38,72 +38,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import quat as Q
-from ..errors import ParameterError
+from ..errors import InvalidFileError, ParameterError
+from ..io.pmx import (FLAG_APPEND_LOCAL, FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE,  # noqa: F401 (re-exported)
+                      FLAG_EXTERNAL_PARENT, FLAG_FIXED_AXIS, FLAG_IK, FLAG_LOCAL_AXIS, FLAG_MOVABLE,
+                      FLAG_OPERABLE, FLAG_PHYSICS_AFTER, FLAG_ROTATABLE, FLAG_TAIL_BONE, FLAG_VISIBLE,
+                      MAX_IK_ITERATIONS, IKChain, IKLink, ModelBones, read_model, read_model_bytes)
 
 __all__ = ["Skeleton", "IKChain", "IKLink", "standard_skeleton", "forward_kinematics",
+           "load_skeleton", "skeleton_from_bytes",
            "FLAG_ROTATABLE", "FLAG_MOVABLE", "FLAG_VISIBLE", "FLAG_OPERABLE", "FLAG_IK",
            "FLAG_APPEND_ROTATE", "FLAG_APPEND_TRANSLATE", "FLAG_FIXED_AXIS"]
-
-# PMX bone flags (PMD bone types are mapped onto these by the reader).
-FLAG_TAIL_BONE = 0x0001
-FLAG_ROTATABLE = 0x0002
-FLAG_MOVABLE = 0x0004
-FLAG_VISIBLE = 0x0008
-FLAG_OPERABLE = 0x0010
-FLAG_IK = 0x0020
-FLAG_APPEND_LOCAL = 0x0080
-FLAG_APPEND_ROTATE = 0x0100
-FLAG_APPEND_TRANSLATE = 0x0200
-FLAG_FIXED_AXIS = 0x0400
-FLAG_LOCAL_AXIS = 0x0800
-FLAG_PHYSICS_AFTER = 0x1000
-FLAG_EXTERNAL_PARENT = 0x2000
-
-# A hostile model could ask for millions of CCD iterations; MMD models use 3..255.
-MAX_IK_ITERATIONS = 1000
-
-
-@dataclass
-class IKLink:
-    """One link of an IK chain.
-
-    Parameters
-    ----------
-    bone : int
-        Index of the link bone.
-    limit_min, limit_max : ndarray, shape (3,), radians, or None
-        Euler angle limits of the link's local rotation (X, Y, Z), None when unlimited.
-    """
-
-    bone: int
-    limit_min: np.ndarray | None = None
-    limit_max: np.ndarray | None = None
-
-
-@dataclass
-class IKChain:
-    """An IK chain: move ``links`` so that bone ``target`` reaches bone ``bone``.
-
-    Parameters
-    ----------
-    bone : int
-        The IK bone (e.g. 左足ＩＫ), whose position is the goal.
-    target : int
-        The effector bone that should reach the goal (e.g. 左足首).
-    links : list of IKLink
-        From the bone nearest the target towards the root (e.g. 左ひざ, 左足).
-    iterations : int
-        CCD iterations.
-    limit_angle : float
-        Largest rotation of one link in one step, radians.
-    """
-
-    bone: int
-    target: int
-    links: list
-    iterations: int
-    limit_angle: float
-
 
 @dataclass
 class Skeleton:
@@ -280,6 +224,49 @@ _STANDARD = [
 
 _KNEE_LIMIT_MIN = (-math.pi, 0.0, 0.0)
 _KNEE_LIMIT_MAX = (-math.radians(0.5), 0.0, 0.0)
+
+
+
+def skeleton_from_model(bones: ModelBones, path="<memory>") -> Skeleton:
+    """Build a :class:`Skeleton` from the bone records a model file holds.
+
+    Parameters
+    ----------
+    bones : ModelBones
+        What :func:`gpchoreo.io.pmx.read_model` returns.
+    path : str or PathLike
+        Names the file in error messages.
+
+    Raises
+    ------
+    InvalidFileError
+        When parents or append sources form a cycle (no bone could be posed first).
+    """
+    sk = Skeleton(names=list(bones.names), english_names=list(bones.english_names),
+                  parents=bones.parents, rest_positions=bones.rest_positions, flags=bones.flags,
+                  ik_chains=list(bones.ik_chains), model_name=bones.model_name, layers=bones.layers,
+                  append_parents=bones.append_parents, append_rates=bones.append_rates)
+    try:
+        sk.deform_order()
+    except ValueError as e:
+        raise InvalidFileError(path, str(e), "bones", None) from None
+    return sk
+
+
+def load_skeleton(path) -> Skeleton:
+    """The skeleton of a .pmx or .pmd model file (chosen by signature, not extension).
+
+    Raises
+    ------
+    InvalidFileError
+        Missing, empty, truncated or malformed file (names the section and byte offset).
+    """
+    return skeleton_from_model(read_model(path), path)
+
+
+def skeleton_from_bytes(data: bytes, path="<memory>") -> Skeleton:
+    """:func:`load_skeleton` on the bytes of a model already in memory."""
+    return skeleton_from_model(read_model_bytes(data, path), path)
 
 
 def standard_skeleton() -> Skeleton:

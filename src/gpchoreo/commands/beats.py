@@ -27,13 +27,13 @@ def _grid_from_vmd(path: str, args):
     """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion."""
     from ..music import motion_beats  # helper module for motion tempo; imported only for .vmd input
     from ..music.beatgrid import BeatGrid
-    from ..io.beats import read_beats
+    from ..music.beatgrid import read_grid
     from ..body.motion import load_motion
 
     motion = load_motion(path)
     duration = motion.positions.shape[0] / float(motion.fps)
     if args.beats is not None:
-        grid = read_beats(args.beats, meter=args.meter or 4)
+        grid = read_grid(args.beats, meter=args.meter or 4)
     elif args.bpm is not None:
         grid = BeatGrid.from_bpm(args.bpm, args.offset or 0.0, args.meter or 4, duration)
     else:
@@ -90,7 +90,7 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
 def run(args) -> int:
     from ..music.tracking import check_grid_arguments, compute_features, grid_for_song
     from ..io.audio import load_audio
-    from ..io.beats import write_beats
+    from ..music.beatgrid import write_grid
     from ..io.progress import info
 
     path = args.input
@@ -116,7 +116,7 @@ def run(args) -> int:
             env = feat.onset + feat.low
             curve = (np.arange(env.size) / feat.fps, env, "onset envelope")
     if args.output is not None:
-        write_beats(grid, args.output, inputs=inputs)
+        write_grid(grid, args.output, inputs=inputs)
     if args.plot is not None:
         _plot(args.plot, grid, curve, name, inputs)
     print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars, {len(grid)} beats, "

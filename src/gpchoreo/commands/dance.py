@@ -105,8 +105,8 @@ def run(args) -> int:
         output_kind(args.preview)
         check_output_path(args.preview, [args.song, args.style, args.output, args.preview_model])
         if args.preview_model:
-            from ..io.pmx import read_model
-            preview_skeleton = read_model(args.preview_model)
+            from ..body.skeleton import load_skeleton
+            preview_skeleton = load_skeleton(args.preview_model)
     elif args.preview_model:
         raise ParameterError("--preview-model is the skeleton of the --preview; give --preview OUT too")
     style = load_style(args.style) if args.style else load_default_style()

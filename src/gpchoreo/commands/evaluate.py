@@ -114,8 +114,8 @@ def run(args) -> int:
         check_output_path(args.output, [args.audio, args.style])
     skeleton = None
     if args.model:
-        from ..io.pmx import read_model
-        skeleton = read_model(args.model)
+        from ..body.skeleton import load_skeleton
+        skeleton = load_skeleton(args.model)
     entries = _corpus(args)
 
     clusters = None

@@ -31,10 +31,13 @@ def run(args) -> int:
     elif ext in (".pmx", ".pmd"):
         print(describe_model(path))
     elif ext == ".npz":
-        from ..learn.style import describe_style
-        text = describe_style(path, plot=args.plot)
-        if text:
-            print(text)
+        from ..learn.style import describe_style, load_style
+        style = load_style(path)
+        print(describe_style(path, style))
+        if args.plot:
+            from ..show.style_plot import plot_style_clusters
+            plot_style_clusters(style, args.plot, name=str(path), inputs=[path])
+            print(f"  wrote {args.plot}")
     else:
         raise ParameterError(f"{path}: unknown file type {ext or '(none)'!r}; expected .vmd, .pmx, .pmd or .npz")
     return 0
@@ -64,9 +67,9 @@ def describe_vmd(path) -> str:
 
 def describe_model(path) -> str:
     """Model name, bone count and the bone tree (children indented under parents)."""
-    from ..io.pmx import read_model
+    from ..body.skeleton import load_skeleton
 
-    sk = read_model(path)
+    sk = load_skeleton(path)
     names = list(sk.names)
     english = list(getattr(sk, "english_names", [""] * len(names)))
     parents = [int(p) for p in sk.parents]

@@ -20,8 +20,7 @@ import re
 import numpy as np
 
 from .atomic import atomic_write
-from ..music.beatgrid import BeatGrid
-from ..errors import GpchoreoError, InvalidFileError
+from ..errors import InvalidFileError
 
 _BAR_BEAT = re.compile(r"^\s*\d+\s*[.:]\s*(\d+)\s*$")
 
@@ -51,7 +50,7 @@ def _float(s: str) -> float | None:
     return v
 
 
-def read_beats(path, meter: int = 4) -> BeatGrid:
+def read_beats(path, meter: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Read a beat file (see the module docstring for the formats).
 
     Parameters
@@ -63,7 +62,11 @@ def read_beats(path, meter: int = 4) -> BeatGrid:
 
     Returns
     -------
-    BeatGrid
+    times : ndarray, shape (n,), float
+        Beat times in seconds, strictly increasing.
+    beat_numbers : ndarray, shape (n,), int
+        Position of each beat in its bar (1 = downbeat), as the file numbers them.
+        :func:`gpchoreo.music.beatgrid.read_grid` makes a :class:`BeatGrid` of them.
 
     Raises
     ------
@@ -144,23 +147,21 @@ def read_beats(path, meter: int = 4) -> BeatGrid:
     else:
         bad = lines[have.index(False)]
         raise InvalidFileError(path, f"line {bad}: no beat number, while other lines have one")
-    try:
-        return BeatGrid(np.asarray(times), numbers)
-    except GpchoreoError as exc:
-        raise InvalidFileError(path, str(exc)) from None
+    return np.asarray(times, dtype=np.float64), numbers
 
 
-def write_beats(grid: BeatGrid, path, inputs=()) -> None:
-    """Write ``grid`` as ``time<TAB>beat_number`` lines, atomically.
+def write_beats(times, beat_numbers, path, inputs=()) -> None:
+    """Write beats as ``time<TAB>beat_number`` lines, atomically.
 
     Parameters
     ----------
-    grid : BeatGrid
+    times : array_like, shape (n,), seconds
+    beat_numbers : array_like of int, shape (n,)
     path : str or PathLike
         Output file; refused if it is one of ``inputs``.
     inputs : iterable of paths
         Files the caller read (never overwritten).
     """
-    body = "".join(f"{t:.6f}\t{int(b)}\n" for t, b in zip(grid.times, grid.beat_numbers))
+    body = "".join(f"{t:.6f}\t{int(b)}\n" for t, b in zip(times, beat_numbers))
     with atomic_write(path, "w", inputs=inputs) as f:
         f.write(body)

@@ -22,16 +22,113 @@ from __future__ import annotations
 
 import math
 import struct
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InvalidFileError
-from ..body.skeleton import (FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE, FLAG_FIXED_AXIS, FLAG_IK,
-                        FLAG_MOVABLE, FLAG_OPERABLE, FLAG_ROTATABLE, FLAG_VISIBLE, IKChain,
-                        IKLink, Skeleton)
 
-__all__ = ["read_model", "read_model_bytes", "read_pmx", "read_pmd"]
+__all__ = ["read_model", "read_model_bytes", "read_pmx", "read_pmd", "ModelBones", "IKChain", "IKLink"]
+
+# PMX bone flags (PMD bone types are mapped onto these by the reader).
+FLAG_TAIL_BONE = 0x0001
+FLAG_ROTATABLE = 0x0002
+FLAG_MOVABLE = 0x0004
+FLAG_VISIBLE = 0x0008
+FLAG_OPERABLE = 0x0010
+FLAG_IK = 0x0020
+FLAG_APPEND_LOCAL = 0x0080
+FLAG_APPEND_ROTATE = 0x0100
+FLAG_APPEND_TRANSLATE = 0x0200
+FLAG_FIXED_AXIS = 0x0400
+FLAG_LOCAL_AXIS = 0x0800
+FLAG_PHYSICS_AFTER = 0x1000
+FLAG_EXTERNAL_PARENT = 0x2000
+
+# A hostile model could ask for millions of CCD iterations; MMD models use 3..255.
+MAX_IK_ITERATIONS = 1000
+
+
+@dataclass
+class IKLink:
+    """One link of an IK chain.
+
+    Parameters
+    ----------
+    bone : int
+        Index of the link bone.
+    limit_min, limit_max : ndarray, shape (3,), radians, or None
+        Euler angle limits of the link's local rotation (X, Y, Z), None when unlimited.
+    """
+
+    bone: int
+    limit_min: np.ndarray | None = None
+    limit_max: np.ndarray | None = None
+
+
+@dataclass
+class IKChain:
+    """An IK chain: move ``links`` so that bone ``target`` reaches bone ``bone``.
+
+    Parameters
+    ----------
+    bone : int
+        The IK bone (e.g. 左足ＩＫ), whose position is the goal.
+    target : int
+        The effector bone that should reach the goal (e.g. 左足首).
+    links : list of IKLink
+        From the bone nearest the target towards the root (e.g. 左ひざ, 左足).
+    iterations : int
+        CCD iterations.
+    limit_angle : float
+        Largest rotation of one link in one step, radians.
+    """
+
+    bone: int
+    target: int
+    links: list
+    iterations: int
+    limit_angle: float
+
+
+@dataclass
+class ModelBones:
+    """The bones a model file holds, as plain arrays (:mod:`gpchoreo.body.skeleton` builds on it).
+
+    Parameters
+    ----------
+    names, english_names : list of str, length n_bones
+        Bone names in file order ("" where the model has no English name).
+    parents : ndarray, shape (n_bones,), int
+        Parent index, -1 for roots (checked to be in range).
+    rest_positions : ndarray, shape (n_bones, 3), float
+        World rest positions in MMD units.
+    flags : ndarray, shape (n_bones,), int
+        PMX bone flags (``FLAG_*``; PMD bone types are mapped onto them).
+    ik_chains : list of IKChain
+    model_name : str
+    layers : ndarray, shape (n_bones,), int
+        Deform layers.
+    append_parents : ndarray, shape (n_bones,), int
+        Append (付与) source, -1 for none.
+    append_rates : ndarray, shape (n_bones,), float
+    """
+
+    names: list
+    english_names: list
+    parents: np.ndarray
+    rest_positions: np.ndarray
+    flags: np.ndarray
+    ik_chains: list = field(default_factory=list)
+    model_name: str = ""
+    layers: np.ndarray = None
+    append_parents: np.ndarray = None
+    append_rates: np.ndarray = None
+
+    @property
+    def n_bones(self) -> int:
+        return len(self.names)
 
 # PMD stores the IK "control weight" in units of 4 radians per step (as MMD and the
 # common viewers interpret it); PMX stores the limit angle in radians.
@@ -146,7 +243,7 @@ class _PmxReader(_Reader):
         return self.unpack(_IDX_SIGNED[self.bone_size], what)[0]
 
 
-def read_pmx(path, data: bytes | None = None) -> Skeleton:
+def read_pmx(path, data: bytes | None = None) -> ModelBones:
     """Read the skeleton of a PMX 2.0/2.1 model.
 
     Parameters
@@ -158,7 +255,7 @@ def read_pmx(path, data: bytes | None = None) -> Skeleton:
 
     Returns
     -------
-    Skeleton
+    ModelBones
     """
     if data is None:
         data = _read_bytes(path)
@@ -302,7 +399,7 @@ def read_pmx(path, data: bytes | None = None) -> Skeleton:
     for i, a in enumerate(app_parent):
         if a != -1:
             _check_index(r, int(a), n_bones, f"bone {i} append parent", None)
-    return _make_skeleton(r, names, en_names, parents, rest, flags, layers, chains,
+    return _make_bones(r, names, en_names, parents, rest, flags, layers, chains,
                           app_parent, app_rate, model_name)
 
 
@@ -312,8 +409,8 @@ def _check_index(r: _Reader, idx: int, n: int, what: str, offset):
                                r.section, offset)
 
 
-def _make_skeleton(r, names, en_names, parents, rest, flags, layers, chains, app_parent,
-                   app_rate, model_name) -> Skeleton:
+def _make_bones(r, names, en_names, parents, rest, flags, layers, chains, app_parent,
+                   app_rate, model_name) -> ModelBones:
     n = len(names)
     par = np.array(parents, dtype=np.int64).reshape(n)
     for i, p in enumerate(par):
@@ -321,18 +418,13 @@ def _make_skeleton(r, names, en_names, parents, rest, flags, layers, chains, app
             # Some tools write any negative number for "no parent"; accept only -1.
             raise InvalidFileError(r.path, f"bone {i} ({names[i]!r}) has invalid parent index {p}",
                                    r.section, None)
-    sk = Skeleton(
+    return ModelBones(
         names=list(names), english_names=list(en_names), parents=par,
         rest_positions=np.array(rest, dtype=np.float64).reshape(n, 3),
         flags=np.array(flags, dtype=np.int64).reshape(n), ik_chains=chains,
         model_name=model_name, layers=np.array(layers, dtype=np.int64).reshape(n),
-        append_parents=np.asarray(app_parent, dtype=np.int64),
-        append_rates=np.asarray(app_rate, dtype=np.float64))
-    try:
-        sk.deform_order()
-    except ValueError as e:
-        raise InvalidFileError(r.path, str(e), r.section, None) from None
-    return sk
+        append_parents=np.asarray(app_parent, dtype=np.int64).reshape(n),
+        append_rates=np.asarray(app_rate, dtype=np.float64).reshape(n))
 
 
 # ----------------------------------------------------------------------------- PMD
@@ -346,7 +438,7 @@ def _sjis(r: _Reader, raw: bytes, what: str, start: int) -> str:
         r.fail(f"{what} is not valid Shift-JIS: {e.reason} at byte {e.start}", start)
 
 
-def read_pmd(path, data: bytes | None = None) -> Skeleton:
+def read_pmd(path, data: bytes | None = None) -> ModelBones:
     """Read the skeleton of a PMD model (Shift-JIS names, optional English names).
 
     Parameters
@@ -357,7 +449,7 @@ def read_pmd(path, data: bytes | None = None) -> Skeleton:
 
     Returns
     -------
-    Skeleton
+    ModelBones
     """
     if data is None:
         data = _read_bytes(path)
@@ -459,7 +551,7 @@ def read_pmd(path, data: bytes | None = None) -> Skeleton:
                     en_names[i] = _sjis(r, r.take(20, f"English bone {i} name"),
                                         f"English bone {i} name", start)
     r.section = "bones"
-    return _make_skeleton(r, names, en_names, parents, rest, flags, [0] * n_bones, chains,
+    return _make_bones(r, names, en_names, parents, rest, flags, [0] * n_bones, chains,
                           app_parent, app_rate, model_name)
 
 
@@ -499,7 +591,7 @@ def _read_bytes(path) -> bytes:
     return data
 
 
-def read_model(path) -> Skeleton:
+def read_model(path) -> ModelBones:
     """Read the skeleton of a .pmx or .pmd model (chosen by signature, not extension).
 
     Parameters
@@ -508,7 +600,7 @@ def read_model(path) -> Skeleton:
 
     Returns
     -------
-    Skeleton
+    ModelBones
         Bones in file order, world rest positions in MMD units.
 
     Raises
@@ -519,7 +611,7 @@ def read_model(path) -> Skeleton:
     return read_model_bytes(_read_bytes(path), path)
 
 
-def read_model_bytes(data: bytes, path="<memory>") -> Skeleton:
+def read_model_bytes(data: bytes, path="<memory>") -> ModelBones:
     """:func:`read_model` on bytes already in memory (``path`` names them in messages)."""
     if not data:
         raise InvalidFileError(path, "empty file", "header", 0)

@@ -334,13 +334,9 @@ def cluster_poses(style: Style, cluster: int, phases, render: str = "sharp", ske
     return world
 
 
-def describe_style(path, plot=None, n_phases: int = 8) -> str:
-    """A text summary of a style file; with ``plot``, also a PNG of every cluster's move.
-
-    The plot has one row per cluster (as numbered for ``gpchoreo dance --pin``) and ``n_phases``
-    front-view stick figures across the bar.
-    """
-    style = load_style(path)
+def describe_style(path, style: Style | None = None) -> str:
+    """A text summary of a style file (``style``: the file already loaded)."""
+    style = style if style is not None else load_style(path)
     meta = style.metadata
     support = style.cluster_support()
     sources = meta.get("sources", [])
@@ -368,15 +364,4 @@ def describe_style(path, plot=None, n_phases: int = 8) -> str:
         top = ", ".join(f"{d} {n}" for d, n in sorted(counts.items(), key=lambda x: -x[1])[:3])
         flag = "" if support[k] >= 3 else "  (rare: used only when pinned)"
         lines.append(f"    {k:3d}: {support[k]:4d} bars, spread {style.spread[k]:.2f}, {top}{flag}")
-    if plot:
-        from ..show.preview import plot_pose_strips
-        from ..body.skeleton import standard_skeleton
-        sk = standard_skeleton()
-        phases = np.arange(n_phases) / n_phases
-        rows = [cluster_poses(style, k, phases, skeleton=sk) for k in range(style.n_clusters)]
-        labels = [f"cluster {k} ({support[k]} bars)" for k in range(style.n_clusters)]
-        plot_pose_strips(rows, sk.parents, plot, row_labels=labels, bone_names=sk.names,
-                         title=f"{Path(path).name}: the move of each cluster (as rendered by default) across one bar",
-                         phase_labels=[f"{p:.3g}" for p in phases], inputs=[path])
-        lines.append(f"  wrote {plot}")
     return "\n".join(lines)

@@ -71,8 +71,8 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
     """
     shift = entry.audio_start_frame / motion.fps
     if entry.beats is not None:
-        from ..io.beats import read_beats
-        return read_beats(entry.beats).offset(shift), "beats file"
+        from ..music.beatgrid import read_grid
+        return read_grid(entry.beats).offset(shift), "beats file"
     if entry.audio is not None:
         return _song_grid(str(entry.audio)).offset(shift), "audio"
     if entry.bpm is not None and entry.offset is not None:

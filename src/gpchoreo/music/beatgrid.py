@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import GpchoreoError, InvalidFileError, ParameterError
+from ..io.beats import read_beats, write_beats
 
 
 def _label_at(numbers: np.ndarray, j: int, meter: int) -> int:
@@ -262,3 +263,30 @@ class BeatGrid:
                 and bool(np.allclose(self.times, other.times, rtol=0, atol=1e-9)))
 
     __hash__ = None
+
+
+def read_grid(path, meter: int = 4) -> BeatGrid:
+    """A :class:`BeatGrid` from a beat file (formats: :mod:`gpchoreo.io.beats`).
+
+    Parameters
+    ----------
+    path : str or PathLike
+    meter : int
+        Beats per bar used to number a file that gives only times.
+
+    Raises
+    ------
+    InvalidFileError
+        The file is unreadable, malformed, or its beats do not make a grid (named in the message).
+    """
+    times, numbers = read_beats(path, meter=meter)
+    try:
+        return BeatGrid(times, numbers)
+    except GpchoreoError as exc:
+        raise InvalidFileError(path, str(exc)) from None
+
+
+def write_grid(grid: BeatGrid, path, inputs=()) -> None:
+    """Write ``grid`` as a ``time<TAB>beat_number`` file, atomically; never over one of ``inputs``."""
+    write_beats(grid.times, grid.beat_numbers, path, inputs=inputs)
+

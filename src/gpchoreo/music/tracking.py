@@ -636,7 +636,7 @@ def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
     samples, sr : ndarray (n,), int, optional
         The already decoded song.
     """
-    from ..io.beats import read_beats
+    from .beatgrid import read_grid
 
     beats_file = getattr(args, "beats", None)
     bpm = getattr(args, "bpm", None)
@@ -647,7 +647,7 @@ def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
     check_grid_arguments(args)
     name = os.fspath(path) if path is not None else "<audio>"
     if beats_file is not None:
-        grid = read_beats(beats_file, meter=meter or 4)
+        grid = read_grid(beats_file, meter=meter or 4)
     elif bpm is not None:
         if samples is not None and sr:
             duration = np.asarray(samples).shape[0] / sr

@@ -961,9 +961,9 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
     check_output_path(out_path, all_inputs)
     if skeleton is None:
         if model_path is not None:
-            from ..io.pmx import read_model
+            from ..body.skeleton import load_skeleton
 
-            skeleton = read_model(model_path)
+            skeleton = load_skeleton(model_path)
         else:
             skeleton = standard_skeleton()
     n = motion.n_frames
