@@ -49,8 +49,9 @@ def end_to_end(style_path: Path, song: Path, out: Path) -> dict:
     from gpchoreo.music.tracking import track_beats
     from gpchoreo.io.audio import load_audio
     from gpchoreo.io.vmd import write_vmd
-    from gpchoreo.make.output import dance_to_vmd
+    from gpchoreo.body.export import dance_to_vmd
     from gpchoreo.learn.style import load_style
+    from gpchoreo.make.options import DanceOptions
     from gpchoreo.make.synth import synthesize
 
     t = {}
@@ -64,7 +65,7 @@ def end_to_end(style_path: Path, song: Path, out: Path) -> dict:
     grid = track_beats(samples, sr, name=str(song))
     t["beats"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    motion, clusters = synthesize(style, grid, len(samples) / sr, seed=0)
+    motion, clusters = synthesize(style, grid, len(samples) / sr, DanceOptions(seed=0))
     t["synthesis"] = time.perf_counter() - t1
     t1 = time.perf_counter()
     write_vmd(dance_to_vmd(motion, "gpchoreo"), out)
@@ -116,6 +117,7 @@ def main(argv=None) -> int:
     from gpchoreo.measure.evaluate import evaluate_motion
     from gpchoreo.io.audio import load_audio
     from gpchoreo.learn.style import load_style
+    from gpchoreo.make.options import DanceOptions
     from gpchoreo.make.synth import synthesize
 
     style = load_style(style_path)
@@ -130,7 +132,7 @@ def main(argv=None) -> int:
     energy = {"sharp": [], "medoid": [], "centroid": []}
     for render in ("sharp", "medoid", "centroid"):
         for seed in (0, 1, 2):
-            m, clusters = synthesize(style, grid, duration, seed=seed, render=render, audio_start_frame=asf)
+            m, clusters = synthesize(style, grid, duration, DanceOptions(seed=seed, render=render, audio_start_frame=asf))
             r = evaluate_motion(m, grid, asf, duration=duration, clusters=clusters)
             energy[render].append(r["energy"])
             if render == "sharp" and seed == 0:

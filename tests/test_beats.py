@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from gpchoreo.music.beatgrid import BeatGrid
-from gpchoreo.music.tracking import add_grid_arguments, grid_for_song, track_beats
+from gpchoreo.music.grid_options import GridOptions, grid_for_song
+from gpchoreo.music.tracking import track_beats
+from gpchoreo.commands._grid import add_grid_arguments, grid_options
 from gpchoreo.errors import NoBeatError, ParameterError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid, write_grid
@@ -206,7 +208,7 @@ def test_madmom_missing_is_one_line(monkeypatch):
 def _args(argv):
     p = argparse.ArgumentParser()
     add_grid_arguments(p)
-    return p.parse_args(argv)
+    return grid_options(p.parse_args(argv))
 
 
 def test_grid_for_song_sources(tmp_path):
@@ -220,10 +222,14 @@ def test_grid_for_song_sources(tmp_path):
     np.testing.assert_allclose(g2.downbeats[:2], ref.times[[1, 5]])
     g3 = grid_for_song(song, _args(["--downbeat-shift", "-1"]), samples=y, sr=sr)
     assert g3 == _tracked(CLIPS["country"][0]).shift_downbeat(-1)
-    with pytest.raises(ParameterError):
-        grid_for_song(song, _args(["--offset", "0.2"]))
-    with pytest.raises(ParameterError):
-        grid_for_song(song, _args(["--bpm", "100", "--beats", "x.beats"]))
+    with pytest.raises(ParameterError, match="--offset needs --bpm"):
+        GridOptions(offset=0.2)
+    with pytest.raises(ParameterError, match="either --beats or --bpm"):
+        _args(["--bpm", "100", "--beats", "x.beats"])
+    for bad in (dict(bpm=1e9), dict(bpm=120, offset=1e308), dict(meter=1), dict(downbeat_shift=10 ** 20),
+                dict(tracker="x")):
+        with pytest.raises(ParameterError):
+            GridOptions(**bad)
 
 
 def test_beats_command(tmp_path):

@@ -10,7 +10,7 @@ from gpchoreo.body import quat as Q
 from gpchoreo.errors import ParameterError
 from gpchoreo.io.bezier import curves_from_interpolation, interpolation_block
 from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
-from gpchoreo.make.keyreduce import reduce_keys
+from gpchoreo.body.keyreduce import reduce_keys
 from gpchoreo.body.motion import Motion, load_motion, sample_vmd
 
 WAVEFILE = [f for f in all_vmd_files() if f.name == "wavefile_v2.vmd"][0]

@@ -8,8 +8,9 @@ from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.errors import ParameterError
 from gpchoreo.learn.gp import predict_from_grid
 from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
-from gpchoreo.make.output import dance_to_vmd
+from gpchoreo.body.export import dance_to_vmd
 from gpchoreo.learn.style import load_default_style
+from gpchoreo.make.options import DanceOptions
 from gpchoreo.make.synth import plan_frames, speed_warp, synthesize
 
 
@@ -50,7 +51,7 @@ def test_plan_frames_phases_blends_and_edges():
 
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
-    motion, clusters = synthesize(style, grid, 40.0, seed=3)
+    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3))
     enc = style.encoder()
     poses = enc.transform(motion)
     bars = grid.bars
@@ -66,7 +67,7 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
 
 def test_joins_are_not_rougher_than_the_moves(style):
     grid = BeatGrid.from_bpm(130, offset=1.0, meter=4, duration=60.0)
-    motion, _ = synthesize(style, grid, 60.0, seed=1)
+    motion, _ = synthesize(style, grid, 60.0, DanceOptions(seed=1))
     q = motion.quaternions
     ang_speed = quat.angle_between(q[1:], q[:-1]).max(axis=1) * 30   # rad/s, worst bone
     # no flips: real dances turn a bone by up to ~115 degrees in one frame (suki_yuki_maji_magic),
@@ -81,19 +82,19 @@ def test_joins_are_not_rougher_than_the_moves(style):
 
 def test_seed_makes_identical_bytes_and_pins_hold(style):
     grid = BeatGrid.from_bpm(140, offset=0.3, meter=4, duration=30.0)
-    a, ca = synthesize(style, grid, 30.0, seed=7)
-    b, cb = synthesize(style, grid, 30.0, seed=7)
-    c, cc = synthesize(style, grid, 30.0, seed=8)
+    a, ca = synthesize(style, grid, 30.0, DanceOptions(seed=7))
+    b, cb = synthesize(style, grid, 30.0, DanceOptions(seed=7))
+    c, cc = synthesize(style, grid, 30.0, DanceOptions(seed=8))
     va, vb = vmd_to_bytes(dance_to_vmd(a, "m")), vmd_to_bytes(dance_to_vmd(b, "m"))
     assert va == vb
     assert not np.array_equal(ca, cc) or not np.allclose(a.quaternions, c.quaternions)
-    pinned, cp = synthesize(style, grid, 30.0, seed=7, pins={2: 0, 3: 0, 4: 0})
+    pinned, cp = synthesize(style, grid, 30.0, DanceOptions(seed=7, pins={3: 0, 4: 0, 5: 0}))
     assert list(cp[2:5]) == [0, 0, 0]
 
 
 def test_output_vmd_has_every_bone_ik_on_and_feet_above_floor(style):
     grid = BeatGrid.from_bpm(120, offset=1.0, meter=3, duration=20.0)   # a waltz, first downbeat at 1 s
-    motion, clusters = synthesize(style, grid, 20.0, seed=0, audio_start_frame=15)
+    motion, clusters = synthesize(style, grid, 20.0, DanceOptions(seed=0, audio_start_frame=15))
     assert motion.n_frames == 15 + 600 + 1
     vmd = read_vmd_bytes(vmd_to_bytes(dance_to_vmd(motion, "テスト")))
     assert vmd.model_name == "テスト"
@@ -117,8 +118,8 @@ def test_a_song_shorter_than_a_bar_is_refused(style):
 def test_repeated_music_repeats_the_moves_and_pins_win(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=60.0)
     repeats = {j: j - 8 for j in range(16, 24)}          # bars 16..23 repeat bars 8..15
-    _, free = synthesize(style, grid, 60.0, seed=4)
-    _, cl = synthesize(style, grid, 60.0, seed=4, repeats=repeats, pins={20: 1})
+    _, free = synthesize(style, grid, 60.0, DanceOptions(seed=4))
+    _, cl = synthesize(style, grid, 60.0, DanceOptions(seed=4, pins={21: 1}), repeats=repeats)
     assert cl[20] == 1
     for j, i in repeats.items():
         if j != 20:

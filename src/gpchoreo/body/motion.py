@@ -92,6 +92,26 @@ class Motion:
         return Motion(list(self.bone_names), self.positions.copy(), self.quaternions.copy(),
                       self.fps, self.model_name, self.start_frame)
 
+    def to_vmd(self, path, *, keys: str = "full", model_name: str | None = None, inputs=()) -> None:
+        """Write this motion as a .vmd that plays on any standard MMD model (leg IK on), atomically.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            The .vmd to write (a temporary file beside it, then renamed; never one of ``inputs``).
+        keys : {"full", "reduced"}
+            One key per frame and bone, or far fewer keys with fitted Bezier curves, for editing in MMD.
+        model_name : str, optional
+            Written into the header (default: the motion's own).
+        inputs : iterable of paths
+            Files the caller read, which must not be overwritten.
+        """
+        from ..io.vmd import write_vmd
+        from .export import dance_to_vmd
+
+        name = self.model_name if model_name is None else model_name
+        write_vmd(dance_to_vmd(self, name, keys), path, inputs=inputs)
+
     def frames(self, start: int, stop: int) -> "Motion":
         """The sub-motion of frames ``[start, stop)`` (indices into the arrays)."""
         return Motion(list(self.bone_names), self.positions[start:stop].copy(),

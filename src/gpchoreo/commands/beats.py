@@ -11,7 +11,7 @@ from ..errors import ParameterError
 
 
 def register(subparsers) -> None:
-    from ..music.tracking import add_grid_arguments
+    from ._grid import add_grid_arguments
 
     p = subparsers.add_parser("beats", help="beats, downbeats and meter of a song (or of a dance .vmd)",
                               description="Track the beats and bar lines of a song, or estimate them from a "
@@ -88,13 +88,15 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
 
 
 def run(args) -> int:
-    from ..music.tracking import check_grid_arguments, compute_features, grid_for_song
+    from ..music.grid_options import grid_for_song
+    from ..music.tracking import compute_features
+    from ._grid import grid_options
     from ..io.audio import load_audio
     from ..music.beatgrid import write_grid
     from ..io.progress import info
 
     path = args.input
-    check_grid_arguments(args)  # also for a .vmd, whose grid does not go through grid_for_song
+    opts = grid_options(args)  # checked also for a .vmd, whose grid does not go through grid_for_song
     inputs = [path] + ([args.beats] if getattr(args, "beats", None) else [])
     for out in (args.output, args.plot):
         if out is not None:
@@ -109,7 +111,7 @@ def run(args) -> int:
     else:
         samples, sr = load_audio(path)
         info(f"{name}: {samples.shape[0] / sr:.1f} s of audio")
-        grid = grid_for_song(path, args, samples=samples, sr=sr)
+        grid = grid_for_song(path, opts, samples=samples, sr=sr)
         curve = None
         if args.plot is not None:
             feat = compute_features(samples, sr)

@@ -30,26 +30,17 @@ def parse_pins(text: str | None) -> dict[int, int]:
     return pins
 
 
-def check_options(args) -> None:
-    """Refuse nonsense option values before any work (ParameterError naming the option)."""
-    import math
+def dance_options(args):
+    """The :class:`~gpchoreo.make.options.DanceOptions` of parsed arguments (checked)."""
+    from ..make.options import DanceOptions
 
-    if args.audio_start_frame < 0:
-        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
-    if not 0 <= args.seed < 2 ** 63:
-        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
-    if not (math.isfinite(args.variety) and args.variety >= 0):
-        raise ParameterError(f"--variety must be a number >= 0, got {args.variety}")
-    if not (math.isfinite(args.zip) and 0 <= args.zip <= 1):
-        raise ParameterError(f"--zip must be between 0 and 1, got {args.zip}")
-    if not str(args.output).lower().endswith(".vmd"):  # e.g. -o dance.mp4 meant as the video
-        raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
-    if args.max_repeat < 1:
-        raise ParameterError(f"--max-repeat must be >= 1 (bars in a row), got {args.max_repeat}")
+    return DanceOptions(seed=args.seed, variety=args.variety, pins=parse_pins(args.pin), zip=args.zip,
+                        render=args.render, max_repeat=args.max_repeat, structure=not args.no_structure,
+                        audio_start_frame=args.audio_start_frame, model_name=args.model_name)
 
 
 def register(sub) -> None:
-    from ..music.tracking import add_grid_arguments
+    from ._grid import add_grid_arguments
 
     p = sub.add_parser("dance", help="make a dance (.vmd) for a song",
                        description="Make an MMD dance for a song: beats and bars from the audio, one learned "
@@ -85,18 +76,16 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..io.atomic import check_output_path
-    from ..music.tracking import grid_for_song
     from ..io.audio import load_audio
-    from ..io.vmd import write_vmd
-    from ..make.output import dance_to_vmd
     from ..learn.style import load_default_style, load_style
-    from ..make.synth import fit_grid_to_song, synthesize
+    from ..make.pipeline import dance_song
+    from ..music.grid_options import grid_for_song
+    from ._grid import grid_options
 
-    from ..music.tracking import check_grid_arguments
-
-    check_options(args)
-    check_grid_arguments(args)
-    pins = parse_pins(args.pin)
+    options = dance_options(args)
+    grid_opts = grid_options(args)
+    if not str(args.output).lower().endswith(".vmd"):  # e.g. -o dance.mp4 meant as the video
+        raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
     check_output_path(args.output, [args.song, args.style])
     preview_skeleton = None
     if args.preview:
@@ -111,30 +100,12 @@ def run(args) -> int:
         raise ParameterError("--preview-model is the skeleton of the --preview; give --preview OUT too")
     style = load_style(args.style) if args.style else load_default_style()
     samples, sr = load_audio(args.song)
-    duration = len(samples) / sr
-    grid = fit_grid_to_song(grid_for_song(args.song, args, samples=samples, sr=sr),
-                            -args.audio_start_frame / 30.0, duration)
-    for b, c in pins.items():
-        if not 1 <= b <= grid.n_bars:
-            raise ParameterError(f"--pin {b}={c}: the song has {grid.n_bars} bars, numbered 1..{grid.n_bars}")
-        if not 0 <= c < style.n_clusters:
-            raise ParameterError(f"--pin {b}={c}: the style has {style.n_clusters} clusters, "
-                                 f"numbered 0..{style.n_clusters - 1}")
-    repeats = {}
-    if not args.no_structure:
-        from ..music.structure import repeated_bars
-        repeats = repeated_bars(samples, sr, grid)
-    motion, clusters = synthesize(style, grid, duration, seed=args.seed, variety=args.variety,
-                                  repeats=repeats,
-                                  pins={b - 1: c for b, c in pins.items()},
-                                  zip_amount=args.zip, render=args.render,
-                                  audio_start_frame=args.audio_start_frame, model_name=args.model_name,
-                                  max_repeat=args.max_repeat)
-    vmd = dance_to_vmd(motion, args.model_name, args.keys)
-    write_vmd(vmd, args.output, inputs=[args.song, args.style])
+    result = dance_song(samples, sr, style, grid_for_song(args.song, grid_opts, samples=samples, sr=sr), options)
+    motion, grid, repeats = result.motion, result.grid, result.repeats
+    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=[args.song, args.style])
     info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
          + (f" ({len(repeats)} repeat earlier music and their moves)" if repeats else "")
-         + f"; {len(set(clusters.tolist()))} distinct moves of {style.n_clusters}")
+         + f"; {len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
     if args.preview:
         from ..show.preview import render_dance_preview

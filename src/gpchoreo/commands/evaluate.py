@@ -14,7 +14,7 @@ from ..errors import ParameterError
 
 
 def register(sub) -> None:
-    from ..music.tracking import add_grid_arguments
+    from ._grid import add_grid_arguments
 
     p = sub.add_parser(
         "evaluate", help="dance-quality metrics of a dance (or a baseline's dance) for a song",
@@ -84,11 +84,11 @@ def reference_features(entries, skeleton=None):
 
 
 def run(args) -> int:
-    from ..music.tracking import grid_for_song
+    from ..music.grid_options import grid_for_song
     from ..measure.evaluate import METRICS, evaluate_motion, format_table
     from ..io.audio import load_audio
 
-    from ..music.tracking import check_grid_arguments
+    from ._grid import grid_options
 
     if args.audio_start_frame < 0:
         raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
@@ -96,7 +96,7 @@ def run(args) -> int:
         raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
     if args.leave_out and not args.corpus:
         raise ParameterError("--leave-out drops dances from --corpus; give --corpus MANIFEST too")
-    check_grid_arguments(args)
+    grid_opts = grid_options(args)
     if args.dance and args.system:
         raise ParameterError("give either a DANCE.vmd or --system, not both")
     if not args.dance and not args.system:
@@ -124,7 +124,7 @@ def run(args) -> int:
         motion = load_motion(args.dance)
     samples, sr = load_audio(args.audio)
     duration = len(samples) / sr
-    grid = grid_for_song(args.audio, args, samples=samples, sr=sr)
+    grid = grid_for_song(args.audio, grid_opts, samples=samples, sr=sr)
     if args.system:
         from ..measure.baselines import generate
         from ..learn.style import load_default_style, load_style
@@ -135,7 +135,7 @@ def run(args) -> int:
                                     audio_start_frame=args.audio_start_frame, model_name="gpchoreo")
         if args.output:
             from ..io.vmd import write_vmd
-            from ..make.output import dance_to_vmd
+            from ..body.export import dance_to_vmd
             write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=[args.audio, args.style])
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,

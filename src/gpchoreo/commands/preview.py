@@ -36,7 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--views", default="front,side", help="comma-separated views: front, side, top")
     p.add_argument("--no-ik", action="store_true", help="do not solve leg IK (show plain forward kinematics)")
     p.add_argument("--title", default=None, help="title line (default: the file name)")
-    from ..music.tracking import add_grid_arguments
+    from ._grid import add_grid_arguments
 
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -61,20 +61,18 @@ def _check_file(path, what: str) -> Path:
 
 def beat_grid(args, audio_offset: float, motion_duration: float):
     """The beat grid asked for, or None: from --beats, --bpm, or the song's tracked beats."""
-    from ..music.beatgrid import BeatGrid
-    from ..music.tracking import grid_for_song
+    from ..music.grid_options import grid_for_song
+    from ._grid import grid_options
 
-    if getattr(args, "beats", None) is not None:
-        _check_file(args.beats, "beat file")
-    if args.audio is None and getattr(args, "bpm", None) is not None:
+    opts = grid_options(args)
+    if opts.beats is not None:
+        _check_file(opts.beats, "beat file")
+    if args.audio is None and opts.bpm is not None:
         # No song for the duration: a fixed grid over the motion's span of audio time.
-        grid = BeatGrid.from_bpm(args.bpm, args.offset or 0.0, args.meter or 4,
-                                 max(audio_offset + motion_duration, 1.0))
-        shift = int(getattr(args, "downbeat_shift", 0) or 0)
-        return grid.shift_downbeat(shift) if shift else grid
-    if args.audio is None and getattr(args, "beats", None) is None:
+        return opts.fixed_grid(max(audio_offset + motion_duration, 1.0))
+    if args.audio is None and opts.beats is None:
         return None
-    return grid_for_song(args.audio, args)
+    return grid_for_song(args.audio, opts)
 
 
 def run(args) -> int:
@@ -91,8 +89,8 @@ def run(args) -> int:
     size = _parse_size(args.size)
     views = tuple(v.strip() for v in args.views.split(",") if v.strip())
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
-    from ..music.tracking import check_grid_arguments
-    check_grid_arguments(args)  # before any work, and also without a song (no grid_for_song then)
+    from ._grid import grid_options
+    grid_options(args)  # checked before any work, and also without a song (no grid_for_song then)
     if not 1 <= args.frames <= MAX_SHEET_FRAMES:  # each frame is a ~470x270 px cell of one PNG in memory
         raise ParameterError(f"--frames must be 1..{MAX_SHEET_FRAMES}, got {args.frames}")
     if args.audio_start_frame < 0:

@@ -30,9 +30,10 @@ def run(args) -> int:
     from ..learn.style import save_style
     from ..learn.training import train_style
 
-    from ..music.tracking import check_grid_arguments
+    from ..music.grid_options import GridOptions
 
-    check_grid_arguments(args)  # --bpm/--offset/--meter as the other commands take them
+    # --beats/--bpm/--offset/--meter checked as the other commands check them
+    GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, meter=args.meter)
     if args.audio_start_frame < 0:
         raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
     if not str(args.output).lower().endswith(".npz"):

@@ -13,6 +13,7 @@ from ..errors import ParameterError
 from ..body.motion import Motion
 from .sequence import choose_sequence, join_costs, transition_log_prob
 from ..learn.style import Style
+from .options import DanceOptions
 
 
 def speed_warp(u: np.ndarray, zip_amount: float) -> np.ndarray:
@@ -162,11 +163,8 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     return out
 
 
-def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
-               pins: dict | None = None, zip_amount: float = 0.0, render: str = "sharp",
-               audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
-               max_repeat: int = 2, min_support: int = 3, blend: str = "smooth",
-               foot_lock: bool = True, repeats: dict | None = None) -> tuple[Motion, np.ndarray]:
+def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOptions | None = None,
+               repeats: dict | None = None) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -176,47 +174,46 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         The song's beats, audio seconds.
     duration : float
         Song length, seconds; the motion covers it.
-    seed : int
-        Same inputs + seed = the same motion.
-    variety : float
-        Sequencing temperature (0 = best connected).
-    pins : dict of int -> int
-        Bar index -> cluster.
-    zip_amount : float
-        Speed warp in [0, 1] (:func:`speed_warp`).
-    render : {"sharp", "medoid", "centroid"}
-        Which curve represents a cluster (:meth:`Style.model`).
-    audio_start_frame : int
-        The VMD frame that plays at audio time 0.
-    max_repeat : int
-        Longest run of one cluster unless pinned.
-    min_support : int
-        A cluster is chosen automatically only when at least this many distinct real bars
-        stand behind it: tiny clusters hold one-off moves (a dancer sitting on the floor at
-        the start of a song, a pose fitted to another model's legs) rather than a style's moves.
-        Pins may still use them.
-    blend : {"smooth", "linear"}
-        Weight curve of the last-beat join (:func:`blend_weight`); "linear" is the paper's.
-    foot_lock : bool
-        Hold planted feet still (:func:`gpchoreo.make.footlock.lock_feet`).
+    options : DanceOptions, optional
+        Seed, variety, pins, speed warp, render mode, ... (defaults: :class:`DanceOptions`).
     repeats : dict of int -> int, optional
-        Bar j -> an earlier bar i whose music it repeats (:func:`gpchoreo.music.structure.repeated_bars`):
-        bar j dances bar i's move, as choreographies repeat a chorus. User pins win.
+        Bar j -> an earlier bar i whose music it repeats (bar indices from 0;
+        :func:`gpchoreo.music.structure.repeated_bars`): bar j dances bar i's move, as
+        choreographies repeat a chorus. User pins win.
 
     Returns
     -------
     motion : Motion
-        Dense 30 fps motion of the encoder's bones, frame 0 = VMD frame 0.
+        Dense motion of the encoder's bones at ``options.fps``, frame 0 = VMD frame 0.
     clusters : ndarray of int, shape (n_bars,)
         The cluster of every bar.
+
+    Raises
+    ------
+    ParameterError
+        When a pin names a bar the song does not have or a cluster the style does not have, or
+        the song is shorter than one bar.
     """
+    o = options if options is not None else DanceOptions()
+    seed, variety, render, fps = o.seed, o.variety, o.render, o.fps
+    audio_start_frame, blend = o.audio_start_frame, o.blend
     grid = fit_grid_to_song(grid, -audio_start_frame / fps, duration)
+    pins = o.bar_pins()
+    for b, c in pins.items():
+        if not 0 <= b < grid.n_bars:
+            raise ParameterError(f"--pin {b + 1}={c}: the song has {grid.n_bars} bars, numbered 1..{grid.n_bars}")
+        if not 0 <= c < style.n_clusters:
+            raise ParameterError(f"--pin {b + 1}={c}: the style has {style.n_clusters} clusters, "
+                                 f"numbered 0..{style.n_clusters - 1}")
+    # A run longer than the song is no constraint; capping it keeps the sequencer's state space
+    # (cluster x run length) bounded by the song, not by the option.
+    max_repeat = min(o.max_repeat, grid.n_bars)
     rng = np.random.default_rng(seed)
     from ..body import pose_ops
     cost = join_costs(style.renderer(render), style.n_clusters, style.feature_scale,
                       pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     log_trans = transition_log_prob(style.transitions)
-    eligible = _eligible(style, min_support)
+    eligible = _eligible(style, o.min_support)
     clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=pins,
                                max_repeat=max_repeat, eligible=eligible)
     copies = {j: i for j, i in (repeats or {}).items()
@@ -232,12 +229,12 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
                                    max_repeat=max_repeat, eligible=eligible)
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
-    plan = plan_frames(grid, times, zip_amount)
+    plan = plan_frames(grid, times, o.zip)
     poses = render_curves(style, clusters, plan, render, blend)
     encoder = style.encoder()
-    motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
+    motion = encoder.inverse_transform(poses, fps=fps, model_name=o.model_name)
     _keep_feet_above_floor(motion)
-    if foot_lock:
+    if o.foot_lock:
         from .footlock import lock_feet
         lock_feet(motion)
     return motion, clusters

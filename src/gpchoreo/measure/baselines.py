@@ -176,9 +176,10 @@ def paper(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_fra
 def gpchoreo_default(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_frame: int = 0,
                      fps: float = 30.0, model_name: str = "") -> tuple[Motion, np.ndarray]:
     """gpchoreo's own dance: :func:`gpchoreo.make.synth.synthesize` with its defaults."""
+    from ..make.options import DanceOptions
     from ..make.synth import synthesize
-    return synthesize(style, grid, duration, seed=seed, audio_start_frame=audio_start_frame, fps=fps,
-                      model_name=model_name)
+    return synthesize(style, grid, duration, DanceOptions(seed=seed, audio_start_frame=audio_start_frame,
+                                                          fps=fps, model_name=model_name))
 
 
 def generate(system: str, grid: BeatGrid, duration: float, seed: int = 0, style=None, corpus=None,

@@ -25,7 +25,6 @@ involved):
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -495,30 +494,6 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     return grid
 
 
-# ---------------------------------------------------------------------------------------------- CLI
-def add_grid_arguments(parser) -> None:
-    """Add --beats, --bpm, --offset, --meter, --downbeat-shift to an argparse parser."""
-    g = parser.add_argument_group("beat grid (default: track the song's beats)")
-    g.add_argument("--beats", metavar="FILE", help="beat file (time<TAB>beat_number, or Audacity / Sonic "
-                   "Visualiser labels) instead of tracking")
-    g.add_argument("--bpm", type=float, help="a fixed-tempo grid at this tempo instead of tracking")
-    g.add_argument("--offset", type=float, default=None, metavar="SECONDS",
-                   help="time of the first downbeat for --bpm (default 0)")
-    g.add_argument("--meter", type=int, default=None, help="beats per bar (default: inferred; 4 for --bpm)")
-    g.add_argument("--downbeat-shift", type=int, default=0, metavar="K",
-                   help="move the bar lines K beats later (negative: earlier)")
-    g.add_argument("--tracker", choices=("default", "madmom"), default="default",
-                   help="beat tracker: 'default' (built in) or 'madmom' (optional extra, its models are "
-                        "CC BY-NC-SA: non-commercial use only)")
-
-
-def _duration_of(path) -> float:
-    from ..io.audio import load_audio
-
-    y, sr = load_audio(path)
-    return y.shape[0] / sr
-
-
 def _import_madmom():
     """Import madmom's downbeat processors, or explain in one line how to get them.
 
@@ -593,76 +568,3 @@ def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "
     if beats.shape[0] < MIN_BEATS:
         raise NoBeatError(f"no steady beat found in {name}: madmom found {beats.shape[0]} beats")
     return BeatGrid(beats[:, 0].astype(np.float64), beats[:, 1].astype(int))
-
-
-# What the grid options accept: a bar of one beat would play a learned 4-beat move four times too fast,
-# and tempi outside this range leave fewer than ~4 video frames per beat (or one move per minute).
-METER_RANGE = (2, 12)
-BPM_RANGE = (20.0, 400.0)
-
-
-def check_grid_arguments(args) -> None:
-    """Refuse nonsense in --beats/--bpm/--offset/--meter (ParameterError naming the option).
-
-    Every command that takes :func:`add_grid_arguments` calls this before any work, whether the grid
-    then comes from a song, a motion or a fixed tempo.
-    """
-    beats_file = getattr(args, "beats", None)
-    bpm = getattr(args, "bpm", None)
-    offset = getattr(args, "offset", None)
-    meter = getattr(args, "meter", None)
-    if meter is not None and not METER_RANGE[0] <= meter <= METER_RANGE[1]:
-        raise ParameterError(f"--meter must be {METER_RANGE[0]}..{METER_RANGE[1]} beats per bar, got {meter}")
-    if beats_file is not None and bpm is not None:
-        raise ParameterError("give either --beats or --bpm, not both")
-    if bpm is not None and not (np.isfinite(bpm) and BPM_RANGE[0] <= bpm <= BPM_RANGE[1]):
-        raise ParameterError(f"--bpm must be a tempo of {BPM_RANGE[0]:g}..{BPM_RANGE[1]:g} beats per minute, "
-                             f"got {bpm}")
-    if offset is not None and bpm is None:
-        raise ParameterError("--offset needs --bpm")
-    if offset is not None and not np.isfinite(offset):
-        raise ParameterError(f"--offset must be a finite number of seconds, got {offset}")
-
-
-def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
-    """The beat grid the user asked for: a beat file, a fixed grid, or tracking; then --downbeat-shift.
-
-    Parameters
-    ----------
-    path : str or PathLike
-        The song (decoded only when needed, unless ``samples`` are given).
-    args : argparse.Namespace
-        With the attributes of :func:`add_grid_arguments` (missing ones take their defaults).
-    samples, sr : ndarray (n,), int, optional
-        The already decoded song.
-    """
-    from .beatgrid import read_grid
-
-    beats_file = getattr(args, "beats", None)
-    bpm = getattr(args, "bpm", None)
-    offset = getattr(args, "offset", None)
-    meter = getattr(args, "meter", None)
-    shift = int(getattr(args, "downbeat_shift", 0) or 0)
-    tracker = getattr(args, "tracker", "default") or "default"
-    check_grid_arguments(args)
-    name = os.fspath(path) if path is not None else "<audio>"
-    if beats_file is not None:
-        grid = read_grid(beats_file, meter=meter or 4)
-    elif bpm is not None:
-        if samples is not None and sr:
-            duration = np.asarray(samples).shape[0] / sr
-        else:
-            if path is None:
-                raise ParameterError("a fixed --bpm grid needs the song (for its duration)")
-            duration = _duration_of(path)
-        grid = BeatGrid.from_bpm(bpm, offset or 0.0, meter or 4, duration)
-    else:
-        if samples is None:
-            from ..io.audio import load_audio
-
-            samples, sr = load_audio(path)
-        if tracker == "madmom":
-            grid = track_beats_madmom(samples, sr, meter=meter, name=name)
-        else:
-            grid = track_beats(samples, sr, meter=meter, name=name)
-    return grid.shift_downbeat(shift) if shift else grid

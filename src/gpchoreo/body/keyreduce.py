@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body import quat as Q
+from . import quat as Q
 from ..errors import ParameterError
 from ..io.bezier import bezier_progress, interpolation_block
 from ..io.vmd import VmdMotion, encode_name, make_bone_keys

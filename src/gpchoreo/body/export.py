@@ -1,4 +1,4 @@
-"""Turning a generated motion into the .vmd a creator loads: keys, model name, IK switched on."""
+"""Turning a dense motion into the .vmd a creator loads: keys (full or reduced), model name, IK on."""
 
 from __future__ import annotations
 

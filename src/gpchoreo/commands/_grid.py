@@ -1,0 +1,27 @@
+"""The beat-grid options every command that needs bars shares (argparse side only)."""
+
+from __future__ import annotations
+
+from ..music.grid_options import TRACKERS, GridOptions
+
+
+def add_grid_arguments(parser) -> None:
+    """Add --beats, --bpm, --offset, --meter, --downbeat-shift and --tracker to an argparse parser."""
+    g = parser.add_argument_group("beat grid (default: track the song's beats)")
+    g.add_argument("--beats", metavar="FILE", help="beat file (time<TAB>beat_number, or Audacity / Sonic "
+                   "Visualiser labels) instead of tracking")
+    g.add_argument("--bpm", type=float, help="a fixed-tempo grid at this tempo instead of tracking")
+    g.add_argument("--offset", type=float, default=None, metavar="SECONDS",
+                   help="time of the first downbeat for --bpm (default 0)")
+    g.add_argument("--meter", type=int, default=None, help="beats per bar (default: inferred; 4 for --bpm)")
+    g.add_argument("--downbeat-shift", type=int, default=0, metavar="K",
+                   help="move the bar lines K beats later (negative: earlier)")
+    g.add_argument("--tracker", choices=TRACKERS, default="default",
+                   help="beat tracker: 'default' (built in) or 'madmom' (optional extra, its models are "
+                        "CC BY-NC-SA: non-commercial use only)")
+
+
+def grid_options(args) -> GridOptions:
+    """The :class:`GridOptions` of parsed arguments (checked: ParameterError naming the option)."""
+    return GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, meter=args.meter,
+                       downbeat_shift=args.downbeat_shift, tracker=args.tracker)

@@ -1,0 +1,114 @@
+"""How a dance is made: :class:`DanceOptions`, checked once, passed down instead of a dozen arguments."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+from ..errors import ParameterError
+
+__all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "MAX_AUDIO_START_FRAME"]
+
+RENDER_MODES = ("sharp", "medoid", "centroid")
+BLENDS = ("smooth", "linear")
+KEY_MODES = ("full", "reduced")
+# A lead-in longer than an hour of silent frames before the song is a typing mistake, and every frame
+# costs memory: bounded here so memory follows the song's length, not an option.
+MAX_AUDIO_START_FRAME = 30 * 3600
+# VMD keeps 20 bytes (Shift-JIS) for the model name.
+MODEL_NAME_BYTES = 20
+
+
+@dataclass(frozen=True)
+class DanceOptions:
+    """Everything about a dance except the style and the song.
+
+    Parameters
+    ----------
+    seed : int
+        Same style + song + seed = the same dance, byte for byte (0 .. 2**63 - 1).
+    variety : float
+        Sequencing temperature: 0 = always the best-connected next move; higher = more varied.
+    pins : mapping of int -> int
+        Bar number -> cluster. Bars count from 1, as previews label them; clusters from 0, as
+        ``gpchoreo info STYLE`` lists them.
+    zip : float
+        Speed warp in [0, 1]: slower along the circle right after each beat, faster before it.
+    render : {"sharp", "medoid", "centroid"}
+        Which curve represents a cluster (:meth:`gpchoreo.learn.style.Style.model`).
+    max_repeat : int
+        Longest run of one cluster, in bars, unless pinned.
+    structure : bool
+        Repeat the dance where the music repeats (used by :func:`gpchoreo.dance`).
+    audio_start_frame : int
+        The VMD frame that plays at audio time 0.
+    model_name : str
+        Written into the VMD header (at most 20 bytes in Shift-JIS).
+    fps : float
+        Frame rate of the motion (VMD: 30).
+    min_support : int
+        A cluster is chosen automatically only when this many distinct real bars stand behind it.
+    blend : {"smooth", "linear"}
+        Weight curve of the last-beat join; "linear" is the paper's.
+    foot_lock : bool
+        Hold planted feet still.
+
+    Raises
+    ------
+    ParameterError
+        On nonsense, naming the option as the command line spells it.
+    """
+
+    seed: int = 0
+    variety: float = 1.0
+    pins: Mapping[int, int] = field(default_factory=dict)
+    zip: float = 0.0
+    render: str = "sharp"
+    max_repeat: int = 2
+    structure: bool = True
+    audio_start_frame: int = 0
+    model_name: str = "gpchoreo"
+    fps: float = 30.0
+    min_support: int = 3
+    blend: str = "smooth"
+    foot_lock: bool = True
+
+    def __post_init__(self):
+        if not 0 <= self.seed < 2 ** 63:
+            raise ParameterError(f"--seed must be a whole number >= 0, got {self.seed}")
+        if not (math.isfinite(self.variety) and self.variety >= 0):
+            raise ParameterError(f"--variety must be a number >= 0, got {self.variety}")
+        if not (math.isfinite(self.zip) and 0 <= self.zip <= 1):
+            raise ParameterError(f"--zip must be between 0 and 1, got {self.zip}")
+        if self.render not in RENDER_MODES:
+            raise ParameterError(f"--render must be one of {', '.join(RENDER_MODES)}, got {self.render!r}")
+        if self.max_repeat < 1:
+            raise ParameterError(f"--max-repeat must be >= 1 (bars in a row), got {self.max_repeat}")
+        if not 0 <= self.audio_start_frame <= MAX_AUDIO_START_FRAME:
+            raise ParameterError(f"--audio-start-frame must be 0..{MAX_AUDIO_START_FRAME} (one hour), "
+                                 f"got {self.audio_start_frame}")
+        try:
+            n_bytes = len(self.model_name.encode("cp932"))
+        except UnicodeEncodeError:
+            raise ParameterError(f"--model-name {self.model_name!r}: VMD stores model names in Shift-JIS, "
+                                 f"and this one has characters Shift-JIS cannot hold") from None
+        if n_bytes > MODEL_NAME_BYTES:
+            raise ParameterError(f"--model-name {self.model_name!r} is {n_bytes} bytes in Shift-JIS; "
+                                 f"VMD holds {MODEL_NAME_BYTES} (MMD matches a motion to a model by this name)")
+        if not (math.isfinite(self.fps) and 1 <= self.fps <= 240):
+            raise ParameterError(f"fps must be 1..240, got {self.fps}")
+        if self.min_support < 1:
+            raise ParameterError(f"min_support must be >= 1, got {self.min_support}")
+        if self.blend not in BLENDS:
+            raise ParameterError(f"blend must be one of {', '.join(BLENDS)}, got {self.blend!r}")
+        for bar, cluster in self.pins.items():
+            if bar < 1 or cluster < 0:
+                raise ParameterError(f"--pin {bar}={cluster}: bars count from 1 and clusters from 0")
+        # frozen, and hashable-safe: nobody changes the pins behind the options' back
+        object.__setattr__(self, "pins", MappingProxyType(dict(self.pins)))
+
+    def bar_pins(self) -> dict[int, int]:
+        """The pins by bar index (from 0), as the sequencer counts."""
+        return {b - 1: c for b, c in self.pins.items()}

@@ -1,0 +1,66 @@
+"""A dance for a decoded song: grid fitted to the song, structure repeats, synthesis, in one call."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..body.motion import Motion
+from ..learn.style import Style
+from ..music.beatgrid import BeatGrid
+from .options import DanceOptions
+from .synth import fit_grid_to_song, synthesize
+
+__all__ = ["Dance", "dance_song"]
+
+
+@dataclass(frozen=True)
+class Dance:
+    """What :func:`dance_song` made.
+
+    Attributes
+    ----------
+    motion : Motion
+        The dance, dense at ``options.fps``; frame ``audio_start_frame`` plays at audio time 0.
+    grid : BeatGrid
+        The song's grid cut to the bars the song covers (audio seconds).
+    clusters : ndarray of int, shape (n_bars,)
+        The cluster (move family) of every bar.
+    repeats : dict of int -> int
+        Bar j (from 0) -> the earlier bar whose music, and so whose move, it repeats.
+    """
+
+    motion: Motion
+    grid: BeatGrid
+    clusters: np.ndarray
+    repeats: dict = field(default_factory=dict)
+
+
+def dance_song(samples, sr: int, style: Style, grid: BeatGrid, options: DanceOptions | None = None) -> Dance:
+    """Make a dance for a decoded song on a given beat grid.
+
+    Parameters
+    ----------
+    samples : ndarray of float, shape (n,)
+        The song, mono.
+    sr : int
+        Sample rate, Hz.
+    style : Style
+    grid : BeatGrid
+        The song's beats in audio seconds (from tracking, a beat file or a fixed tempo).
+    options : DanceOptions, optional
+
+    Returns
+    -------
+    Dance
+    """
+    o = options if options is not None else DanceOptions()
+    duration = len(samples) / sr
+    grid = fit_grid_to_song(grid, -o.audio_start_frame / o.fps, duration)
+    repeats = {}
+    if o.structure:
+        from ..music.structure import repeated_bars
+        repeats = repeated_bars(samples, sr, grid)
+    motion, clusters = synthesize(style, grid, duration, o, repeats=repeats)
+    return Dance(motion=motion, grid=grid, clusters=clusters, repeats=repeats)

@@ -1,0 +1,137 @@
+"""Which beat grid a song gets: a beat file, a fixed tempo, or a tracker; and the checks on that choice.
+
+:class:`GridOptions` is what every command (and the Python API) passes down instead of command-line
+arguments; :func:`grid_for_song` turns it into a :class:`~gpchoreo.music.beatgrid.BeatGrid`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from .beatgrid import BeatGrid, read_grid
+
+__all__ = ["GridOptions", "grid_for_song", "METER_RANGE", "BPM_RANGE", "TRACKERS"]
+
+# A bar of one beat would play a learned 4-beat move four times too fast, and tempi outside this range
+# leave fewer than ~4 video frames per beat (or one move per minute).
+METER_RANGE = (2, 12)
+BPM_RANGE = (20.0, 400.0)
+TRACKERS = ("default", "madmom")
+# A first downbeat further than a day from the song's start, or a bar-line shift of more beats than a
+# day of music holds, is a typing mistake; beyond these the arithmetic would also overflow.
+MAX_OFFSET_S = 86400.0
+MAX_DOWNBEAT_SHIFT = 10_000
+
+
+@dataclass(frozen=True)
+class GridOptions:
+    """How to get a song's beat grid. The default tracks the beats of the audio.
+
+    Parameters
+    ----------
+    beats : str or PathLike, optional
+        A beat file (``time<TAB>beat_number``, times only, Audacity or Sonic Visualiser labels)
+        instead of tracking.
+    bpm : float, optional
+        A fixed-tempo grid at this tempo (beats per minute) instead of tracking.
+    offset : float, optional
+        Time of the first downbeat of a ``bpm`` grid, in seconds (default 0).
+    meter : int, optional
+        Beats per bar (default: inferred by the tracker; 4 for ``bpm`` and for a beat file of times only).
+    downbeat_shift : int
+        Move the bar lines this many beats later (negative: earlier).
+    tracker : {"default", "madmom"}
+        The built-in tracker, or madmom's (optional extra; its models are CC BY-NC-SA).
+
+    Raises
+    ------
+    ParameterError
+        On nonsense, naming the option as the command line spells it.
+    """
+
+    beats: str | os.PathLike | None = None
+    bpm: float | None = None
+    offset: float | None = None
+    meter: int | None = None
+    downbeat_shift: int = 0
+    tracker: str = "default"
+
+    def __post_init__(self):
+        if self.meter is not None and not METER_RANGE[0] <= self.meter <= METER_RANGE[1]:
+            raise ParameterError(f"--meter must be {METER_RANGE[0]}..{METER_RANGE[1]} beats per bar, "
+                                 f"got {self.meter}")
+        if self.beats is not None and self.bpm is not None:
+            raise ParameterError("give either --beats or --bpm, not both")
+        if self.bpm is not None and not (math.isfinite(self.bpm) and BPM_RANGE[0] <= self.bpm <= BPM_RANGE[1]):
+            raise ParameterError(f"--bpm must be a tempo of {BPM_RANGE[0]:g}..{BPM_RANGE[1]:g} beats per "
+                                 f"minute, got {self.bpm}")
+        if self.offset is not None and self.bpm is None:
+            raise ParameterError("--offset needs --bpm")
+        if self.offset is not None and not (math.isfinite(self.offset) and abs(self.offset) <= MAX_OFFSET_S):
+            raise ParameterError(f"--offset must be a finite number of seconds within ±{MAX_OFFSET_S:g}, "
+                                 f"got {self.offset}")
+        if not -MAX_DOWNBEAT_SHIFT <= self.downbeat_shift <= MAX_DOWNBEAT_SHIFT:
+            raise ParameterError(f"--downbeat-shift must be within ±{MAX_DOWNBEAT_SHIFT} beats, "
+                                 f"got {self.downbeat_shift}")
+        if self.tracker not in TRACKERS:
+            raise ParameterError(f"--tracker must be one of {', '.join(TRACKERS)}, got {self.tracker!r}")
+
+    def fixed_grid(self, duration: float) -> BeatGrid:
+        """The ``bpm`` grid over ``duration`` seconds, after ``downbeat_shift``."""
+        grid = BeatGrid.from_bpm(self.bpm, self.offset or 0.0, self.meter or 4, duration)
+        return self.shifted(grid)
+
+    def shifted(self, grid: BeatGrid) -> BeatGrid:
+        """``grid`` with its bar lines moved by ``downbeat_shift`` beats."""
+        return grid.shift_downbeat(self.downbeat_shift) if self.downbeat_shift else grid
+
+
+def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=None) -> BeatGrid:
+    """The beat grid ``options`` ask for: a beat file, a fixed grid, or tracking; then the downbeat shift.
+
+    Parameters
+    ----------
+    song : str or PathLike or None
+        The song (decoded only when needed, unless ``samples`` are given); names it in messages.
+    options : GridOptions, optional
+        Default: track the beats with the built-in tracker.
+    samples : ndarray, shape (n,), optional
+        The song, already decoded (mono).
+    sr : int, optional
+        Sample rate of ``samples`` in Hz.
+
+    Returns
+    -------
+    BeatGrid
+    """
+    from . import tracking
+
+    opt = options or GridOptions()
+    name = os.fspath(song) if song is not None else "<audio>"
+    if opt.beats is not None:
+        return opt.shifted(read_grid(opt.beats, meter=opt.meter or 4))
+    if opt.bpm is not None:
+        if samples is not None and sr:
+            duration = np.asarray(samples).shape[0] / sr
+        elif song is None:
+            raise ParameterError("a fixed --bpm grid needs the song (for its duration)")
+        else:
+            from ..io.audio import load_audio
+
+            y, rate = load_audio(song)
+            duration = y.shape[0] / rate
+        return opt.fixed_grid(duration)
+    if samples is None:
+        from ..io.audio import load_audio
+
+        samples, sr = load_audio(song)
+    if opt.tracker == "madmom":
+        grid = tracking.track_beats_madmom(samples, sr, meter=opt.meter, name=name)
+    else:
+        grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name)
+    return opt.shifted(grid)
