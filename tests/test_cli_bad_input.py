@@ -24,11 +24,12 @@ def files(tmp_path, data_dir):
     (src / "text.npz").write_text("hello world\n")
     (src / "text.pmx").write_text("hello world\n")
     (src / "text.beats").write_text("hello world\n")
+    (src / "cut.vmd").write_bytes((data_dir / "dances/galaxias/galaxias_miku_v2.vmd").read_bytes()[:50])
     out = tmp_path / "out"
     out.mkdir()
     return {"song": src / "song.wav", "style": src / "text.npz", "pmx": src / "text.pmx",
             "beatsfile": src / "text.beats", "out": out, "dir": src,
-            "vmd": data_dir / "dances/galaxias/galaxias_miku_v2.vmd",
+            "vmd": data_dir / "dances/galaxias/galaxias_miku_v2.vmd", "cutvmd": src / "cut.vmd",
             "corpus": data_dir / "corpus.toml"}
 
 
@@ -51,6 +52,14 @@ CASES = {
     "dance preview model alone": ("dance {song} -o {out}/a.vmd --preview-model {pmx}", "--preview"),
     "dance style not zip": ("dance {song} -o {out}/a.vmd --style {style}", "not a zip archive"),
     "dance into /proc": ("dance {song} -o /proc/gpchoreo-qa.vmd", "cannot write in output folder /proc"),
+    "dance offset 1e308": ("dance {song} -o {out}/a.vmd --bpm 120 --offset 1e308", "--offset"),
+    "dance downbeat-shift huge": ("dance {song} -o {out}/a.vmd --downbeat-shift 99999999999999999999",
+                                  "--downbeat-shift"),
+    "dance audio-start-frame huge": ("dance {song} -o {out}/a.vmd --audio-start-frame 100000000",
+                                     "--audio-start-frame"),
+    "dance model-name too long": ("dance {song} -o {out}/a.vmd --model-name abcdefghijklmnopqrstuvwxyz",
+                                  "--model-name"),
+    "dance pin bar 0": ("dance {song} -o {out}/a.vmd --pin 0=1", "bars count from 1"),
     # beats of a motion: the same grid options as for a song
     "beats vmd meter 0": ("beats {vmd} -o {out}/a.beats --meter 0", "--meter"),
     "beats vmd offset alone": ("beats {vmd} -o {out}/a.beats --offset 1", "--offset needs --bpm"),
@@ -63,6 +72,7 @@ CASES = {
     "evaluate -o not .vmd": ("evaluate --system paper --audio {song} -o {out}/a.txt", ".vmd"),
     # info
     "info plot of a vmd": ("info {vmd} --plot {out}/a.png", "--plot"),
+    "info vmd cut after its header": ("info {cutvmd}", "ends after its header"),
     # train
     "train bpm -5": ("train {vmd} -o {out}/s.npz --bpm -5", "--bpm"),
     "train meter 13": ("train {vmd} -o {out}/s.npz --meter 13", "--meter"),
@@ -139,3 +149,15 @@ def test_a_hostile_style_is_refused_before_it_is_inflated(capsys, tmp_path, kind
     rc = main(["-q", "info", str(bad)])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and expected in err[0], err
+
+
+def test_quiet_is_taken_after_the_command_too(tmp_path, capsys, data_dir):
+    """`gpchoreo beats SONG -o X -q` (the README says every command takes -q) works like `-q beats ...`."""
+    song = data_dir / "beats/gtzan/country.00000.wav"
+    for argv in (["beats", str(song), "-o", str(tmp_path / "a.beats"), "-q"],
+                 ["-q", "beats", str(song), "-o", str(tmp_path / "b.beats")]):
+        assert main(argv) == 0
+        assert capsys.readouterr().err == ""   # no status lines, no progress bar
+    assert (tmp_path / "a.beats").read_text() == (tmp_path / "b.beats").read_text()
+    main(["beats", str(song), "-o", str(tmp_path / "c.beats")])
+    assert "audio" in capsys.readouterr().err  # without -q the status line is there

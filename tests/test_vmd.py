@@ -90,7 +90,7 @@ def test_old_format_header():
 def test_sections_absent_after_any_count():
     full = vmd_to_bytes(motion_to_vmd(Motion.rest(["センター"], 3)))
     header = 50
-    for n_sections in range(7):
+    for n_sections in range(1, 7):
         # cut the file after the n-th (empty except bones) section
         vmd = read_vmd_bytes(full)
         vmd.n_sections = n_sections
@@ -98,7 +98,9 @@ def test_sections_absent_after_any_count():
         back = read_vmd_bytes(data)
         assert back.n_sections == n_sections
         assert vmd_to_bytes(back) == data
-    assert len(vmd_to_bytes(read_vmd_bytes(full[:header]))) == header
+    # cut right after the header, before the bone count: truncated, not an empty motion
+    with pytest.raises(InvalidFileError, match=r"cut\.vmd.*byte 50.*ends after its header"):
+        read_vmd_bytes(full[:header], "cut.vmd")
 
 
 def test_show_ik_section_round_trip():

@@ -31,6 +31,11 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         module = importlib.import_module(f"{commands.__name__}.{mod.name}")
         module.register(sub)
+    for command in sub.choices.values():
+        # `gpchoreo beats x.mp3 -q` as well as `gpchoreo -q beats x.mp3`. SUPPRESS: an absent -q here
+        # must not reset a -q given before the command.
+        command.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                             help="no progress bars or status lines")
     return parser
 
 

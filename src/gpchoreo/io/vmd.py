@@ -291,6 +291,11 @@ def _check_finite(path, arr, dtype, section, start):
                                    section, off)
 
 
+# Sections every .vmd holds: the bone keys. MMD also always writes the morph count, but older
+# exporters stop after the bones; camera, light, shadow and IK sections are optional.
+REQUIRED_SECTIONS = 1
+
+
 def read_vmd_bytes(data: bytes, path="<memory>") -> VmdMotion:
     """Parse the bytes of a .vmd file (see :func:`read_vmd`)."""
     data = bytes(data)
@@ -311,6 +316,11 @@ def read_vmd_bytes(data: bytes, path="<memory>") -> VmdMotion:
 
     for i, (attr, section, dtype) in enumerate(FIXED_SECTIONS):
         if pos == size:
+            if i < REQUIRED_SECTIONS:
+                # MMD and every exporter write the bone count (0 when empty): a file that ends right
+                # after its header was cut short, not a valid empty motion.
+                raise InvalidFileError(path, f"truncated: the file ends after its header, before the "
+                                       f"{section} count", section, pos)
             return vmd
         if size - pos < 4:
             raise InvalidFileError(path, f"truncated record count ({size - pos} of 4 bytes)", section, pos)
