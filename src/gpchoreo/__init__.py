@@ -20,17 +20,33 @@ X-means, styles), :mod:`gpchoreo.make` (new dances), :mod:`gpchoreo.measure` (me
 
 from __future__ import annotations
 
+import importlib
 import os
 from dataclasses import replace
 
-from .body.motion import Motion, load_motion
 from .errors import GpchoreoError, InvalidFileError, NoBeatError, ParameterError
-from .learn.style import Style, load_default_style, load_style, save_style
-from .make.options import DanceOptions
-from .music.beatgrid import BeatGrid, read_grid
-from .music.grid_options import GridOptions
 
 __version__ = "0.1.0"
+
+# Loaded on first use, so that `import gpchoreo` (and the command line's start) stays light.
+_LAZY = {
+    "Motion": "body.motion", "load_motion": "body.motion",
+    "Style": "learn.style", "load_style": "learn.style", "load_default_style": "learn.style",
+    "save_style": "learn.style", "DanceOptions": "make.options", "BeatGrid": "music.beatgrid",
+    "read_grid": "music.beatgrid", "GridOptions": "music.grid_options",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = ["train", "dance", "track_beats", "evaluate", "load_style", "load_default_style", "save_style",
            "load_motion", "read_grid", "Style", "Motion", "BeatGrid", "GridOptions", "DanceOptions",
@@ -60,7 +76,8 @@ def _song(song):
 
 def _grid(grid, samples, sr, name) -> BeatGrid:
     """A BeatGrid from what the caller gave: None (track), GridOptions, a BeatGrid or a beat-file path."""
-    from .music.grid_options import grid_for_song
+    from .music.beatgrid import BeatGrid
+    from .music.grid_options import GridOptions, grid_for_song
 
     if isinstance(grid, BeatGrid):
         return grid
@@ -118,6 +135,8 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
     Motion
         Dense 30 fps motion; :meth:`Motion.to_vmd` writes it.
     """
+    from .learn.style import Style, load_default_style, load_style
+    from .make.options import DanceOptions
     from .make.pipeline import dance_song
 
     if style is None:
@@ -160,6 +179,7 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
     """
     from .learn.corpus import collect_entries
     from .learn.training import train_style
+    from .music.grid_options import GridOptions
 
     if isinstance(inputs, (str, os.PathLike)):
         inputs = [inputs]
@@ -191,6 +211,7 @@ def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=Non
     dict
         Metric name -> value (:data:`gpchoreo.measure.evaluate.METRICS` describes each).
     """
+    from .body.motion import Motion, load_motion
     from .measure.evaluate import evaluate_motion
 
     motion = dance if isinstance(dance, Motion) else load_motion(dance)

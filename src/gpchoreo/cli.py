@@ -14,12 +14,19 @@ import pkgutil
 import sys
 
 from . import __version__
-from .io import progress
+from .io import interrupts, progress
 from .errors import GpchoreoError
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a mistake reported in one line (the usage text is one ``--help`` away)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="gpchoreo",
         description="Make MikuMikuDance dances for any song (Fukayama & Goto, ACE 2014).")
     parser.add_argument("--version", action="version", version=f"gpchoreo {__version__}")
@@ -46,8 +53,20 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return 2
     progress.QUIET = bool(args.quiet)
+    with interrupts.handle_signals():
+        try:
+            rc = _run(args)
+        except KeyboardInterrupt as exc:   # interrupts.Interrupted, or a plain one off the main thread
+            print("gpchoreo: interrupted", file=sys.stderr)
+            return getattr(exc, "exit_code", 130)
+    return rc
+
+
+def _run(args) -> int:
+    """Run the chosen command; user mistakes become one line on stderr and exit code 2."""
     try:
         rc = args.func(args)
+        interrupts.raise_if_interrupted()  # a signal whose exception a library swallowed
     except GpchoreoError as exc:
         print(f"gpchoreo: error: {exc}", file=sys.stderr)
         return 2
@@ -60,9 +79,6 @@ def main(argv=None) -> int:
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except KeyboardInterrupt:
-        print("gpchoreo: interrupted", file=sys.stderr)
-        return 130
     return int(rc or 0)
 
 

@@ -86,13 +86,14 @@ def run(args) -> int:
     grid_opts = grid_options(args)
     if not str(args.output).lower().endswith(".vmd"):  # e.g. -o dance.mp4 meant as the video
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
-    check_output_path(args.output, [args.song, args.style])
+    inputs = [f for f in (args.song, args.style, args.beats, args.preview_model) if f is not None]
+    check_output_path(args.output, inputs)
     preview_skeleton = None
     if args.preview:
         # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either
         from ..show.preview import output_kind
         output_kind(args.preview)
-        check_output_path(args.preview, [args.song, args.style, args.output, args.preview_model])
+        check_output_path(args.preview, inputs + [args.output])
         if args.preview_model:
             from ..body.skeleton import load_skeleton
             preview_skeleton = load_skeleton(args.preview_model)
@@ -102,7 +103,7 @@ def run(args) -> int:
     samples, sr = load_audio(args.song)
     result = dance_song(samples, sr, style, grid_for_song(args.song, grid_opts, samples=samples, sr=sr), options)
     motion, grid, repeats = result.motion, result.grid, result.repeats
-    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=[args.song, args.style])
+    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
     info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
          + (f" ({len(repeats)} repeat earlier music and their moves)" if repeats else "")
          + f"; {len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
@@ -111,6 +112,6 @@ def run(args) -> int:
         from ..show.preview import render_dance_preview
         render_dance_preview(motion, args.preview, audio_path=args.song,
                              audio_start_frame=args.audio_start_frame, grid=grid,
-                             model_path=args.preview_model, skeleton=preview_skeleton)
+                             model_path=args.preview_model, skeleton=preview_skeleton, inputs=inputs)
         info(f"wrote {args.preview}")
     return 0

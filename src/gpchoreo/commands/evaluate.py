@@ -109,14 +109,17 @@ def run(args) -> int:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
     if args.output and not str(args.output).lower().endswith(".vmd"):
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
+    entries = _corpus(args)
     if args.output:
         from ..io.atomic import check_output_path
-        check_output_path(args.output, [args.audio, args.style])
+        from ..learn.corpus import files_read
+        inputs = [f for f in (args.dance, args.audio, args.style, args.beats, args.model, args.corpus) if f]
+        inputs += files_read(entries or [])
+        check_output_path(args.output, inputs)
     skeleton = None
     if args.model:
         from ..body.skeleton import load_skeleton
         skeleton = load_skeleton(args.model)
-    entries = _corpus(args)
 
     clusters = None
     if args.dance:
@@ -136,7 +139,7 @@ def run(args) -> int:
         if args.output:
             from ..io.vmd import write_vmd
             from ..body.export import dance_to_vmd
-            write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=[args.audio, args.style])
+            write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=inputs)
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)

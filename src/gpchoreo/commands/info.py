@@ -32,6 +32,9 @@ def run(args) -> int:
         print(describe_model(path))
     elif ext == ".npz":
         from ..learn.style import describe_style, load_style
+        if args.plot:
+            from ..io.atomic import check_output_path
+            check_output_path(args.plot, [path])   # before the work, and before a bad style's error
         style = load_style(path)
         print(describe_style(path, style))
         if args.plot:

@@ -44,7 +44,8 @@ def run(args) -> int:
         raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
     entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
                               offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
-    inputs = [e.motion for e in entries] + [e.audio for e in entries if e.audio] + list(args.inputs)
+    from ..learn.corpus import files_read
+    inputs = files_read(entries) + list(args.inputs) + [f for f in (args.audio, args.beats) if f]
     from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
     style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters)

@@ -117,6 +117,11 @@ def load_manifest(path) -> list[CorpusEntry]:
     return entries
 
 
+def files_read(entries) -> list[Path]:
+    """Every file that training on ``entries`` reads: motions, songs and beat files (outputs must avoid them)."""
+    return [f for e in entries for f in (e.motion, e.audio, e.beats) if f is not None]
+
+
 def collect_entries(inputs, audio=None, beats=None, bpm=None, offset=None, meter=None,
                     audio_start_frame=0) -> list[CorpusEntry]:
     """Turn command-line inputs (folders, manifests, .vmd files) into corpus entries.

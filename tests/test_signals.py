@@ -1,0 +1,47 @@
+"""Ctrl-C and SIGTERM at any moment: "interrupted", exit code 128 + signal, and no file left behind."""
+
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from gpchoreo.io import interrupts
+from gpchoreo.io.atomic import atomic_write
+
+
+@pytest.mark.parametrize("sig, delay, code", [(signal.SIGTERM, 1.0, 143), (signal.SIGINT, 2.0, 130)])
+def test_a_signal_mid_dance_leaves_nothing(tmp_path, data_dir, sig, delay, code):
+    song = data_dir / "songs/wavefile_short.mp3"
+    proc = subprocess.Popen([sys.executable, "-m", "gpchoreo", "-q", "dance", str(song), "-o", "out.vmd"],
+                            cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    assert proc.poll() is None, "the dance finished before the signal; make the test song longer"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert err.strip() == "gpchoreo: interrupted"
+    assert list(tmp_path.iterdir()) == [], "a (hidden) partial file was left"
+
+
+def test_a_swallowed_interrupt_still_writes_nothing(tmp_path):
+    """A library callback that catches the KeyboardInterrupt (as numba's compiler does) cannot commit."""
+    out = tmp_path / "x.bin"
+    with interrupts.handle_signals():
+        with pytest.raises(interrupts.Interrupted) as info:
+            with atomic_write(out) as f:
+                f.write(b"half")
+                try:
+                    signal.raise_signal(signal.SIGTERM)
+                except KeyboardInterrupt:
+                    pass  # swallowed, like "Exception ignored in ..."
+                f.write(b" and the rest")
+    assert info.value.exit_code == 143
+    assert list(tmp_path.iterdir()) == []
+    # after the block the previous handlers are back and nothing is pending
+    assert signal.getsignal(signal.SIGTERM) is not interrupts._handler
+    assert interrupts.received() is None
+    with atomic_write(out) as f:   # outside the block, writing works again
+        f.write(b"ok")
+    assert out.read_bytes() == b"ok"
