@@ -24,6 +24,14 @@ def files(tmp_path, data_dir):
     (src / "text.npz").write_text("hello world\n")
     (src / "text.pmx").write_text("hello world\n")
     (src / "text.beats").write_text("hello world\n")
+    beat_lines = lambda times, numbers: "".join(f"{t:.4f}\t{b}\n" for t, b in zip(times, numbers))  # noqa: E731
+    (src / "dense.beats").write_text(beat_lines(np.arange(90000) * 0.001, np.arange(90000) % 4 + 1))
+    (src / "fast.beats").write_text(beat_lines(np.arange(64) * 0.1, np.arange(64) % 4 + 1))      # 600 BPM
+    (src / "slow.beats").write_text(beat_lines(np.arange(16) * 6.0, np.arange(16) % 4 + 1))      # 10 BPM
+    (src / "17.beats").write_text(beat_lines(np.arange(40) * 0.5, np.arange(40) % 17 + 1))       # 17/4
+    (src / "huge.beats").write_text("0.5\t1\n1.0\t99999999999999999999\n")
+    (src / "one.beats").write_text("0.5\t1\n")
+    (src / "ones.beats").write_text(beat_lines(np.arange(16) * 0.5, np.ones(16, int)))
     (src / "cut.vmd").write_bytes((data_dir / "dances/galaxias/galaxias_miku_v2.vmd").read_bytes()[:50])
     out = tmp_path / "out"
     out.mkdir()
@@ -60,6 +68,13 @@ CASES = {
     "dance model-name too long": ("dance {song} -o {out}/a.vmd --model-name abcdefghijklmnopqrstuvwxyz",
                                   "--model-name"),
     "dance pin bar 0": ("dance {song} -o {out}/a.vmd --pin 0=1", "bars count from 1"),
+    "dance beats 1 ms apart": ("dance {song} -o {out}/a.vmd --beats {dir}/dense.beats", "dense.beats: line 2"),
+    "dance beats 600 BPM": ("dance {song} -o {out}/a.vmd --beats {dir}/fast.beats", "600 BPM"),
+    "dance beats 10 BPM": ("dance {song} -o {out}/a.vmd --beats {dir}/slow.beats", "10 BPM"),
+    "dance beats 17/4": ("dance {song} -o {out}/a.vmd --beats {dir}/17.beats", "17.beats: line 13"),
+    "dance beats huge number": ("dance {song} -o {out}/a.vmd --beats {dir}/huge.beats", "huge.beats: line 2"),
+    "dance beats one beat": ("dance {song} -o {out}/a.vmd --beats {dir}/one.beats", "one.beats"),
+    "dance beats all downbeats": ("dance {song} -o {out}/a.vmd --beats {dir}/ones.beats", "every beat is a downbeat"),
     # beats of a motion: the same grid options as for a song
     "beats vmd meter 0": ("beats {vmd} -o {out}/a.beats --meter 0", "--meter"),
     "beats vmd offset alone": ("beats {vmd} -o {out}/a.beats --offset 1", "--offset needs --bpm"),
@@ -161,3 +176,18 @@ def test_quiet_is_taken_after_the_command_too(tmp_path, capsys, data_dir):
     assert (tmp_path / "a.beats").read_text() == (tmp_path / "b.beats").read_text()
     main(["beats", str(song), "-o", str(tmp_path / "c.beats")])
     assert "audio" in capsys.readouterr().err  # without -q the status line is there
+
+
+def test_a_grid_covering_little_of_the_song_dances_with_a_warning(files, capsys):
+    """A two-bar beat file for a 3-s song is fine; for the same file under a longer song, say so."""
+    (files["dir"] / "bar.beats").write_text("0.1\t1\n0.6\t2\n1.1\t3\n1.6\t4\n2.1\t1\n")
+    sf.write(files["dir"] / "long.wav", np.random.default_rng(1).normal(0, 0.1, 22050 * 10), 22050)
+    out = files["out"] / "a.vmd"
+    assert main(["-q", "dance", str(files["dir"] / "long.wav"), "--beats", str(files["dir"] / "bar.beats"),
+                 "--no-structure", "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the beat grid" in err and "bar.beats" in err and "20 %" in err and out.is_file()
+    out.unlink()
+    assert main(["-q", "dance", str(files["song"]), "--beats", str(files["dir"] / "bar.beats"),
+                 "--no-structure", "-o", str(out)]) == 0
+    assert "warning" not in capsys.readouterr().err

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from ..errors import ParameterError
-from ..io.progress import info
+from ..io.progress import info, warn
+
+#: Below this share of the song danced, say so: the rest of the song holds still.
+MIN_DANCED_SHARE = 0.5
 
 
 def parse_pins(text: str | None) -> dict[int, int]:
@@ -103,6 +106,10 @@ def run(args) -> int:
     samples, sr = load_audio(args.song)
     result = dance_song(samples, sr, style, grid_for_song(args.song, grid_opts, samples=samples, sr=sr), options)
     motion, grid, repeats = result.motion, result.grid, result.repeats
+    if result.danced_share < MIN_DANCED_SHARE:
+        source = args.beats or (f"--bpm {args.bpm}" if args.bpm else "the tracked grid")
+        warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
+             f"{result.song_duration:.1f}-s song; the rest holds still")
     motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
     info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
          + (f" ({len(repeats)} repeat earlier music and their moves)" if repeats else "")

@@ -16,11 +16,36 @@ from __future__ import annotations
 
 import os
 import re
+from typing import NamedTuple
 
 import numpy as np
 
 from .atomic import atomic_write
 from ..errors import InvalidFileError
+
+# A day of beats at 400 BPM is ~9 MB of text; a larger "beat file" is something else.
+MAX_BEAT_FILE_BYTES = 32 * 2 ** 20
+# Beyond this a "beat number" is no position in a bar of any meter (and would overflow int64 later).
+MAX_BEAT_NUMBER = 999
+
+
+class BeatTable(NamedTuple):
+    """The beats of a file, as plain arrays.
+
+    Attributes
+    ----------
+    times : ndarray, shape (n,), float
+        Beat times in seconds, strictly increasing.
+    beat_numbers : ndarray, shape (n,), int
+        Position of each beat in its bar (1 = downbeat), as the file numbers them.
+    lines : ndarray, shape (n,), int
+        The line of the file each beat is on (from 1), for messages.
+    """
+
+    times: np.ndarray
+    beat_numbers: np.ndarray
+    lines: np.ndarray
+
 
 _BAR_BEAT = re.compile(r"^\s*\d+\s*[.:]\s*(\d+)\s*$")
 
@@ -50,7 +75,7 @@ def _float(s: str) -> float | None:
     return v
 
 
-def read_beats(path, meter: int = 4) -> tuple[np.ndarray, np.ndarray]:
+def read_beats(path, meter: int = 4) -> BeatTable:
     """Read a beat file (see the module docstring for the formats).
 
     Parameters
@@ -62,11 +87,9 @@ def read_beats(path, meter: int = 4) -> tuple[np.ndarray, np.ndarray]:
 
     Returns
     -------
-    times : ndarray, shape (n,), float
-        Beat times in seconds, strictly increasing.
-    beat_numbers : ndarray, shape (n,), int
-        Position of each beat in its bar (1 = downbeat), as the file numbers them.
-        :func:`gpchoreo.music.beatgrid.read_grid` makes a :class:`BeatGrid` of them.
+    BeatTable
+        ``(times, beat_numbers, lines)``; :func:`gpchoreo.music.beatgrid.read_grid` makes a
+        :class:`BeatGrid` of them and checks tempo and meter.
 
     Raises
     ------
@@ -79,11 +102,14 @@ def read_beats(path, meter: int = 4) -> tuple[np.ndarray, np.ndarray]:
         raise InvalidFileError(path, "is a directory, not a beat file")
     try:
         with open(path, "rb") as f:
-            raw = f.read()
+            raw = f.read(MAX_BEAT_FILE_BYTES + 1)
     except FileNotFoundError:
         raise InvalidFileError(path, "no such file") from None
     except OSError as exc:
         raise InvalidFileError(path, f"cannot read: {exc.strerror}") from None
+    if len(raw) > MAX_BEAT_FILE_BYTES:
+        raise InvalidFileError(path, f"over {MAX_BEAT_FILE_BYTES // 2 ** 20} MB: too large for a beat file "
+                                     f"(a day of beats is under 10 MB)")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -131,6 +157,8 @@ def read_beats(path, meter: int = 4) -> tuple[np.ndarray, np.ndarray]:
             label = _parse_label(fields[-1])
         if label is not None and label < 1:
             raise InvalidFileError(path, f"line {lineno}: beat number {label} must be >= 1 (1 = downbeat)")
+        if label is not None and label > MAX_BEAT_NUMBER:
+            raise InvalidFileError(path, f"line {lineno}: beat number {label} is no position in a bar")
         if times and t <= times[-1]:
             raise InvalidFileError(path, f"line {lineno}: beat time {t} does not come after {times[-1]}")
         times.append(t)
@@ -147,7 +175,7 @@ def read_beats(path, meter: int = 4) -> tuple[np.ndarray, np.ndarray]:
     else:
         bad = lines[have.index(False)]
         raise InvalidFileError(path, f"line {bad}: no beat number, while other lines have one")
-    return np.asarray(times, dtype=np.float64), numbers
+    return BeatTable(np.asarray(times, dtype=np.float64), numbers, np.asarray(lines, dtype=np.int64))
 
 
 def write_beats(times, beat_numbers, path, inputs=()) -> None:

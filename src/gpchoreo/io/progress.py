@@ -21,3 +21,8 @@ def info(msg: str, quiet: bool | None = None) -> None:
     """Print a status line on stderr unless quiet."""
     if not (QUIET if quiet is None else quiet):
         print(msg, file=sys.stderr)
+
+
+def warn(msg: str) -> None:
+    """Print a warning on stderr, even under ``--quiet``: the result is made, but the user should look."""
+    print(f"gpchoreo: warning: {msg}", file=sys.stderr)

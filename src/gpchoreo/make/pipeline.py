@@ -29,12 +29,23 @@ class Dance:
         The cluster (move family) of every bar.
     repeats : dict of int -> int
         Bar j (from 0) -> the earlier bar whose music, and so whose move, it repeats.
+    song_duration : float
+        Length of the song, seconds.
     """
 
     motion: Motion
     grid: BeatGrid
     clusters: np.ndarray
     repeats: dict = field(default_factory=dict)
+    song_duration: float = 0.0
+
+    @property
+    def danced_share(self) -> float:
+        """The share of the song that the grid's bars cover (the rest holds the neutral pose)."""
+        bars = np.asarray(self.grid.bars).reshape(-1, 2)
+        d = self.song_duration
+        covered = np.clip(np.minimum(bars[:, 1], d) - np.maximum(bars[:, 0], 0.0), 0.0, None).sum()
+        return float(covered) / d if d > 0 else 0.0
 
 
 def dance_song(samples, sr: int, style: Style, grid: BeatGrid, options: DanceOptions | None = None) -> Dance:
@@ -63,4 +74,4 @@ def dance_song(samples, sr: int, style: Style, grid: BeatGrid, options: DanceOpt
         from ..music.structure import repeated_bars
         repeats = repeated_bars(samples, sr, grid)
     motion, clusters = synthesize(style, grid, duration, o, repeats=repeats)
-    return Dance(motion=motion, grid=grid, clusters=clusters, repeats=repeats)
+    return Dance(motion=motion, grid=grid, clusters=clusters, repeats=repeats, song_duration=duration)

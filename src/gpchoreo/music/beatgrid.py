@@ -268,6 +268,9 @@ class BeatGrid:
 def read_grid(path, meter: int = 4) -> BeatGrid:
     """A :class:`BeatGrid` from a beat file (formats: :mod:`gpchoreo.io.beats`).
 
+    The same limits hold as for a grid asked for on the command line: a tempo of
+    :data:`GRID_BPM_RANGE` BPM, bars of :data:`GRID_METER_RANGE` beats, and at least one complete bar.
+
     Parameters
     ----------
     path : str or PathLike
@@ -277,13 +280,58 @@ def read_grid(path, meter: int = 4) -> BeatGrid:
     Raises
     ------
     InvalidFileError
-        The file is unreadable, malformed, or its beats do not make a grid (named in the message).
+        The file is unreadable, malformed, or its beats do not make a danceable grid (the message names
+        the file and, where one is to blame, the line).
     """
-    times, numbers = read_beats(path, meter=meter)
+    table = read_beats(path, meter=meter)
     try:
-        return BeatGrid(times, numbers)
+        grid = BeatGrid(table.times, table.beat_numbers)
     except GpchoreoError as exc:
         raise InvalidFileError(path, str(exc)) from None
+    _check_danceable(grid, table.lines, path)
+    return grid
+
+
+#: What a beat grid may hold, from a file or from --bpm / --meter: a bar of one beat would play a learned
+#: 4-beat move four times too fast, and tempi outside this range leave fewer than ~4 video frames per beat
+#: (or one move per minute).
+GRID_BPM_RANGE = (20.0, 400.0)
+GRID_METER_RANGE = (2, 12)
+# No music has beats closer than this (800 BPM); such a pair is a mistake in the file.
+MIN_BEAT_INTERVAL_S = 60.0 / 800.0
+
+
+def _check_danceable(grid: BeatGrid, lines: np.ndarray, path) -> None:
+    """InvalidFileError naming the file and line when a read grid has no bar, or tempo/meter out of range."""
+    t, b = grid.times, grid.beat_numbers
+    lo_bpm, hi_bpm = GRID_BPM_RANGE
+    lo_m, hi_m = GRID_METER_RANGE
+    if np.any(b > hi_m):
+        i = int(np.flatnonzero(b > hi_m)[0])
+        raise InvalidFileError(path, f"line {lines[i]}: beat number {b[i]} makes a bar of more than {hi_m} beats "
+                                     f"(meters {lo_m}..{hi_m} are accepted)")
+    if t.size > 1:
+        gaps = np.diff(t)
+        if np.any(gaps < MIN_BEAT_INTERVAL_S):
+            i = int(np.flatnonzero(gaps < MIN_BEAT_INTERVAL_S)[0]) + 1
+            raise InvalidFileError(path, f"line {lines[i]}: beat {1e3 * gaps[i - 1]:.0f} ms after the one "
+                                         f"before (no music has beats under {1e3 * MIN_BEAT_INTERVAL_S:.0f} ms apart)")
+        bpm = 60.0 / float(np.median(gaps))
+        if not lo_bpm <= bpm <= hi_bpm:
+            raise InvalidFileError(path, f"lines {lines[0]}-{lines[-1]}: a tempo of {bpm:.0f} BPM; beat grids of "
+                                         f"{lo_bpm:g}..{hi_bpm:g} BPM are accepted")
+    if grid.n_bars == 0:
+        raise InvalidFileError(path, f"{t.size} beat(s) and no complete bar (downbeat to downbeat): "
+                                     f"a dance needs at least one bar")
+    bar_lengths = np.diff(grid.downbeat_indices)
+    if np.any(bar_lengths > hi_m):
+        j = int(np.flatnonzero(bar_lengths > hi_m)[0])
+        i = int(grid.downbeat_indices[j])
+        raise InvalidFileError(path, f"line {lines[i]}: a bar of {bar_lengths[j]} beats starts here "
+                                     f"(meters {lo_m}..{hi_m} are accepted)")
+    if grid.meter < lo_m:
+        raise InvalidFileError(path, f"every beat is a downbeat (meter {grid.meter}); meters {lo_m}..{hi_m} "
+                                     f"are accepted")
 
 
 def write_grid(grid: BeatGrid, path, inputs=()) -> None:

@@ -13,14 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from .beatgrid import GRID_BPM_RANGE as BPM_RANGE
+from .beatgrid import GRID_METER_RANGE as METER_RANGE
 from .beatgrid import BeatGrid, read_grid
 
 __all__ = ["GridOptions", "grid_for_song", "METER_RANGE", "BPM_RANGE", "TRACKERS"]
 
-# A bar of one beat would play a learned 4-beat move four times too fast, and tempi outside this range
-# leave fewer than ~4 video frames per beat (or one move per minute).
-METER_RANGE = (2, 12)
-BPM_RANGE = (20.0, 400.0)
 TRACKERS = ("default", "madmom")
 # A first downbeat further than a day from the song's start, or a bar-line shift of more beats than a
 # day of music holds, is a typing mistake; beyond these the arithmetic would also overflow.
