@@ -197,21 +197,22 @@ class Style:
                 raise InvalidFileError(path, f"array '{name}' has shape {got}, expected {shape}", "style arrays")
         if K < 1 or P < 4:
             raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
-        for name in ("centroids", "medoids", "sharps", "lam", "noise_var", "member_lam", "member_noise_var",
-                     "feature_scale"):
-            if not np.all(np.isfinite(getattr(self, name))):
-                raise InvalidFileError(path, f"array '{name}' holds NaN or inf", "style arrays")
+        from .style_checks import check_metadata, check_values
+        check_values(self, path)
         if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
             raise InvalidFileError(path, "member_cluster refers to a cluster that does not exist", "style arrays")
         for name in ("medoid_member", "sharp_member"):
             m = getattr(self, name)
             if m.min() < 0 or m.max() >= N:
                 raise InvalidFileError(path, f"{name} refers to a member that does not exist", "style arrays")
+        if not isinstance(self.metadata.get("sources", []), list):
+            raise InvalidFileError(path, "metadata field 'sources' must be a list", "metadata")
         n_src = len(self.metadata.get("sources", []))
         if N and (self.member_source.min() < 0 or self.member_source.max() >= n_src):
             raise InvalidFileError(path, "member_source refers to a source that does not exist", "style arrays")
         if "encoder" not in self.metadata:
             raise InvalidFileError(path, "metadata has no encoder configuration", "metadata")
+        check_metadata(self.metadata, path, d)
 
 
 def save_style(style: Style, path, inputs=()) -> None:
