@@ -32,6 +32,13 @@ def files(tmp_path, data_dir):
     (src / "huge.beats").write_text("0.5\t1\n1.0\t99999999999999999999\n")
     (src / "one.beats").write_text("0.5\t1\n")
     (src / "ones.beats").write_text(beat_lines(np.arange(16) * 0.5, np.ones(16, int)))
+    loop = (data_dir / "dances/dance_loops/02_dance_loop.vmd").as_posix()
+    loop2 = (data_dir / "dances/dance_loops/03_dance_loop.vmd").as_posix()
+    (src / "neg.toml").write_text(f'[[dance]]\nmotions = ["{loop}"]\nbpm = 120\naudio_start_frame = -5\n')
+    (src / "dup_id.toml").write_text(f'[[dance]]\nid = "a"\nmotions = ["{loop}"]\nbpm = 120\n'
+                                     f'[[dance]]\nid = "a"\nmotions = ["{loop2}"]\nbpm = 120\n')
+    (src / "dup_vmd.toml").write_text(f'[[dance]]\nid = "a"\nmotions = ["{loop}"]\nbpm = 120\n'
+                                      f'[[dance]]\nid = "b"\nmotions = ["{loop}"]\nbpm = 120\n')
     (src / "cut.vmd").write_bytes((data_dir / "dances/galaxias/galaxias_miku_v2.vmd").read_bytes()[:50])
     out = tmp_path / "out"
     out.mkdir()
@@ -85,6 +92,14 @@ CASES = {
                                 "--leave-out nosuch", "nosuch"),
     "evaluate leave-out alone": ("evaluate {vmd} --audio {song} --leave-out wavefile", "--corpus"),
     "evaluate -o not .vmd": ("evaluate --system paper --audio {song} -o {out}/a.txt", ".vmd"),
+    "evaluate audio-start-frame huge": ("evaluate {vmd} --audio {song} --audio-start-frame 100000000",
+                                        "--audio-start-frame"),
+    "train audio-start-frame alone": ("train {vmd} -o {out}/s.npz --audio-start-frame 5", "--audio-start-frame"),
+    "preview start -5": ("preview {vmd} -o {out}/a.png --start=-5", "--start"),
+    "preview start inf": ("preview {vmd} -o {out}/a.png --start inf", "--start"),
+    "train manifest start -5": ("train {dir}/neg.toml -o {out}/s.npz", "audio_start_frame"),
+    "train manifest same id": ("train {dir}/dup_id.toml -o {out}/s.npz", "also dance #1"),
+    "train manifest same vmd": ("train {dir}/dup_vmd.toml -o {out}/s.npz", "listed twice"),
     # info
     "info plot of a vmd": ("info {vmd} --plot {out}/a.png", "--plot"),
     "info vmd cut after its header": ("info {cutvmd}", "ends after its header"),
@@ -191,3 +206,18 @@ def test_a_grid_covering_little_of_the_song_dances_with_a_warning(files, capsys)
     assert main(["-q", "dance", str(files["song"]), "--beats", str(files["dir"] / "bar.beats"),
                  "--no-structure", "-o", str(out)]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def test_a_wav_shorter_than_its_header_says_is_read_with_a_warning(tmp_path, capsys):
+    from gpchoreo.io.audio import load_audio
+
+    full = tmp_path / "full.wav"
+    sf.write(full, np.random.default_rng(2).normal(0, 0.1, 22050 * 4).astype(np.float32), 22050, subtype="PCM_16")
+    cut = tmp_path / "cut.wav"
+    cut.write_bytes(full.read_bytes()[: 44 + 2 * 22050])    # the header still promises 4 s
+    y, sr = load_audio(cut)
+    assert abs(y.shape[0] / sr - 1.0) < 0.01
+    err = capsys.readouterr().err
+    assert "cut.wav: truncated?" in err and "4.0 s" in err and "1.0 s" in err
+    load_audio(full)
+    assert capsys.readouterr().err == ""

@@ -19,6 +19,9 @@ import numpy as np
 from ..errors import ParameterError
 
 VMD_FPS = 30.0
+# A lead-in longer than an hour of frames before the song starts is a typing mistake, and every frame
+# costs memory: bounded so that memory follows the song's length, not an option.
+MAX_AUDIO_START_FRAME = 30 * 3600
 
 
 @dataclass

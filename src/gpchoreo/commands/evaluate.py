@@ -29,7 +29,9 @@ def register(sub) -> None:
                    help="motion frame at which the song starts (default 0)")
     p.add_argument("--model", metavar="X.pmx", help="measure on this model's skeleton (default: standard bones)")
     p.add_argument("--system", choices=("random-bars", "paper", "gpchoreo"),
-                   help="evaluate the dance this system makes for the song instead of a DANCE file")
+                   help="evaluate the dance this system makes for the song instead of a DANCE file: "
+                        "random-bars (real bars pasted), paper (the paper as written) or gpchoreo "
+                        "(`gpchoreo dance --no-structure` with its other defaults)")
     p.add_argument("--style", help="style for --system paper/gpchoreo (default: the built-in style)")
     p.add_argument("--corpus", metavar="MANIFEST", help="corpus (TOML) for --system random-bars, and for --reference")
     p.add_argument("--leave-out", metavar="ID", action="append", default=[],
@@ -90,10 +92,10 @@ def run(args) -> int:
 
     from ._grid import grid_options
 
-    if args.audio_start_frame < 0:
-        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
-    if not 0 <= args.seed < 2 ** 63:
-        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
+    from ._checks import check_audio_start_frame
+    check_audio_start_frame(args.audio_start_frame)
+    from ._checks import check_seed
+    check_seed(args.seed)
     if args.leave_out and not args.corpus:
         raise ParameterError("--leave-out drops dances from --corpus; give --corpus MANIFEST too")
     grid_opts = grid_options(args)

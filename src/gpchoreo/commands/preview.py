@@ -93,8 +93,8 @@ def run(args) -> int:
     grid_options(args)  # checked before any work, and also without a song (no grid_for_song then)
     if not 1 <= args.frames <= MAX_SHEET_FRAMES:  # each frame is a ~470x270 px cell of one PNG in memory
         raise ParameterError(f"--frames must be 1..{MAX_SHEET_FRAMES}, got {args.frames}")
-    if args.audio_start_frame < 0:
-        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    from ._checks import check_audio_start_frame
+    check_audio_start_frame(args.audio_start_frame)
     beats_file = getattr(args, "beats", None)
     check_output_path(out, [motion_path, audio, args.model, beats_file])
 

@@ -19,8 +19,9 @@ def register(sub) -> None:
     p.add_argument("--bpm", type=float, help="tempo of the motions given, when known")
     p.add_argument("--offset", type=float, help="first downbeat in seconds of motion time (with --bpm)")
     p.add_argument("--meter", type=int, help="beats per bar (default: 4 for motions without audio)")
-    p.add_argument("--max-clusters", type=int, default=64)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-clusters", type=int, default=64,
+                   help="upper bound on the clusters X-means may find (default 64)")
+    p.add_argument("--seed", type=int, default=0, help="seeds X-means: same inputs + seed = the same style")
     p.set_defaults(func=run)
 
 
@@ -34,14 +35,16 @@ def run(args) -> int:
 
     # --beats/--bpm/--offset/--meter checked as the other commands check them
     GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, meter=args.meter)
-    if args.audio_start_frame < 0:
-        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    from ._checks import check_audio_start_frame
+    check_audio_start_frame(args.audio_start_frame)
+    if args.audio_start_frame and not (args.audio or args.beats):
+        raise ParameterError("--audio-start-frame places the song of --audio or --beats; give one of them")
     if not str(args.output).lower().endswith(".npz"):
         raise ParameterError(f"{args.output}: a style file is written as .npz (name it e.g. mystyle.npz)")
     if args.max_clusters < 1:
         raise ParameterError(f"--max-clusters must be >= 1, got {args.max_clusters}")
-    if not 0 <= args.seed < 2 ** 63:
-        raise ParameterError(f"--seed must be a whole number >= 0, got {args.seed}")
+    from ._checks import check_seed
+    check_seed(args.seed)
     entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
                               offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
     from ..learn.corpus import files_read

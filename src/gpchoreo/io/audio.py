@@ -93,8 +93,10 @@ def _load_soundfile(path: str, sr: int, mono: bool, limit: int | None) -> np.nda
         out_ch = 1 if mono else channels
         coll = _Collector(limit, expected=int(np.ceil(f.frames * sr / in_sr)), channels=out_ch)
         stream = None if in_sr == sr else soxr.ResampleStream(in_sr, sr, out_ch, dtype="float32")
+        got = 0
         while not coll.full:
             block = f.read(_BLOCK, dtype="float32", always_2d=True)
+            got += block.shape[0]
             last = block.shape[0] < _BLOCK
             x = block.mean(axis=1, dtype=np.float32) if mono else block
             if stream is not None:
@@ -102,7 +104,41 @@ def _load_soundfile(path: str, sr: int, mono: bool, limit: int | None) -> np.nda
             coll.add(x)
             if last:
                 break
+        frame_bytes = channels * _bytes_per_sample(f.subtype)
+    claimed = _wav_data_bytes(path) if frame_bytes else None   # compressed WAVs: no byte count to check
+    if not coll.full and claimed is not None and got < claimed / frame_bytes - in_sr // 10:
+        # a cut-off download: dance what is there, but say that the file is shorter than it claims
+        from .progress import warn
+        warn(f"{path}: truncated? its header promises {claimed / frame_bytes / in_sr:.1f} s of audio, "
+             f"the file holds {got / in_sr:.1f} s")
     return coll.result(out_ch)
+
+
+def _bytes_per_sample(subtype: str) -> int:
+    """Bytes per sample of a PCM/float soundfile subtype (0 when not a fixed-size one)."""
+    return {"PCM_U8": 1, "PCM_S8": 1, "PCM_16": 2, "PCM_24": 3, "PCM_32": 4, "FLOAT": 4,
+            "DOUBLE": 8, "ULAW": 1, "ALAW": 1}.get(subtype, 0)
+
+
+def _wav_data_bytes(path: str) -> int | None:
+    """The size a RIFF/WAVE file's header gives its data chunk, or None (not a WAV, or unknown).
+
+    libsndfile trusts the file's length over the header, so a truncated download reads without a word;
+    the header still says how much there should have been.
+    """
+    import struct
+
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+    if head[:4] != b"RIFF" or head[8:12] != b"WAVE":
+        return None
+    pos = 12
+    while pos + 8 <= len(head):
+        cid, size = head[pos:pos + 4], struct.unpack("<I", head[pos + 4:pos + 8])[0]
+        if cid == b"data":
+            return None if size in (0, 0xFFFFFFFF) else size  # streamed WAVs leave it unset
+        pos += 8 + size + (size & 1)
+    return None
 
 
 def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:

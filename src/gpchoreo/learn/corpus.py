@@ -8,10 +8,12 @@ line with options that apply to all of them.
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..body.motion import MAX_AUDIO_START_FRAME
 from ..errors import InvalidFileError, ParameterError
 
 _DANCE_FIELDS = {"id", "motions", "audio", "audio_start_frame", "bpm", "offset", "beats", "meter",
@@ -85,7 +87,11 @@ def load_manifest(path) -> list[CorpusEntry]:
     if not isinstance(dances, list) or not dances:
         raise InvalidFileError(path, "manifest has no [[dance]] tables")
     entries: list[CorpusEntry] = []
+    ids: dict[str, int] = {}
+    seen: dict[Path, int] = {}
     for i, d in enumerate(dances):
+        if not isinstance(d, dict):
+            raise InvalidFileError(path, f"dance #{i + 1}: not a table")
         unknown = set(d) - _DANCE_FIELDS
         if unknown:
             raise InvalidFileError(path, f"dance #{i + 1}: unknown field(s) {', '.join(sorted(unknown))}")
@@ -95,22 +101,34 @@ def load_manifest(path) -> list[CorpusEntry]:
         audio = _path_field(path, i, "audio", d["audio"]) if "audio" in d else None
         beats = _path_field(path, i, "beats", d["beats"]) if "beats" in d else None
         asf = d.get("audio_start_frame", 0)
-        if not isinstance(asf, int):
-            raise InvalidFileError(path, f"dance #{i + 1}: 'audio_start_frame' must be an integer, got {asf!r}")
+        if not isinstance(asf, int) or isinstance(asf, bool) or not 0 <= asf <= MAX_AUDIO_START_FRAME:
+            raise InvalidFileError(path, f"dance #{i + 1}: 'audio_start_frame' must be a frame number "
+                                         f"0..{MAX_AUDIO_START_FRAME}, got {asf!r}")
         bpm = d.get("bpm")
         if bpm is not None and (not isinstance(bpm, (int, float)) or not 20 <= bpm <= 400):
             raise InvalidFileError(path, f"dance #{i + 1}: 'bpm' must be a number in 20..400, got {bpm!r}")
         offset = d.get("offset")
-        if offset is not None and not isinstance(offset, (int, float)):
+        if offset is not None and (not isinstance(offset, (int, float)) or not math.isfinite(offset)
+                                   or abs(offset) > 86400):
             raise InvalidFileError(path, f"dance #{i + 1}: 'offset' must be a number of seconds, got {offset!r}")
         meter = d.get("meter")
         if meter is not None and (not isinstance(meter, int) or not 2 <= meter <= 12):
             raise InvalidFileError(path, f"dance #{i + 1}: 'meter' must be an integer 2..12, got {meter!r}")
         did = str(d.get("id", Path(motions[0]).stem))
+        if did in ids:
+            raise InvalidFileError(path, f"dance #{i + 1}: id {did!r} is also dance #{ids[did] + 1}'s "
+                                         f"(ids tell dances apart when one is left out)")
+        ids[did] = i
         credit = {k: d[k] for k in ("author", "song", "terms") if k in d}
         for m in motions:
+            motion = _path_field(path, i, "motions", m)
+            key = motion.resolve()
+            if key in seen:
+                raise InvalidFileError(path, f"dance #{i + 1}: {m} is listed twice (also in dance "
+                                             f"#{seen[key] + 1}); its bars would count double")
+            seen[key] = i
             entries.append(CorpusEntry(
-                motion=_path_field(path, i, "motions", m), dance_id=did, audio=audio,
+                motion=motion, dance_id=did, audio=audio,
                 audio_start_frame=asf, beats=beats, bpm=None if bpm is None else float(bpm),
                 offset=None if offset is None else float(offset), meter=meter,
                 derivatives_ok=bool(d.get("derivatives_ok", False)), credit=credit))

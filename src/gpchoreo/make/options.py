@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
+from ..body.motion import MAX_AUDIO_START_FRAME
 from ..errors import ParameterError
 
 __all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "MAX_AUDIO_START_FRAME"]
@@ -14,9 +15,6 @@ __all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "MAX_AUDIO_STA
 RENDER_MODES = ("sharp", "medoid", "centroid")
 BLENDS = ("smooth", "linear")
 KEY_MODES = ("full", "reduced")
-# A lead-in longer than an hour of silent frames before the song is a typing mistake, and every frame
-# costs memory: bounded here so memory follows the song's length, not an option.
-MAX_AUDIO_START_FRAME = 30 * 3600
 # VMD keeps 20 bytes (Shift-JIS) for the model name.
 MODEL_NAME_BYTES = 20
 

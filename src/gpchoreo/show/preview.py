@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 import re
 import subprocess
@@ -969,6 +970,9 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
     n = motion.n_frames
     if n < 1:
         raise ParameterError("the motion has no frames")
+    for name, value in (("--start", start), ("--end", end)):
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise ParameterError(f"{name} must be finite seconds >= 0, got {value}")
     f0 = 0 if start is None else int(np.floor(max(0.0, float(start)) * motion.fps))
     f1 = n if end is None else int(min(n, np.ceil(float(end) * motion.fps) + 1))
     if f0 >= n:

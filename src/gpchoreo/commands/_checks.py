@@ -1,0 +1,20 @@
+"""Checks of option values that several commands share (one-line ParameterErrors naming the option)."""
+
+from __future__ import annotations
+
+from ..errors import ParameterError
+from ..body.motion import MAX_AUDIO_START_FRAME
+
+
+def check_audio_start_frame(n: int) -> int:
+    """``--audio-start-frame``: 0 .. one hour of frames (every frame before the song costs memory)."""
+    if not 0 <= n <= MAX_AUDIO_START_FRAME:
+        raise ParameterError(f"--audio-start-frame must be 0..{MAX_AUDIO_START_FRAME} (one hour), got {n}")
+    return n
+
+
+def check_seed(n: int) -> int:
+    """``--seed``: a whole number NumPy's generators take."""
+    if not 0 <= n < 2 ** 63:
+        raise ParameterError(f"--seed must be a whole number >= 0, got {n}")
+    return n
