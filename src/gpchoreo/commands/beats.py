@@ -78,8 +78,9 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
         ax.set_xlim(a, b)
         ax.set_yticks([])
         ax.tick_params(labelsize=7)
-    axes[0, 0].set_title(f"{title}: {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars "
-                         f"(red = downbeat, blue dashed = beat)", fontsize=10)
+    from ..show.text import displayable, text_family
+    axes[0, 0].set_title(displayable(f"{title}: {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars "
+                                     f"(red = downbeat, blue dashed = beat)"), fontsize=10, fontfamily=text_family())
     axes[-1, 0].set_xlabel("time [s]")
     fig.tight_layout()
     with atomic_path(png, inputs=inputs) as tmp:

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.atomic import atomic_path, check_output_path
+from .text import displayable, text_family as _text_family
 from ..body.bones import ALIASES
 from ..errors import GpchoreoError, InvalidFileError, ParameterError
 from ..io.progress import progress
@@ -347,39 +348,6 @@ def _style_axes(ax, view: str, limits, show_title: bool = True, fontsize: float 
                 fontsize=fontsize, color="#707070")
     elif show_title:
         ax.set_title(_VIEW_TITLES[view], fontsize=fontsize, color="#505050", pad=3)
-
-
-# ----------------------------------------------------------------------------------------------- text
-@functools.lru_cache(maxsize=1)
-def _charmaps():
-    """Code points the default font (and any installed CJK font) can draw."""
-    from matplotlib import font_manager
-    from matplotlib.ft2font import FT2Font
-
-    files = [font_manager.findfont(font_manager.FontProperties(family="DejaVu Sans"))]
-    cjk = [f.fname for f in font_manager.fontManager.ttflist
-           if any(k in f.name for k in ("CJK", "Gothic", "Mincho", "Droid Sans Fallback", "WenQuanYi"))]
-    files += cjk[:1]
-    codes = set()
-    for fn in files:
-        with contextlib.suppress(Exception):
-            codes.update(FT2Font(fn).get_charmap())
-    return frozenset(codes), (font_manager.FontProperties(fname=cjk[0]).get_name() if cjk else None)
-
-
-def displayable(text: str) -> str:
-    """``text`` with the characters no installed font can draw replaced by ``?``.
-
-    Bone, model and file names of MMD material are often Japanese; without a CJK font matplotlib would
-    draw empty boxes and warn once per glyph.
-    """
-    codes, _ = _charmaps()
-    return "".join(ch if (ord(ch) in codes or ch in "\n\t ") else "?" for ch in str(text))
-
-
-def _text_family():
-    _, cjk = _charmaps()
-    return ["DejaVu Sans"] + ([cjk] if cjk else [])
 
 
 # ----------------------------------------------------------------------------------------------- checks
