@@ -7,13 +7,12 @@ import struct
 import numpy as np
 import pytest
 
-from conftest import DATA
 from gpchoreo.errors import InvalidFileError
 from gpchoreo.io.pmx import read_model
 from gpchoreo.body.skeleton import load_skeleton
 from gpchoreo.body.skeleton import FLAG_APPEND_ROTATE, FLAG_IK
 
-from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
+from conftest import PMD  # the real models; fixtures miku / tsumi live in conftest
 
 
 def test_pmd_bones(miku):

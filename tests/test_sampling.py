@@ -10,7 +10,7 @@ from conftest import all_vmd_files
 from gpchoreo.body import quat as Q
 from gpchoreo.io.bezier import bezier_progress, curves_from_interpolation
 from gpchoreo.io.vmd import LINEAR_INTERPOLATION, VmdMotion, make_bone_keys, motion_to_vmd, read_vmd
-from gpchoreo.body.motion import Motion, load_motion, sample_vmd
+from gpchoreo.body.motion import load_motion, sample_vmd
 
 WAVEFILE = [f for f in all_vmd_files() if f.name == "wavefile_v2.vmd"][0]
 

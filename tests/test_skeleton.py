@@ -8,11 +8,9 @@ from scipy.spatial.transform import Rotation
 
 from conftest import DATA
 from gpchoreo.body import quat as Q
-from gpchoreo.body.skeleton import load_skeleton
 from gpchoreo.body.motion import Motion, load_motion
 from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
 
-from conftest import PMD, PMX  # the real models; fixtures miku / tsumi live in conftest
 
 
 def _motion(bones, n=1):

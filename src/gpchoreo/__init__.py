@@ -23,10 +23,18 @@ from __future__ import annotations
 import importlib
 import os
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from .errors import GpchoreoError, InvalidFileError, NoBeatError, ParameterError
 
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:  # the annotations below; at run time these load lazily (see __getattr__)
+    from .body.motion import Motion
+    from .learn.style import Style
+    from .make.options import DanceOptions
+    from .music.beatgrid import BeatGrid
+    from .music.grid_options import GridOptions
 
 # Loaded on first use, so that `import gpchoreo` (and the command line's start) stays light.
 _LAZY = {

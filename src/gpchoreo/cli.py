@@ -52,14 +52,16 @@ def main(argv=None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return 2
-    progress.QUIET = bool(args.quiet)
-    with interrupts.handle_signals():
-        try:
-            rc = _run(args)
-        except KeyboardInterrupt as exc:   # interrupts.Interrupted, or a plain one off the main thread
-            print("gpchoreo: interrupted", file=sys.stderr)
-            return getattr(exc, "exit_code", 130)
-    return rc
+    was_quiet, progress.QUIET = progress.QUIET, bool(args.quiet)
+    try:
+        with interrupts.handle_signals():
+            try:
+                return _run(args)
+            except KeyboardInterrupt as exc:   # interrupts.Interrupted, or a plain one off the main thread
+                print("gpchoreo: interrupted", file=sys.stderr)
+                return getattr(exc, "exit_code", 130)
+    finally:
+        progress.QUIET = was_quiet   # main() may be called again in one process (tests, notebooks)
 
 
 def _run(args) -> int:

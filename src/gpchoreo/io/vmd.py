@@ -21,7 +21,6 @@ the NUL, so the raw name bytes are kept in the record arrays and written back un
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import metrics
 from ..errors import GpchoreoError, NoBeatError, ParameterError
-from ..io.progress import info
+from ..io.progress import warn
 
 #: Joints the metrics look at (in the spirit of the paper's 20 joints): the body's real joints,
 #: not MMD's control bones (全ての親, IK targets, IK parents) or a model's hair and skirt bones.
@@ -135,7 +135,7 @@ def _overlap(motion_frames: int, fps: float, grid, audio_start_frame: int, durat
     after_start = motion_len - max(shift, 0.0)
     diff = abs(after_start - duration)
     if diff > max(2.0, LENGTH_TOLERANCE * duration):
-        info(f"warning: the motion runs {after_start:.1f} s from the song's start, the song {duration:.1f} s: "
+        warn(f"the motion runs {after_start:.1f} s from the song's start, the song {duration:.1f} s: "
              f"evaluating the {max(0.0, min(motion_len, song_end) - max(0.0, shift)):.1f} s they overlap")
     f0 = int(np.ceil(max(0.0, shift) * fps - 1e-9))
     f1 = int(min(motion_frames, np.floor(song_end * fps + 1e-9) + 1))

@@ -19,7 +19,6 @@ Raw RGB frames are piped into the ffmpeg binary that ships with ``imageio-ffmpeg
 from __future__ import annotations
 
 import contextlib
-import functools
 import math
 import os
 import re
