@@ -56,7 +56,8 @@ def handle_signals():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _handler) for s in _SIGNALS}
+    # A signal the parent set to be ignored (nohup, a shell's background job) stays ignored.
+    previous = {s: signal.signal(s, _handler) for s in _SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
     finally:
