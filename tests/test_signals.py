@@ -4,6 +4,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -11,11 +12,27 @@ from gpchoreo.io import interrupts
 from gpchoreo.io.atomic import atomic_write
 
 
-@pytest.mark.parametrize("sig, delay, code", [(signal.SIGTERM, 1.0, 143), (signal.SIGINT, 2.0, 130)])
+def _wait_until_catching(proc, sig, timeout=60.0):
+    """Wait until the process has a handler for ``sig`` (Linux: SigCgt in /proc/PID/status)."""
+    status = Path(f"/proc/{proc.pid}/status")
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        if not status.exists():
+            time.sleep(0.5)   # no /proc: give the interpreter time to start
+            return
+        caught = next(int(line.split()[1], 16) for line in status.read_text().splitlines()
+                      if line.startswith("SigCgt:"))
+        if caught >> (int(sig) - 1) & 1:
+            return
+        time.sleep(0.02)
+
+
+@pytest.mark.parametrize("sig, delay, code", [(signal.SIGTERM, 0.3, 143), (signal.SIGINT, 1.5, 130)])
 def test_a_signal_mid_dance_leaves_nothing(tmp_path, data_dir, sig, delay, code):
     song = data_dir / "songs/wavefile_short.mp3"
     proc = subprocess.Popen([sys.executable, "-m", "gpchoreo", "-q", "dance", str(song), "-o", "out.vmd"],
                             cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    _wait_until_catching(proc, sig)   # before that, the signal would kill Python the default way
     time.sleep(delay)
     assert proc.poll() is None, "the dance finished before the signal; make the test song longer"
     proc.send_signal(sig)
