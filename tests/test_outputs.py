@@ -89,6 +89,7 @@ def test_a_device_output_is_written_to_not_replaced(work):
     if not os.path.exists("/dev/null"):
         pytest.skip("no /dev/null")
     assert main(["-q", "beats", "song.wav", "-o", "/dev/null"]) == 0
+    assert main(["-q", "dance", "song.wav", "--bpm", "120", "--no-structure", "-o", "/dev/null"]) == 0
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
 

@@ -78,7 +78,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..io.atomic import check_output_path
+    from ..io.atomic import check_output_path, is_special_file
     from ..io.audio import load_audio
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
@@ -87,7 +87,7 @@ def run(args) -> int:
 
     options = dance_options(args)
     grid_opts = grid_options(args)
-    if not str(args.output).lower().endswith(".vmd"):  # e.g. -o dance.mp4 meant as the video
+    if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):  # -o dance.mp4 meant as the video
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
     inputs = [f for f in (args.song, args.style, args.beats, args.preview_model) if f is not None]
     check_output_path(args.output, inputs)

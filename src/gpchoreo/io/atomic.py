@@ -25,7 +25,7 @@ def _umask_mode() -> int:
     return 0o666 & ~mask
 
 
-def _is_special(path: Path) -> bool:
+def is_special_file(path) -> bool:
     """True for an existing FIFO, character or block device or socket (anything but a file or folder)."""
     try:
         mode = os.stat(path).st_mode
@@ -62,7 +62,7 @@ def check_output_path(path, inputs=()) -> Path:
     if out.is_dir():
         raise ParameterError(f"{out}: output path is a directory")
     _refuse_inputs(out, inputs)
-    if _is_special(out):
+    if is_special_file(out):
         if not os.access(out, os.W_OK):
             raise ParameterError(f"{out}: cannot write to it (permission denied)")
         return out
@@ -118,7 +118,7 @@ def atomic_write(path, mode: str = "wb", inputs=()):
     ...     f.write(data)
     """
     out = check_output_path(path, inputs)
-    if _is_special(out):
+    if is_special_file(out):
         with open(out, mode) as f:
             yield f
         return
@@ -141,7 +141,7 @@ def atomic_path(path, inputs=(), suffix: str | None = None):
     """
     out = check_output_path(path, inputs)
     sfx = suffix if suffix is not None else out.suffix
-    special = _is_special(out)
+    special = is_special_file(out)
     # beside the target, or (for a FIFO/device, whose folder may be /dev) in the temporary folder
     fd, tmp = _mkstemp(out, prefix=f".{out.stem}.", suffix=sfx) if not special else \
         tempfile.mkstemp(prefix="gpchoreo-", suffix=sfx)
