@@ -1,7 +1,21 @@
-"""Beat tracker figures: F-measures vs human annotations, tempo/meter on real songs, speed and memory,
-for the default tracker and (when installed: ``pip install gpchoreo[madmom]``) madmom's RNN tracker.
+"""Beat tracker figures on every shared song, split into a TUNE part and a REPORT part.
 
-Run: /work/venv/bin/python benchmarks/beats.py [--hour] [--no-madmom]
+Run: .venv/bin/python benchmarks/beats.py [--part tune|report|all] [--tracker default|madmom] [--hour]
+
+The songs (``../shared/data``: songs_more/*, ballroom_songs/*, songs/wavefile_short.mp3 and the two annotated
+clips in beats/) are split once, here, into a part the tracker's constants may be tuned on (TUNE) and a part
+that is only ever reported (REPORT). Genres are mixed in both. Do not move a song between the parts after
+looking at its result, and never fit a constant to one file.
+
+Per song: beat F and downbeat F (mir_eval, +-70 ms) against madmom's grid in ``reference_beats/`` (a
+strong tracker, not the truth; the annotated clips are also scored against their human annotation), the
+tempo ratio ours / madmom's, our meter against the genre's (waltz 3, other ballroom genres 4), the
+confidence the tracker reports, and seconds. A song is *right* when beat F >= 0.9 and downbeat F >= 0.8 (for the
+annotated clips: against the human annotation).
+It is counted only where madmom's grid is not in doubt (``DOUBT``: ``songs_more/README.md`` says the beat
+level of the three slow rumbas is uncertain, and the Brahms changes tempo and is 2/4, which madmom cannot
+answer); ``--strict`` also leaves out the songs that README marks with a tempo warning although it judges
+madmom probably right there (``TEMPO_FLAG``).
 
 ``--hour`` also builds a one-hour input (the real songs concatenated, as .flac and, where PyAV has the
 encoders, .mp3 and .m4a, in a temporary directory) and runs ``gpchoreo beats`` on each in a fresh process,
@@ -22,7 +36,8 @@ from pathlib import Path
 import mir_eval
 import numpy as np
 
-from gpchoreo.music.tracking import _acf, track_beats, track_beats_madmom
+from gpchoreo.errors import GpchoreoError
+from gpchoreo.music.tracking import track_beats, track_beats_madmom
 from gpchoreo.io.audio import load_audio
 from gpchoreo.io.beats import read_beats
 
@@ -30,9 +45,43 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 CLIPS = [("Ballroom Media-105901 (waltz)", "beats/ballroom/Media-105901.wav", "beats/ballroom/Media-105901.beats"),
          ("GTZAN country.00000", "beats/gtzan/country.00000.wav", "beats/gtzan/gtzan_country_00000.beats"),
          ("madmom sample (2.8 s)", "beats/madmom_tests/sample.wav", "beats/madmom_tests/sample.beats")]
-SONGS = [("wavefile_short", "songs/wavefile_short.mp3", 4),
-         ("C_2 cha-cha", "ballroom_songs/C_2/audio.mp3", 4), ("R_2 rumba", "ballroom_songs/R_2/audio.mp3", 4),
-         ("T_5 tango", "ballroom_songs/T_5/audio.mp3", 4), ("W_1 waltz", "ballroom_songs/W_1/audio.mp3", 3)]
+
+# (audio path under data/, genre, meter of the genre or None). Fixed split: see the module docstring.
+TUNE = [
+    ("ballroom_songs/C_2/audio.mp3", "cha-cha", 4),
+    ("songs_more/ballroom_C_3.mp3", "cha-cha", 4),
+    ("ballroom_songs/R_2/audio.mp3", "rumba", 4),
+    ("songs_more/ballroom_R_6.mp3", "rumba", 4),
+    ("songs_more/ballroom_R_8.mp3", "rumba", 4),
+    ("ballroom_songs/T_5/audio.mp3", "tango", 4),
+    ("ballroom_songs/W_1/audio.mp3", "waltz", 3),
+    ("songs_more/ballroom_W_4.mp3", "waltz", 3),
+    ("songs_more/ballroom_W_6.mp3", "waltz", 3),
+    ("songs_more/ballroom_W_15.mp3", "waltz", 3),
+    ("songs_more/vibe_ace.ogg", "jazz", None),
+    ("songs/wavefile_short.mp3", "pop", None),
+    ("beats/ballroom/Media-105901.wav", "waltz", 3),
+    ("beats/gtzan/country.00000.wav", "country", None),
+]
+REPORT = [
+    ("songs_more/ballroom_C_1.mp3", "cha-cha", 4),
+    ("songs_more/ballroom_R_1.mp3", "rumba", 4),
+    ("songs_more/ballroom_R_7.mp3", "rumba", 4),
+    ("songs_more/ballroom_T_2.mp3", "tango", 4),
+    ("songs_more/ballroom_W_5.mp3", "waltz", 3),
+    ("songs_more/ballroom_W_11.mp3", "waltz", 3),
+    ("songs_more/ballroom_W_17.mp3", "waltz", 3),
+    ("songs_more/ballroom_W_21.mp3", "waltz", 3),
+    ("songs_more/choice_drum_bass.ogg", "drum+bass", None),
+    ("songs_more/brahms_hungarian_dance_5.ogg", "classical", None),
+]
+#: madmom's grid is in doubt (songs_more/README.md): beat level uncertain, or tempo changes / 2/4 meter
+DOUBT = {"songs_more/ballroom_R_1.mp3", "songs_more/ballroom_R_6.mp3", "songs_more/ballroom_R_7.mp3",
+         "songs_more/brahms_hungarian_dance_5.ogg"}
+#: tempo outside the competition range (a warning sign in songs_more/README.md) but judged probably right there
+TEMPO_FLAG = {"songs_more/ballroom_C_3.mp3", "songs_more/ballroom_R_8.mp3", "songs_more/ballroom_W_5.mp3",
+              "songs_more/ballroom_W_17.mp3"}
+HUMAN = {c[1]: c[2] for c in CLIPS}
 
 
 def regression_bpm(times):
@@ -41,8 +90,77 @@ def regression_bpm(times):
     return 60.0 / np.polyfit(k, times, 1)[0]
 
 
+def reference_of(rel: str):
+    return read_beats(DATA / "reference_beats" / (rel.rsplit(".", 1)[0].replace("/", "__") + ".beats"))
+
+
+def score(rel, est):
+    """Beat F, downbeat F against madmom's grid (and against the human annotation where there is one)."""
+    ref = reference_of(rel)
+    out = {"fb": mir_eval.beat.f_measure(ref.times, est.times),
+           "fd": mir_eval.beat.f_measure(ref.downbeats, est.downbeats),
+           "ratio": est.tempo / ref.tempo, "ref_meter": ref.meter}
+    if rel in HUMAN:
+        h = read_beats(DATA / HUMAN[rel])
+        out["human"] = (mir_eval.beat.f_measure(h.times, est.times), mir_eval.beat.f_measure(h.downbeats, est.downbeats))
+    return out
+
+
+def corpus(track, parts, strict=False):
+    """Per-song table and per-part summary. Returns {part: [row dicts]}."""
+    results = {}
+    for part, songs in parts.items():
+        print(f"== {part}: {len(songs)} songs (F vs madmom's grid; * = madmom in doubt, not counted; "
+              f"~ = tempo-flagged by the data README)")
+        print(f"  {'song':40s} {'genre':9s} {'beatF':>6s} {'downF':>6s} {'tempo':>6s} {'ratio':>6s} "
+              f"{'meter':>9s} {'conf':>5s} {'sec':>5s}  verdict")
+        rows = []
+        for rel, genre, meter in songs:
+            y, sr = load_audio(DATA / rel)
+            t0 = time.perf_counter()
+            try:
+                est = track(y, sr)
+            except GpchoreoError as exc:
+                dt = time.perf_counter() - t0
+                print(f"  {rel:40s} {genre:9s} REFUSED ({dt:.1f} s): {exc}")
+                rows.append({"rel": rel, "genre": genre, "refused": True, "counted": rel not in DOUBT})
+                continue
+            dt = time.perf_counter() - t0
+            s = score(rel, est)
+            conf = getattr(est, "confidence", None)
+            counted = rel not in DOUBT and not (strict and rel in TEMPO_FLAG)
+            # an annotated clip is judged by its human annotation (the truth), the rest by madmom's grid
+            fb, fd = s["human"] if "human" in s else (s["fb"], s["fd"])
+            right = fb >= 0.9 and fd >= 0.8
+            mtxt = f"{est.meter}" + (f"/{meter} {'ok' if est.meter == meter else 'NO'}" if meter else f" (mm {s['ref_meter']})")
+            mark = "*" if rel in DOUBT else ("~" if rel in TEMPO_FLAG else " ")
+            verdict = ("right" if right else "WRONG") if counted else ("(right)" if right else "(wrong)")
+            extra = f"  human beatF {s['human'][0]:.3f} downF {s['human'][1]:.3f}" if "human" in s else ""
+            ctxt = f"{conf.overall:5.2f}" if conf is not None else "    -"
+            print(f" {mark}{rel:40s} {genre:9s} {s['fb']:6.3f} {s['fd']:6.3f} {est.tempo:6.1f} {s['ratio']:6.3f} "
+                  f"{mtxt:>9s} {ctxt} {dt:5.1f}  {verdict}{extra}")
+            rows.append({"rel": rel, "genre": genre, "refused": False, "counted": counted, "right": right,
+                         "meter_ok": (est.meter == meter) if meter else None, "sec": dt,
+                         "dur": y.size / sr, **s})
+        results[part] = rows
+        counted = [r for r in rows if r["counted"]]
+        n_right = sum(1 for r in counted if not r["refused"] and r["right"])
+        ball = [r for r in rows if not r["refused"] and r.get("meter_ok") is not None]
+        ok = [r for r in rows if not r["refused"]]
+        refused = [r["rel"] for r in rows if r["refused"]]
+        med = lambda k, rs: float(np.median([r[k] for r in rs])) if rs else float("nan")  # noqa: E731
+        print(f"  {part}: right {n_right}/{len(counted)} ({100 * n_right / max(len(counted), 1):.0f} %) of the "
+              f"songs where madmom is not in doubt; meter right on "
+              f"{sum(r['meter_ok'] for r in ball)}/{sum(1 for r in rows if dict(zip([x[0] for x in songs], [x[2] for x in songs]))[r['rel']])} "
+              f"ballroom songs; refused {len(refused)} {refused if refused else ''}")
+        print(f"  {part}: medians over {len(ok)} tracked songs: beat F {med('fb', ok):.3f}, downbeat F "
+              f"{med('fd', ok):.3f}, tempo ratio {med('ratio', ok):.3f}, {med('sec', ok):.2f} s per song "
+              f"({med('dur', ok):.0f} s long)")
+    return results
+
+
 def clips(trackers):
-    print("== beat / downbeat F-measure vs human annotations (mir_eval, ±70 ms, no trimming)")
+    print("== the annotated clips: beat / downbeat F vs the human annotation (mir_eval, ±70 ms, no trimming)")
     for label, audio, beats in CLIPS:
         y, sr = load_audio(DATA / audio)
         ref = read_beats(DATA / beats)
@@ -58,82 +176,22 @@ def clips(trackers):
                   f"(ref {ref.meter})  tempo {regression_bpm(est.times):.1f} (ref {ref.tempo:.1f})")
 
 
-def bar_phase_counts(est, ref, tol=0.1):
-    """(ref.meter,) how many of ``est``'s downbeats fall on the reference's beat 1, 2, ... (within ``tol`` s)."""
-    if len(ref) == 0 or est.downbeats.size == 0:
-        return np.zeros(ref.meter, int)
-    j = np.abs(ref.times[None, :] - est.downbeats[:, None]).argmin(axis=1)
-    near = np.abs(ref.times[j] - est.downbeats) < tol
-    return np.bincount(ref.beat_numbers[j[near]] - 1, minlength=ref.meter)[: ref.meter]
-
-
-def bar_phase(trackers):
-    """Which beat of the reference bar the default tracker's downbeats land on: madmom's on the real songs
-    (and the real dance's motion downbeats on wavefile), the human annotation on the annotated clips."""
-    from gpchoreo.body.motion import load_motion
-    from gpchoreo.music.motion_beats import grid_from_motion
-    from gpchoreo.music.beatgrid import BeatGrid
-
-    print("== bar phase: default tracker's downbeats counted on the reference's beat 1, 2, ... "
-          "(nearest reference beat within 0.1 s)")
-    agree = total = 0
-    for label, audio, beats in CLIPS[:2]:
-        est = track_beats(*load_audio(DATA / audio))
-        c = bar_phase_counts(est, read_beats(DATA / beats))
-        print(f"  {label:30s} vs annotation: {c.tolist()}  majority beat {c.argmax() + 1}")
-    for label, path, _ in SONGS:
-        y, sr = load_audio(DATA / path)
-        est = track_beats(y, sr)
-        if label == "wavefile_short":
-            mg = grid_from_motion(load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd"))
-            c = bar_phase_counts(est, BeatGrid(mg.times - 160 / 30, mg.beat_numbers), tol=0.5 * est.period)
-            print(f"  {label:30s} vs the dance's motion downbeats (audio = motion - 160/30 s): {c.tolist()}  "
-                  f"majority beat {c.argmax() + 1}")
-        if "madmom" not in trackers:
-            continue
-        c = bar_phase_counts(est, trackers["madmom"](y, sr))
-        total += 1
-        agree += int(c.argmax() == 0)
-        print(f"  {label:30s} vs madmom: {c.tolist()}  majority beat {c.argmax() + 1}  "
-              f"({100 * c[0] / max(c.sum(), 1):.0f} % on beat 1)")
-    if total:
-        print(f"  real songs whose majority bar phase agrees with madmom: {agree}/{total}")
-
-
-def songs(trackers):
-    print("== tempo and meter on the real songs (BPM from a line fit over all beats; last beat vs. duration; "
-          "onset-ACF at the tempo's 4/3 and 3/2 multiples for the default)")
-    tempos = {}
-    for label, path, meter_expected in SONGS:
-        y, sr = load_audio(DATA / path)
-        for tname, track in trackers.items():
-            t0 = time.perf_counter()
-            est = track(y, sr)
-            dt = time.perf_counter() - t0
-            bpm = regression_bpm(est.times)
-            tempos.setdefault(label, {})[tname] = bpm
-            ok = "ok" if est.meter == meter_expected else f"WRONG (expected {meter_expected})"
-            print(f"  {label:16s} {tname:8s} {bpm:6.1f} BPM  meter {est.meter} {ok:3s}  bars {est.n_bars:3d}  "
-                  f"beats {est.times[0]:5.2f}..{est.times[-1]:6.2f} of {y.size / sr:6.1f} s  {dt:5.2f} s")
-        if len(trackers) > 1:
-            a, b = tempos[label]["default"], tempos[label]["madmom"]
-            print(f"  {'':16s} tempo difference default vs madmom {100 * (a - b) / b:+.2f} %")
-    y, sr = load_audio(DATA / SONGS[0][1])
-    _, info = track_beats(y, sr, return_info=True)
-    f = info["features"]
-    r = _acf(f.onset + f.low, int(f.fps * 3))
-    b = info["bpm_acf"]
-    at = [float(np.interp(60 * f.fps / (b * m), np.arange(r.size), r)) for m in (1, 4 / 3, 1.5)]
-    print(f"  wavefile onset ACF at {b:.1f} BPM {at[0]:.2f}, x4/3 {at[1]:.2f}, x3/2 {at[2]:.2f}")
-
-
-def speed(trackers):
-    print("== seconds per 4-minute song (real songs concatenated, 240 s)")
-    y4 = np.concatenate([load_audio(DATA / p)[0] for _, p, _ in SONGS[:3]])[: 240 * 22050]
-    for tname, track in trackers.items():
-        t0 = time.perf_counter()
-        est = track(y4, 22050)
-        print(f"  {tname:8s} {time.perf_counter() - t0:6.2f} s  ({len(est)} beats)")
+def speed(track):
+    """Seconds for one 4-minute song, and as a ratio to a fixed numpy workload timed in the same run
+    (the machine is shared: the ratio is what compares across runs)."""
+    rel = "songs_more/ballroom_R_7.mp3"  # 251 s
+    y, sr = load_audio(DATA / rel)
+    y4 = y[: 240 * sr]
+    x = np.random.default_rng(0).standard_normal((240 * 43, 1025)).astype(np.float32)
+    t0 = time.perf_counter()
+    for _ in range(3):
+        np.fft.irfft(x, axis=1)
+    ref = (time.perf_counter() - t0) / 3
+    t0 = time.perf_counter()
+    est = track(y4, sr)
+    dt = time.perf_counter() - t0
+    print(f"== speed: 240 s of {rel}: {dt:.2f} s ({len(est)} beats); reference workload (irfft of a "
+          f"10320x1025 array) {ref:.3f} s; ratio {dt / ref:.1f}")
 
 
 def _write_hour(tmp: Path) -> list[Path]:
@@ -143,7 +201,7 @@ def _write_hour(tmp: Path) -> list[Path]:
 
     sr, need = 44100, 3600 * 44100
     parts = []
-    for _, p, _ in SONGS:
+    for p, _, _ in TUNE[:12]:
         x, _ = load_audio(DATA / p, sr=sr, mono=False)
         parts.append(x if x.ndim == 2 and x.shape[1] == 2 else np.repeat(x.reshape(-1, 1)[:, :1], 2, axis=1))
     cat = np.concatenate(parts)
@@ -207,18 +265,22 @@ def hour():
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
+    ap.add_argument("--tracker", choices=("default", "madmom"), default="default")
+    ap.add_argument("--strict", action="store_true", help="also leave out the tempo-flagged songs")
     ap.add_argument("--hour", action="store_true", help="also measure a one-hour input (slow)")
-    ap.add_argument("--no-madmom", action="store_true", help="skip madmom even if installed")
+    ap.add_argument("--no-speed", action="store_true")
     a = ap.parse_args()
-    trackers = {"default": track_beats}
-    if not a.no_madmom and importlib.util.find_spec("madmom") is not None:
-        trackers["madmom"] = track_beats_madmom
-    else:
-        print("(madmom not installed or skipped: pip install gpchoreo[madmom] for the comparison)")
-    clips(trackers)
-    bar_phase(trackers)
-    songs(trackers)
-    speed(trackers)
+    if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
+        sys.exit("madmom not installed: pip install gpchoreo[madmom]")
+    track = track_beats if a.tracker == "default" else track_beats_madmom
+    parts = {"TUNE": TUNE, "REPORT": REPORT}
+    if a.part != "all":
+        parts = {a.part.upper(): parts[a.part.upper()]}
+    clips({a.tracker: track})
+    corpus(track, parts, strict=a.strict)
+    if not a.no_speed:
+        speed(track)
     if a.hour:
         hour()
 
