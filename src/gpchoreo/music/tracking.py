@@ -6,18 +6,20 @@ involved):
 1. **Features**, computed in chunks so a long song keeps memory bounded: a log-mel spectrogram's onset
    envelope (spectral flux), the same flux from the low bands only (kick drum, bass), and a chroma vector
    per frame (harmony).
-2. **Tempo**: the autocorrelation of the onset envelope on a fine BPM grid, weighted by a broad prior on
-   dance tempi (log-normal around 110 BPM), with a steadiness check (the autocorrelation peak must stand
-   out from that of noise), which is what rejects silence, noise and too-short clips.
+2. **Tempo**: one tempo for the song, from a comb over the onset envelope's autocorrelation (the beat
+   period ``P`` must show at ``P, 2P, 3P, 4P``, which tells the beat from the 2/3- and 3/4-multiples that
+   ternary rhythms produce), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.6 octave).
+   Its steadiness, the comb value times the square root of the number of frames (noise of any length
+   scores about 1), is what refuses silence, noise and speech; everything above that is danced.
+   A song is cut into tempo windows only when a window's tempo is not a metrical relative of the song's
+   (x1/2, 2/3, 3/4, 4/3, 3/2, 2) and explains that window clearly better (a DJ mix, not a steady song).
 3. **Beats**: dynamic-programming beat tracking (librosa) at that tempo, then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
    not capture the tracker), then a local straight-line fit of beat time against beat index, which undoes
    the frame quantisation so tempo is accurate to well under 1 %.
-4. **Meter and bar phase** from beat-synchronous features: for each meter ``M`` in 3, 4 (coprime, so a
-   true 4/4 shows no structure at period 3 and vice versa) and each phase, how much more low-band onset,
-   harmonic (chroma) change, bass-note change and loudness the beats at that phase carry than the others;
-   plus how much more the beat-synchronous chroma repeats at a lag of ``M`` beats than at the other
-   meter's lag.
+4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`).
+5. **Confidence** of tempo, meter and bar phase (:mod:`.confidence`), on the returned grid as
+   ``grid.confidence``.
 
 :func:`add_grid_arguments` / :func:`grid_for_song` give every command ``--beats``, ``--bpm``, ``--offset``,
 ``--meter`` and ``--downbeat-shift``.
@@ -32,6 +34,8 @@ import numpy as np
 
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
+from .confidence import GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
+from .meter import beat_sync, infer_meter_phase, sample_at
 from .spectrum import power_chunks
 
 HOP = 512
@@ -39,9 +43,9 @@ N_FFT = 2048
 N_MELS = 64
 LOW_HZ = 180.0          # upper edge of the "bass" bands
 CHUNK_SECONDS = 60.0    # audio per feature chunk
-PRIOR_BPM = 110.0       # centre of the tempo prior (dance music 70-180 BPM)
-PRIOR_OCTAVES = 0.9     # its width (standard deviation in octaves)
-MIN_ACF_PEAK = 0.12     # steadiness: normalised onset autocorrelation at the beat period
+PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, cha-cha 120-128, pop 70-180)
+PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on the TUNE part of the benchmark
+COMB = 4                # the beat period must show at 1..COMB times itself
 MIN_BEATS = 4
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
@@ -154,8 +158,24 @@ def _acf(x: np.ndarray, max_lag: int) -> np.ndarray:
     return r / r[0] if r[0] > 0 else np.zeros_like(r)
 
 
+def _comb(r: np.ndarray, lags: np.ndarray) -> np.ndarray:
+    """Mean autocorrelation ``r`` at 1..COMB times each of ``lags`` (frames; multiples past ``r`` skipped)."""
+    total = np.zeros(lags.size)
+    count = np.zeros(lags.size)
+    grid = np.arange(r.size)
+    for k in range(1, COMB + 1):
+        ok = k * lags < r.size - 1
+        total[ok] += np.interp(k * lags[ok], grid, r)
+        count[ok] += 1
+    return total / np.maximum(count, 1)
+
+
+def _prior(bpms: np.ndarray) -> np.ndarray:
+    return np.exp(-0.5 * (np.log2(bpms / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
+
+
 def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tuple[float, float]:
-    """Tempo from the onset envelope's autocorrelation.
+    """Tempo from a comb over the onset envelope's autocorrelation, with a prior on dance tempi.
 
     Parameters
     ----------
@@ -168,62 +188,65 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
     Returns
     -------
     bpm : float
-    strength : float
-        Normalised autocorrelation at the beat period (0 for noise, ~0.2-0.6 for steady music).
+    steadiness : float
+        Comb autocorrelation at the tempo times ``sqrt(n_frames)``: about 1 for noise of any length,
+        above 5 for music with a beat (see :data:`.confidence.Z_REFUSE`).
     """
     lo, hi = float(bpm_range[0]), float(bpm_range[1])
     if not 0 < lo < hi:
         raise ParameterError(f"bpm_range must be (low, high) with 0 < low < high, got {bpm_range}")
-    max_lag = int(np.ceil(60.0 * fps / lo * 2)) + 2
-    if onset.size < 2 * max_lag:
-        max_lag = onset.size // 2
+    # a multiple of the period counts only with three of it in the envelope (on a short clip the
+    # autocorrelation at long lags rests on a few overlapping beats and is noise)
+    max_lag = min(int(np.ceil(60.0 * fps / lo * COMB)) + 2, onset.size // 3)
     if max_lag < 4:
         return float("nan"), 0.0
     r = _acf(onset, max_lag)
-    bpms = np.exp(np.linspace(np.log(lo), np.log(hi), 600))
+    bpms = np.exp(np.linspace(np.log(lo), np.log(hi), 800))
     lags = 60.0 * fps / bpms
     ok = lags < max_lag - 1
     if not np.any(ok):
         return float("nan"), 0.0
     bpms, lags = bpms[ok], lags[ok]
-    val = np.interp(lags, np.arange(r.size), r)
-    # a beat period also shows at its double: reward candidates whose 2x-lag is strong too
-    lag2 = np.minimum(2 * lags, r.size - 1)
-    # the 2x-lag autocorrelation of a short clip rests on a few overlapping beats and is noise (the
-    # 2.8 s madmom sample scored 4/3 of its tempo through it): use it only with 3 slowest double periods
-    use2 = onset.size >= 3 * 2 * 60.0 * fps / lo
-    score = val + (0.5 * np.interp(lag2, np.arange(r.size), r) if use2 else 0.0)
-    prior = np.exp(-0.5 * (np.log2(bpms / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
-    i = int(np.argmax(np.maximum(score, 0) * prior))
+    score = _comb(r, lags)
+    weighted = np.maximum(score, 0) * _prior(bpms)
+    i = int(np.argmax(weighted))
     # parabolic refinement on the (log-spaced) grid
     if 0 < i < len(bpms) - 1:
-        s0, s1, s2 = score[i - 1] * prior[i - 1], score[i] * prior[i], score[i + 1] * prior[i + 1]
+        s0, s1, s2 = weighted[i - 1], weighted[i], weighted[i + 1]
         den = s0 - 2 * s1 + s2
         d = 0.5 * (s0 - s2) / den if den < 0 else 0.0
         bpm = float(np.exp(np.log(bpms[i]) + d * (np.log(bpms[1]) - np.log(bpms[0]))))
     else:
         bpm = float(bpms[i])
-    return bpm, float(val[i])
+    return bpm, float(max(score[i], 0.0) * np.sqrt(onset.size))
 
 
-LOCAL_WINDOW = 60.0   # seconds of onset envelope per local tempo estimate
+LOCAL_WINDOW = 60.0     # seconds of onset envelope per local tempo estimate
 LOCAL_TOLERANCE = 0.04  # a local tempo this close to the song's is the song's
+LOCAL_GAIN = 1.3        # a window's own tempo must explain it this much better than the song's
+#: tempo ratios that are another metrical level of the same beat, not a new tempo
+METRICAL_RATIOS = (0.5, 2 / 3, 0.75, 4 / 3, 1.5, 2.0)
+
+
+def _metrical_relative(ratio: float, tol: float = 0.03) -> bool:
+    return any(abs(ratio / m - 1.0) < tol for m in METRICAL_RATIOS)
 
 
 def local_tempo(onset: np.ndarray, fps: float, bpm: float, bpm_range=(60.0, 200.0)):
     """Per-frame tempo for songs (or mixes) whose tempo changes, or the scalar ``bpm`` if it does not.
 
     The onset envelope is cut into windows of ``LOCAL_WINDOW`` s (half overlapping). A window keeps the
-    song's tempo unless its own estimate differs by more than ``LOCAL_TOLERANCE``, is steady
-    (``MIN_ACF_PEAK``), and explains the window clearly better than the song's tempo does (its
-    autocorrelation is > 1.25 times that at the song's period) -- so an octave slip in a quiet passage does
-    not split a steady song.
+    song's tempo unless its own estimate differs by more than ``LOCAL_TOLERANCE``, is no metrical
+    relative of the song's (``METRICAL_RATIOS``: a steady song whose eighth notes or half notes dominate
+    a passage keeps its tempo), and explains the window ``LOCAL_GAIN`` times better than the song's tempo.
 
     Returns
     -------
     float or ndarray (n_frames,)
         BPM, per frame when the tempo changes.
     """
+    from .confidence import Z_REFUSE
+
     win = int(LOCAL_WINDOW * fps)
     if onset.size < 2 * win:
         return bpm
@@ -234,12 +257,13 @@ def local_tempo(onset: np.ndarray, fps: float, bpm: float, bpm_range=(60.0, 200.
         seg = onset[a:a + win]
         if seg.size < win // 2:
             break
-        b, strength = estimate_tempo(seg, fps, bpm_range)
+        b, steady = estimate_tempo(seg, fps, bpm_range)
         value = bpm
-        if np.isfinite(b) and strength >= MIN_ACF_PEAK and abs(b / bpm - 1) > LOCAL_TOLERANCE:
-            r = _acf(seg, int(60 * fps / bpm_range[0]) + 2)
-            at_song = float(np.interp(60 * fps / bpm, np.arange(r.size), r))
-            if strength > 1.25 * max(at_song, 0.0):
+        if (np.isfinite(b) and steady >= 2 * Z_REFUSE and abs(b / bpm - 1) > LOCAL_TOLERANCE
+                and not _metrical_relative(b / bpm)):
+            r = _acf(seg, int(60 * fps / bpm_range[0] * COMB) + 2)
+            at = _comb(r, 60.0 * fps / np.array([b, bpm]))
+            if at[0] > LOCAL_GAIN * max(at[1], 0.0):
                 value, changed = b, True
         centres.append(a + seg.size / 2)
         local.append(value)
@@ -268,16 +292,6 @@ def _smooth_times(t: np.ndarray, half: int = 4) -> np.ndarray:
     return savgol_filter(t, 2 * half + 1, 1, mode="interp")
 
 
-def _sample_at(x: np.ndarray, times: np.ndarray, fps: float, width: int = 2) -> np.ndarray:
-    """Max of ``x`` within ±width frames of each time."""
-    idx = np.round(times * fps).astype(np.int64)
-    out = np.zeros(times.size)
-    for d in range(-width, width + 1):
-        j = np.clip(idx + d, 0, x.size - 1)
-        out = np.maximum(out, x[j])
-    return out
-
-
 def _track_beat_times(feat: Features, bpm) -> np.ndarray:
     """Beat times (seconds) at ``bpm`` (scalar, or per frame: librosa >= 0.11 follows a varying tempo)."""
     import librosa
@@ -290,8 +304,8 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
         return t
     # off-beat check: the half-way points must not carry more low-band onset than the beats
     mids = 0.5 * (t[:-1] + t[1:])
-    on_beats = _sample_at(feat.low, t, feat.fps).mean() + 0.5 * _sample_at(feat.onset, t, feat.fps).mean()
-    on_mids = _sample_at(feat.low, mids, feat.fps).mean() + 0.5 * _sample_at(feat.onset, mids, feat.fps).mean()
+    on_beats = sample_at(feat.low, t, feat.fps).mean() + 0.5 * sample_at(feat.onset, t, feat.fps).mean()
+    on_mids = sample_at(feat.low, mids, feat.fps).mean() + 0.5 * sample_at(feat.onset, mids, feat.fps).mean()
     if on_mids > 1.15 * on_beats:
         t = mids
     # a centred frame's flux rises as the onset enters the window, a little before the onset itself
@@ -340,99 +354,15 @@ def extend_to_sound(t: np.ndarray, feat: Features, n_fit: int = 8) -> tuple[np.n
     return np.concatenate([before, t, after]), n_before
 
 
-# ---------------------------------------------------------------------------------------------- meter
-def _per_beat_chroma(chroma: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """(n_beats, 12) unit-length mean chroma from each beat to the next (frame ``bounds`` (n_beats + 1,))."""
-    c = np.stack([chroma[:, a:max(a + 1, b)].mean(axis=1) for a, b in zip(bounds[:-1], bounds[1:])])
-    return c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-9)
-
-
-def _change(cn: np.ndarray) -> np.ndarray:
-    """(n_beats,) cosine distance of each beat's chroma from the previous beat's (0 for the first)."""
-    out = np.zeros(cn.shape[0])
-    out[1:] = 1.0 - np.sum(cn[1:] * cn[:-1], axis=1)
-    return out
-
-
-def _beat_sync(feat: Features, t: np.ndarray) -> dict:
-    """Per-beat features: low onset, onset, loudness, chroma and bass-note change at the beat, chroma per beat."""
-    fps = feat.fps
-    idx = np.clip(np.round(t * fps).astype(np.int64), 0, feat.onset.size - 1)
-    bounds = np.concatenate([idx, [feat.onset.size]])
-    cn = _per_beat_chroma(feat.chroma, bounds)
-    loud = np.array([feat.rms[a:max(a + 1, b)].mean() for a, b in zip(bounds[:-1], bounds[1:])])
-    return {
-        "low": _sample_at(feat.low, t, fps),
-        "onset": _sample_at(feat.onset, t, fps),
-        "change": _change(cn),
-        "bass_change": _change(_per_beat_chroma(feat.bass, bounds)),
-        "loud": loud,
-        "chroma": cn,
-    }
-
-
-def _z(x: np.ndarray) -> np.ndarray:
-    s = x.std()
-    return (x - x.mean()) / s if s > 0 else np.zeros_like(x)
-
-
-#: Weights of the per-beat cues (z-scored over the song) in the downbeat score. The bass note changes
-#: mostly on beat 1 (the chord root moves with the bar); it is what tells the bar line in songs whose
-#: kick and full-band onsets are the same on every beat (four-on-the-floor) -- see benchmarks/beats.py.
-WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
-
-
-def _phase_scores(sync: dict, meter: int) -> np.ndarray:
-    """(meter,) how strongly the beats at each phase look like downbeats (mean z-score)."""
-    n = sync["low"].size
-    total = np.zeros(n)
-    for k, w in WEIGHTS.items():
-        total += w * _z(sync[k])
-    ph = np.arange(n) % meter
-    return np.array([total[ph == p].mean() if np.any(ph == p) else 0.0 for p in range(meter)])
-
-
-def _lag_similarity(cn: np.ndarray, lag: int) -> float:
-    if cn.shape[0] <= lag:
-        return 0.0
-    return float(np.mean(np.sum(cn[lag:] * cn[:-lag], axis=1)))
-
-
-def infer_meter_phase(sync: dict, meters=(3, 4)) -> tuple[int, int, dict]:
-    """Meter and the index (mod meter) of the first downbeat.
-
-    Returns
-    -------
-    meter : int
-    phase : int
-        Beats ``phase, phase + meter, ...`` are downbeats.
-    info : dict
-        The scores behind the choice (for the benchmark and plots).
-    """
-    info = {}
-    best = None
-    for m in meters:
-        sc = _phase_scores(sync, m)
-        contrast = float(sc.max() - np.median(sc))
-        sim = np.mean([_lag_similarity(sync["chroma"], m * j) for j in (1, 2)])
-        info[m] = {"phase_scores": sc, "contrast": contrast, "chroma_repeat": sim}
-    # the chroma repetition at a bar lag, relative between meters, and the phase contrast
-    sims = np.array([info[m]["chroma_repeat"] for m in meters])
-    sims = (sims - sims.mean()) / max(sims.std(), 1e-3) if len(meters) > 1 else np.zeros(1)
-    for j, m in enumerate(meters):
-        total = info[m]["contrast"] + 0.15 * sims[j]
-        info[m]["total"] = total
-        if best is None or total > best[0]:
-            best = (total, m)
-    m = best[1]
-    phase = int(np.argmax(info[m]["phase_scores"]))
-    return m, phase, info
-
-
 # ---------------------------------------------------------------------------------------------- API
+def _refuse(name: str, why: str) -> NoBeatError:
+    return NoBeatError(f"no steady beat found in {name}: {why}; if it is music, give its tempo with --bpm "
+                       f"(and --offset) or its beats with --beats")
+
+
 def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200.0), name: str = "<audio>",
                 return_info: bool = False):
-    """Beats, downbeats and meter of a song.
+    """Beats, downbeats and meter of a song, with the tracker's confidence.
 
     Parameters
     ----------
@@ -452,47 +382,69 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     Returns
     -------
     BeatGrid (and the info dict if ``return_info``)
+        The grid carries a :class:`~gpchoreo.music.confidence.GridConfidence` as ``grid.confidence``
+        (see :func:`confidence_of`). Music whose beat is faint is tracked anyway, with a low confidence.
 
     Raises
     ------
     NoBeatError
-        Silence, noise, a clip too short for a tempo, or no steady beat.
+        Silence, noise or speech (no periodicity above that of noise), or a clip too short for a tempo.
     """
     y = np.asarray(samples, dtype=np.float32).reshape(-1)
     if meter is not None and int(meter) < 1:
         raise ParameterError(f"meter must be >= 1, got {meter}")
     duration = y.size / float(sr)
     if y.size == 0 or not np.any(np.abs(y) > 1e-4):
-        raise NoBeatError(f"no steady beat found in {name}: the audio is silent")
+        raise _refuse(name, "the audio is silent")
     min_dur = 2.0  # shorter clips cannot show a steady beat
     if duration < min_dur:
-        raise NoBeatError(f"no steady beat found in {name}: {duration:.1f} s is too short "
-                          f"(at least {min_dur:.0f} s needed)")
+        raise _refuse(name, f"{duration:.1f} s is too short (at least {min_dur:.0f} s needed)")
     feat = compute_features(y, sr)
-    bpm, strength = estimate_tempo(feat.onset + feat.low, feat.fps, bpm_range)
-    if not np.isfinite(bpm) or strength < MIN_ACF_PEAK:
-        raise NoBeatError(f"no steady beat found in {name}: the onset periodicity is {strength:.2f} "
-                          f"(steady music > {MIN_ACF_PEAK})")
-    t = _track_beat_times(feat, local_tempo(feat.onset + feat.low, feat.fps, bpm, bpm_range))
+    env = feat.onset + feat.low
+    bpm, steady = estimate_tempo(env, feat.fps, bpm_range)
+    if not np.isfinite(bpm) or steady < Z_REFUSE:
+        raise _refuse(name, f"its onsets are no more periodic than noise (steadiness {steady:.1f}, "
+                            f"music > {Z_REFUSE})")
+    t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
     if t.size < MIN_BEATS:
-        raise NoBeatError(f"no steady beat found in {name}: only {t.size} beats")
+        raise _refuse(name, f"only {t.size} beats")
     if np.any(np.diff(t) <= 0):
         t = t[np.concatenate([[True], np.diff(t) > 0])]
-    sync = _beat_sync(feat, t)  # bar phase from the tracked beats only, not the extrapolated ones
+    sync = beat_sync(feat, t)  # bar phase from the tracked beats only, not the extrapolated ones
     if meter is None and t.size < MIN_BEATS_FOR_METER:
         meter = 4  # too few bars to compare meters: take the common one (the phase is still inferred)
-    if meter is None:
-        m, phase, info = infer_meter_phase(sync)
+        meter_sure = 0.0
     else:
-        m = int(meter)
-        sc = _phase_scores(sync, m)
-        phase, info = int(np.argmax(sc)), {m: {"phase_scores": sc}}
+        meter_sure = None
+    choice = infer_meter_phase(sync, meter)
+    m, phase = choice.meter, choice.phase
     t_all, n_before = extend_to_sound(t, feat)
     numbers = ((np.arange(t_all.size) - n_before - phase) % m) + 1
     grid = BeatGrid(t_all, numbers)
+    from .confidence import METER_SCALE, PHASE_SCALE
+
+    if meter_sure is None:
+        meter_sure = 1.0 if meter is not None else float(1.0 - np.exp(-abs(choice.meter_margin) / METER_SCALE))
+    conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
+                          phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
+                          unsure=unsure_beats(env, feat.fps, t_all))
+    attach_confidence(grid, conf)
     if return_info:
-        return grid, {"features": feat, "bpm_acf": bpm, "strength": strength, "meter_info": info, "sync": sync}
+        return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "meter": choice, "sync": sync,
+                      "confidence": conf}
     return grid
+
+
+def attach_confidence(grid: BeatGrid, conf) -> BeatGrid:
+    """Put ``conf`` on ``grid`` as ``grid.confidence`` (BeatGrid is frozen; the attribute is not compared)."""
+    object.__setattr__(grid, "confidence", conf)
+    return grid
+
+
+def confidence_of(grid: BeatGrid):
+    """The tracker's :class:`~gpchoreo.music.confidence.GridConfidence` of a grid, or None (a beat file,
+    --bpm, madmom, or a grid changed since)."""
+    return getattr(grid, "confidence", None)
 
 
 # ---------------------------------------------------------------------------------------------- CLI
@@ -665,4 +617,12 @@ def grid_for_song(path, args, samples=None, sr=None) -> BeatGrid:
             grid = track_beats_madmom(samples, sr, meter=meter, name=name)
         else:
             grid = track_beats(samples, sr, meter=meter, name=name)
-    return grid.shift_downbeat(shift) if shift else grid
+    if not shift:
+        return grid
+    conf = confidence_of(grid)
+    shifted = grid.shift_downbeat(shift)
+    if conf is not None:  # the user moved the bar lines: the tracker's phase doubt is settled
+        from dataclasses import replace
+
+        attach_confidence(shifted, replace(conf, phase=1.0))
+    return shifted

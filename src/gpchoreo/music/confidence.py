@@ -1,0 +1,115 @@
+"""How sure the beat tracker is of a grid, in numbers a user can read.
+
+Three parts, each in [0, 1]: *tempo* (how far the song's beat periodicity stands above that of noise of
+the same length), *meter* (how clearly the accent and harmony cues group by 3 or by 4) and *bar phase*
+(how clearly one beat of the bar carries the most accent). ``overall`` is their geometric mean. Beats in
+stretches where the tracked beats carry no more onset than the music around them are marked *unsure*
+(``gpchoreo beats --plot`` shades them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: below this overall confidence (or a part below ``WEAK_PART``) the grid is called doubtful
+DOUBTFUL_BELOW = 0.5
+WEAK_PART = 0.25
+#: tempo steadiness: z = comb autocorrelation x sqrt(frames); noise of any length gives z of about 1,
+#: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
+Z_REFUSE = 2.5
+Z_SURE = 8.0
+METER_SCALE = 2.0   # |sum of weighted log F ratios| giving 63 % meter confidence
+PHASE_SCALE = 0.5   # z units of phase-score lead giving 63 % phase confidence
+UNSURE_WINDOW = 8   # beats per local check
+UNSURE_RATIO = 1.15  # a window whose beats carry less than this times the mean onset is unsure
+
+
+def tempo_confidence(z: float) -> float:
+    """Steadiness ``z`` of the tempo (see :data:`Z_REFUSE`) mapped to [0, 1]."""
+    return float(np.clip((z - Z_REFUSE) / (Z_SURE - Z_REFUSE), 0.0, 1.0))
+
+
+def unsure_beats(env: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
+    """(n_beats,) bool: beats in a window of :data:`UNSURE_WINDOW` beats whose onsets do not stand out.
+
+    Parameters
+    ----------
+    env : ndarray (n_frames,)
+        Onset envelope (non-negative).
+    fps : float
+        Its frame rate.
+    times : ndarray (n_beats,)
+        Beat times, seconds.
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    from .meter import sample_at
+
+    if times.size == 0:
+        return np.zeros(0, bool)
+    at = sample_at(env, times, fps)
+    # the envelope's level around each beat (about 4 s), against which its beats must stand out
+    around = uniform_filter1d(env.astype(np.float64), size=max(1, int(4 * fps)), mode="nearest")
+    base = around[np.clip(np.round(times * fps).astype(np.int64), 0, env.size - 1)]
+    k = min(UNSURE_WINDOW, times.size)
+    ratio = uniform_filter1d(at, size=k, mode="nearest") / np.maximum(
+        uniform_filter1d(base, size=k, mode="nearest"), 1e-9)
+    return ratio < UNSURE_RATIO
+
+
+@dataclass(frozen=True)
+class GridConfidence:
+    """How sure the tracker is of a grid.
+
+    Attributes
+    ----------
+    tempo, meter, phase : float
+        Confidence in [0, 1] of the tempo, the meter and the bar phase (1 where the user fixed it).
+    unsure : ndarray of bool, shape (n_beats,)
+        Beats where the music does not show the beat (aligned with the grid's beats).
+    """
+
+    tempo: float
+    meter: float
+    phase: float
+    unsure: np.ndarray
+
+    @property
+    def overall(self) -> float:
+        """Geometric mean of the three parts, in [0, 1]."""
+        return float(np.cbrt(max(self.tempo, 0.0) * max(self.meter, 0.0) * max(self.phase, 0.0)))
+
+    @property
+    def doubtful(self) -> bool:
+        """True when a dancer should check the grid (overall low, or one part weak)."""
+        return self.overall < DOUBTFUL_BELOW or min(self.tempo, self.meter, self.phase) < WEAK_PART
+
+    def weakest(self) -> str:
+        """Name of the least sure part: 'tempo', 'meter' or 'bar phase'."""
+        parts = {"tempo": self.tempo, "meter": self.meter, "bar phase": self.phase}
+        return min(parts, key=parts.get)
+
+    def describe(self) -> str:
+        """One line, e.g. ``confidence 0.82 (tempo 0.95, meter 0.90, bar phase 0.64)``."""
+        return (f"confidence {self.overall:.2f} (tempo {self.tempo:.2f}, meter {self.meter:.2f}, "
+                f"bar phase {self.phase:.2f})")
+
+
+def unsure_spans(times: np.ndarray, unsure: np.ndarray) -> list[tuple[float, float]]:
+    """Merge runs of unsure beats into (start, end) time spans, seconds (for a plot)."""
+    spans = []
+    i = 0
+    n = times.size
+    while i < n:
+        if not unsure[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and unsure[j + 1]:
+            j += 1
+        half = 0.5 * (times[min(j + 1, n - 1)] - times[j]) if j + 1 < n else 0.0
+        spans.append((float(times[i]), float(times[j] + half)))
+        i = j + 1
+    return spans

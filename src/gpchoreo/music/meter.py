@@ -1,0 +1,145 @@
+"""Meter and bar phase from beat-synchronous accent and harmony cues.
+
+Given the beats of a song, every beat gets a few *cues* that are larger on a bar's first beat than on
+the others in most music: the low-band onset (kick, bass), the full-band onset, the harmonic (chroma)
+change and the bass-note change from the previous beat, and the loudness. The meter ``M`` (3 or 4) is
+the grouping under which the cues differ most between the positions in the bar, measured per cue by the
+one-way ANOVA F statistic of the cue grouped by ``beat index mod M`` (an F statistic, unlike a max-minus-
+median contrast, has the same null distribution whatever ``M`` is, so 3 and 4 compete fairly). The bar
+phase is the position whose beats carry the largest weighted mean cue.
+
+Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, 12 of 14 bar phases
+as madmom's); the REPORT part was never used to set them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Weights of the per-beat cues (z-scored over the song). The bass note changes mostly on beat 1 (the chord
+#: root moves with the bar); it is what tells the bar line in songs whose kick and full-band onsets are the
+#: same on every beat (four-on-the-floor).
+WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
+METERS = (3, 4)
+
+
+def sample_at(x: np.ndarray, times: np.ndarray, fps: float, width: int = 2) -> np.ndarray:
+    """(n,) max of frame signal ``x`` within ±``width`` frames of each of ``times`` (seconds)."""
+    idx = np.round(times * fps).astype(np.int64)
+    out = np.zeros(times.size)
+    for d in range(-width, width + 1):
+        j = np.clip(idx + d, 0, x.size - 1)
+        out = np.maximum(out, x[j])
+    return out
+
+
+def _per_beat_chroma(chroma: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """(n_beats, 12) unit-length mean chroma from each beat to the next (frame ``bounds`` (n_beats + 1,))."""
+    c = np.stack([chroma[:, a:max(a + 1, b)].mean(axis=1) for a, b in zip(bounds[:-1], bounds[1:])])
+    return c / np.maximum(np.linalg.norm(c, axis=1, keepdims=True), 1e-9)
+
+
+def _change(cn: np.ndarray) -> np.ndarray:
+    """(n_beats,) cosine distance of each beat's chroma from the previous beat's (0 for the first)."""
+    out = np.zeros(cn.shape[0])
+    out[1:] = 1.0 - np.sum(cn[1:] * cn[:-1], axis=1)
+    return out
+
+
+def beat_sync(feat, t: np.ndarray) -> dict:
+    """Per-beat cues of a song.
+
+    Parameters
+    ----------
+    feat : tracking.Features
+        Frame features.
+    t : ndarray (n_beats,)
+        Beat times, seconds.
+
+    Returns
+    -------
+    dict of ndarray (n_beats,)
+        ``low``, ``onset`` (onset at the beat), ``change``, ``bass_change`` (chroma / bass chroma change
+        from the previous beat), ``loud`` (mean level until the next beat, dB) and ``chroma``
+        (n_beats, 12).
+    """
+    fps = feat.fps
+    idx = np.clip(np.round(t * fps).astype(np.int64), 0, feat.onset.size - 1)
+    bounds = np.concatenate([idx, [feat.onset.size]])
+    cn = _per_beat_chroma(feat.chroma, bounds)
+    loud = np.array([feat.rms[a:max(a + 1, b)].mean() for a, b in zip(bounds[:-1], bounds[1:])])
+    return {
+        "low": sample_at(feat.low, t, fps),
+        "onset": sample_at(feat.onset, t, fps),
+        "change": _change(cn),
+        "bass_change": _change(_per_beat_chroma(feat.bass, bounds)),
+        "loud": loud,
+        "chroma": cn,
+    }
+
+
+def _z(x: np.ndarray) -> np.ndarray:
+    s = x.std()
+    return (x - x.mean()) / s if s > 0 else np.zeros_like(x)
+
+
+def f_statistic(x: np.ndarray, meter: int) -> float:
+    """One-way ANOVA F of ``x`` (n,) grouped by ``index mod meter`` (1 on average for no structure)."""
+    n = x.size
+    if n < 2 * meter:
+        return 1.0
+    groups = [x[p::meter] for p in range(meter)]
+    mu = x.mean()
+    ss_between = sum(g.size * (g.mean() - mu) ** 2 for g in groups)
+    ss_within = sum(((g - g.mean()) ** 2).sum() for g in groups)
+    return float((ss_between / (meter - 1)) / max(ss_within / (n - meter), 1e-12))
+
+
+def phase_scores(sync: dict, meter: int) -> np.ndarray:
+    """(meter,) how strongly the beats at each position look like downbeats (weighted mean z-score)."""
+    n = sync["low"].size
+    total = np.zeros(n)
+    for k, w in WEIGHTS.items():
+        total += w * _z(sync[k])
+    return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
+
+
+@dataclass(frozen=True)
+class MeterChoice:
+    """The meter and bar phase a song's cues point to, and how clearly.
+
+    Attributes
+    ----------
+    meter : int
+        Beats per bar.
+    phase : int
+        Beats ``phase, phase + meter, ...`` (indices into the tracked beats) are downbeats.
+    meter_margin : float
+        Weighted sum over the cues of ``log F(3) - log F(4)`` (positive: 3/4); its size says how clear
+        the meter is (0 when the meter was given).
+    phase_margin : float
+        Best phase score minus the runner-up, in z units (0: a tie).
+    phase_scores : ndarray (meter,)
+    """
+
+    meter: int
+    phase: int
+    meter_margin: float
+    phase_margin: float
+    phase_scores: np.ndarray
+
+
+def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
+    """Meter (3 or 4, unless given) and bar phase from the per-beat cues of :func:`beat_sync`."""
+    margin = 0.0
+    if meter is None:
+        for k, w in WEIGHTS.items():
+            x = _z(sync[k])
+            margin += w * (np.log(f_statistic(x, 3)) - np.log(f_statistic(x, 4)))
+        meter = 3 if margin > 0 else 4
+    sc = phase_scores(sync, int(meter))
+    order = np.sort(sc)[::-1]
+    return MeterChoice(meter=int(meter), phase=int(np.argmax(sc)), meter_margin=float(margin),
+                       phase_margin=float(order[0] - order[1]) if sc.size > 1 else 0.0, phase_scores=sc)
