@@ -6,10 +6,11 @@ change and the bass-note change from the previous beat, and the loudness. The me
 the grouping under which the cues differ most between the positions in the bar, measured per cue by the
 one-way ANOVA F statistic of the cue grouped by ``beat index mod M`` (an F statistic, unlike a max-minus-
 median contrast, has the same null distribution whatever ``M`` is, so 3 and 4 compete fairly). The bar
-phase is the position whose beats carry the largest weighted mean cue.
+phase is the position whose beats carry the largest weighted mean cue; in 4/4 the two-bar harmony change
+(:func:`bar_novelty`) then decides between that beat and the one half a bar away.
 
-Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, 12 of 14 bar phases
-as madmom's); the REPORT part was never used to set them.
+Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, 13 of 14 bar phases
+as madmom's or the annotation's); the REPORT part was never used to set them.
 """
 
 from __future__ import annotations
@@ -106,6 +107,29 @@ def phase_scores(sync: dict, meter: int) -> np.ndarray:
     return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
 
 
+def bar_novelty(chroma: np.ndarray, meter: int) -> np.ndarray:
+    """(n_beats,) how much the harmony of the two bars from each beat differs from the two bars before it.
+
+    Cosine distance between the summed beat chroma of beats ``[i, i + 2 meter)`` and ``[i - 2 meter, i)``
+    (0 where a window would leave the song). Phrases and chord progressions start on a bar line, so this
+    is larger on beat 1 than on beat 3, which the beat-level cues (same kick, chord changes on both)
+    cannot tell apart.
+    """
+    n = chroma.shape[0]
+    span = 2 * meter
+    out = np.zeros(n)
+    if n < 2 * span + 1:
+        return out
+    cum = np.vstack([np.zeros((1, chroma.shape[1])), np.cumsum(chroma, axis=0)])
+    i = np.arange(span, n - span + 1)
+    after = cum[i + span] - cum[i]
+    before = cum[i] - cum[i - span]
+    cos = np.sum(after * before, axis=1) / np.maximum(
+        np.linalg.norm(after, axis=1) * np.linalg.norm(before, axis=1), 1e-12)
+    out[i] = 1.0 - cos
+    return out
+
+
 @dataclass(frozen=True)
 class MeterChoice:
     """The meter and bar phase a song's cues point to, and how clearly.
@@ -141,5 +165,12 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
         meter = 3 if margin > 0 else 4
     sc = phase_scores(sync, int(meter))
     order = np.sort(sc)[::-1]
-    return MeterChoice(meter=int(meter), phase=int(np.argmax(sc)), meter_margin=float(margin),
+    phase = int(np.argmax(sc))
+    if meter == 4:
+        # beat 1 or beat 3? the beat-level cues often tie; the two-bar harmony change decides
+        nov = _z(bar_novelty(sync["chroma"], 4))
+        other = (phase + 2) % 4
+        if nov[other::4].mean() > nov[phase::4].mean():
+            phase = other
+    return MeterChoice(meter=int(meter), phase=phase, meter_margin=float(margin),
                        phase_margin=float(order[0] - order[1]) if sc.size > 1 else 0.0, phase_scores=sc)
