@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +50,7 @@ def _grid_from_vmd(path: str, args):
     return grid, curve
 
 
-def _plot(png: str, grid, curve, title: str, inputs) -> None:
+def _plot(png: str, grid, curve, title: str, inputs, conf=None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -69,6 +70,13 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
         if times is not None:
             m = (times >= a) & (times <= b)
             ax.plot(times[m], values[m], color="0.35", lw=0.7, label=label if r == 0 else None)
+        if conf is not None:  # where the tracker is unsure, shade
+            from ..music.confidence import unsure_spans
+
+            for s0, s1 in unsure_spans(grid.times, conf.unsure):
+                if s1 >= a and s0 <= b:
+                    ax.axvspan(max(s0, a), min(s1, b), color="orange", alpha=0.25, lw=0,
+                               label=None)
         sel = (grid.times >= a) & (grid.times <= b)
         for t, n in zip(grid.times[sel], grid.beat_numbers[sel]):
             if n == 1:
@@ -78,8 +86,10 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
         ax.set_xlim(a, b)
         ax.set_yticks([])
         ax.tick_params(labelsize=7)
-    axes[0, 0].set_title(f"{title}: {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars "
-                         f"(red = downbeat, blue dashed = beat)", fontsize=10)
+    sure = f", {conf.describe()}" if conf is not None else ""
+    shade = "; orange = beats the music does not show" if conf is not None and conf.unsure.any() else ""
+    axes[0, 0].set_title(f"{title}: {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars{sure} "
+                         f"(red = downbeat, blue dashed = beat{shade})", fontsize=10)
     axes[-1, 0].set_xlabel("time [s]")
     fig.tight_layout()
     with atomic_path(png, inputs=inputs) as tmp:
@@ -88,7 +98,8 @@ def _plot(png: str, grid, curve, title: str, inputs) -> None:
 
 
 def run(args) -> int:
-    from ..music.tracking import check_grid_arguments, compute_features, grid_for_song
+    from ..music.confidence import doubt_warning
+    from ..music.tracking import check_grid_arguments, compute_features, confidence_of, grid_for_song
     from ..io.audio import load_audio
     from ..io.beats import write_beats
     from ..io.progress import info
@@ -118,8 +129,13 @@ def run(args) -> int:
     if args.output is not None:
         write_beats(grid, args.output, inputs=inputs)
     if args.plot is not None:
-        _plot(args.plot, grid, curve, name, inputs)
-    print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}, {grid.n_bars} bars, {len(grid)} beats, "
+        _plot(args.plot, grid, curve, name, inputs, conf=confidence_of(grid))
+    conf = confidence_of(grid)
+    sure = f", {conf.describe()}" if conf is not None else ""
+    print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, {grid.n_bars} bars, {len(grid)} beats, "
           f"first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
-          f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}, no complete bar")
+          f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar")
+    warning = doubt_warning(conf, path)
+    if warning:
+        print(warning, file=sys.stderr)
     return 0

@@ -83,6 +83,20 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def warn_if_doubtful(grid, song) -> bool:
+    """Print one warning line on stderr (even under --quiet) when the tracked grid is doubtful, naming the
+    options that fix it (--bpm, --meter, --downbeat-shift, --beats); the dance is made anyway. True if warned."""
+    import sys
+
+    from ..music.confidence import doubt_warning
+    from ..music.tracking import confidence_of
+
+    warning = doubt_warning(confidence_of(grid), song)
+    if warning:
+        print(warning, file=sys.stderr)
+    return warning is not None
+
+
 def run(args) -> int:
     from ..io.atomic import check_output_path
     from ..music.tracking import grid_for_song
@@ -112,8 +126,9 @@ def run(args) -> int:
     style = load_style(args.style) if args.style else load_default_style()
     samples, sr = load_audio(args.song)
     duration = len(samples) / sr
-    grid = fit_grid_to_song(grid_for_song(args.song, args, samples=samples, sr=sr),
-                            -args.audio_start_frame / 30.0, duration)
+    tracked = grid_for_song(args.song, args, samples=samples, sr=sr)
+    warn_if_doubtful(tracked, args.song)
+    grid = fit_grid_to_song(tracked, -args.audio_start_frame / 30.0, duration)
     for b, c in pins.items():
         if not 1 <= b <= grid.n_bars:
             raise ParameterError(f"--pin {b}={c}: the song has {grid.n_bars} bars, numbered 1..{grid.n_bars}")

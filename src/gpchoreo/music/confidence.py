@@ -32,7 +32,8 @@ def tempo_confidence(z: float) -> float:
 
 
 def unsure_beats(env: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
-    """(n_beats,) bool: beats in a window of :data:`UNSURE_WINDOW` beats whose onsets do not stand out.
+    """(n_beats,) bool: beats in a window of :data:`UNSURE_WINDOW` beats whose onsets do not stand out
+    from those between the beats (at a quarter, half and three quarters of the way to the next beat).
 
     Parameters
     ----------
@@ -47,15 +48,14 @@ def unsure_beats(env: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
 
     from .meter import sample_at
 
-    if times.size == 0:
-        return np.zeros(0, bool)
-    at = sample_at(env, times, fps)
-    # the envelope's level around each beat (about 4 s), against which its beats must stand out
-    around = uniform_filter1d(env.astype(np.float64), size=max(1, int(4 * fps)), mode="nearest")
-    base = around[np.clip(np.round(times * fps).astype(np.int64), 0, env.size - 1)]
+    if times.size < 2:
+        return np.zeros(times.size, bool)
+    period = np.diff(times, append=times[-1] + (times[-1] - times[-2]))
+    on = sample_at(env, times, fps)
+    off = np.mean([sample_at(env, times + f * period, fps) for f in (0.25, 0.5, 0.75)], axis=0)
     k = min(UNSURE_WINDOW, times.size)
-    ratio = uniform_filter1d(at, size=k, mode="nearest") / np.maximum(
-        uniform_filter1d(base, size=k, mode="nearest"), 1e-9)
+    ratio = uniform_filter1d(on, size=k, mode="nearest") / np.maximum(
+        uniform_filter1d(off, size=k, mode="nearest"), 1e-9)
     return ratio < UNSURE_RATIO
 
 
@@ -113,3 +113,14 @@ def unsure_spans(times: np.ndarray, unsure: np.ndarray) -> list[tuple[float, flo
         spans.append((float(times[i]), float(times[j] + half)))
         i = j + 1
     return spans
+
+
+def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
+    """The one-line warning for a doubtful grid, naming the options that fix each part; None if sure."""
+    if conf is None or not conf.doubtful:
+        return None
+    fix = {"tempo": "--bpm BPM --offset SECONDS", "meter": "--meter 3 or --meter 4",
+           "bar phase": "--downbeat-shift K"}
+    return (f"warning: {song}: the beat grid is doubtful ({conf.describe()}; weakest: {conf.weakest()}). "
+            f"Check it with `gpchoreo beats {song} --plot grid.png`; fix it with {fix[conf.weakest()]}, "
+            f"or give every beat with --beats FILE (the other options: --bpm, --meter, --downbeat-shift)")

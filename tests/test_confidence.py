@@ -1,0 +1,173 @@
+"""Tempo, meter and confidence of the default tracker: one tempo for a steady song, meter statistics
+checked against scipy, refusal of non-music only, the confidence on the grid, and the warnings."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from gpchoreo.errors import NoBeatError
+from gpchoreo.io.audio import load_audio
+from gpchoreo.music.beatgrid import BeatGrid
+from gpchoreo.music.confidence import GridConfidence, doubt_warning, unsure_beats, unsure_spans
+from gpchoreo.music.meter import bar_novelty, f_statistic
+from gpchoreo.music.tracking import attach_confidence, confidence_of, track_beats
+
+from conftest import DATA
+
+SR = 22050
+
+
+def _hit(y, t, sound, gain=1.0):
+    i = int(t * SR)
+    n = min(sound.size, y.size - i)
+    if n > 0:
+        y[i:i + n] += gain * sound[:n]
+
+
+def _drums(seconds, bpm, dotted=None, seed=0):
+    """Kick on 1 and 3, snare on 2 and 4, closed hi-hat eighths; ``dotted``: (start, end) s where the
+    drums drop out and only a kick every dotted quarter (1.5 beats, as in a breakdown) plays."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(0.15 * SR)) / SR
+    kick = (np.sin(2 * np.pi * 60 * t) * np.exp(-t * 25)).astype(np.float32)
+    snare = (rng.standard_normal(t.size) * np.exp(-t * 30)).astype(np.float32) * 0.5
+    hat = np.diff(rng.standard_normal(int(0.03 * SR) + 3), n=3)
+    hat = (hat / hat.std() * np.exp(-np.arange(hat.size) / 150)).astype(np.float32) * 0.3
+    y = np.zeros(int(seconds * SR), np.float32)
+    p = 60.0 / bpm
+    beats = np.arange(0.5, seconds - 1, p)
+    for k, b in enumerate(beats):
+        if dotted is not None and dotted[0] <= b < dotted[1]:
+            if k % 3 == 0:
+                _hit(y, b, kick, 0.8)
+            elif k % 3 == 1:
+                _hit(y, b + p / 2, kick, 0.8)
+            continue
+        _hit(y, b, kick if k % 2 == 0 else snare, 0.6)
+        _hit(y, b, hat, 0.5)
+        _hit(y, b + p / 2, hat, 0.5)
+    return y, beats
+
+
+def test_steady_song_keeps_one_tempo():
+    """A 105-BPM song with a 60-s passage of dotted quarters (70 BPM there) gets one tempo throughout:
+    no tempo window at a metrical relative (2/3) of the song's tempo."""
+    y, beats = _drums(180.0, 105.0, dotted=(60.0, 120.0))
+    g = track_beats(y, SR)
+    period = np.diff(g.times)
+    assert np.all(np.abs(60.0 / period / 105.0 - 1) < 0.03), (60 / period.min(), 60 / period.max())
+    err = np.array([np.min(np.abs(beats - b)) for b in g.times if beats[0] <= b <= beats[-1]])
+    assert np.mean(err < 0.05) > 0.9
+
+
+def test_f_statistic_matches_scipy():
+    from scipy.stats import f_oneway
+
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(103) + np.tile([1.0, 0.0, 0.2], 35)[:103]
+    for m in (3, 4):
+        ref = f_oneway(*[x[p::m] for p in range(m)]).statistic
+        assert f_statistic(x, m) == pytest.approx(ref, rel=1e-10)
+
+
+def test_bar_novelty_peaks_where_the_progression_restarts():
+    """Chords change every two beats, but the two-bar window only repeats from beat 1 of each 8-beat phrase."""
+    chords = np.eye(12)[[0, 0, 5, 5, 7, 7, 0, 0, 9, 9, 5, 5, 7, 7, 7, 7]]  # 4 bars of 4/4, one phrase
+    cn = np.tile(chords, (6, 1)) + 0.01
+    nov = bar_novelty(cn, 4)
+    inner = np.arange(16, cn.shape[0] - 16)
+    means = [nov[inner[inner % 4 == p]].mean() for p in range(4)]
+    assert means[0] > means[2] and np.argmax(means) == 0
+
+
+@lru_cache(maxsize=None)
+def _clip(rel):
+    return track_beats(*load_audio(DATA / rel))
+
+
+@pytest.mark.parametrize("rel", ["beats/ballroom/Media-105901.wav", "beats/gtzan/country.00000.wav"])
+def test_clear_clips_are_sure(rel):
+    g = _clip(rel)
+    conf = confidence_of(g)
+    assert isinstance(conf, GridConfidence)
+    assert conf.unsure.shape == g.times.shape
+    assert not conf.doubtful and conf.overall > 0.7, conf.describe()
+    assert doubt_warning(conf, rel) is None
+
+
+def test_refusals_name_the_way_out():
+    rng = np.random.default_rng(5)
+    pink = np.fft.irfft(np.fft.rfft(rng.standard_normal(20 * SR)) / np.sqrt(np.arange(10 * SR + 1) + 1.0))
+    for name, y in {"pink noise": (0.1 * pink / pink.std()).astype(np.float32),
+                    "silence": np.zeros(5 * SR, np.float32)}.items():
+        with pytest.raises(NoBeatError, match=f"no steady beat found in {name}.*--bpm.*--beats"):
+            track_beats(y, SR, name=name)
+
+
+def test_unsure_beats_where_the_beat_drops_out():
+    """Kicks for 20 s, then a steady hiss with no beat for 20 s: the grid continued over the hiss is unsure."""
+    fps = SR / 512
+    env = np.zeros(int(40 * fps))
+    times = np.arange(0.5, 39.5, 0.5)
+    for t in times[times < 20]:
+        env[int(t * fps)] = 5.0
+    env[int(20 * fps):] += np.random.default_rng(0).random(env.size - int(20 * fps))
+    u = unsure_beats(env, fps, times)
+    assert not u[times < 17].any()
+    assert u[times > 23].all()
+    spans = unsure_spans(times, u)
+    assert len(spans) == 1 and 17 < spans[0][0] < 23 and spans[0][1] >= times[-1]
+
+
+def _doubtful_grid():
+    g = BeatGrid.from_bpm(120, 0.0, 4, 20.0)
+    return attach_confidence(g, GridConfidence(tempo=0.9, meter=0.9, phase=0.1, unsure=np.zeros(len(g), bool)))
+
+
+def test_doubt_warning_names_the_fixes():
+    w = doubt_warning(confidence_of(_doubtful_grid()), "song.mp3")
+    assert w.startswith("warning: song.mp3") and "bar phase" in w
+    for opt in ("--bpm", "--meter", "--downbeat-shift", "--beats"):
+        assert opt in w
+    assert doubt_warning(None, "x") is None  # a --bpm or --beats grid has no tracker doubt
+
+
+def test_dance_warns_on_a_doubtful_grid(capsys):
+    from gpchoreo.commands.dance import warn_if_doubtful
+
+    assert warn_if_doubtful(_doubtful_grid(), "song.mp3")
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--downbeat-shift" in err
+    assert not warn_if_doubtful(_clip("beats/gtzan/country.00000.wav"), "country.wav")
+    assert capsys.readouterr().err == ""
+
+
+def test_downbeat_shift_settles_the_phase_doubt():
+    import argparse
+
+    from gpchoreo.music.tracking import add_grid_arguments, grid_for_song
+
+    p = argparse.ArgumentParser()
+    add_grid_arguments(p)
+    rel = "beats/gtzan/country.00000.wav"
+    y, sr = load_audio(DATA / rel)
+    g = grid_for_song(DATA / rel, p.parse_args(["--downbeat-shift", "1"]), samples=y, sr=sr)
+    assert confidence_of(g).phase == 1.0
+    assert confidence_of(grid_for_song(DATA / rel, p.parse_args(["--bpm", "90"]), samples=y, sr=sr)) is None
+
+
+def test_beats_command_prints_confidence_and_warns(tmp_path):
+    """The Brahms (tempo changes from ~150 to ~115 BPM) is tracked, not refused, and called doubtful."""
+    song = DATA / "songs_more/brahms_hungarian_dance_5.ogg"
+    png = tmp_path / "b.png"
+    r = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(song), "--plot", str(png)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "confidence" in r.stdout and "meter" in r.stdout and "BPM" in r.stdout
+    assert "doubtful" in r.stderr and "--bpm" in r.stderr and "--beats" in r.stderr
+    assert png.stat().st_size > 10_000
