@@ -106,6 +106,22 @@ def score(rel, est):
     return out
 
 
+class GridFiles:
+    """Grids another tracker wrote beforehand, one ``<path with / as __>.beats`` per song in ``folder``
+    (as in reference_beats/), optionally with ``.beats.sec`` holding its seconds; scored like a tracker.
+    This is how a tracker that cannot run in this venv (a learned model in a scratch venv) gets a row in
+    the same table."""
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+
+    def load(self, rel):
+        name = rel.rsplit(".", 1)[0].replace("/", "__") + ".beats"
+        sec = self.folder / (name + ".sec")
+        seconds = sum(float(x) for x in sec.read_text().split()) if sec.exists() else float("nan")
+        return read_beats(self.folder / name), seconds
+
+
 def corpus(track, parts, strict=False):
     """Per-song table and per-part summary. Returns {part: [row dicts]}."""
     results = {}
@@ -119,13 +135,16 @@ def corpus(track, parts, strict=False):
             y, sr = load_audio(DATA / rel)
             t0 = time.perf_counter()
             try:
-                est = track(y, sr)
+                if isinstance(track, GridFiles):
+                    est, dt = track.load(rel)
+                else:
+                    est = track(y, sr)
+                    dt = time.perf_counter() - t0
             except GpchoreoError as exc:
                 dt = time.perf_counter() - t0
                 print(f"  {rel:40s} {genre:9s} REFUSED ({dt:.1f} s): {exc}")
                 rows.append({"rel": rel, "genre": genre, "refused": True, "counted": rel not in DOUBT})
                 continue
-            dt = time.perf_counter() - t0
             s = score(rel, est)
             conf = getattr(est, "confidence", None)
             counted = rel not in DOUBT and not (strict and rel in TEMPO_FLAG)
@@ -269,6 +288,8 @@ def main():
     ap.add_argument("--tracker", choices=("default", "madmom"), default="default")
     ap.add_argument("--strict", action="store_true", help="also leave out the tempo-flagged songs")
     ap.add_argument("--hour", action="store_true", help="also measure a one-hour input (slow)")
+    ap.add_argument("--grids", metavar="DIR", help="score the grids another tracker wrote to DIR (see GridFiles) "
+                    "instead of running one; the clips' human-annotation rows and the speed are skipped")
     ap.add_argument("--no-speed", action="store_true")
     a = ap.parse_args()
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
@@ -277,6 +298,9 @@ def main():
     parts = {"TUNE": TUNE, "REPORT": REPORT}
     if a.part != "all":
         parts = {a.part.upper(): parts[a.part.upper()]}
+    if a.grids:
+        corpus(GridFiles(a.grids), parts, strict=a.strict)
+        return
     clips({a.tracker: track})
     corpus(track, parts, strict=a.strict)
     if not a.no_speed:
