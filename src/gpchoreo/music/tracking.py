@@ -46,6 +46,7 @@ CHUNK_SECONDS = 60.0    # audio per feature chunk
 PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, cha-cha 120-128, pop 70-180)
 PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on the TUNE part of the benchmark
 COMB = 4                # the beat period must show at 1..COMB times itself
+TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 MIN_BEATS = 4
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
@@ -298,7 +299,7 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
 
     env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
     _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(feat.fps * HOP)), hop_length=HOP,
-                                        bpm=bpm, tightness=100, trim=True, units="frames")
+                                        bpm=bpm, tightness=TIGHTNESS, trim=True, units="frames")
     t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t
