@@ -171,3 +171,40 @@ def test_beats_command_prints_confidence_and_warns(tmp_path):
     assert "confidence" in r.stdout and "meter" in r.stdout and "BPM" in r.stdout
     assert "doubtful" in r.stderr and "--bpm" in r.stderr and "--beats" in r.stderr
     assert png.stat().st_size > 10_000
+
+
+def _soft_song(meter, bpm, bars, seed=0):
+    """Soft-attack tones (40 ms rise, no drums): a bass note on beat 1 of each bar, the chord on the other
+    beats, a new chord every bar. Returns audio and the downbeat times."""
+    rng = np.random.default_rng(seed)
+    p = 60.0 / bpm
+    y = np.zeros(int((bars * meter * p + 2) * SR), np.float32)
+    n = int(0.9 * p * SR)
+    t = np.arange(n) / SR
+    env = np.minimum(1.0, t / 0.04) * np.exp(-t * 3.0)
+    roots = rng.choice([0, 5, 7, 9, 2, 4], size=bars)
+    downbeats = []
+    for b in range(bars):
+        f0 = 55.0 * 2 ** (roots[b] / 12)
+        for k in range(meter):
+            at = 0.5 + (b * meter + k) * p
+            if k == 0:
+                tone = np.sin(2 * np.pi * f0 * t) + 0.5 * np.sin(2 * np.pi * 2 * f0 * t)
+                downbeats.append(at)
+            else:
+                tone = sum(np.sin(2 * np.pi * f0 * 4 * 2 ** (iv / 12) * t) for iv in (0, 4, 7)) * 0.35
+            _hit(y, at, (0.3 * env * tone).astype(np.float32))
+    return y, np.array(downbeats)
+
+
+@pytest.mark.parametrize("meter,bpm", [(3, 86.0), (4, 96.0)])
+def test_soft_music_without_drums_is_danced_in_its_meter(meter, bpm):
+    """A drumless waltz (3/4) and a slow 4/4 ballad: tracked (not refused), in their meter, bar lines on the
+    bass notes (within a quarter beat: on these tones, which start from silence, the log-spectral flux peaks
+    as the window reaches the onset, so beats come about 70 ms early)."""
+    y, downbeats = _soft_song(meter, bpm, bars=24)
+    g = track_beats(y, SR, name="soft")
+    assert g.meter == meter
+    assert g.tempo == pytest.approx(bpm, rel=0.03)
+    hit = [np.min(np.abs(g.downbeats - d)) < 0.25 * 60.0 / bpm for d in downbeats[2:-2]]
+    assert np.mean(hit) > 0.9
