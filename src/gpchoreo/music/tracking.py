@@ -8,7 +8,7 @@ involved):
    per frame (harmony).
 2. **Tempo**: one tempo for the song, from a comb over the onset envelope's autocorrelation (the beat
    period ``P`` must show at ``P, 2P, 3P, 4P``, which tells the beat from the 2/3- and 3/4-multiples that
-   ternary rhythms produce), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.6 octave).
+   ternary rhythms produce), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.75 octave).
    Its steadiness, the comb value times the square root of the number of frames (noise of any length
    scores about 1), is what refuses silence, noise and speech; everything above that is danced.
    A song is cut into tempo windows only when a window's tempo is not a metrical relative of the song's
@@ -34,7 +34,7 @@ import numpy as np
 
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
-from .confidence import GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
+from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
 from .meter import beat_sync, infer_meter_phase, sample_at
 from .spectrum import power_chunks
 
@@ -246,8 +246,6 @@ def local_tempo(onset: np.ndarray, fps: float, bpm: float, bpm_range=(60.0, 200.
     float or ndarray (n_frames,)
         BPM, per frame when the tempo changes.
     """
-    from .confidence import Z_REFUSE
-
     win = int(LOCAL_WINDOW * fps)
     if onset.size < 2 * win:
         return bpm
@@ -422,8 +420,6 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     t_all, n_before = extend_to_sound(t, feat)
     numbers = ((np.arange(t_all.size) - n_before - phase) % m) + 1
     grid = BeatGrid(t_all, numbers)
-    from .confidence import METER_SCALE, PHASE_SCALE
-
     if meter_sure is None:
         meter_sure = 1.0 if meter is not None else float(1.0 - np.exp(-abs(choice.meter_margin) / METER_SCALE))
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
