@@ -116,11 +116,14 @@ def unsure_spans(times: np.ndarray, unsure: np.ndarray) -> list[tuple[float, flo
 
 
 def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
-    """The one-line warning for a doubtful grid, naming the options that fix each part; None if sure."""
+    """The one-line warning for a doubtful grid, naming first the option that fixes its least sure part,
+    then the others; None when the grid is not doubtful (or has no tracker confidence)."""
     if conf is None or not conf.doubtful:
         return None
-    fix = {"tempo": "--bpm BPM --offset SECONDS", "meter": "--meter 3 or --meter 4",
-           "bar phase": "--downbeat-shift K"}
-    return (f"warning: {song}: the beat grid is doubtful ({conf.describe()}; weakest: {conf.weakest()}). "
-            f"Check it with `gpchoreo beats {song} --plot grid.png`; fix it with {fix[conf.weakest()]}, "
-            f"or give every beat with --beats FILE (the other options: --bpm, --meter, --downbeat-shift)")
+    fixes = {"bar phase": "--downbeat-shift K (bar lines K beats later)", "meter": "--meter 3|4",
+             "tempo": "--bpm BPM --offset SECONDS"}
+    weakest = conf.weakest()
+    others = [v for k, v in fixes.items() if k != weakest] + ["--beats FILE (every beat)"]
+    return (f"warning: {song}: the beat grid is doubtful, {conf.describe()}; the {weakest} is the least sure: "
+            f"try {fixes[weakest]}, else {', '.join(others[:-1])} or {others[-1]}; check with "
+            f"`gpchoreo beats {song} --plot grid.png`")
