@@ -77,6 +77,18 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def warn_if_doubtful(grid, song) -> bool:
+    """Print one warning line on stderr (even under --quiet) when the tracked grid is doubtful, naming the
+    options that fix it (--bpm, --meter, --downbeat-shift, --beats); the dance is made anyway. True if warned."""
+    from ..music.confidence import doubt_warning
+    from ..music.tracking import confidence_of
+
+    warning = doubt_warning(confidence_of(grid), song)
+    if warning:
+        warn(warning)
+    return warning is not None
+
+
 def run(args) -> int:
     from ..io.atomic import check_output_path, is_special_file
     from ..io.audio import load_audio
@@ -104,7 +116,9 @@ def run(args) -> int:
         raise ParameterError("--preview-model is the skeleton of the --preview; give --preview OUT too")
     style = load_style(args.style) if args.style else load_default_style()
     samples, sr = load_audio(args.song)
-    result = dance_song(samples, sr, style, grid_for_song(args.song, grid_opts, samples=samples, sr=sr), options)
+    tracked = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)
+    warn_if_doubtful(tracked, args.song)
+    result = dance_song(samples, sr, style, tracked, options)
     motion, grid, repeats = result.motion, result.grid, result.repeats
     if result.danced_share < MIN_DANCED_SHARE:
         source = args.beats or (f"--bpm {args.bpm}" if args.bpm else "the tracked grid")

@@ -85,8 +85,21 @@ class GridOptions:
         return self.shifted(grid)
 
     def shifted(self, grid: BeatGrid) -> BeatGrid:
-        """``grid`` with its bar lines moved by ``downbeat_shift`` beats."""
-        return grid.shift_downbeat(self.downbeat_shift) if self.downbeat_shift else grid
+        """``grid`` with its bar lines moved by ``downbeat_shift`` beats.
+
+        A tracked grid keeps its confidence, with the bar phase counted as sure: the user placed it.
+        """
+        if not self.downbeat_shift:
+            return grid
+        from dataclasses import replace
+
+        from .tracking import attach_confidence, confidence_of
+
+        out = grid.shift_downbeat(self.downbeat_shift)
+        conf = confidence_of(grid)
+        if conf is not None:
+            attach_confidence(out, replace(conf, phase=1.0))
+        return out
 
 
 def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=None) -> BeatGrid:
