@@ -31,7 +31,7 @@ from ..body.skeleton import (FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE, FLAG_FIX
                         FLAG_MOVABLE, FLAG_OPERABLE, FLAG_ROTATABLE, FLAG_VISIBLE, IKChain,
                         IKLink, Skeleton)
 
-__all__ = ["read_model", "read_model_bytes", "read_pmx", "read_pmd"]
+__all__ = ["read_model", "read_model_bytes", "read_pmx", "read_pmd", "read_texture_paths"]
 
 # PMD stores the IK "control weight" in units of 4 radians per step (as MMD and the
 # common viewers interpret it); PMX stores the limit angle in radians.
@@ -162,6 +162,17 @@ def read_pmx(path, data: bytes | None = None) -> Skeleton:
     """
     if data is None:
         data = _read_bytes(path)
+    r, version, sizes, model_name, _ = _pmx_through_textures(path, data, keep=False)
+    return _pmx_rest(r, version, sizes, model_name)
+
+
+def _pmx_through_textures(path, data: bytes, keep: bool = True):
+    """Read a PMX file from its header through its texture table.
+
+    Returns the reader (positioned at the materials), the version, the index sizes, the model
+    name and the texture paths as the file stores them (empty unless ``keep``: the skeleton
+    reader skips them undecoded).
+    """
     r = _PmxReader(data, path)
     sig = r.take(4, "signature")
     if sig != b"PMX ":
@@ -223,9 +234,18 @@ def read_pmx(path, data: bytes | None = None) -> Skeleton:
 
     r.section = "textures"
     n_tex = r.count("i", "texture", 4)
+    textures = []
     for i in range(n_tex):
-        r.skip_text(f"texture {i} path")
+        if keep:
+            textures.append(r.text(f"texture {i} path"))
+        else:
+            r.skip_text(f"texture {i} path")
+    return r, version, sizes, model_name, textures
 
+
+def _pmx_rest(r: _PmxReader, version: float, sizes: dict, model_name: str) -> Skeleton:
+    """Read a PMX file's materials (skipped) and bones, from where the texture table ends."""
+    bsz = sizes["bone"]
     r.section = "materials"
     tsz = sizes["texture"]
     n_mat = r.count("i", "material", 8 + 16 + 12 + 4 + 12 + 1 + 16 + 4 + 2 * tsz + 2 + 1 + 4 + 4)
@@ -529,3 +549,44 @@ def read_model_bytes(data: bytes, path="<memory>") -> Skeleton:
         return read_pmd(path, data)
     raise InvalidFileError(path, f"not a PMX or PMD model: signature {data[:4]!r}", "header", 0)
 
+
+
+def read_texture_paths(path) -> list[str]:
+    """The texture files a .pmx or .pmd model names, as stored (relative to the model's folder).
+
+    PMX: the texture table. PMD: each material's texture and sphere-map names (``"a.bmp*b.spa"``).
+    Paths keep the file's separators (often ``\\``); resolving and checking them is the caller's job.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Returns
+    -------
+    list of str
+        Distinct non-empty paths in file order.
+
+    Raises
+    ------
+    InvalidFileError
+        Missing, truncated or malformed file.
+    """
+    data = _read_bytes(path)
+    if data[:4] == b"PMX ":
+        names = _pmx_through_textures(path, data)[4]
+    elif data[:3] == b"Pmd":
+        r = _Reader(data, path)
+        r.skip(3 + 4 + 20 + 256, "header")
+        r.section = "vertices"
+        r.skip(38 * r.count("I", "vertex", 38), "vertices")
+        r.section = "faces"
+        r.skip(2 * r.count("I", "face index", 2), "face indices")
+        r.section = "materials"
+        names = []
+        for i in range(r.count("I", "material", 70)):
+            start = r.pos
+            raw = r.take(70, f"material {i}")[50:].split(b"\0", 1)[0]
+            names.extend(_sjis(r, raw, f"material {i} texture", start + 50).split("*"))
+    else:
+        raise InvalidFileError(path, f"not a PMX or PMD model: signature {data[:4]!r}", "header", 0)
+    return list(dict.fromkeys(n for n in names if n.strip()))

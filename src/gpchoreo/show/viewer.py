@@ -1,0 +1,340 @@
+"""The web viewer's files: which files a page may read, a local server for them, and a static export.
+
+The page itself (``show/web/``: index.html, viewer.js, viewer.css and the vendored three.js r171) plays a
+.vmd dance on a .pmx/.pmd model with its song. It reads ``config.json`` beside it, which names the user's
+files by URL. This module decides that table of files: the page's own files, the files named on the command
+line, and the model's own textures (the paths its texture table names, resolved inside the model's folder;
+nothing else of that folder and nothing outside it). :func:`serve` serves exactly that table on 127.0.0.1
+behind a random token; :func:`export` copies it into a folder any static server can serve.
+
+URL layout (served and exported alike)::
+
+    index.html viewer.js viewer.css config.json vendor/...   the page
+    files/<motion name> files/<song name>                    the dance and the song
+    files/model/<model name> files/model/<texture path>      the model and its textures
+"""
+
+from __future__ import annotations
+
+import contextlib
+import http.server
+import json
+import mimetypes
+import os
+import secrets
+import shutil
+import tempfile
+import threading
+import urllib.parse
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+
+from ..errors import InvalidFileError, ParameterError
+
+__all__ = ["ViewerPage", "page_files", "serve", "start_server", "export", "WEB_DIR"]
+
+WEB_DIR = Path(__file__).resolve().parent / "web"
+VMD_FPS = 30.0
+_TYPES = {".js": "text/javascript", ".mjs": "text/javascript", ".wasm": "application/wasm",
+          ".json": "application/json", ".html": "text/html; charset=utf-8", ".css": "text/css",
+          ".mp3": "audio/mpeg", ".m4a": "audio/mp4", ".ogg": "audio/ogg", ".wav": "audio/wav",
+          ".flac": "audio/flac", ".png": "image/png", ".bmp": "image/bmp", ".jpg": "image/jpeg",
+          ".jpeg": "image/jpeg", ".tga": "application/octet-stream", ".spa": "image/bmp",
+          ".sph": "image/bmp"}
+
+
+@dataclass
+class ViewerPage:
+    """What one page plays.
+
+    Attributes
+    ----------
+    motion, model : Path
+        The .vmd dance and the .pmx/.pmd model.
+    audio : Path or None
+        The song.
+    audio_start_frame : int
+        The motion frame at which the song starts (motion time = audio time + frame / 30).
+    beats : list of (float, int, int, int)
+        Per beat: motion time in seconds, bar number (1-based, 0 before the first downbeat), beat in
+        bar (1-based), beats in that bar. Drawn on the time bar and counted on the page.
+    title : str
+        Shown in the page's title.
+    """
+
+    motion: Path
+    model: Path
+    audio: Path | None = None
+    audio_start_frame: int = 0
+    beats: list = field(default_factory=list)
+    title: str = ""
+    missing_textures: list = field(default_factory=list)
+
+    def config(self) -> dict:
+        """The page's config.json: URLs relative to index.html, percent-encoded."""
+        q = urllib.parse.quote
+        return {
+            "model": "files/model/" + q(self.model.name),
+            "motion": "files/" + q(self.motion.name),
+            "audio": None if self.audio is None else "files/" + q(self.audio.name),
+            "audioStartFrame": int(self.audio_start_frame),
+            "beats": [[round(float(t), 6), int(bar), int(b), int(n)] for t, bar, b, n in self.beats],
+            "title": self.title,
+        }
+
+
+def beats_for_page(grid, audio_start_frame: int = 0) -> list:
+    """Per-beat rows of :class:`ViewerPage`.beats from a BeatGrid in audio time (seconds)."""
+    from .preview import beat_labels
+
+    if grid is None or len(grid.times) == 0:
+        return []
+    beat, bar, _, n = beat_labels(grid.times, grid.times, grid.downbeats)
+    offset = audio_start_frame / VMD_FPS
+    return [(float(t) + offset, int(a), int(b), int(c)) for t, a, b, c in zip(grid.times, bar, beat, n)]
+
+
+def _find_in(folder: Path, rel: PurePosixPath) -> Path | None:
+    """``folder / rel`` if it exists, else the same path matched case-insensitively (models made on Windows
+    often name ``Tex.PNG`` for ``tex.png``). Never leaves ``folder``."""
+    exact = folder.joinpath(*rel.parts)
+    if exact.is_file():
+        return exact
+    here = folder
+    for part in rel.parts:
+        if not here.is_dir():
+            return None
+        matches = [c for c in here.iterdir() if c.name.lower() == part.lower()]
+        if not matches:
+            return None
+        here = matches[0]
+    return here if here.is_file() else None
+
+
+def model_textures(model: Path) -> tuple[dict, list]:
+    """The model's texture files: ``({url path under files/model/: file}, [texture paths not found])``.
+
+    A texture path that is absolute or climbs out of the model's folder (``..``, symlinks) is refused and
+    counted as missing: the server must not become a way to read other files.
+    """
+    from ..io.pmx import read_texture_paths
+
+    folder = model.resolve().parent
+    found, missing = {}, []
+    for raw in read_texture_paths(model):
+        text = raw.replace("\\", "/").strip()
+        rel = PurePosixPath(text)
+        if rel.is_absolute() or ":" in rel.parts[0] or ".." in rel.parts:
+            missing.append(raw)
+            continue
+        path = _find_in(folder, rel)
+        if path is None:
+            missing.append(raw)
+            continue
+        real = path.resolve()
+        if not real.is_relative_to(folder):
+            missing.append(raw)
+            continue
+        found[str(rel)] = real
+    return found, missing
+
+
+def page_files(page: ViewerPage) -> dict:
+    """Every URL path (decoded, relative to index.html) the page may read, mapped to its file."""
+    table = {}
+    for p in sorted(WEB_DIR.rglob("*")):
+        if p.is_file() and "__pycache__" not in p.parts:
+            table[p.relative_to(WEB_DIR).as_posix()] = p
+    table["files/" + page.motion.name] = page.motion.resolve()
+    if page.audio is not None:
+        table["files/" + page.audio.name] = page.audio.resolve()
+    textures, missing = model_textures(page.model)
+    page.missing_textures = missing
+    for rel, path in textures.items():
+        table["files/model/" + rel] = path
+    # The model last: a texture named like the model must not replace it.
+    table["files/model/" + page.model.name] = page.model.resolve()
+    return table
+
+
+def check_page(page: ViewerPage) -> None:
+    """Refuse missing inputs and name clashes before serving or exporting."""
+    for what, p in (("motion", page.motion), ("model", page.model), ("audio file", page.audio)):
+        if p is None:
+            continue
+        if not p.exists():
+            raise InvalidFileError(p, f"{what} not found")
+        if not p.is_file():
+            raise InvalidFileError(p, f"{what} is not a file")
+    if page.audio is not None and page.audio.name == page.motion.name:
+        raise ParameterError(f"{page.audio}: the song and the dance have the same file name")
+
+
+# ------------------------------------------------------------------------------------------------ serving
+class _Handler(http.server.BaseHTTPRequestHandler):
+    server_version = "gpchoreo"
+    table: dict = {}
+    config: bytes = b"{}"
+    token: str = ""
+
+    def log_message(self, fmt, *args):  # quiet: the terminal shows the URL and errors only
+        pass
+
+    def _resolve(self):
+        path = urllib.parse.urlsplit(self.path).path
+        prefix = f"/{self.token}/"
+        if not path.startswith(prefix):
+            return None
+        rel = urllib.parse.unquote(path[len(prefix):]) or "index.html"
+        if rel == "config.json":
+            return "config"
+        return self.table.get(rel.replace("\\", "/"))
+
+    def do_HEAD(self):
+        self._send(head=True)
+
+    def do_GET(self):
+        self._send(head=False)
+
+    def _send(self, head: bool):
+        target = self._resolve()
+        if target is None:
+            self.send_error(404)
+            return
+        if target == "config":
+            data, ctype = self.config, "application/json"
+        else:
+            try:
+                data = target.read_bytes()
+            except OSError:
+                self.send_error(404)
+                return
+            ctype = _TYPES.get(target.suffix.lower()) or mimetypes.guess_type(target.name)[0] \
+                or "application/octet-stream"
+        start, end, status = 0, len(data), 200
+        rng = self.headers.get("Range")
+        if rng and rng.startswith("bytes=") and "," not in rng:
+            # Single byte ranges: the browser seeks in the song with them.
+            a, _, b = rng[6:].partition("-")
+            try:
+                if a:
+                    start, end = int(a), (int(b) + 1 if b else len(data))
+                else:
+                    start, end = max(0, len(data) - int(b)), len(data)
+            except ValueError:
+                start, end = 0, len(data)
+            end = min(end, len(data))
+            if start >= end:
+                self.send_response(416)
+                self.send_header("Content-Range", f"bytes */{len(data)}")
+                self.end_headers()
+                return
+            status = 206
+        self.send_response(status)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(end - start))
+        self.send_header("Accept-Ranges", "bytes")
+        self.send_header("Cache-Control", "no-store")
+        if status == 206:
+            self.send_header("Content-Range", f"bytes {start}-{end - 1}/{len(data)}")
+        self.end_headers()
+        if not head:
+            with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+                self.wfile.write(data[start:end])
+
+
+class _Server(http.server.ThreadingHTTPServer):
+    daemon_threads = True
+
+
+def start_server(page: ViewerPage, port: int = 0):
+    """Serve ``page`` on 127.0.0.1 in a background thread.
+
+    Parameters
+    ----------
+    page : ViewerPage
+    port : int
+        0 picks a free port.
+
+    Returns
+    -------
+    server : http.server.ThreadingHTTPServer
+        Call ``server.shutdown(); server.server_close()`` to stop it.
+    url : str
+        ``http://127.0.0.1:PORT/TOKEN/index.html``; only paths under the random token are served.
+    """
+    check_page(page)
+    handler = type("Handler", (_Handler,), {
+        "table": page_files(page),
+        "config": json.dumps(page.config(), ensure_ascii=False).encode("utf-8"),
+        "token": secrets.token_urlsafe(18),
+    })
+    server = _Server(("127.0.0.1", port), handler)
+    thread = threading.Thread(target=server.serve_forever, name="gpchoreo-viewer", daemon=True)
+    thread.start()
+    return server, f"http://127.0.0.1:{server.server_address[1]}/{handler.token}/index.html"
+
+
+def serve(page: ViewerPage, open_browser: bool = True, port: int = 0, say=print) -> None:
+    """Serve ``page`` until Ctrl-C, opening it in the user's browser unless ``open_browser`` is False."""
+    server, url = start_server(page, port)
+    try:
+        say(f"viewer at {url}  (Ctrl-C stops it)")
+        if open_browser:
+            import webbrowser
+
+            webbrowser.open(url)
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        say("viewer stopped")
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+# ------------------------------------------------------------------------------------------------ export
+def export(page: ViewerPage, folder) -> Path:
+    """Write a self-contained copy of the page into ``folder`` (new or empty), for any static server.
+
+    The copy is staged in a temporary folder beside the target and renamed into place, so an interrupted
+    export leaves nothing half-written.
+
+    Returns
+    -------
+    Path
+        The folder; its ``index.html`` plays the dance.
+    """
+    check_page(page)
+    out = Path(folder)
+    inputs = [p.resolve() for p in (page.motion, page.model, page.audio) if p is not None]
+    if out.exists():
+        if not out.is_dir():
+            raise ParameterError(f"{out}: --export needs a folder, and this is a file")
+        if any(out.iterdir()):
+            raise ParameterError(f"{out}: --export folder is not empty")
+    real = out.resolve()
+    for inp in inputs:
+        if inp == real or real in inp.parents:
+            raise ParameterError(f"{out}: --export folder holds an input file ({inp.name})")
+    parent = real.parent
+    if not parent.is_dir():
+        raise ParameterError(f"{out}: folder {parent} does not exist")
+    table = page_files(page)
+    stage = Path(tempfile.mkdtemp(prefix=f".{real.name}.", dir=parent))
+    try:
+        for rel, src in table.items():
+            dst = stage.joinpath(*PurePosixPath(rel).parts)
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst)
+        (stage / "config.json").write_text(json.dumps(page.config(), ensure_ascii=False, indent=1),
+                                           encoding="utf-8")
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(stage, 0o777 & ~mask)
+        if out.exists():
+            out.rmdir()  # empty, checked above
+        os.replace(stage, real)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    return real

@@ -1,0 +1,420 @@
+// gpchoreo's dance viewer: a .vmd dance on an MMD model with its song, in three.js r171.
+//
+// The page reads ./config.json (written by `gpchoreo view` or `--export`):
+//   {model, motion, audio|null, audioStartFrame, beats: [[motion seconds, bar, beat, beats in bar], ...],
+//    title}
+// URL parameters (for links to a moment, and for tests and video rendering):
+//   t=SECONDS   start at this time of the motion (frame t*30), shown exactly
+//   paused=1    start paused
+//   physics=0|1 hair/skirt physics off or on (default on)
+//   ui=0        hide the controls (video frames); hud=0 hides the time/beat caption
+// window.gpchoreo is a small API for scripts: ready (a promise), renderAt(t), boneWorldPositions(names),
+// setPhysics(on), setModelVisible(on), state.
+
+import * as THREE from 'three';
+import { MMDLoader } from 'three/addons/loaders/MMDLoader.js';
+import { MMDAnimationHelper } from 'three/addons/animation/MMDAnimationHelper.js';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { OutlineEffect } from 'three/addons/effects/OutlineEffect.js';
+
+const VMD_FPS = 30;
+// Sequential renders closer than this step the physics forward; a larger jump resets it (a seek).
+const MAX_PHYSICS_STEP = 0.25;
+
+const params = new URLSearchParams(location.search);
+const startT = Math.max(0, parseFloat(params.get('t') || '0') || 0);
+const startPaused = params.get('paused') === '1';
+let physicsOn = params.get('physics') !== '0';
+if (params.get('ui') === '0') document.body.classList.add('noui');
+if (params.get('hud') === '0') document.body.classList.add('nohud');
+
+const $ = (id) => document.getElementById(id);
+const state = { t: startT, duration: 0, playing: false, physics: physicsOn, missingTextures: [], error: null,
+  lastRenderedT: null, renders: 0 };
+
+let ready_resolve, ready_reject;
+const ready = new Promise((res, rej) => { ready_resolve = res; ready_reject = rej; });
+ready.catch(() => {});
+
+function showMessage(text, isError) {
+  const m = $('message');
+  m.textContent = text;
+  m.className = isError ? 'error' : '';
+  m.hidden = false;
+}
+
+function fail(err) {
+  const text = String(err && err.message ? err.message : err);
+  state.error = text;
+  console.error('gpchoreo:', text);
+  showMessage(text, true);
+  ready_reject(new Error(text));
+}
+
+// ------------------------------------------------------------------ scene
+const renderer = new THREE.WebGLRenderer({ antialias: true });
+renderer.setPixelRatio(window.devicePixelRatio);
+renderer.setSize(window.innerWidth, window.innerHeight);
+$('stage').appendChild(renderer.domElement);
+const effect = new OutlineEffect(renderer);
+
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0x30343c);
+// MMD units: about 8 cm each; a model stands about 20 units tall. The model faces +Z in three.js.
+const camera = new THREE.PerspectiveCamera(35, window.innerWidth / window.innerHeight, 0.5, 2000);
+camera.position.set(0, 12, 40);
+scene.add(new THREE.AmbientLight(0xaaaaaa, 3));
+const sun = new THREE.DirectionalLight(0xffffff, 3);
+sun.position.set(-1, 1, 1).normalize();
+scene.add(sun);
+const grid = new THREE.GridHelper(60, 12, 0x6a707c, 0x4a505a);
+scene.add(grid);
+
+const controls = new OrbitControls(camera, renderer.domElement);
+controls.target.set(0, 10, 0);
+controls.update();
+controls.addEventListener('change', () => { dirty = true; });
+
+window.addEventListener('resize', () => {
+  camera.aspect = window.innerWidth / window.innerHeight;
+  camera.updateProjectionMatrix();
+  renderer.setSize(window.innerWidth, window.innerHeight);
+  drawTicks();
+  dirty = true;
+});
+
+let helper = null, mesh = null, mixer = null, audio = null, audioOffset = 0, beats = [];
+let dirty = true;
+
+// ------------------------------------------------------------------ time
+function clampT(t) { return Math.min(Math.max(t, 0), state.duration); }
+
+// Pose the model exactly at motion time t (seconds): every animation action is put at t, then the
+// helper runs a zero-length update (IK, grant/付与 bones), then physics: stepped when t follows the last
+// render closely, reset and settled on a seek.
+function poseAt(t) {
+  t = clampT(t);
+  const prev = state.lastRenderedT;
+  const step = prev === null ? -1 : t - prev;
+  const sequential = step > 0 && step <= MAX_PHYSICS_STEP;
+  for (const action of mixer._actions) action.time = t;
+  mixer.time = t;
+  // Physics is stepped below with the real time step, not the zero-length update (and the flag is set
+  // directly: helper.enable() would also re-enable IK links that physics owns).
+  helper.enabled.physics = false;
+  helper.update(0);
+  helper.enabled.physics = physicsOn;
+  const physics = helper.objects.get(mesh).physics;
+  if (physicsOn && physics) {
+    if (sequential) {
+      physics.update(step);
+    } else {
+      physics.reset();
+      physics.warmup(30);
+    }
+  }
+  state.t = t;
+  state.lastRenderedT = t;
+}
+
+function render() {
+  effect.render(scene, camera);
+  state.renders += 1;
+  dirty = false;
+}
+
+function renderAt(t) {
+  if (!mesh) throw new Error('the model is not loaded yet');
+  poseAt(t);
+  updateUi();
+  render();
+  return state.t;
+}
+
+// ------------------------------------------------------------------ beats and the time bar
+function beatAt(t) {
+  // The last beat at or before t (binary search over beat times).
+  let lo = 0, hi = beats.length - 1, k = -1;
+  while (lo <= hi) {
+    const mid = (lo + hi) >> 1;
+    if (beats[mid][0] <= t + 1e-6) { k = mid; lo = mid + 1; } else hi = mid - 1;
+  }
+  return k < 0 ? null : beats[k];
+}
+
+function fmtTime(t) {
+  const m = Math.floor(t / 60), s = t - 60 * m;
+  return `${m}:${s.toFixed(1).padStart(4, '0')}`;
+}
+
+function beatText(t) {
+  const b = beatAt(t);
+  if (!b) return beats.length ? '' : '';
+  const [, bar, beat, n] = b;
+  return bar > 0 ? `bar ${bar} · beat ${beat}/${n}` : `beat ${beat}`;
+}
+
+function updateUi() {
+  const frame = Math.round(state.t * VMD_FPS);
+  $('clock').textContent = `${fmtTime(state.t)} / ${fmtTime(state.duration)}`;
+  $('beat').textContent = beatText(state.t);
+  $('hud-time').textContent = `${fmtTime(state.t)}  frame ${frame}`;
+  $('hud-beat').textContent = beatText(state.t);
+  const w = $('timebar').clientWidth;
+  $('playhead').style.left = `${state.duration ? (state.t / state.duration) * w : 0}px`;
+  $('play').innerHTML = state.playing ? '&#10074;&#10074;' : '&#9654;';
+  $('physics').checked = physicsOn;
+}
+
+function drawTicks() {
+  const c = $('ticks');
+  const w = c.clientWidth, h = c.clientHeight;
+  if (!w || !h) return;
+  c.width = w; c.height = h;
+  const g = c.getContext('2d');
+  g.clearRect(0, 0, w, h);
+  if (!state.duration) return;
+  for (const [bt, bar, beat] of beats) {
+    if (bt < 0 || bt > state.duration) continue;
+    const x = Math.round((bt / state.duration) * w) + 0.5;
+    const down = beat === 1 && bar > 0;
+    g.strokeStyle = down ? '#c8ccd4' : '#5a606c';
+    g.beginPath(); g.moveTo(x, down ? 0 : h * 0.6); g.lineTo(x, h); g.stroke();
+  }
+}
+
+// ------------------------------------------------------------------ playing
+let clockBase = 0, clockStart = 0;
+
+function audioTime(t) { return t - audioOffset; }
+
+function syncAudio(t) {
+  if (!audio) return;
+  const at = audioTime(t);
+  if (!state.playing || at < 0 || (audio.duration && at >= audio.duration)) {
+    if (!audio.paused) audio.pause();
+    return;
+  }
+  if (audio.paused) {
+    audio.currentTime = at;
+    audio.play().catch(() => {
+      // The browser wants a click before sound: pause and offer a play button.
+      pause();
+      $('start').hidden = false;
+    });
+  } else if (Math.abs(audio.currentTime - at) > 0.15) {
+    audio.currentTime = at;
+  }
+}
+
+function play() {
+  if (!mesh) return;
+  if (state.t >= state.duration) state.t = 0;
+  state.playing = true;
+  clockBase = state.t; clockStart = performance.now();
+  $('start').hidden = true;
+  syncAudio(state.t);
+  updateUi();
+}
+
+function pause() {
+  state.playing = false;
+  if (audio && !audio.paused) audio.pause();
+  updateUi();
+}
+
+function seek(t) {
+  if (!mesh) return;
+  state.t = clampT(t);
+  clockBase = state.t; clockStart = performance.now();
+  if (audio && !audio.paused) audio.pause();
+  syncAudio(state.t);
+  renderAt(state.t);
+}
+
+function barSeek(direction) {
+  // The previous/next downbeat from now.
+  const downs = beats.filter((b) => b[2] === 1 && b[1] > 0).map((b) => b[0]);
+  if (!downs.length) return seek(state.t + 2 * direction);
+  if (direction > 0) {
+    const n = downs.find((d) => d > state.t + 1e-3);
+    seek(n === undefined ? state.duration : n);
+  } else {
+    const p = downs.filter((d) => d < state.t - 0.05);
+    seek(p.length ? p[p.length - 1] : 0);
+  }
+}
+
+function tick() {
+  requestAnimationFrame(tick);
+  if (!mesh) return;
+  if (state.playing) {
+    let t;
+    if (audio && !audio.paused && !audio.ended) {
+      t = audio.currentTime + audioOffset;
+      clockBase = t; clockStart = performance.now();
+    } else {
+      t = clockBase + (performance.now() - clockStart) / 1000;
+    }
+    if (t >= state.duration) { t = state.duration; pause(); }
+    syncAudio(t);
+    poseAt(t);
+    updateUi();
+    render();
+  } else if (dirty) {
+    render();
+  }
+}
+
+function setPhysics(on) {
+  physicsOn = !!on;
+  state.physics = physicsOn;
+  state.lastRenderedT = null; // the next render resets the physics at the current pose
+  if (helper && helper.objects.get(mesh).physics) helper.enable('physics', physicsOn);
+  if (mesh) renderAt(state.t);
+}
+
+document.addEventListener('keydown', (e) => {
+  if (e.target && e.target.tagName === 'INPUT' && e.target.type !== 'checkbox') return;
+  const frame = 1 / VMD_FPS;
+  if (e.code === 'Space') { state.playing ? pause() : play(); }
+  else if (e.code === 'ArrowRight') { e.shiftKey ? barSeek(1) : seek(state.t + 1); }
+  else if (e.code === 'ArrowLeft') { e.shiftKey ? barSeek(-1) : seek(state.t - 1); }
+  else if (e.key === '.') seek(state.t + frame);
+  else if (e.key === ',') seek(state.t - frame);
+  else if (e.key === 'Home') seek(0);
+  else if (e.key === 'p') setPhysics(!physicsOn);
+  else return;
+  e.preventDefault();
+});
+
+$('play').addEventListener('click', () => (state.playing ? pause() : play()));
+$('start-button').addEventListener('click', () => play());
+$('physics').addEventListener('change', (e) => setPhysics(e.target.checked));
+{
+  const bar = $('timebar');
+  let dragging = false;
+  const at = (e) => {
+    const r = bar.getBoundingClientRect();
+    return ((e.clientX - r.left) / r.width) * state.duration;
+  };
+  bar.addEventListener('pointerdown', (e) => { dragging = true; bar.setPointerCapture(e.pointerId); seek(at(e)); });
+  bar.addEventListener('pointermove', (e) => { if (dragging) seek(at(e)); });
+  bar.addEventListener('pointerup', () => { dragging = false; });
+}
+
+// ------------------------------------------------------------------ missing textures
+// A texture that failed to load would sample as black (or leave a material transparent): drop it so
+// the material shows its own diffuse colour, and say so once.
+function dropFailedTextures(failedUrls) {
+  const failed = new Set(failedUrls);
+  const dropped = new Set();
+  const mats = Array.isArray(mesh.material) ? mesh.material : [mesh.material];
+  for (const m of mats) {
+    for (const key of ['map', 'matcap', 'gradientMap']) {
+      const tex = m[key];
+      if (!tex) continue;
+      const img = tex.image;
+      const bad = img === undefined || img === null || (img.complete === false) ||
+        (img.width === 0) || failed.has(tex.userData && tex.userData.url);
+      if (bad) {
+        m[key] = null;
+        m.needsUpdate = true;
+        dropped.add(key === 'map' ? (m.userData.MMD && m.userData.MMD.mapFileName) || m.name
+          : key === 'matcap' ? (m.userData.MMD && m.userData.MMD.matcapFileName) || m.name : m.name + ' (toon)');
+      }
+    }
+  }
+  return [...dropped];
+}
+
+// ------------------------------------------------------------------ loading
+async function loadConfig() {
+  const r = await fetch('./config.json', { cache: 'no-store' });
+  if (!r.ok) throw new Error(`config.json: HTTP ${r.status}`);
+  return r.json();
+}
+
+function loadModelAndMotion(cfg) {
+  // Resolves once the model, the motion and every texture have loaded or failed.
+  return new Promise((resolve, reject) => {
+    const failedUrls = [];
+    let result = null, settled = false, texturesDone = false;
+    const manager = new THREE.LoadingManager();
+    const finish = () => {
+      if (!settled && result && texturesDone) { settled = true; resolve({ ...result, failedUrls }); }
+    };
+    manager.onError = (url) => { failedUrls.push(url); };
+    manager.onLoad = () => { texturesDone = true; finish(); };
+    const loader = new MMDLoader(manager);
+    loader.loadWithAnimation(cfg.model, cfg.motion, (mmd) => { result = mmd; finish(); }, undefined, (err) => {
+      // Texture failures arrive here too (as image error events); only a model or motion failure is fatal.
+      if (!result && !(err && err.type === 'error' && err.target instanceof HTMLImageElement)) {
+        settled = true;
+        reject(new Error(`could not load ${cfg.model} / ${cfg.motion}: ${err && err.message ? err.message : err}`));
+      }
+    });
+  });
+}
+
+async function initAmmo() {
+  if (typeof window.Ammo !== 'function') return false;
+  window.Ammo = await window.Ammo();
+  return true;
+}
+
+async function main() {
+  const cfg = await loadConfig();
+  document.title = cfg.title ? `${cfg.title} · gpchoreo` : 'gpchoreo';
+  beats = Array.isArray(cfg.beats) ? cfg.beats : [];
+  audioOffset = (cfg.audioStartFrame || 0) / VMD_FPS;
+  const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg)]);
+  mesh = mmd.mesh;
+  const dropped = dropFailedTextures(mmd.failedUrls);
+  state.missingTextures = dropped;
+  if (dropped.length) {
+    const text = `missing textures, showing material colours: ${dropped.join(', ')}`;
+    console.warn('gpchoreo:', text);
+    showMessage(text, false);
+  }
+  scene.add(mesh);
+  helper = new MMDAnimationHelper({ afterglow: 0.0, resetPhysicsOnLoop: false });
+  helper.add(mesh, { animation: mmd.animation, physics: haveAmmo });
+  if (haveAmmo) helper.enable('physics', physicsOn);
+  else { physicsOn = false; state.physics = false; $('physics').disabled = true; }
+  mixer = helper.objects.get(mesh).mixer;
+  state.duration = mmd.animation.duration;
+  if (cfg.audio) {
+    audio = new Audio(cfg.audio);
+    audio.preload = 'auto';
+  }
+  drawTicks();
+  renderAt(startT);
+  window.gpchoreo.loaded = true;
+  ready_resolve(state);
+  if (!startPaused) play();
+}
+
+// Bone world positions in MMD coordinates (three.js flips Z for its right-handed space; undo it).
+function boneWorldPositions(names) {
+  if (!mesh) throw new Error('the model is not loaded yet');
+  mesh.updateMatrixWorld(true);
+  const out = {};
+  const v = new THREE.Vector3();
+  for (const name of names) {
+    const bone = mesh.skeleton.bones.find((b) => b.name === name);
+    if (!bone) { out[name] = null; continue; }
+    bone.getWorldPosition(v);
+    out[name] = [v.x, v.y, -v.z];
+  }
+  return out;
+}
+
+window.gpchoreo = {
+  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek,
+  setModelVisible(on) { if (mesh) { mesh.visible = !!on; render(); } },
+  loaded: false,
+};
+
+main().catch(fail);
+requestAnimationFrame(tick);
