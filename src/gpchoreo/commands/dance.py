@@ -79,6 +79,8 @@ def register(sub) -> None:
                    help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
     p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
+    p.add_argument("--view", metavar="MODEL", help="then watch the new dance on this .pmx/.pmd model with the "
+                   "song in the browser (as `gpchoreo view`; Ctrl-C stops it)")
     add_grid_arguments(p)
     p.set_defaults(func=run)
 
@@ -109,6 +111,9 @@ def run(args) -> int:
             preview_skeleton = read_model(args.preview_model)
     elif args.preview_model:
         raise ParameterError("--preview-model is the skeleton of the --preview; give --preview OUT too")
+    if args.view:
+        from ..io.pmx import read_model
+        read_model(args.view)  # a bad model fails before the dance is made
     style = load_style(args.style) if args.style else load_default_style()
     samples, sr = load_audio(args.song)
     duration = len(samples) / sr
@@ -142,4 +147,7 @@ def run(args) -> int:
                              audio_start_frame=args.audio_start_frame, grid=grid,
                              model_path=args.preview_model, skeleton=preview_skeleton)
         info(f"wrote {args.preview}")
+    if args.view:
+        from .view import build_page, show
+        return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
     return 0

@@ -36,6 +36,13 @@ def register(subparsers) -> None:
     p.add_argument("--views", default="front,side", help="comma-separated views: front, side, top")
     p.add_argument("--no-ik", action="store_true", help="do not solve leg IK (show plain forward kinematics)")
     p.add_argument("--title", default=None, help="title line (default: the file name)")
+    p.add_argument("--look", choices=("stick", "model"), default="stick",
+                   help="stick figure (default), or the real --model with textures and physics, rendered by "
+                        "the `gpchoreo view` page in headless Chromium (.mp4 or .png; falls back to the stick "
+                        "figure with a warning when no browser is found)")
+    p.add_argument("--browser", metavar="PATH", help="the Chromium for --look model (default: chromium, "
+                   "chromium-browser or google-chrome on PATH)")
+    p.add_argument("--no-physics", action="store_true", help="--look model: no hair/skirt physics")
     from ..music.tracking import add_grid_arguments
 
     add_grid_arguments(p)
@@ -77,6 +84,26 @@ def beat_grid(args, audio_offset: float, motion_duration: float):
     return grid_for_song(args.audio, args)
 
 
+def _model_look(args, motion_path, audio, grid, size, kind) -> bool:
+    """Render ``--look model``; False (after a one-line warning) when no browser is found."""
+    from ..show.browser import find_browser
+    from ..show.model_preview import MODEL_KINDS, render_model_preview
+    from .view import build_page
+
+    browser = find_browser(args.browser)
+    if browser is None:
+        info("warning: no Chromium found (chromium, chromium-browser, google-chrome; or --browser PATH): "
+             "rendering the stick figure instead", quiet=False)
+        return False
+    info(f"rendering the model in {browser}")
+    page = build_page(motion_path, args.model, audio, args.audio_start_frame, grid, title=args.title)
+    render_model_preview(page, args.output, browser, start=args.start, end=args.end,
+                         out_fps=VMD_FPS if args.fps is None else args.fps, size=size,
+                         n_sheet_frames=args.frames, physics=not args.no_physics,
+                         inputs=[getattr(args, "beats", None)])
+    return True
+
+
 def run(args) -> int:
     from ..show import preview
     from ..io.atomic import check_output_path
@@ -99,6 +126,13 @@ def run(args) -> int:
         raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
     beats_file = getattr(args, "beats", None)
     check_output_path(out, [motion_path, audio, args.model, beats_file])
+    if args.look == "model":
+        if not args.model:
+            raise ParameterError("--look model needs --model MODEL.pmx (the model to render)")
+        if kind not in ("mp4", "png"):
+            raise ParameterError(f"{out}: --look model writes .mp4 or .png, not .{kind}")
+    elif args.browser or args.no_physics:
+        raise ParameterError("--browser and --no-physics are options of --look model")
 
     t0 = time.perf_counter()
     motion = load_motion(motion_path)
@@ -106,6 +140,9 @@ def run(args) -> int:
         raise ParameterError(f"{motion_path}: expected a 30 fps motion, got {motion.fps}")
     # Motion frame f plays at audio time (f - audio_start_frame) / 30.
     grid = beat_grid(args, -args.audio_start_frame / VMD_FPS, motion.duration)
+    if args.look == "model" and _model_look(args, motion_path, audio, grid, size, kind):
+        info(f"wrote {out} (model look; {time.perf_counter() - t0:.1f} s)")
+        return 0
     title = args.title
     if title is None:
         title = motion_path.name + (f" on {Path(args.model).name}" if args.model else "")

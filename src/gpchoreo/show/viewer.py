@@ -31,7 +31,8 @@ from pathlib import Path, PurePosixPath
 
 from ..errors import InvalidFileError, ParameterError
 
-__all__ = ["ViewerPage", "page_files", "serve", "start_server", "export", "WEB_DIR"]
+__all__ = ["ViewerPage", "beats_for_page", "check_export_target", "export", "model_textures", "page_files",
+           "serve", "start_server", "WEB_DIR"]
 
 WEB_DIR = Path(__file__).resolve().parent / "web"
 VMD_FPS = 30.0
@@ -293,6 +294,35 @@ def serve(page: ViewerPage, open_browser: bool = True, port: int = 0, say=print)
 
 
 # ------------------------------------------------------------------------------------------------ export
+def check_export_target(page: ViewerPage, folder) -> Path:
+    """Refuse an export folder that is a file, is not empty, holds an input or has no parent folder.
+
+    Returns
+    -------
+    Path
+        The folder, resolved.
+    """
+    check_page(page)
+    out = Path(folder)
+    if out.exists():
+        if not out.is_dir():
+            raise ParameterError(f"{out}: --export needs a folder, and this is a file")
+        if any(out.iterdir()):
+            raise ParameterError(f"{out}: --export folder is not empty")
+    real = out.resolve()
+    for p in (page.motion, page.model, page.audio):
+        if p is None:
+            continue
+        inp = p.resolve()
+        if inp == real or real in inp.parents:
+            raise ParameterError(f"{out}: --export folder holds an input file ({inp.name})")
+    if not real.parent.is_dir():
+        raise ParameterError(f"{out}: folder {real.parent} does not exist")
+    if not os.access(real.parent, os.W_OK):
+        raise ParameterError(f"{out}: folder {real.parent} is not writable")
+    return real
+
+
 def export(page: ViewerPage, folder) -> Path:
     """Write a self-contained copy of the page into ``folder`` (new or empty), for any static server.
 
@@ -304,21 +334,9 @@ def export(page: ViewerPage, folder) -> Path:
     Path
         The folder; its ``index.html`` plays the dance.
     """
-    check_page(page)
     out = Path(folder)
-    inputs = [p.resolve() for p in (page.motion, page.model, page.audio) if p is not None]
-    if out.exists():
-        if not out.is_dir():
-            raise ParameterError(f"{out}: --export needs a folder, and this is a file")
-        if any(out.iterdir()):
-            raise ParameterError(f"{out}: --export folder is not empty")
-    real = out.resolve()
-    for inp in inputs:
-        if inp == real or real in inp.parents:
-            raise ParameterError(f"{out}: --export folder holds an input file ({inp.name})")
+    real = check_export_target(page, out)
     parent = real.parent
-    if not parent.is_dir():
-        raise ParameterError(f"{out}: folder {parent} does not exist")
     table = page_files(page)
     stage = Path(tempfile.mkdtemp(prefix=f".{real.name}.", dir=parent))
     try:

@@ -1,0 +1,94 @@
+"""``gpchoreo view DANCE.vmd --model MODEL.pmx``: watch a dance on a real model, in the browser."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..io.progress import info
+
+VMD_FPS = 30.0
+
+
+def register(subparsers) -> None:
+    from ..music.tracking import add_grid_arguments
+
+    p = subparsers.add_parser(
+        "view", help="watch a dance on an MMD model with its song, in the browser",
+        description="Serve a page on 127.0.0.1 (random port, random token in the URL) that plays the dance on "
+                    "the model with the song: leg IK, hair/skirt physics (toggle), play/pause/seek, the beats "
+                    "and bars on the time bar. Only the files named here and the model's own textures are "
+                    "served. Ctrl-C stops it. URL parameters: t=SECONDS, paused=1, physics=0|1, ui=0.")
+    p.add_argument("motion", metavar="DANCE.vmd", help="the dance")
+    p.add_argument("--model", required=True, metavar="MODEL", help="the .pmx or .pmd model (its textures "
+                   "are read from beside it)")
+    p.add_argument("--audio", metavar="SONG", help="the song (mp3, m4a, ogg, wav: what the browser plays); "
+                   "its beats are tracked for the time bar unless --beats/--bpm is given")
+    p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
+                   help="the motion frame at which the song starts (default 0)")
+    p.add_argument("--export", metavar="DIR", help="write a self-contained folder (index.html, scripts, your "
+                   "files) for any static web server instead of serving; DIR must be new or empty")
+    p.add_argument("--no-open", action="store_true", help="print the URL, do not open a browser")
+    add_grid_arguments(p)
+    p.set_defaults(func=run)
+
+
+def _check_file(path, what: str) -> Path:
+    from .preview import _check_file as check
+
+    return check(path, what)
+
+
+def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None):
+    """A :class:`~gpchoreo.show.viewer.ViewerPage` for these files (the model is read to check it)."""
+    from ..io.pmx import read_model
+    from ..show.viewer import ViewerPage, beats_for_page
+
+    motion_path = Path(motion_path)
+    read_model(model_path)  # a bad model fails here, in one line, not in the browser
+    return ViewerPage(motion=motion_path, model=Path(model_path), audio=None if audio is None else Path(audio),
+                      audio_start_frame=audio_start_frame, beats=beats_for_page(grid, audio_start_frame),
+                      title=title or f"{motion_path.name} on {Path(model_path).name}")
+
+
+def show(page, export_dir=None, open_browser: bool = True) -> int:
+    """Export or serve ``page`` (the CLI's last step, shared with ``gpchoreo dance --view``)."""
+    from ..show import viewer
+
+    for m in page_missing(page):
+        info(f"{page.model}: texture {m} not found beside the model; the page shows that material's colour")
+    if export_dir is not None:
+        out = viewer.export(page, export_dir)
+        info(f"wrote {out} (open index.html through any static web server, e.g. "
+             f"`python -m http.server -d {out}`)")
+        return 0
+    viewer.serve(page, open_browser=open_browser, say=lambda m: print(m, flush=True))
+    return 0
+
+
+def page_missing(page) -> list:
+    from ..show.viewer import model_textures
+
+    return model_textures(page.model)[1]
+
+
+def run(args) -> int:
+    from ..music.tracking import check_grid_arguments
+    from .preview import beat_grid
+
+    motion_path = _check_file(args.motion, "motion")
+    model = _check_file(args.model, "model")
+    audio = _check_file(args.audio, "audio file") if args.audio else None
+    if args.audio_start_frame < 0:
+        raise ParameterError(f"--audio-start-frame must be >= 0, got {args.audio_start_frame}")
+    check_grid_arguments(args)
+    if args.export is not None:
+        from ..show.viewer import ViewerPage, check_export_target
+
+        check_export_target(ViewerPage(motion=motion_path, model=model, audio=audio), args.export)
+    from ..body.motion import load_motion
+
+    duration = load_motion(motion_path).duration
+    grid = beat_grid(args, -args.audio_start_frame / VMD_FPS, duration)
+    page = build_page(motion_path, model, audio, args.audio_start_frame, grid)
+    return show(page, args.export, open_browser=not args.no_open)
