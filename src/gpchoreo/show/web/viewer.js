@@ -20,6 +20,7 @@ import { OutlineEffect } from 'three/addons/effects/OutlineEffect.js';
 const VMD_FPS = 30;
 // Sequential renders closer than this step the physics forward; a larger jump resets it (a seek).
 const MAX_PHYSICS_STEP = 0.25;
+const IK_ITERATION_FACTOR = 10;
 
 const params = new URLSearchParams(location.search);
 const startT = Math.max(0, parseFloat(params.get('t') || '0') || 0);
@@ -383,6 +384,10 @@ async function main() {
   if (haveAmmo) helper.enable('physics', physicsOn);
   else { physicsOn = false; state.physics = false; $('physics').disabled = true; }
   mixer = helper.objects.get(mesh).mixer;
+  // three.js's CCD clamps a knee's Euler angles after each free rotation, so with the model's own
+  // iteration count (20 for most legs) it stops up to 0.15 units short of a reachable 足ＩＫ target, where
+  // MMD plants the foot. Ten times the iterations converge (CCD stops early once nothing moves).
+  for (const ik of helper.objects.get(mesh).ikSolver.iks) ik.iteration = IK_ITERATION_FACTOR * (ik.iteration || 1);
   state.duration = mmd.animation.duration;
   if (cfg.audio) {
     audio = new Audio(cfg.audio);
@@ -390,6 +395,8 @@ async function main() {
   }
   drawTicks();
   renderAt(startT);
+  window.gpchoreo.mesh = mesh;
+  window.gpchoreo.helper = helper;
   window.gpchoreo.loaded = true;
   ready_resolve(state);
   if (!startPaused) play();
