@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..errors import GpchoreoError, ParameterError
 
-__all__ = ["BROWSER_NAMES", "find_browser", "open_page", "render_video", "BrowserError"]
+__all__ = ["BROWSER_NAMES", "BrowserError", "browser_session", "find_browser", "open_page", "render_video"]
 
 BROWSER_NAMES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 # Headless WebGL on the CPU; no sandbox (CI runs as root); nothing that phones home.
@@ -52,35 +52,25 @@ def find_browser(explicit=None) -> str | None:
     return None
 
 
-@contextlib.contextmanager
-def open_page(url: str, browser_path: str, size=(960, 540), t: float = 0.0, physics: bool = True,
-              ui: bool = False):
-    """A Playwright page on ``url``, paused at ``t`` with the model loaded.
-
-    Parameters
-    ----------
-    url : str
-        The served index.html (:func:`gpchoreo.show.viewer.start_server`).
-    browser_path : str
-        The Chromium executable.
-    size : (int, int)
-        Viewport in CSS pixels (device scale 1: one CSS pixel is one video pixel).
-    t : float
-        Motion time in seconds of the first frame.
-    physics, ui : bool
-        The page's ``physics`` and ``ui`` URL parameters.
-
-    Yields
-    ------
-    playwright.sync_api.Page
-    """
+def _playwright():
     try:
         from playwright.sync_api import Error as PlaywrightError
         from playwright.sync_api import sync_playwright
     except ImportError as exc:
         raise BrowserError("the model look needs the playwright package: pip install 'gpchoreo[browser]'") \
             from exc
-    query = f"?t={t:.6f}&paused=1&physics={int(bool(physics))}" + ("" if ui else "&ui=0")
+    return sync_playwright, PlaywrightError
+
+
+@contextlib.contextmanager
+def browser_session(browser_path: str, size=(960, 540)):
+    """One headless Chromium with a fresh throw-away profile, for one or more pages.
+
+    Yields
+    ------
+    playwright.sync_api.BrowserContext
+    """
+    sync_playwright, PlaywrightError = _playwright()
     with tempfile.TemporaryDirectory(prefix="gpchoreo-chromium-") as profile, sync_playwright() as pw:
         try:
             ctx = pw.chromium.launch_persistent_context(
@@ -89,23 +79,57 @@ def open_page(url: str, browser_path: str, size=(960, 540), t: float = 0.0, phys
         except PlaywrightError as exc:
             raise BrowserError(f"{browser_path}: could not start the browser: {_first_line(exc)}") from None
         try:
-            page = ctx.new_page()
-            errors = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(url + query)
-            try:
-                page.wait_for_function("window.gpchoreo && (window.gpchoreo.loaded || window.gpchoreo.state.error)",
-                                       timeout=PAGE_TIMEOUT_S * 1000)
-            except PlaywrightError:
-                raise BrowserError(f"the viewer page did not load in {PAGE_TIMEOUT_S:.0f} s"
-                                   + (f": {errors[0]}" if errors else "")) from None
-            err = page.evaluate("window.gpchoreo.state.error")
-            if err:
-                raise BrowserError(f"the viewer page failed: {err}")
-            yield page
+            yield ctx
         finally:
             with contextlib.suppress(Exception):
                 ctx.close()
+
+
+@contextlib.contextmanager
+def open_page(url: str, browser_path: str | None = None, size=(960, 540), t: float = 0.0, physics: bool = True,
+              ui: bool = False, session=None):
+    """A Playwright page on ``url``, paused at ``t`` with the model loaded.
+
+    Parameters
+    ----------
+    url : str
+        The served index.html (:func:`gpchoreo.show.viewer.start_server`).
+    browser_path : str
+        The Chromium executable (not needed with ``session``).
+    size : (int, int)
+        Viewport in CSS pixels (device scale 1: one CSS pixel is one video pixel).
+    t : float
+        Motion time in seconds of the first frame.
+    physics, ui : bool
+        The page's ``physics`` and ``ui`` URL parameters.
+    session : BrowserContext, optional
+        From :func:`browser_session`; default: a new browser for this page alone.
+
+    Yields
+    ------
+    playwright.sync_api.Page
+    """
+    _, PlaywrightError = _playwright()
+    query = f"?t={t:.6f}&paused=1&physics={int(bool(physics))}" + ("" if ui else "&ui=0")
+    with contextlib.ExitStack() as stack:
+        if session is None:
+            session = stack.enter_context(browser_session(browser_path, size))
+        page = session.new_page()
+        stack.callback(lambda: page.close())
+        page.set_viewport_size({"width": int(size[0]), "height": int(size[1])})
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(url + query)
+        try:
+            page.wait_for_function("window.gpchoreo && (window.gpchoreo.loaded || window.gpchoreo.state.error)",
+                                   timeout=PAGE_TIMEOUT_S * 1000)
+        except PlaywrightError:
+            raise BrowserError(f"the viewer page did not load in {PAGE_TIMEOUT_S:.0f} s"
+                               + (f": {errors[0]}" if errors else "")) from None
+        err = page.evaluate("window.gpchoreo.state.error")
+        if err:
+            raise BrowserError(f"the viewer page failed: {err}")
+        yield page
 
 
 def _first_line(exc) -> str:
@@ -114,12 +138,12 @@ def _first_line(exc) -> str:
 
 
 def render_video(url: str, browser_path: str, out_path, times, out_fps: float, size=(960, 540),
-                 audio=None, inputs=(), physics: bool = True, quiet=None):
+                 audio=None, inputs=(), physics: bool = True, quiet=None, session=None):
     """Render the served page at ``times`` into an .mp4 (H.264, song muxed in).
 
     Parameters
     ----------
-    url, browser_path, size, physics
+    url, browser_path, size, physics, session
         As in :func:`open_page`.
     out_path : str or PathLike
         The .mp4, written to a temporary file and renamed.
@@ -142,7 +166,7 @@ def render_video(url: str, browser_path: str, out_path, times, out_fps: float, s
     exe = _ffmpeg_exe()
     duration = len(times) / out_fps
     with contextlib.ExitStack() as stack:
-        page = stack.enter_context(open_page(url, browser_path, size, times[0], physics))
+        page = stack.enter_context(open_page(url, browser_path, size, times[0], physics, session=session))
         tmpdir = stack.enter_context(tempfile.TemporaryDirectory(prefix="gpchoreo-preview-"))
         tmp = stack.enter_context(atomic_path(out_path, inputs))
         cmd = [exe, "-hide_banner", "-loglevel", "error", "-y", "-f", "image2pipe", "-c:v", "png",

@@ -45,7 +45,7 @@ def _sheet(page, times, out_path, size, inputs):
 
 def render_model_preview(page, out_path, browser_path, start=None, end=None, out_fps: float = 30.0,
                          size=(960, 540), n_sheet_frames: int = 12, physics: bool = True, inputs=(),
-                         quiet=None) -> Path:
+                         quiet=None, session=None) -> Path:
     """Render a :class:`~gpchoreo.show.viewer.ViewerPage` to ``.mp4`` or ``.png`` in headless Chromium.
 
     Parameters
@@ -69,6 +69,8 @@ def render_model_preview(page, out_path, browser_path, start=None, end=None, out
         Hair and skirt physics.
     inputs : iterable of paths
         Files that must not be overwritten.
+    session : BrowserContext, optional
+        A running browser (:func:`gpchoreo.show.browser.browser_session`) instead of a new one.
 
     Returns
     -------
@@ -105,9 +107,9 @@ def render_model_preview(page, out_path, browser_path, start=None, end=None, out
             if page.audio is not None:
                 audio = (page.audio, float(times[0]) - page.audio_start_frame / motion.fps)
             render_video(url, browser_path, out, times, out_fps, size, audio=audio, inputs=all_inputs,
-                         physics=physics, quiet=quiet)
+                         physics=physics, quiet=quiet, session=session)
         else:
-            with open_page(url, browser_path, size, float(times[0]), physics) as p:
+            with open_page(url, browser_path, size, float(times[0]), physics, session=session) as p:
                 _sheet(p, times, out, size, all_inputs)
     finally:
         with contextlib.suppress(Exception):

@@ -98,8 +98,12 @@ function poseAt(t) {
   const prev = state.lastRenderedT;
   const step = prev === null ? -1 : t - prev;
   const sequential = step > 0 && step <= MAX_PHYSICS_STEP;
-  for (const action of mixer._actions) action.time = t;
-  mixer.time = t;
+  // three.js keeps key times in float32 and holds a key's value until the next key when keys are one
+  // frame apart (MMD's rule). frame/30 in float32 can land just after t, which would show the frame
+  // before: evaluate a hair later (far below a frame, a few float32 steps at this t).
+  const te = t + Math.max(1e-4, 4e-7 * t);
+  for (const action of mixer._actions) action.time = te;
+  mixer.time = te;
   // Physics is stepped below with the real time step, not the zero-length update (and the flag is set
   // directly: helper.enable() would also re-enable IK links that physics owns).
   helper.enabled.physics = false;
