@@ -69,7 +69,11 @@ def dance(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def served(dance):
-    server, url = start_server(ViewerPage(motion=dance, model=PMX, audio=SONG))
+    from gpchoreo.music.beatgrid import BeatGrid
+    from gpchoreo.show.viewer import beats_for_page
+
+    beats = beats_for_page(BeatGrid.from_bpm(134.6, 0.23, 4, 12.0))
+    server, url = start_server(ViewerPage(motion=dance, model=PMX, audio=SONG, beats=beats))
     yield url
     server.shutdown()
     server.server_close()
@@ -225,3 +229,31 @@ def test_model_preview_mp4_has_video_and_audio(browser, session, dance, tmp_path
     assert kinds == ["audio", "video"]
     assert len(frames) == 20 and abs(duration - 2.0) < 0.15
     assert np.abs(frames[0].astype(int) - frames[-1]).max(axis=2).mean() > 1  # the dance moved
+
+
+def test_plays_with_the_song_and_obeys_the_keys(session, served):
+    """No paused=1: it plays, the song with it; space pauses, arrows seek, the beat counter follows."""
+    with open_page(served, t=1.0, physics=False, ui=True, size=(480, 270), session=session, paused=False) as page:
+        page.wait_for_function("window.gpchoreo.state.t > 2.0", timeout=20000)
+        assert page.evaluate("window.gpchoreo.state.playing")
+        song = page.evaluate("window.gpchoreo.audio()")
+        assert song["playing"] and song["time"] > 0.5  # the song plays along (it starts at motion time 0)
+        # The song drives the clock: the last drawn time trails it by at most a frame or two, which take
+        # 0.2-0.4 s each in SwiftShader (no GPU).
+        t, song_t = page.evaluate("[window.gpchoreo.state.t, window.gpchoreo.audio().time]")
+        assert -0.05 < song_t - t < 0.9
+        page.keyboard.press("Space")
+        paused_at = page.evaluate("window.gpchoreo.state.t")
+        assert not page.evaluate("window.gpchoreo.state.playing")
+        page.keyboard.press("ArrowRight")
+        assert page.evaluate("window.gpchoreo.state.t") == pytest.approx(paused_at + 1.0, abs=1e-6)
+        page.keyboard.press("Home")
+        page.keyboard.press("Shift+ArrowRight")  # to the next downbeat: 0.23 + 4 beats of 134.6 BPM
+        assert page.evaluate("window.gpchoreo.state.t") == pytest.approx(0.23, abs=1e-4)
+        page.keyboard.press("Shift+ArrowRight")
+        assert page.evaluate("window.gpchoreo.state.t") == pytest.approx(0.23 + 4 * 60 / 134.6, abs=1e-4)
+        assert page.inner_text("#beat") == "bar 2 · beat 1/4"
+        page.keyboard.press("Period")
+        assert page.evaluate("window.gpchoreo.state.t") == pytest.approx(0.23 + 4 * 60 / 134.6 + 1 / 30, abs=1e-4)
+        page.keyboard.press("p")
+        assert page.evaluate("window.gpchoreo.state.physics") is True

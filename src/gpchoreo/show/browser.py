@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -87,8 +86,8 @@ def browser_session(browser_path: str, size=(960, 540)):
 
 @contextlib.contextmanager
 def open_page(url: str, browser_path: str | None = None, size=(960, 540), t: float = 0.0, physics: bool = True,
-              ui: bool = False, session=None):
-    """A Playwright page on ``url``, paused at ``t`` with the model loaded.
+              ui: bool = False, session=None, paused: bool = True):
+    """A Playwright page on ``url``, paused at ``t`` with the model loaded (playing if not ``paused``).
 
     Parameters
     ----------
@@ -110,7 +109,7 @@ def open_page(url: str, browser_path: str | None = None, size=(960, 540), t: flo
     playwright.sync_api.Page
     """
     _, PlaywrightError = _playwright()
-    query = f"?t={t:.6f}&paused=1&physics={int(bool(physics))}" + ("" if ui else "&ui=0")
+    query = f"?t={t:.6f}&physics={int(bool(physics))}" + ("&paused=1" if paused else "") + ("" if ui else "&ui=0")
     with contextlib.ExitStack() as stack:
         if session is None:
             session = stack.enter_context(browser_session(browser_path, size))
@@ -137,6 +136,12 @@ def _first_line(exc) -> str:
     return text[0] if text else type(exc).__name__
 
 
+def _frame_at(page, t: float) -> bytes:
+    """The page's PNG screenshot of motion time ``t`` (seconds), exactly posed."""
+    page.evaluate("t => window.gpchoreo.renderAt(t)", t)
+    return page.screenshot(type="png")
+
+
 def render_video(url: str, browser_path: str, out_path, times, out_fps: float, size=(960, 540),
                  audio=None, inputs=(), physics: bool = True, quiet=None, session=None):
     """Render the served page at ``times`` into an .mp4 (H.264, song muxed in).
@@ -158,7 +163,7 @@ def render_video(url: str, browser_path: str, out_path, times, out_fps: float, s
     """
     from ..io.atomic import atomic_path
     from ..io.progress import progress
-    from .preview import _audio_args, _ffmpeg_exe, _last_line, _readable
+    from .preview import _audio_args, _ffmpeg_exe, _readable, pipe_frames
 
     times = [float(t) for t in times]
     if not times:
@@ -176,23 +181,8 @@ def render_video(url: str, browser_path: str, out_path, times, out_fps: float, s
         cmd += ["-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p",
                 "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-movflags", "+faststart", "-t", f"{duration:.6f}",
                 "-f", "mp4", os.fspath(tmp)]
-        err_path = Path(tmpdir) / "ffmpeg.log"
-        with open(err_path, "w+") as err:
-            proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=err)
-            try:
-                for t in progress(times, total=len(times), desc="preview (model)", unit="frame", quiet=quiet):
-                    page.evaluate("t => window.gpchoreo.renderAt(t)", t)
-                    proc.stdin.write(page.screenshot(type="png"))
-                proc.stdin.close()
-                rc = proc.wait()
-            except BrokenPipeError:
-                rc = proc.wait()
-            except BaseException:
-                proc.kill()
-                proc.wait()
-                raise
-            if rc != 0:
-                err.seek(0)
-                raise GpchoreoError(f"{out_path}: ffmpeg failed: {_last_line(err.read())}")
+        frames = (_frame_at(page, t)
+                  for t in progress(times, total=len(times), desc="preview (model)", unit="frame", quiet=quiet))
+        pipe_frames(cmd, frames, out_path, tmpdir)
         _readable(tmp)
     return Path(out_path)

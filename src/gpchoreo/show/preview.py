@@ -702,6 +702,30 @@ def _last_line(text: str) -> str:
     return lines[-1] if lines else "no message"
 
 
+def pipe_frames(cmd, frames, out_path, log_dir) -> None:
+    """Run ffmpeg ``cmd`` (reading ``pipe:0``) and write each bytes-like of ``frames`` to it.
+
+    Raises GpchoreoError naming ``out_path`` with ffmpeg's last message line when it fails; its log goes
+    to a file in ``log_dir`` (a pipe could fill up and stall it).
+    """
+    with open(os.path.join(log_dir, "ffmpeg.log"), "w+") as err:
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=err)
+        try:
+            for chunk in frames:
+                proc.stdin.write(chunk)
+            proc.stdin.close()
+            rc = proc.wait()
+        except BrokenPipeError:
+            rc = proc.wait()
+        except BaseException:
+            proc.kill()
+            proc.wait()
+            raise
+        if rc != 0:
+            err.seek(0)
+            raise GpchoreoError(f"{out_path}: ffmpeg failed: {_last_line(err.read())}")
+
+
 def _render_video(ctx, out_path, inputs, kind, size, out_fps, audio_path, audio_start, quiet):
     exe = _ffmpeg_exe()
     drawer = _FrameDrawer(ctx, size)
@@ -723,25 +747,12 @@ def _render_video(ctx, out_path, inputs, kind, size, out_fps, audio_path, audio_
             pal = _gif_palette(drawer, n, tmpdir, exe)
             cmd += ["-i", pal, "-lavfi", "[0:v][1:v]paletteuse=dither=bayer:bayer_scale=4", "-loop", "0",
                     "-f", "gif", os.fspath(tmp)]
-        err_path = os.path.join(tmpdir, "ffmpeg.log")
-        with open(err_path, "w+") as err:
-            proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=err)
-            try:
-                for i in progress(range(n), total=n, desc="preview", unit="frame", quiet=quiet):
-                    proc.stdin.write(drawer.frame_rgba(i).data)
-                proc.stdin.close()
-                rc = proc.wait()
-            except BrokenPipeError:
-                rc = proc.wait()
-            except BaseException:
-                proc.kill()
-                proc.wait()
-                raise
-            finally:
-                drawer.close()
-            if rc != 0:
-                err.seek(0)
-                raise GpchoreoError(f"{out_path}: ffmpeg failed: {_last_line(err.read())}")
+        try:
+            frames = (drawer.frame_rgba(i).data
+                      for i in progress(range(n), total=n, desc="preview", unit="frame", quiet=quiet))
+            pipe_frames(cmd, frames, out_path, tmpdir)
+        finally:
+            drawer.close()
         _readable(tmp)
 
 

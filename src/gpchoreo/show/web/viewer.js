@@ -424,6 +424,7 @@ function boneWorldPositions(names) {
 window.gpchoreo = {
   ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek,
   setModelVisible(on) { if (mesh) { mesh.visible = !!on; render(); } },
+  audio() { return audio ? { playing: !audio.paused && !audio.ended, time: audio.currentTime } : null; },
   loaded: false,
 };
 
