@@ -88,7 +88,7 @@ def _model_look(args, motion_path, audio, grid, size, kind) -> bool:
     """Render ``--look model``; False (after a one-line warning) when no browser is found."""
     from ..show.browser import find_browser
     from ..show.model_preview import MODEL_KINDS, render_model_preview
-    from .view import build_page
+    from .view import build_page, warn_missing_textures
 
     browser = find_browser(args.browser)
     if browser is None:
@@ -97,6 +97,7 @@ def _model_look(args, motion_path, audio, grid, size, kind) -> bool:
         return False
     info(f"rendering the model in {browser}")
     page = build_page(motion_path, args.model, audio, args.audio_start_frame, grid, title=args.title)
+    warn_missing_textures(page)
     render_model_preview(page, args.output, browser, start=args.start, end=args.end,
                          out_fps=VMD_FPS if args.fps is None else args.fps, size=size,
                          n_sheet_frames=args.frames, physics=not args.no_physics,

@@ -55,8 +55,7 @@ def show(page, export_dir=None, open_browser: bool = True) -> int:
     """Export or serve ``page`` (the CLI's last step, shared with ``gpchoreo dance --view``)."""
     from ..show import viewer
 
-    for m in page_missing(page):
-        info(f"{page.model}: texture {m} not found beside the model; the page shows that material's colour")
+    warn_missing_textures(page)
     if export_dir is not None:
         out = viewer.export(page, export_dir)
         info(f"wrote {out} (open index.html through any static web server, e.g. "
@@ -66,10 +65,12 @@ def show(page, export_dir=None, open_browser: bool = True) -> int:
     return 0
 
 
-def page_missing(page) -> list:
+def warn_missing_textures(page) -> None:
+    """One line per texture the model names that is not beside it (or would leave its folder)."""
     from ..show.viewer import model_textures
 
-    return model_textures(page.model)[1]
+    for m in model_textures(page.model)[1]:
+        info(f"{page.model}: texture {m} not found beside the model; the page shows that material's colour")
 
 
 def run(args) -> int:
