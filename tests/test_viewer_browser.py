@@ -95,6 +95,8 @@ def viewer(session, served):
 
 
 def _compare(page, vmd: Path, times, skeleton):
+    """Largest distance per bone between the page and our FK at ``times`` (whole frames: our Motion is
+    sampled at 30 fps, the page interpolates between frames)."""
     motion = load_motion(vmd)
     worst = {}
     for t in times:
@@ -132,12 +134,21 @@ def test_generated_dance_bones_match_our_kinematics(viewer, dance, tsumi):
     assert max(worst.values()) < TOLERANCE, worst
 
 
-def test_real_dance_bones_match_our_kinematics(session, tsumi):
-    """A consumer-made dance: sparse keys with Bezier curves, sampled by both players between keys."""
-    server, url = start_server(ViewerPage(motion=REAL_DANCE, model=PMX))
+LOOP = PMX.parents[2] / "dances" / "dance_loops" / "07_dance_loop.vmd"
+
+
+@pytest.mark.parametrize("vmd, times, repaired", [
+    # Sparse keys with Bezier curves, sampled by both players between keys.
+    (REAL_DANCE, [20.0, 31.1, 45.5, 61.2], False),
+    # Curves whose rotation x1 sits behind MMD's physics-switch bytes (the page must read the shifted copy).
+    (LOOP, [0.4, 0.8, 1.6, 1.9], True),
+], ids=["wavefile", "dance_loop_07"])
+def test_real_dance_bones_match_our_kinematics(session, tsumi, vmd, times, repaired):
+    server, url = start_server(ViewerPage(motion=vmd, model=PMX))
     try:
-        with open_page(url, t=20.0, physics=False, session=session) as page:
-            worst = _compare(page, REAL_DANCE, [20.0, 31.1, 45.5, 61.2], tsumi)
+        with open_page(url, t=times[0], physics=False, size=(320, 180), session=session) as page:
+            worst = _compare(page, vmd, times, tsumi)
+            assert (page.evaluate("window.gpchoreo.state.repairedCurves") > 0) == repaired
     finally:
         server.shutdown()
         server.server_close()

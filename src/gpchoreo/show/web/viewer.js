@@ -340,25 +340,47 @@ async function loadConfig() {
   return r.json();
 }
 
+// MMD (since 7.40) keeps a per-key physics switch in bytes 2 and 3 of a bone key's 64-byte curve block, where
+// row 0 would hold the Z and rotation curves' x1. Rows 1-3 are row 0 shifted by 1-3 bytes, so the real values
+// survive at bytes 17 and 18. three.js reads bytes 2 and 3 as they are; gpchoreo's reader (io/bezier.py) takes
+// the shifted copy whenever row 1 is one. Same rule here, so both play the same curves.
+function repairCurves(vmd) {
+  let repaired = 0;
+  for (const m of vmd.motions) {
+    const a = m.interpolation;
+    if (!a || a.length < 32) continue;
+    let shifted = true;
+    for (let i = 3; i < 15; i++) if (a[16 + i] !== a[i + 1]) { shifted = false; break; }
+    if (shifted && (a[2] !== a[17] || a[3] !== a[18])) { a[2] = a[17]; a[3] = a[18]; repaired++; }
+  }
+  return repaired;
+}
+
 function loadModelAndMotion(cfg) {
   // Resolves once the model, the motion and every texture have loaded or failed.
   return new Promise((resolve, reject) => {
     const failedUrls = [];
-    let result = null, settled = false, texturesDone = false;
+    let mesh = null, vmd = null, settled = false, texturesDone = false;
     const manager = new THREE.LoadingManager();
+    const loader = new MMDLoader(manager);
     const finish = () => {
-      if (!settled && result && texturesDone) { settled = true; resolve({ ...result, failedUrls }); }
+      if (settled || !mesh || !vmd || !texturesDone) return;
+      settled = true;
+      const repaired = repairCurves(vmd);
+      resolve({ mesh, animation: loader.animationBuilder.build(vmd, mesh), failedUrls, repaired });
+    };
+    const fatal = (what) => (err) => {
+      // Texture failures arrive here too (as image error events); only the model or motion is fatal.
+      if (err && err.type === 'error' && err.target instanceof HTMLImageElement) return;
+      if (!settled) {
+        settled = true;
+        reject(new Error(`could not load ${what}: ${err && err.message ? err.message : err}`));
+      }
     };
     manager.onError = (url) => { failedUrls.push(url); };
     manager.onLoad = () => { texturesDone = true; finish(); };
-    const loader = new MMDLoader(manager);
-    loader.loadWithAnimation(cfg.model, cfg.motion, (mmd) => { result = mmd; finish(); }, undefined, (err) => {
-      // Texture failures arrive here too (as image error events); only a model or motion failure is fatal.
-      if (!result && !(err && err.type === 'error' && err.target instanceof HTMLImageElement)) {
-        settled = true;
-        reject(new Error(`could not load ${cfg.model} / ${cfg.motion}: ${err && err.message ? err.message : err}`));
-      }
-    });
+    loader.load(cfg.model, (m) => { mesh = m; finish(); }, undefined, fatal(cfg.model));
+    loader.loadVMD(cfg.motion, (v) => { vmd = v; finish(); }, undefined, fatal(cfg.motion));
   });
 }
 
@@ -377,6 +399,7 @@ async function main() {
   mesh = mmd.mesh;
   const dropped = dropFailedTextures(mmd.failedUrls);
   state.missingTextures = dropped;
+  state.repairedCurves = mmd.repaired;
   if (dropped.length) {
     const text = `missing textures, showing material colours: ${dropped.join(', ')}`;
     console.warn('gpchoreo:', text);
