@@ -203,31 +203,32 @@ class _Handler(http.server.BaseHTTPRequestHandler):
             self.send_error(404)
             return
         if target == "config":
-            data, ctype = self.config, "application/json"
+            data, ctype, size = self.config, "application/json", len(self.config)
         else:
+            data = None
             try:
-                data = target.read_bytes()
+                size = target.stat().st_size
             except OSError:
                 self.send_error(404)
                 return
             ctype = _TYPES.get(target.suffix.lower()) or mimetypes.guess_type(target.name)[0] \
                 or "application/octet-stream"
-        start, end, status = 0, len(data), 200
+        start, end, status = 0, size, 200
         rng = self.headers.get("Range")
         if rng and rng.startswith("bytes=") and "," not in rng:
             # Single byte ranges: the browser seeks in the song with them.
             a, _, b = rng[6:].partition("-")
             try:
                 if a:
-                    start, end = int(a), (int(b) + 1 if b else len(data))
+                    start, end = int(a), (int(b) + 1 if b else size)
                 else:
-                    start, end = max(0, len(data) - int(b)), len(data)
+                    start, end = max(0, size - int(b)), size
             except ValueError:
-                start, end = 0, len(data)
-            end = min(end, len(data))
+                start, end = 0, size
+            end = min(end, size)
             if start >= end:
                 self.send_response(416)
-                self.send_header("Content-Range", f"bytes */{len(data)}")
+                self.send_header("Content-Range", f"bytes */{size}")
                 self.end_headers()
                 return
             status = 206
@@ -237,11 +238,24 @@ class _Handler(http.server.BaseHTTPRequestHandler):
         self.send_header("Accept-Ranges", "bytes")
         self.send_header("Cache-Control", "no-store")
         if status == 206:
-            self.send_header("Content-Range", f"bytes {start}-{end - 1}/{len(data)}")
+            self.send_header("Content-Range", f"bytes {start}-{end - 1}/{size}")
         self.end_headers()
-        if not head:
-            with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+        if head:
+            return
+        with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+            if data is not None:
                 self.wfile.write(data[start:end])
+                return
+            # Only the range asked for, in chunks: a long song is not read whole for every seek.
+            with open(target, "rb") as f:
+                f.seek(start)
+                left = end - start
+                while left > 0:
+                    chunk = f.read(min(left, 1 << 20))
+                    if not chunk:
+                        break
+                    self.wfile.write(chunk)
+                    left -= len(chunk)
 
 
 class _Server(http.server.ThreadingHTTPServer):
