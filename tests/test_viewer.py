@@ -222,3 +222,29 @@ def test_vendored_files_match_their_hashes():
     for spec in ("loaders/MMDLoader.js", "animation/MMDAnimationHelper.js", "controls/OrbitControls.js",
                  "effects/OutlineEffect.js"):
         assert (web / (imap["imports"]["three/addons/"] + spec)).is_file()
+
+
+def test_texture_paths_of_a_pmd_and_of_truncated_files(tmp_path):
+    from conftest import PMD
+    from gpchoreo.errors import InvalidFileError
+
+    assert read_texture_paths(PMD) == ["eyeM2.bmp"]
+    assert model_textures(PMD) == ({}, ["eyeM2.bmp"])  # the shared copy ships without it
+    data = build_pmx()
+    end = data.index(_text("tex.png")) + len(_text("tex.png"))
+    p = tmp_path / "t.pmx"
+    for n in range(1, len(data)):
+        p.write_bytes(data[:n])
+        if n < end:
+            with pytest.raises(InvalidFileError):
+                read_texture_paths(p)
+        else:
+            assert read_texture_paths(p) == ["tex.png"]
+
+
+def test_dance_view_checks_the_model_before_dancing(tmp_path, capsys):
+    out = tmp_path / "d.vmd"
+    assert main(["dance", str(SONG), "-o", str(out), "--view", str(tmp_path / "none.pmx")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "none.pmx" in err
+    assert not out.exists()
