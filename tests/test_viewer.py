@@ -248,3 +248,30 @@ def test_dance_view_checks_the_model_before_dancing(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "none.pmx" in err
     assert not out.exists()
+
+
+def test_cli_view_serves_until_ctrl_c(tmp_path):
+    import signal
+
+    vmd = tmp_path / "d.vmd"
+    vmd.write_bytes(REAL_DANCE.read_bytes())
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "gpchoreo", "view", str(vmd), "--model", str(PMX),
+                             "--no-open"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("viewer at http://127.0.0.1:"), line
+        url = line.split()[2]
+        status, body, _ = _get(url)
+        assert status == 200 and b"viewer.js" in body
+        cfg = json.loads(_get(url.rsplit("/", 1)[0] + "/config.json")[1])
+        assert cfg["motion"] == "files/d.vmd" and cfg["audio"] is None and cfg["beats"] == []
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    assert "viewer stopped" in out and "Traceback" not in err
+    with pytest.raises(urllib.error.URLError):  # the port is closed
+        urllib.request.urlopen(url, timeout=5)
