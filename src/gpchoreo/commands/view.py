@@ -33,12 +33,6 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _check_file(path, what: str) -> Path:
-    from .preview import _check_file as check
-
-    return check(path, what)
-
-
 def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None):
     """A :class:`~gpchoreo.show.viewer.ViewerPage` for these files (the model is read to check it)."""
     from ..io.pmx import read_model
@@ -75,7 +69,7 @@ def warn_missing_textures(page) -> None:
 
 def run(args) -> int:
     from ..music.tracking import check_grid_arguments
-    from .preview import beat_grid
+    from .preview import _check_file, beat_grid
 
     motion_path = _check_file(args.motion, "motion")
     model = _check_file(args.model, "model")

@@ -69,7 +69,6 @@ class ViewerPage:
     audio_start_frame: int = 0
     beats: list = field(default_factory=list)
     title: str = ""
-    missing_textures: list = field(default_factory=list)
 
     def config(self) -> dict:
         """The page's config.json: URLs relative to index.html, percent-encoded."""
@@ -149,8 +148,7 @@ def page_files(page: ViewerPage) -> dict:
     table["files/" + page.motion.name] = page.motion.resolve()
     if page.audio is not None:
         table["files/" + page.audio.name] = page.audio.resolve()
-    textures, missing = model_textures(page.model)
-    page.missing_textures = missing
+    textures, _ = model_textures(page.model)
     for rel, path in textures.items():
         table["files/model/" + rel] = path
     # The model last: a texture named like the model must not replace it.

@@ -154,7 +154,7 @@ function fmtTime(t) {
 
 function beatText(t) {
   const b = beatAt(t);
-  if (!b) return beats.length ? '' : '';
+  if (!b) return '';
   const [, bar, beat, n] = b;
   return bar > 0 ? `bar ${bar} · beat ${beat}/${n}` : `beat ${beat}`;
 }
