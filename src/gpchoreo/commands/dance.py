@@ -73,6 +73,8 @@ def register(sub) -> None:
                    help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
     p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
+    p.add_argument("--view", metavar="MODEL", help="then watch the new dance on this .pmx/.pmd model with the "
+                   "song in the browser (as `gpchoreo view`; Ctrl-C stops it)")
     add_grid_arguments(p)
     p.set_defaults(func=run)
 
@@ -101,7 +103,7 @@ def run(args) -> int:
     grid_opts = grid_options(args)
     if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):  # -o dance.mp4 meant as the video
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
-    inputs = [f for f in (args.song, args.style, args.beats, args.preview_model) if f is not None]
+    inputs = [f for f in (args.song, args.style, args.beats, args.preview_model, args.view) if f is not None]
     check_output_path(args.output, inputs)
     preview_skeleton = None
     if args.preview:
@@ -114,6 +116,9 @@ def run(args) -> int:
             preview_skeleton = load_skeleton(args.preview_model)
     elif args.preview_model:
         raise ParameterError("--preview-model is the skeleton of the --preview; give --preview OUT too")
+    if args.view:
+        from ..body.skeleton import load_skeleton
+        load_skeleton(args.view)  # a bad model fails before the dance is made
     style = load_style(args.style) if args.style else load_default_style()
     samples, sr = load_audio(args.song)
     tracked = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)
@@ -135,4 +140,7 @@ def run(args) -> int:
                              audio_start_frame=args.audio_start_frame, grid=grid,
                              model_path=args.preview_model, skeleton=preview_skeleton, inputs=inputs)
         info(f"wrote {args.preview}")
+    if args.view:
+        from .view import build_page, show
+        return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
     return 0

@@ -12,7 +12,7 @@ import contextlib
 import signal
 import threading
 
-__all__ = ["Interrupted", "handle_signals", "raise_if_interrupted", "received"]
+__all__ = ["Interrupted", "handle_signals", "raise_if_interrupted", "received", "acknowledge"]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _received: int | None = None
@@ -46,6 +46,12 @@ def raise_if_interrupted() -> None:
     """Raise :class:`Interrupted` if a signal came in, even if its exception was swallowed."""
     if _received is not None:
         raise Interrupted(_received)
+
+
+def acknowledge() -> None:
+    """Forget the signal received: for code where Ctrl-C is the normal way to finish (a server)."""
+    global _received
+    _received = None
 
 
 @contextlib.contextmanager
