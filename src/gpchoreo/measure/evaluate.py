@@ -54,6 +54,9 @@ METRICS = {
     "energy": ("motion energy: mean joint speed, units/s", ""),
     "diversity": ("mean pairwise distance of bars' kinetic features", "higher"),
     "distinct_clusters": ("distinct clusters used", "higher"),
+    "near_copy_share": ("share of bars within 0.3 units RMS of another bar (near copies)", "lower"),
+    "pose_variety": ("mean RMS distance between bars' joint trajectories, units", ""),
+    "kinetic_variety": ("mean distance between bars' per-joint mean speeds, units/s", ""),
     "fid_k": ("Fréchet distance of kinetic bar features to real bars", "lower"),
     "n_bars": ("bars evaluated", ""),
     "n_music_beats": ("music beats in the overlap", ""),
@@ -235,6 +238,7 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
     out["energy"] = metrics.motion_energy(pos, fps)
     feats = metrics.kinetic_bar_features(pos, fps, inside)
     out["diversity"] = metrics.diversity(feats)
+    out.update(variety_metrics(pos, fps, inside, names))
     if clusters is not None:
         out["distinct_clusters"] = metrics.distinct_count(clusters)
     if reference_features is not None:
@@ -250,6 +254,18 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
         if not np.isfinite(v):
             raise GpchoreoError(f"metric {k} is not finite ({v}): the motion or the grid is degenerate")
     return out
+
+
+def variety_metrics(positions, fps: float, bars, names) -> dict:
+    """Near-copy share, pose variety and kinetic variety of a dance's bars (:mod:`metrics`).
+
+    ``positions`` (n_frames, n_joints, 3) body joints named ``names``; ``bars`` (n_bars, 2) seconds
+    in the positions' time. Horizontal positions are taken relative to the bar's mean hip position.
+    """
+    hip = next((names.index(h) for h in HIPS if h in names), None)
+    traj = metrics.bar_trajectories(positions, fps, bars, hip_index=hip)
+    return {"near_copy_share": metrics.near_copy_share(traj), "pose_variety": metrics.pose_variety(traj),
+            "kinetic_variety": metrics.kinetic_variety(positions, fps, bars)}
 
 
 def format_table(results: dict) -> str:

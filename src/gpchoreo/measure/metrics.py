@@ -597,3 +597,126 @@ def kinetic_bar_features(positions, fps: float, bars) -> np.ndarray:
         out[k] = np.concatenate([hor[m].mean(0), ver[m].mean(0), am[m].mean(0),
                                  [spd[m].mean(), am[m].mean()]])
     return out
+
+
+# ----------------------------------------------------------------------------- variety between bars
+
+#: Two bars closer than this (MMD units, RMS over samples, joints and axes) count as near copies.
+NEAR_COPY_RMS = 0.3
+#: Samples per bar on which bar trajectories are compared.
+BAR_SAMPLES = 32
+
+
+def bar_trajectories(positions, fps: float, bars, hip_index: int | None = 0,
+                     n_samples: int = BAR_SAMPLES) -> np.ndarray:
+    """Each bar's joint trajectory from downbeat to downbeat, resampled to ``n_samples`` phases.
+
+    A bar ``[s, e)`` is sampled at times ``s + (e - s) i / n_samples``, i = 0 .. n_samples - 1,
+    by linear interpolation between frames. The horizontal (X, Z) coordinates of every joint are
+    taken relative to the mean horizontal position of the joint ``hip_index`` over the bar, so the
+    same move danced a step to the left is the same trajectory; heights stay absolute (a crouch
+    is not a jump).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+        World joint positions, MMD units; frame f at time f / fps.
+    fps : float
+    bars : array_like, shape (n_bars, 2)
+        Bar start and end times, seconds, inside the positions' span.
+    hip_index : int or None
+        Joint whose mean X/Z is removed per bar (None: keep absolute positions).
+    n_samples : int
+
+    Returns
+    -------
+    ndarray, shape (n_bars, n_samples, n_joints, 3)
+    """
+    p = _check_positions(positions, fps)
+    bars = np.asarray(bars, dtype=np.float64).reshape(-1, 2)
+    t_last = (p.shape[0] - 1) / fps
+    if len(bars) and (bars.min() < -1e-9 or bars[:, 0].max() > t_last + 1e-9):
+        raise ParameterError(f"bars must lie inside the motion's 0 .. {t_last:.3f} s")
+    frac = np.arange(n_samples) / n_samples
+    t = bars[:, :1] + (bars[:, 1:] - bars[:, :1]) * frac[None, :]          # (n_bars, n_samples)
+    f = np.clip(t * fps, 0.0, p.shape[0] - 1.0)
+    i0 = np.minimum(np.floor(f).astype(np.int64), p.shape[0] - 2)
+    w = (f - i0)[..., None, None]
+    traj = (1.0 - w) * p[i0] + w * p[i0 + 1]                                 # (n_bars, n_samples, J, 3)
+    if hip_index is not None:
+        centre = traj[:, :, hip_index, :].mean(axis=1)                      # (n_bars, 3)
+        traj[..., 0] -= centre[:, None, None, 0]
+        traj[..., 2] -= centre[:, None, None, 2]
+    return traj
+
+
+def bar_distances(trajectories) -> np.ndarray:
+    """RMS distance between every two bar trajectories, shape (n_bars, n_bars), MMD units.
+
+    ``D[a, b] = sqrt(mean over samples, joints and axes of (traj[a] - traj[b])²)``.
+    """
+    x = np.asarray(trajectories, dtype=np.float64)
+    flat = x.reshape(x.shape[0], -1)
+    sq = np.sum(flat ** 2, axis=1)
+    d2 = (sq[:, None] + sq[None, :] - 2.0 * flat @ flat.T) / max(1, flat.shape[1])
+    d = np.sqrt(np.clip(d2, 0.0, None))
+    np.fill_diagonal(d, 0.0)
+    return d
+
+
+def near_copy_share(trajectories, threshold: float = NEAR_COPY_RMS) -> float:
+    """Share of bars that are a near copy of some other bar of the same dance.
+
+    A bar is a near copy when its RMS distance (:func:`bar_distances`) to at least one other
+    bar is below ``threshold`` (default 0.3 MMD units, about 2.4 cm). Real dances repeat moves
+    (a chorus), but rarely this exactly; a generator that plays one curve per cluster scores high.
+
+    Parameters
+    ----------
+    trajectories : ndarray, shape (n_bars, n_samples, n_joints, 3)
+        From :func:`bar_trajectories`; at least 2 bars.
+    """
+    d = bar_distances(trajectories)
+    if d.shape[0] < 2:
+        raise ParameterError(f"near copies need at least 2 bars, got {d.shape[0]}")
+    np.fill_diagonal(d, np.inf)
+    return float(np.mean(d.min(axis=1) < threshold))
+
+
+def pose_variety(trajectories) -> float:
+    """Mean RMS distance (:func:`bar_distances`) over all pairs of distinct bars, MMD units."""
+    d = bar_distances(trajectories)
+    n = d.shape[0]
+    if n < 2:
+        raise ParameterError(f"pose variety needs at least 2 bars, got {n}")
+    return float(d[np.triu_indices(n, 1)].mean())
+
+
+def kinetic_variety(positions, fps: float, bars) -> float:
+    """Mean distance between the bars' per-joint mean speeds, units/s.
+
+    Each bar ``[s, e)`` is described by the mean speed of every joint over its frames
+    (n_joints values, units/s; frame-to-frame differences); the figure is the mean over all pairs of
+    bars of the RMS over joints of the difference of these vectors. A dance that plays fast and
+    slow moves, or moves its arms in one bar and its legs in the next, scores high.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n_frames, n_joints, 3)
+    fps : float
+    bars : array_like, shape (n_bars, 2)
+        Seconds; at least 2 bars, each with at least 2 frames.
+    """
+    p = _check_positions(positions, fps)
+    bars = np.asarray(bars, dtype=np.float64).reshape(-1, 2)
+    if bars.shape[0] < 2:
+        raise ParameterError(f"kinetic variety needs at least 2 bars, got {bars.shape[0]}")
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=2) * fps               # (n_frames - 1, J), at (i + ½) / fps
+    t = (np.arange(speed.shape[0]) + 0.5) / fps
+    vecs = np.empty((bars.shape[0], p.shape[1]))
+    for k, (s, e) in enumerate(bars):
+        m = (t >= s) & (t < e)
+        if m.sum() < 1:
+            raise ParameterError(f"bar {k} ({s:.3f}-{e:.3f} s) has fewer than 2 frames of the motion")
+        vecs[k] = speed[m].mean(axis=0)
+    return float(np.mean(pdist(vecs) / np.sqrt(p.shape[1])))
