@@ -27,11 +27,13 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")
     ap.add_argument("-o", "--output", type=Path, default=REPO / "src" / "gpchoreo" / "styles" / "default.npz")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
+                    help="also learn the mirror image of every bar (default on)")
     args = ap.parse_args(argv)
 
     entries = [e for e in load_manifest(args.data / "corpus.toml") if e.derivatives_ok]
     t0 = time.perf_counter()
-    style, report = train_style(entries, seed=args.seed)
+    style, report = train_style(entries, seed=args.seed, mirror=args.mirror)
     style.metadata["name"] = "gpchoreo default"
     style.metadata["description"] = ("Trained by scripts/build_default_style.py on the shared corpus's motions "
                                      "whose terms allow derived data (derivatives_ok = true).")

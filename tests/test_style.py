@@ -124,7 +124,7 @@ def test_manifest_reading_and_errors(data_dir, tmp_path):
 
 
 def test_default_style_ships_and_loads():
-    assert default_style_path().stat().st_size < 2 * 1024 * 1024
+    assert default_style_path().stat().st_size < 3 * 1024 * 1024   # every member's curve ships (render="members")
     style = load_default_style()
     # trained only on motions whose terms allow derived data
     ids = {s["dance_id"] for s in style.metadata["sources"]}
@@ -144,3 +144,33 @@ def test_pca_scores_match_scikit_learn(shape):
     assert np.isclose(ref.explained_variance_ratio_[:-1].sum(), 0.9, atol=0.05) or \
         ref.explained_variance_ratio_.sum() >= 0.9
     assert np.allclose(np.abs(ours), np.abs(ref.transform(X)), atol=1e-8)
+
+
+def test_mirrored_members_are_the_mirror_images_and_survive_the_file(small_style, tmp_path):
+    from gpchoreo.body.mirror import mirror_poses
+
+    style, report = small_style
+    enc = style.encoder()
+    tw = style.member_twin
+    mirrored = np.nonzero(tw >= 0)[0]
+    assert len(mirrored) == report.n_mirrored == len(tw) // 2
+    assert np.all(tw[tw[mirrored]] == -1)                              # a mirror image mirrors a real bar
+    np.testing.assert_allclose(style.member_curves[mirrored], mirror_poses(enc, style.member_curves[tw[mirrored]]))
+    np.testing.assert_allclose(style.member_drift[mirrored], mirror_poses(enc, style.member_drift[tw[mirrored]]))
+    assert np.array_equal(style.member_bar[mirrored], style.member_bar[tw[mirrored]])
+    path = tmp_path / "m.npz"
+    save_style(style, path)
+    with np.load(path, allow_pickle=False) as z:
+        assert z["member_curves"].shape[0] == len(tw) - len(mirrored)   # mirror images are not stored
+        assert z["member_curves"].dtype == np.float16
+    back = load_style(path)
+    scale = np.abs(style.member_curves).max()
+    assert np.abs(back.member_curves - style.member_curves).max() < 1e-3 * max(1.0, scale)
+    np.testing.assert_array_equal(back.member_twin, tw)
+
+
+def test_training_without_mirror_has_no_twins(data_dir):
+    entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias")]
+    style, report = train_style(entries, seed=0, mirror=False)
+    assert np.all(style.member_twin == -1) and report.n_mirrored == 0
+    assert style.metadata["mirror"] is False

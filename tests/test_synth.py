@@ -50,7 +50,7 @@ def test_plan_frames_phases_blends_and_edges():
 
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
-    motion, clusters = synthesize(style, grid, 40.0, seed=3)
+    motion, clusters = synthesize(style, grid, 40.0, seed=3, render="sharp")
     enc = style.encoder()
     poses = enc.transform(motion)
     bars = grid.bars
@@ -62,6 +62,29 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
         got_q = poses[f, qcols].reshape(-1, 4)
         want_q = quat.normalize(want[qcols].reshape(-1, 4))
         assert np.degrees(quat.angle_between(got_q, want_q)).max() < 0.5
+
+
+def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
+    """The default render plays real bars: on each downbeat the pose is one member's own pose."""
+    grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
+    motion, clusters = synthesize(style, grid, 40.0, seed=3)
+    enc = style.encoder()
+    poses = enc.transform(motion)
+    qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
+    render = style.member_renderer()
+    played = set()
+    for k in range(1, len(clusters) - 1):
+        f = int(np.ceil(grid.bars[k, 0] * 30 - 1e-9))
+        phase = (f / 30 - grid.bars[k, 0]) / (grid.bars[k, 1] - grid.bars[k, 0])
+        got_q = poses[f, qcols].reshape(-1, 4)
+        errs = {}
+        for m in np.nonzero(style.member_cluster == clusters[k])[0]:
+            want_q = quat.normalize(render(m, [phase])[0][qcols].reshape(-1, 4))
+            errs[m] = np.degrees(quat.angle_between(got_q, want_q)).max()
+        best = min(errs, key=errs.get)
+        assert errs[best] < 0.5
+        played.add(best)
+    assert len(played) >= 0.8 * (len(clusters) - 2)      # a new bar nearly every time
 
 
 def test_joins_are_not_rougher_than_the_moves(style):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from ..io.progress import info
 
 
@@ -21,6 +23,8 @@ def register(sub) -> None:
     p.add_argument("--meter", type=int, help="beats per bar (default: 4 for motions without audio)")
     p.add_argument("--max-clusters", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
+                   help="also learn the left-right mirror image of every bar (default: on; --no-mirror to skip)")
     p.set_defaults(func=run)
 
 
@@ -46,7 +50,8 @@ def run(args) -> int:
     inputs = [e.motion for e in entries] + [e.audio for e in entries if e.audio] + list(args.inputs)
     from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
-    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters)
+    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
+                                mirror=args.mirror)
     save_style(style, args.output, inputs=inputs)
     info(report.summary())
     info(f"wrote {args.output}")

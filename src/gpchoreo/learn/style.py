@@ -19,7 +19,7 @@ from ..io.atomic import atomic_write
 from ..errors import InvalidFileError, ParameterError
 
 SCHEMA = "gpchoreo-style"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level rendering)
 
 #: array name -> (dtype kind, number of dimensions)
 ARRAYS = {
@@ -42,6 +42,8 @@ ARRAYS = {
     "transitions": ("f", 2),       # (K, K) how often cluster j followed cluster i in real dances
     "feature_scale": ("f", 1),     # (d,) per-dimension scale used for join costs and clustering
     "tempo_range": ("f", 1),       # (2,) slowest and fastest training tempo, BPM
+    "member_curves": ("h", 3),     # (N0, P, d) GP curve of each member that is no mirror image (float16: 0.6 mm, 0.05°)
+    "member_twin": ("i", 1),       # (N,) -1 for a bar as danced, else the member it is the left-right mirror image of
 }
 
 
@@ -61,6 +63,13 @@ class Style:
     lam, noise_var : ndarray, shape (K,)
         GP hyperparameters used to render a centroid at any phase (median of its members');
         a member's own are in ``member_lam`` / ``member_noise_var``.
+    member_curves : ndarray, shape (N, P, d)
+        Every training bar's own GP curve (the periodic part) on the canonical phases: what
+        ``render="members"`` plays, one real bar at a time.
+    member_twin : ndarray of int, shape (N,)
+        -1 for a training bar as danced; for the left-right mirror image of a bar
+        (:mod:`gpchoreo.body.mirror`), the index of that bar's member. The file stores the curves of
+        the bars as danced only and mirrors them again on loading (the mirror is exact).
     member_drift, centroid_drift : ndarray, shape (N, d) and (K, d)
         A real bar does not end where it started (the next bar starts where it ended), so each
         bar's poses are split into a linear drift (its pose change from downbeat to downbeat;
@@ -92,7 +101,24 @@ class Style:
     transitions: np.ndarray
     feature_scale: np.ndarray
     tempo_range: np.ndarray
+    member_curves: np.ndarray = None
+    member_twin: np.ndarray = None
     metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        # Styles built in code before members were stored: the representatives are the only curves known.
+        N, (K, P, d) = len(self.member_cluster), self.centroids.shape
+        if self.member_curves is None:
+            curves = np.zeros((N, P, d))
+            curves[self.sharp_member] = self.sharps
+            self.member_curves = curves
+        if self.member_twin is None:
+            self.member_twin = np.full(N, -1, dtype=np.int64)
+
+    @property
+    def member_mirrored(self) -> np.ndarray:
+        """1 where a member is the mirror image of another member, shape (N,)."""
+        return (np.asarray(self.member_twin) >= 0).astype(np.int64)
 
     @property
     def n_clusters(self) -> int:
@@ -135,8 +161,32 @@ class Style:
         from ..body.pose import PoseEncoder
         return PoseEncoder.from_config(self.metadata["encoder"])
 
-    #: What a cluster can render as (``gpchoreo dance --render``).
+    #: What a cluster can render as (``gpchoreo dance --render``): one representative per cluster,
+    #: or ``"members"`` (the default of ``gpchoreo dance``): every bar plays one of its cluster's
+    #: members (:mod:`gpchoreo.make.members`).
     RENDERS = ("sharp", "medoid", "centroid")
+    MEMBER_RENDER = "members"
+
+    def member_tempo(self) -> np.ndarray:
+        """Tempo (BPM) at which each member was danced, shape (N,)."""
+        tempo = np.array([float(s.get("tempo_bpm", 0.0)) for s in self.metadata.get("sources", [])] or [0.0])
+        return tempo[self.member_source]
+
+    def member_renderer(self, drift: bool = True):
+        """A function ``f(member, phases (m,)) -> poses (m, d)`` playing one training bar's own model.
+
+        As :meth:`renderer`, but indexed by member (row of ``member_cluster``) instead of cluster.
+        """
+        from .gp import predict_from_grid
+        drift_ = self.member_drift if drift else np.zeros_like(self.member_drift)
+
+        def render_member(m: int, phases) -> np.ndarray:
+            ph = np.asarray(phases, dtype=np.float64)
+            periodic = predict_from_grid(self.member_curves[m], self.member_lam[m], self.member_noise_var[m],
+                                         np.mod(ph, 1.0))
+            return periodic + (ph - 0.5)[:, None] * drift_[m][None, :]
+
+        return render_member
 
     def model(self, render: str = "sharp") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Curves, GP hyperparameters and drifts that represent each cluster.
@@ -190,6 +240,7 @@ class Style:
             "sharp_member": (K,), "lam": (K,), "noise_var": (K,),
             "spread": (K,), "member_source": (N,), "member_bar": (N,), "member_lam": (N,),
             "member_noise_var": (N,), "member_drift": (N, d), "centroid_drift": (K, d), "transitions": (K, K), "feature_scale": (d,), "tempo_range": (2,),
+            "member_curves": (N, P, d), "member_twin": (N,),
         }
         for name, shape in want.items():
             got = getattr(self, name).shape
@@ -198,7 +249,7 @@ class Style:
         if K < 1 or P < 4:
             raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
         for name in ("centroids", "medoids", "sharps", "lam", "noise_var", "member_lam", "member_noise_var",
-                     "feature_scale"):
+                     "feature_scale", "member_curves", "member_drift"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise InvalidFileError(path, f"array '{name}' holds NaN or inf", "style arrays")
         if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
@@ -207,6 +258,11 @@ class Style:
             m = getattr(self, name)
             if m.min() < 0 or m.max() >= N:
                 raise InvalidFileError(path, f"{name} refers to a member that does not exist", "style arrays")
+        tw = self.member_twin
+        if N and (tw.min() < -1 or tw.max() >= N or np.any(tw[tw >= 0] == np.nonzero(tw >= 0)[0])
+                  or np.any(tw[tw[tw >= 0]] >= 0)):
+            raise InvalidFileError(path, "member_twin must name, for each mirror image, a member that is none",
+                                   "style arrays")
         n_src = len(self.metadata.get("sources", []))
         if N and (self.member_source.min() < 0 or self.member_source.max() >= n_src):
             raise InvalidFileError(path, "member_source refers to a source that does not exist", "style arrays")
@@ -223,7 +279,9 @@ def save_style(style: Style, path, inputs=()) -> None:
     arrays = {}
     for name, (kind, _) in ARRAYS.items():
         a = np.asarray(getattr(style, name))
-        arrays[name] = a.astype(np.float32 if kind == "f" else np.int32)
+        if name == "member_curves":
+            a = a[np.asarray(style.member_twin) < 0]      # mirror images are rebuilt on loading
+        arrays[name] = a.astype({"f": np.float32, "h": np.float16}.get(kind, np.int32))
     arrays["metadata"] = np.frombuffer(json.dumps(meta, ensure_ascii=False).encode("utf-8"), dtype=np.uint8)
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
@@ -299,12 +357,40 @@ def load_style(path) -> Style:
     arrays = {}
     for name, (kind, ndim) in ARRAYS.items():
         a = raw[name]
-        if a.dtype.kind not in ("f" if kind == "f" else "iu") or a.ndim != ndim:
+        if a.dtype.kind not in ("f" if kind in "fh" else "iu") or a.ndim != ndim:
             raise InvalidFileError(path, f"array '{name}' has dtype {a.dtype} and {a.ndim} dims", "style arrays")
-        arrays[name] = a.astype(np.float64 if kind == "f" else np.int64)
+        arrays[name] = a.astype(np.float64 if kind in "fh" else np.int64)
+    arrays["member_curves"] = _with_mirror_images(path, arrays["member_curves"], arrays["member_twin"], meta)
     style = Style(**arrays, metadata=meta)
     style.validate(path)
     return style
+
+
+def _with_mirror_images(path, stored: np.ndarray, twin: np.ndarray, meta: dict) -> np.ndarray:
+    """All N member curves from the N0 stored ones: mirror images are mirrored from their twin."""
+    from ..body.mirror import mirror_poses
+    from ..body.pose import PoseEncoder
+
+    orig = np.nonzero(twin < 0)[0]
+    if stored.shape[0] != len(orig):
+        raise InvalidFileError(path, f"array 'member_curves' holds {stored.shape[0]} curves for {len(orig)} "
+                                     "members that are no mirror image", "style arrays")
+    if np.any(twin >= len(twin)) or np.any(twin[twin >= 0] < 0) or (np.any(twin >= 0) and np.any(twin[twin[twin >= 0]] >= 0)):
+        raise InvalidFileError(path, "member_twin must name, for each mirror image, a member that is none",
+                               "style arrays")
+    full = np.zeros((len(twin),) + stored.shape[1:])
+    full[orig] = stored
+    mirrored = np.nonzero(twin >= 0)[0]
+    if len(mirrored):
+        try:
+            encoder = PoseEncoder.from_config(meta["encoder"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InvalidFileError(path, f"metadata has no usable encoder configuration: {exc}", "metadata") from None
+        if len(encoder.columns_) != stored.shape[2]:
+            raise InvalidFileError(path, f"encoder has {len(encoder.columns_)} columns, curves {stored.shape[2]}",
+                                   "style arrays")
+        full[mirrored] = mirror_poses(encoder, full[twin[mirrored]])
+    return full
 
 
 def default_style_path() -> Path:

@@ -41,6 +41,7 @@ class TrainReport:
     n_still: int = 0
     n_unfaithful: int = 0
     n_clusters: int = 0
+    n_mirrored: int = 0
     seconds: float = 0.0
 
     def summary(self) -> str:
@@ -49,7 +50,8 @@ class TrainReport:
             lines.append(f"  used  {path}: {n} bars at {bpm:.1f} BPM (grid from {src})")
         for path, why in self.left_out:
             lines.append(f"  left out  {path}: {why}")
-        lines.append(f"bars: {self.n_bars} (dropped {self.n_still} still bars and {self.n_unfaithful} whose "
+        mirrored = f", {self.n_mirrored} of them mirror images" if self.n_mirrored else ""
+        lines.append(f"bars: {self.n_bars}{mirrored} (dropped {self.n_still} still bars and {self.n_unfaithful} whose "
                      f"turns a bar model cannot follow), clusters: {self.n_clusters}, time: {self.seconds:.1f} s")
         return "\n".join(lines)
 
@@ -208,7 +210,7 @@ def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.
 
 
 def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHASES, seed: int = 0,
-                max_clusters: int = 64) -> tuple[Style, TrainReport]:
+                max_clusters: int = 64, mirror: bool = True) -> tuple[Style, TrainReport]:
     """Learn a Style from corpus entries.
 
     Parameters
@@ -221,6 +223,11 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     seed : int
         Seeds X-means.
     max_clusters : int
+    mirror : bool
+        Also learn the left-right mirror image of every bar (:mod:`gpchoreo.body.mirror`): dancers
+        mirror moves all the time, and it doubles a small corpus's vocabulary. The mirrored bar's GP is
+        the original's with its outputs mirrored (the likelihood does not change when output columns are
+        swapped and negated), so nothing is fitted twice.
 
     Returns
     -------
@@ -250,13 +257,25 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     gp = BarGP().fit([b.phases for b in bars], periodic)
     phases = np.arange(n_phases) / n_phases
     curves = np.asarray(gp.predict(phases))                      # (N, P, d)
+    bar_lam, bar_noise = np.asarray(gp.lam_), np.asarray(gp.noise_var_)
+    bar_index = np.array([b.index for b in bars])
+    mirrored = np.zeros(len(bars), dtype=np.int64)
+    twin = np.full(len(bars), -1, dtype=np.int64)
+    if mirror:
+        from ..body.mirror import mirror_poses
+        curves = np.concatenate([curves, mirror_poses(encoder, curves)])
+        drifts = np.concatenate([drifts, mirror_poses(encoder, drifts)])
+        bar_lam, bar_noise = np.tile(bar_lam, 2), np.tile(bar_noise, 2)
+        owners, bar_index = np.tile(owners, 2), np.tile(bar_index, 2)
+        mirrored = np.repeat([0, 1], len(bars))
+        twin = np.concatenate([twin, np.arange(len(bars))])
     N, P, d = curves.shape
     scale = curves.reshape(-1, d).std(axis=0)
     scale = np.where(scale > 1e-6, scale, 1.0)
     act = activity(curves, scale)
     # A bar whose model barely moves (a held pose, a pause) is no dance move to sample.
     moving = act >= STILL_FRACTION * np.median(act)
-    report.n_still += int(np.count_nonzero(~moving))
+    report.n_still += int(np.count_nonzero(~moving & (mirrored == 0)))
     # A rotation that turns far and does not come back within the bar (a pivot of the foot, a
     # spin) cannot be a periodic curve on the quaternion's components: the regression cuts
     # through the inside of the unit sphere and the renormalised rotation flips. Such bar
@@ -264,13 +283,21 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     g = pose_ops.quat_groups(encoder)
     qnorm = np.linalg.norm(curves[..., g], axis=-1).min(axis=(1, 2)) if len(g) else np.ones(N)
     faithful = qnorm >= MIN_QUAT_NORM
-    report.n_unfaithful = int(np.count_nonzero(moving & ~faithful))
-    keep = np.nonzero(moving & faithful)[0]
+    report.n_unfaithful = int(np.count_nonzero(moving & ~faithful & (mirrored == 0)))
+    ok = moving & faithful
+    if mirror:   # a bar and its mirror image move alike; keep both or neither
+        n0 = len(bars)
+        ok[:n0] &= ok[n0:]
+        ok[n0:] = ok[:n0]
+    keep = np.nonzero(ok)[0]
+    new_index = np.full(N, -1, dtype=np.int64)
+    new_index[keep] = np.arange(len(keep))
     curves, act, owners = curves[keep], act[keep], owners[keep]
-    bars = [bars[i] for i in keep]
-    bar_lam, bar_noise = np.asarray(gp.lam_)[keep], np.asarray(gp.noise_var_)[keep]
+    bar_index, mirrored = bar_index[keep], mirrored[keep]
+    twin = np.where(twin[keep] >= 0, new_index[np.maximum(twin[keep], 0)], -1)
+    bar_lam, bar_noise = bar_lam[keep], bar_noise[keep]
     drifts = drifts[keep]
-    N = len(bars)
+    N = len(keep)
     feats = (curves / scale).reshape(N, P * d)
     reduced = _pca(feats)
     km = XMeans(max_clusters=min(max_clusters, max(1, N // 2)), seed=seed).fit(reduced)
@@ -308,11 +335,11 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         spread[k] = float(np.sqrt(np.mean(dist ** 2)))
 
     transitions = np.zeros((K, K))
-    bar_index = np.array([b.index for b in bars])
-    nxt = (owners[1:] == owners[:-1]) & (bar_index[1:] == bar_index[:-1] + 1)
+    nxt = (owners[1:] == owners[:-1]) & (bar_index[1:] == bar_index[:-1] + 1) & (mirrored[1:] == mirrored[:-1])
     np.add.at(transitions, (labels[:-1][nxt], labels[1:][nxt]), 1.0)
 
     report.n_bars = N
+    report.n_mirrored = int(mirrored.sum())
     report.n_clusters = K
     report.seconds = time.perf_counter() - t0
     credits = sorted({s.get("author", "") for s in sources if s.get("author")})
@@ -323,7 +350,8 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         member_lam=bar_lam, member_noise_var=bar_noise, member_drift=drifts, centroid_drift=centroid_drift,
         transitions=transitions, feature_scale=scale,
         tempo_range=np.array([min(tempos), max(tempos)]),
-        metadata={"encoder": encoder.get_config(), "sources": sources, "credits": credits,
+        member_curves=curves, member_twin=twin,
+        metadata={"mirror": bool(mirror), "encoder": encoder.get_config(), "sources": sources, "credits": credits,
                   "n_bars": N, "seed": seed, "bic_history": [float(b) for b in getattr(km, "bic_history_", [])]},
     )
     return style, report

@@ -120,17 +120,21 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
-                  blend: str = "smooth", drift: bool = True) -> np.ndarray:
+                  blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
-    Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend
+    Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
+    (n_bars,) is given, from the style's member ``members[k]`` (one real bar's own model); in the bar's last beat they blend
     (:func:`blend_weight`) toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
     """
     from ..learn.gp import predict_from_grid
 
-    model = style.renderer(render, drift=drift)
+    if members is not None:
+        model, clusters = style.member_renderer(drift=drift), np.asarray(members)
+    else:
+        model = style.renderer(render, drift=drift)
     n_bars = len(clusters)
     d = style.n_dims
     out = np.zeros((len(plan.bar), d))
@@ -163,10 +167,11 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
 
 
 def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, variety: float = 1.0,
-               pins: dict | None = None, zip_amount: float = 0.0, render: str = "sharp",
+               pins: dict | None = None, zip_amount: float = 0.0, render: str = "members",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
                max_repeat: int = 2, min_support: int = 3, blend: str = "smooth",
-               foot_lock: bool = True, repeats: dict | None = None) -> tuple[Motion, np.ndarray]:
+               foot_lock: bool = True, repeats: dict | None = None,
+               member_options=None) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -184,8 +189,10 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         Bar index -> cluster.
     zip_amount : float
         Speed warp in [0, 1] (:func:`speed_warp`).
-    render : {"sharp", "medoid", "centroid"}
-        Which curve represents a cluster (:meth:`Style.model`).
+    render : {"members", "sharp", "medoid", "centroid"}
+        ``"members"`` (default): every bar plays one real bar (a member) of its cluster, chosen
+        jointly over the song (:func:`gpchoreo.make.members.choose_members`); the others play one
+        representative curve per cluster (:meth:`Style.model`).
     audio_start_frame : int
         The VMD frame that plays at audio time 0.
     max_repeat : int
@@ -202,6 +209,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     repeats : dict of int -> int, optional
         Bar j -> an earlier bar i whose music it repeats (:func:`gpchoreo.music.structure.repeated_bars`):
         bar j dances bar i's move, as choreographies repeat a chorus. User pins win.
+    member_options : MemberOptions, optional
+        Weights of the member choice (``render="members"``).
 
     Returns
     -------
@@ -213,7 +222,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     grid = fit_grid_to_song(grid, -audio_start_frame / fps, duration)
     rng = np.random.default_rng(seed)
     from ..body import pose_ops
-    cost = join_costs(style.renderer(render), style.n_clusters, style.feature_scale,
+    by_member = render == Style.MEMBER_RENDER
+    cluster_render = "sharp" if by_member else render
+    cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
                       pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     log_trans = transition_log_prob(style.transitions)
     eligible = _eligible(style, min_support)
@@ -233,7 +244,16 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
     plan = plan_frames(grid, times, zip_amount)
-    poses = render_curves(style, clusters, plan, render, blend)
+    members = None
+    if by_member:
+        from .members import choose_members
+        bars = np.asarray(grid.bars)
+        beats = np.asarray(grid.times)
+        n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
+        bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
+        members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
+                                 options=member_options, blend_fraction=1.0 / max(1, grid.meter))
+    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)

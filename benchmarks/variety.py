@@ -1,0 +1,207 @@
+"""A dancer's variety, leave one dance out: near copies, pose / kinetic variety, energy, joins.
+
+For every held-out dance D, a style is trained on every shared dance except D (cached in the
+git-ignored ``out/``), and dances are generated on D's own bar grid (WAVEFILE: its song's reference
+grid, ``reference_beats/songs__wavefile_short.beats``, audio_start_frame 155; the others: the grid
+``gpchoreo train`` finds for them, in motion time). Each generated dance is compared with D itself on
+the same grid, so every figure has a real dance at the same tempo beside it, and no figure is measured
+on a dance its style was trained on.
+
+Systems (``--systems``):
+
+- ``before``: the defaults before issue 11: a style without mirrored bars, one sharp representative
+  per cluster (``render="sharp"``);
+- ``sharp+mirror``: mirrored bars, sharp representatives;
+- ``members-nomirror``: the member level, without mirrored bars;
+- ``members``: the member level with mirrored bars (the new defaults).
+
+Dances are split: ``TUNE`` were used to choose the member weights, ``HELD_OUT`` were not; the
+summary is given for each split separately, with the number of dances that miss each target.
+
+``--small``: styles trained on ONE dance (each of ``SMALL``), dancing WAVEFILE's song on its reference
+grid, against the real WAVEFILE dance.
+
+Run: .venv/bin/python benchmarks/variety.py [--dances a,b] [--systems ...] [--seeds 0,1,2] [--small]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data"
+OUT = REPO / "out"  # git-ignored
+WAVEFILE_BEATS = DATA / "reference_beats" / "songs__wavefile_short.beats"
+WAVEFILE_SONG = DATA / "songs" / "wavefile_short.mp3"
+WAVEFILE_START = 155
+TUNE = ["galaxias", "magic_of_xyz", "kimiiro", "kiss_me_aishiteru"]
+HELD_OUT = ["wavefile", "glass_bead", "rough", "roly_poly", "tricolor", "suki_yuki_maji_magic", "tokino_kakera"]
+#: One-dance styles for --small: (dance id, motion file name); the first is the tuning case.
+SMALL = [("kiss_me_aishiteru", "kiss_me_aishiteru_modified_L.vmd"), ("tricolor", None), ("glass_bead", None),
+         ("roly_poly", None)]
+SYSTEMS = {"before": (False, "sharp"), "sharp+mirror": (True, "sharp"),
+           "members-nomirror": (False, "members"), "members": (True, "members")}
+KEYS = ["near_copy_share", "pose_variety", "kinetic_variety", "energy", "accel_ratio_p99"]
+SHORT = {"near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var",
+         "energy": "energy", "accel_ratio_p99": "acc j/i"}
+
+
+def entries():
+    from gpchoreo.learn.corpus import load_manifest
+    return load_manifest(DATA / "corpus.toml")
+
+
+def cached_style(name: str, train_entries, mirror: bool):
+    from gpchoreo.learn.style import load_style, save_style
+    from gpchoreo.learn.training import train_style
+
+    path = OUT / f"variety_{name}_{'mirror' if mirror else 'plain'}.npz"
+    if path.is_file():
+        return load_style(path)
+    OUT.mkdir(exist_ok=True)
+    t0 = time.perf_counter()
+    style, report = train_style(train_entries, mirror=mirror)
+    save_style(style, path)
+    print(f"  trained {path.name}: {report.n_bars} bars, {style.n_clusters} clusters, "
+          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return style
+
+
+def target(dance_id: str):
+    """(real motion, grid, audio_start_frame, duration) of a held-out dance."""
+    from gpchoreo.body.motion import load_motion
+    from gpchoreo.io.beats import read_beats
+    from gpchoreo.learn.training import grid_for_entry
+
+    e = next(e for e in entries() if e.dance_id == dance_id)
+    motion = load_motion(e.motion)
+    if dance_id == "wavefile":
+        from gpchoreo.io.audio import load_audio
+        samples, sr = load_audio(WAVEFILE_SONG)
+        return motion, read_beats(WAVEFILE_BEATS), WAVEFILE_START, len(samples) / sr
+    grid, _ = grid_for_entry(e, motion)
+    return motion, grid, 0, motion.duration
+
+
+def measure(motion, grid, asf, duration) -> dict:
+    from gpchoreo.measure.evaluate import evaluate_motion
+    r = evaluate_motion(motion, grid, asf, duration=duration)
+    return {k: r[k] for k in KEYS} | {"tempo": float(grid.tempo)}
+
+
+def run_system(style, system, grid, asf, duration, seeds, **kw) -> dict:
+    from gpchoreo.make.synth import synthesize
+    rows = []
+    for seed in seeds:
+        motion, _ = synthesize(style, grid, duration, seed=seed, render=SYSTEMS[system][1],
+                               audio_start_frame=asf, **kw)
+        rows.append(measure(motion, grid, asf, duration))
+    return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+
+
+def fmt_row(label, r, real=None) -> str:
+    cells = []
+    for k in KEYS:
+        v = r[k]
+        if real is not None and k in ("pose_variety", "kinetic_variety", "energy"):
+            cells.append(f"{v:7.3f} ({v / real[k]:4.2f}x)")
+        else:
+            cells.append(f"{v:16.3f}")
+    return f"{label:<34}" + "".join(f"{c:>17}" for c in cells)
+
+
+def header() -> str:
+    return f"{'dance / system':<34}" + "".join(f"{SHORT[k]:>17}" for k in KEYS)
+
+
+def leave_one_out(dances, systems, seeds) -> dict:
+    all_entries = entries()
+    results = {}
+    print(header())
+    for d in dances:
+        motion, grid, asf, duration = target(d)
+        real = measure(motion, grid, asf, duration)
+        print(fmt_row(f"{d} real ({real['tempo']:.0f} BPM)", real))
+        train = [e for e in all_entries if e.dance_id != d]
+        for system in systems:
+            style = cached_style(f"no_{d}", train, SYSTEMS[system][0])
+            r = run_system(style, system, grid, asf, duration, seeds)
+            results[(d, system)] = (r, real)
+            print(fmt_row(f"  {system}", r, real))
+        sys.stdout.flush()
+    return results
+
+
+def summary(results, dances, systems, split: str) -> None:
+    ds = [d for d in dances if any((d, s) in results for s in systems)]
+    if not ds:
+        return
+    print(f"\n{split} ({len(ds)} dances: {', '.join(ds)}): mean, and dances missing each target")
+    for s in systems:
+        rs = [results[(d, s)] for d in ds if (d, s) in results]
+        copies = np.mean([r["near_copy_share"] for r, _ in rs])
+        pose = np.mean([r["pose_variety"] / real["pose_variety"] for r, real in rs])
+        kin = np.mean([r["kinetic_variety"] / real["kinetic_variety"] for r, real in rs])
+        en = [r["energy"] / real["energy"] for r, real in rs]
+        acc = np.mean([r["accel_ratio_p99"] for r, _ in rs])
+        miss_c = sum(r["near_copy_share"] > 0.30 for r, _ in rs)
+        miss_p = sum(r["pose_variety"] < 0.8 * real["pose_variety"] for r, real in rs)
+        miss_k = sum(r["kinetic_variety"] < 0.8 * real["kinetic_variety"] for r, real in rs)
+        miss_e = sum(not 0.8 <= e <= 1.2 for e in en)
+        print(f"  {s:<18} copies {copies:5.1%} (>30 %: {miss_c})  pose {pose:4.2f}x (<0.8: {miss_p})  "
+              f"kinetic {kin:4.2f}x (<0.8: {miss_k})  energy {np.mean(en):4.2f}x (outside 0.8-1.2: {miss_e})  "
+              f"acc j/i {acc:4.2f}")
+
+
+def small_corpora(systems, seeds) -> None:
+    from gpchoreo.io.beats import read_beats
+    from gpchoreo.io.audio import load_audio
+
+    all_entries = entries()
+    samples, sr = load_audio(WAVEFILE_SONG)
+    duration = len(samples) / sr
+    grid = read_beats(WAVEFILE_BEATS)
+    real_motion, _, asf, _ = target("wavefile")
+    real = measure(real_motion, grid, asf, duration)
+    print("\nstyles from ONE dance, dancing WAVEFILE's song (reference grid), against the real WAVEFILE dance")
+    print(header())
+    print(fmt_row("wavefile real", real))
+    for dance_id, motion_name in SMALL:
+        one = [e for e in all_entries if e.dance_id == dance_id and (motion_name is None or e.motion.name == motion_name)]
+        one = one[:1]
+        tag = "tuned on" if dance_id in TUNE else "held out"
+        for system in systems:
+            style = cached_style(f"only_{dance_id}", one, SYSTEMS[system][0])
+            r = run_system(style, system, grid, asf, duration, seeds)
+            print(fmt_row(f"  {dance_id} ({tag}, K={style.n_clusters}) {system}", r, real))
+        sys.stdout.flush()
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dances", default=",".join(TUNE + HELD_OUT))
+    ap.add_argument("--systems", default=",".join(SYSTEMS))
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--small", action="store_true", help="only the one-dance styles")
+    args = ap.parse_args(argv)
+    systems = [s for s in args.systems.split(",") if s]
+    seeds = [int(s) for s in args.seeds.split(",")]
+    t0 = time.perf_counter()
+    if args.small:
+        small_corpora(systems, seeds)
+    else:
+        dances = [d for d in args.dances.split(",") if d]
+        results = leave_one_out(dances, systems, seeds)
+        summary(results, [d for d in dances if d in TUNE], systems, "tuned on")
+        summary(results, [d for d in dances if d not in TUNE], systems, "held out")
+    print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,233 @@
+"""Choosing one member (a real bar's GP) per bar, inside the clusters the sequence chose.
+
+The cluster sequence (:mod:`gpchoreo.make.sequence`) picks each bar's move family; this module
+picks which of the family's real bars plays there, jointly over the song:
+
+- **joins**: how far apart the end of one member and the lead-in of the next are during the
+  blended beat (as :func:`gpchoreo.make.sequence.join_costs`, between members), with both neighbours;
+- **reuse**: playing a member (one bar of one dance, as danced or mirrored) again costs
+  ``reuse · (floor + exp(-gap / recency))`` per earlier use ``gap`` bars back, so a recent reuse
+  costs most and no member comes back while fresh ones are at hand;
+- **tempo**: a member learned far from the song's tempo is slowed down or sped up to fit the bar,
+  which drains or hurries it; it costs ``tempo · log2(member tempo / bar tempo)²``;
+- **repeats**: where the music repeats an earlier bar (:func:`gpchoreo.music.structure.repeated_bars`),
+  the bar plays exactly the earlier bar's member.
+
+The chain over members is sampled like the cluster sequence: backward messages over join and
+tempo costs (log-sum-exp, or max when ``variety`` is 0), then a forward pass that samples each
+bar given the previous one and adds the reuse cost of the members already played (the reuse
+term depends on the whole history, so it enters on the way forward). Seeded, deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import logsumexp
+
+from ..errors import ParameterError
+
+
+@dataclass(frozen=True)
+class MemberOptions:
+    """Weights of the member choice (costs are in units of a median join).
+
+    Attributes
+    ----------
+    join : float
+        Weight of the join cost with each neighbour.
+    reuse : float
+        Cost of playing a member again (times ``floor + exp(-gap / recency)``).
+    recency : float
+        Bars over which a reuse fades from costly to ``floor``.
+    floor : float
+        Share of the reuse cost that never fades.
+    tempo : float
+        Weight of ``log2(member tempo / bar tempo)²``.
+    """
+
+    join: float = 1.0
+    reuse: float = 3.0
+    recency: float = 16.0
+    floor: float = 0.25
+    tempo: float = 4.0
+
+    def __post_init__(self):
+        for name in ("join", "reuse", "recency", "floor", "tempo"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ParameterError(f"member option {name} must be a number >= 0, got {v}")
+        if self.recency <= 0:
+            raise ParameterError(f"member option recency must be > 0, got {self.recency}")
+
+
+def member_keys(style) -> list[tuple]:
+    """Identity of each member: (dance id, bar index, mirrored).
+
+    Two model fits of one dance (same ``dance_id``) give the same bar twice; they are one move.
+    """
+    dance = [s.get("dance_id", s.get("path", "")) for s in style.metadata.get("sources", [])]
+    return [(dance[int(s)] if int(s) < len(dance) else int(s), int(b), int(m))
+            for s, b, m in zip(style.member_source, style.member_bar, style.member_mirrored)]
+
+
+def candidates(style) -> dict[int, np.ndarray]:
+    """Per cluster, the members that may play it: one per identity (:func:`member_keys`), shape (n_k,).
+
+    A bar's two model fits may fall into different clusters; each cluster keeps its first. Playing
+    either counts as playing that bar for the reuse cost.
+    """
+    keys = member_keys(style)
+    seen: set = set()
+    out: dict[int, list] = {k: [] for k in range(style.n_clusters)}
+    for m, k in enumerate(style.member_cluster):
+        if (int(k), keys[m]) not in seen:
+            seen.add((int(k), keys[m]))
+            out[int(k)].append(m)
+    return {k: np.asarray(v, dtype=np.int64) for k, v in out.items()}
+
+
+def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: int = 8):
+    """Scaled poses of each member at the end of its bar and leading into its downbeat.
+
+    Returns
+    -------
+    ends, leads : ndarray, shape (n_members, n_samples * d)
+        Poses at phases ``1 - f + f (i + ½) / n`` (the blended last beat) and those phases minus one,
+        divided by the style's feature scale (quaternion components share one pooled scale), with
+        each bone's quaternion on the hemisphere of the style's neutral pose, so that the squared
+        distance of two rows is the join cost of :func:`gpchoreo.make.sequence.join_costs`.
+    """
+    from ..body import pose_ops
+
+    render = style.member_renderer()
+    ph = 1.0 - blend_fraction + blend_fraction * (np.arange(n_samples) + 0.5) / n_samples
+    ends = np.stack([render(int(m), ph) for m in members])             # (n, w, d)
+    leads = np.stack([render(int(m), ph - 1.0) for m in members])
+    g = pose_ops.quat_groups(style.encoder())
+    sc = np.array(style.feature_scale, dtype=np.float64, copy=True)
+    if len(g):
+        sc[g.reshape(-1)] = np.sqrt(np.mean(sc[g.reshape(-1)] ** 2))
+        ref = style.neutral_pose()[g]                                   # (nb, 4)
+        for x in (ends, leads):
+            q = x[..., g]
+            x[..., g] = np.where(np.sum(q * ref, axis=-1, keepdims=True) < 0, -q, q)
+    n = len(members)
+    return (ends / sc).reshape(n, -1), (leads / sc).reshape(n, -1)
+
+
+def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Mean squared difference of every row of a with every row of b, shape (len(a), len(b))."""
+    d2 = (np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * a @ b.T) / a.shape[1]
+    return np.clip(d2, 0.0, None)
+
+
+def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
+                   repeats: dict | None = None, options: MemberOptions | None = None,
+                   blend_fraction: float = 0.25) -> np.ndarray:
+    """One member per bar, from the bar's cluster.
+
+    Parameters
+    ----------
+    style : Style
+    clusters : array_like of int, shape (n_bars,)
+        Each bar's cluster (:func:`gpchoreo.make.sequence.choose_sequence`).
+    bar_tempo : array_like, shape (n_bars,)
+        Tempo of each song bar, BPM.
+    rng : numpy.random.Generator
+        The only randomness.
+    variety : float
+        Temperature >= 0 (0: the best-scoring choice).
+    repeats : dict of int -> int, optional
+        Bar j -> earlier bar i: bar j plays bar i's member (when both have the same cluster, as
+        :func:`gpchoreo.make.synth.synthesize` arranges).
+    options : MemberOptions, optional
+    blend_fraction : float
+        Share of the bar that is blended into the next (1 / beats per bar).
+
+    Returns
+    -------
+    ndarray of int, shape (n_bars,)
+        Indices into the style's members.
+    """
+    opt = options or MemberOptions()
+    clusters = np.asarray(clusters, dtype=np.int64)
+    n_bars = len(clusters)
+    if n_bars == 0:
+        return np.zeros(0, dtype=np.int64)
+    bar_tempo = np.asarray(bar_tempo, dtype=np.float64)
+    if bar_tempo.shape != (n_bars,) or not np.all(bar_tempo > 0):
+        raise ParameterError(f"bar_tempo must be {n_bars} positive BPM values")
+    if variety < 0:
+        raise ParameterError(f"variety must be >= 0, got {variety}")
+    cand = candidates(style)
+    for k in np.unique(clusters):
+        if len(cand.get(int(k), ())) == 0:
+            raise ParameterError(f"cluster {k} has no member to play")
+    used_k = np.unique(clusters)
+    pool = np.concatenate([cand[int(k)] for k in used_k])
+    ends, leads = join_features(style, pool, blend_fraction)
+    row = {int(m): i for i, m in enumerate(pool)}
+    # Join costs in units of the median join between members of the pool (as the cluster costs).
+    sample = np.linspace(0, len(pool) - 1, min(len(pool), 256)).astype(np.int64)
+    med = float(np.median(_sq_dist(ends[sample], leads[sample])))
+    med = med if med > 0 else 1.0
+    keys = member_keys(style)
+    key_id = {k: i for i, k in enumerate(dict.fromkeys(keys))}
+    ident = np.array([key_id[keys[int(m)]] for m in pool])
+    log_tempo = np.log2(np.maximum(style.member_tempo()[pool], 1e-3))
+
+    temp = max(variety, 1e-3)
+    copies = {int(j): int(i) for j, i in (repeats or {}).items()
+              if 0 <= int(i) < int(j) < n_bars and clusters[int(i)] == clusters[int(j)]}
+
+    def members_of(t):
+        return np.array([row[int(m)] for m in cand[int(clusters[t])]])
+
+    rows = [members_of(t) for t in range(n_bars)]
+    unary = [opt.tempo * (log_tempo[r] - np.log2(bar_tempo[t])) ** 2 for t, r in enumerate(rows)]
+
+    def pair_cost(ra, rb):
+        c = opt.join * _sq_dist(ends[ra], leads[rb]) / med
+        same = ident[ra][:, None] == ident[rb][None, :]           # one bar played twice in a row
+        return c + same * opt.reuse * (opt.floor + np.exp(-1.0 / opt.recency))
+
+    reduce = (lambda x, axis: np.max(x, axis=axis)) if variety == 0 else logsumexp
+    beta = [None] * n_bars
+    beta[-1] = np.zeros(len(rows[-1]))
+    for t in range(n_bars - 2, -1, -1):
+        s = (-pair_cost(rows[t], rows[t + 1]) - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
+        beta[t] = reduce(s, axis=1)
+
+    chosen = np.empty(n_bars, dtype=np.int64)          # rows into pool
+    last_use: dict[int, list] = {}
+    for t in range(n_bars):
+        r = rows[t]
+        if t in copies:
+            chosen[t] = chosen[copies[t]]
+            continue
+        score = -unary[t] / temp
+        if t > 0:
+            score = score - opt.join * _sq_dist(ends[chosen[t - 1]][None], leads[r])[0] / med / temp
+        nxt = t + 1
+        if nxt in copies and copies[nxt] < t:          # the next bar is already known: join it exactly
+            score = score - opt.join * _sq_dist(ends[r], leads[chosen[copies[nxt]]][None])[:, 0] / med / temp
+        elif nxt in copies and copies[nxt] == t:       # the next bar repeats this one
+            score = score - opt.join * np.mean((ends[r] - leads[r]) ** 2, axis=1) / med / temp
+        elif nxt < n_bars:
+            score = score + beta[t]
+        pen = np.zeros(len(r))
+        for i, c in enumerate(ident[r]):
+            gaps = t - np.asarray(last_use.get(int(c), []), dtype=np.float64)
+            if gaps.size:
+                pen[i] = opt.reuse * np.sum(opt.floor + np.exp(-gaps / opt.recency))
+        score = score - pen / temp
+        if variety > 0:
+            p = np.exp(score - score.max())
+            pick = int(rng.choice(len(r), p=p / p.sum()))
+        else:
+            pick = int(np.argmax(score))
+        chosen[t] = r[pick]
+        last_use.setdefault(int(ident[chosen[t]]), []).append(t)
+    return pool[chosen]

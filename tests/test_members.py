@@ -1,0 +1,95 @@
+"""Member choice: a new real bar each time, repeats where the music repeats, nearby tempi preferred."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from gpchoreo.errors import ParameterError
+from gpchoreo.learn.style import load_default_style
+from gpchoreo.make.members import MemberOptions, candidates, choose_members, member_keys
+
+
+@pytest.fixture(scope="module")
+def style():
+    return load_default_style()
+
+
+def _big_cluster(style):
+    cand = candidates(style)
+    return max(cand, key=lambda k: len(cand[k]))
+
+
+def test_candidates_are_one_per_real_bar(style):
+    keys = member_keys(style)
+    cand = candidates(style)
+    picked = np.concatenate(list(cand.values()))
+    for ms in cand.values():                                          # no bar twice (two model fits of a dance)
+        assert len({keys[m] for m in ms}) == len(ms)
+    assert len({keys[m] for m in picked}) < len(style.member_cluster)
+    assert len(picked) > style.n_clusters                           # far more moves than clusters
+    for k, ms in cand.items():
+        assert np.all(style.member_cluster[ms] == k)
+
+
+def test_no_member_comes_back_while_fresh_ones_remain(style):
+    k = _big_cluster(style)
+    n_ident = len(candidates(style)[k])
+    n = min(n_ident, 30)
+    clusters = np.full(n, k)
+    keys = member_keys(style)
+    for seed in range(3):
+        m = choose_members(style, clusters, np.full(n, 130.0), np.random.default_rng(seed))
+        assert np.all(style.member_cluster[m] == k)
+        assert len({keys[i] for i in m}) >= 0.9 * n
+        lax = choose_members(style, clusters, np.full(n, 130.0), np.random.default_rng(seed),
+                             options=MemberOptions(reuse=0.0))
+        assert len({keys[i] for i in lax}) < len({keys[i] for i in m})
+    # with more bars than members, uses spread evenly
+    n = 2 * n_ident + 1
+    m = choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(0))
+    uses = np.unique([keys[i] for i in m], axis=0, return_counts=True)[1]
+    assert uses.max() <= 4 and np.mean(uses) < 2.5
+
+
+def test_same_seed_same_members_and_variety_zero_is_deterministic(style):
+    clusters = np.resize(np.arange(style.n_clusters), 24)
+    tempo = np.full(24, 120.0)
+    a = choose_members(style, clusters, tempo, np.random.default_rng(5))
+    b = choose_members(style, clusters, tempo, np.random.default_rng(5))
+    c = choose_members(style, clusters, tempo, np.random.default_rng(6))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    z1 = choose_members(style, clusters, tempo, np.random.default_rng(1), variety=0)
+    z2 = choose_members(style, clusters, tempo, np.random.default_rng(2), variety=0)
+    assert np.array_equal(z1, z2)
+
+
+def test_repeated_music_plays_the_same_member(style):
+    clusters = np.resize(np.arange(min(4, style.n_clusters)), 16)
+    repeats = {j: j - 8 for j in range(8, 16)}
+    m = choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0), repeats=repeats)
+    assert np.array_equal(m[8:], m[:8])
+    free = choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0))
+    assert not np.array_equal(free[8:], free[:8])
+
+
+def test_members_learned_near_the_song_tempo_are_preferred(style):
+    k = _big_cluster(style)
+    tempo = style.member_tempo()[candidates(style)[k]]
+    slow = np.median(tempo)
+    n = 12
+    clusters = np.full(n, k)
+    song = np.full(n, float(tempo.min()))
+    picked_near = choose_members(style, clusters, song, np.random.default_rng(0), options=MemberOptions(tempo=50))
+    picked_any = choose_members(style, clusters, song, np.random.default_rng(0), options=MemberOptions(tempo=0))
+    near = np.mean(np.abs(np.log(style.member_tempo()[picked_near] / song)))
+    anyt = np.mean(np.abs(np.log(style.member_tempo()[picked_any] / song)))
+    assert near < anyt
+    assert np.mean(style.member_tempo()[picked_near] <= slow) > 0.5
+
+
+def test_bad_options_are_refused(style):
+    with pytest.raises(ParameterError, match="reuse"):
+        MemberOptions(reuse=-1)
+    with pytest.raises(ParameterError, match="bar_tempo"):
+        choose_members(style, [0, 0], [120.0], np.random.default_rng(0))
