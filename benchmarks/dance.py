@@ -7,7 +7,7 @@
    benchmarks/quality.py in out/): joint acceleration p99 at bar joins vs inside bars, feet below
    the floor / sliding while planted, motion energy — each against the real WAVEFILE dance — and
    the distinct clusters used.
-3. Medoid vs centroid rendering: motion energy of each against the real dances' (issue 5 item 5).
+3. Members (default) vs sharp / medoid / centroid rendering: motion energy of each against the real dances'.
 
 Run: /work/venv/bin/python benchmarks/dance.py [--retrain]
 """
@@ -127,13 +127,13 @@ def main(argv=None) -> int:
     r_real = evaluate_motion(real, grid, asf, duration=duration)
     b_real, s_real = slide_share(real.frames(asf, real.n_frames))
     rows = {"real WAVEFILE": (r_real, b_real, s_real)}
-    energy = {"sharp": [], "medoid": [], "centroid": []}
-    for render in ("sharp", "medoid", "centroid"):
+    energy = {"members": [], "sharp": [], "medoid": [], "centroid": []}
+    for render in energy:
         for seed in (0, 1, 2):
             m, clusters = synthesize(style, grid, duration, seed=seed, render=render, audio_start_frame=asf)
             r = evaluate_motion(m, grid, asf, duration=duration, clusters=clusters)
             energy[render].append(r["energy"])
-            if render == "sharp" and seed == 0:
+            if render == "members" and seed == 0:
                 b, s = slide_share(m.frames(asf, m.n_frames))
                 rows["gpchoreo (seed 0)"] = (r, b, s)
     print(f"\n2. wavefile_short.mp3 ({grid.n_bars} bars), style trained without the WAVEFILE dance "

@@ -92,10 +92,12 @@ def songs(names):
 
 #: Columns of the table (see gpchoreo.measure.evaluate.METRICS for their meaning).
 COLUMNS = ["beat_align", "beat_align_fact", "accel_ratio_p99", "jerk_ratio_p99", "foot_below_floor",
-           "foot_slide_mean", "pfc", "energy", "diversity", "fid_k", "distinct_clusters"]
+           "foot_slide_mean", "pfc", "energy", "diversity", "fid_k", "distinct_clusters",
+           "near_copy_share", "pose_variety", "kinetic_variety"]
 SHORT = {"beat_align": "BAS", "beat_align_fact": "BAS-F", "accel_ratio_p99": "acc j/i", "jerk_ratio_p99": "jerk j/i",
          "foot_below_floor": "below", "foot_slide_mean": "slide", "pfc": "PFC", "energy": "energy",
-         "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus"}
+         "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus",
+         "near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var"}
 SYSTEM_ROWS = ["real", "random-bars", "paper", "gpchoreo"]
 
 
@@ -172,7 +174,9 @@ def main(argv=None) -> int:
     print("BAS/BAS-F: Beat Align Score (Bailando / FACT), higher better; acc/jerk j/i: p99 at bar joins / "
           "inside bars, 1 = seamless;\nbelow: share of frames with a foot under the floor; slide: planted-foot "
           "speed, units/s; PFC (EDGE, adapted), lower better;\nenergy: mean joint speed, units/s (closer to real "
-          "is better); div: bar feature diversity; FID_k: lower = closer to real bars; clus: distinct clusters")
+          "is better); div: bar feature diversity; FID_k: lower = closer to real bars; clus: distinct clusters;\n"
+          "copies: share of bars within 0.3 units RMS of another bar; pose var / kin var: mean distance between bars' "
+          "joint trajectories (units) / per-joint mean speeds (units/s)")
     print(table(rows, names))
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if args.json:

@@ -18,6 +18,9 @@ Systems (``--systems``):
 Dances are split: ``TUNE`` were used to choose the member weights, ``HELD_OUT`` were not; the
 summary is given for each split separately, with the number of dances that miss each target.
 
+``--builtin``: the styles are trained on the built-in style's corpus (the derivatives_ok dances, five
+dances) instead of all fifteen, as a new user's default style is.
+
 ``--small``: styles trained on ONE dance (each of ``SMALL``), dancing WAVEFILE's song on its reference
 grid, against the real WAVEFILE dance.
 
@@ -119,9 +122,14 @@ def header() -> str:
     return f"{'dance / system':<34}" + "".join(f"{SHORT[k]:>17}" for k in KEYS)
 
 
-def leave_one_out(dances, systems, seeds) -> dict:
+def leave_one_out(dances, systems, seeds, builtin: bool = False) -> dict:
     all_entries = entries()
+    if builtin:   # the built-in style's corpus: the dances whose terms allow derived data
+        all_entries = [e for e in all_entries if e.derivatives_ok]
+    pool = "builtin" if builtin else "all"
     results = {}
+    print(f"styles trained on {'the built-in style corpus (derivatives_ok)' if builtin else 'every shared dance'}"
+          " except the dance danced")
     print(header())
     for d in dances:
         motion, grid, asf, duration = target(d)
@@ -129,7 +137,7 @@ def leave_one_out(dances, systems, seeds) -> dict:
         print(fmt_row(f"{d} real ({real['tempo']:.0f} BPM)", real))
         train = [e for e in all_entries if e.dance_id != d]
         for system in systems:
-            style = cached_style(f"no_{d}", train, SYSTEMS[system][0])
+            style = cached_style(f"{pool}_no_{d}", train, SYSTEMS[system][0])
             r = run_system(style, system, grid, asf, duration, seeds)
             results[(d, system)] = (r, real)
             print(fmt_row(f"  {system}", r, real))
@@ -188,6 +196,8 @@ def main(argv=None) -> int:
     ap.add_argument("--systems", default=",".join(SYSTEMS))
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--small", action="store_true", help="only the one-dance styles")
+    ap.add_argument("--builtin", action="store_true",
+                    help="train on the built-in style's corpus (derivatives_ok dances) instead of every dance")
     args = ap.parse_args(argv)
     systems = [s for s in args.systems.split(",") if s]
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -196,7 +206,7 @@ def main(argv=None) -> int:
         small_corpora(systems, seeds)
     else:
         dances = [d for d in args.dances.split(",") if d]
-        results = leave_one_out(dances, systems, seeds)
+        results = leave_one_out(dances, systems, seeds, builtin=args.builtin)
         summary(results, [d for d in dances if d in TUNE], systems, "tuned on")
         summary(results, [d for d in dances if d not in TUNE], systems, "held out")
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)

@@ -282,3 +282,57 @@ def test_bad_positions():
         metrics.kinematic_beats(bad, 30.0)
     with pytest.raises(ParameterError, match="fps"):
         metrics.motion_energy(np.zeros((10, 2, 3)), 0.0)
+
+
+# ----------------------------------------------------------------------------- variety between bars
+
+def _bars_motion(patterns, fps=30.0, frames_per_bar=60, shifts=None):
+    """Concatenate per-bar joint patterns (frames_per_bar, J, 3), each shifted by shifts[k] (3,)."""
+    parts = []
+    for k, pat in enumerate(patterns):
+        parts.append(pat + (0 if shifts is None else np.asarray(shifts[k])))
+    pos = np.concatenate(parts)
+    bars = np.array([[k * frames_per_bar, (k + 1) * frames_per_bar] for k in range(len(patterns))]) / fps
+    return pos, bars
+
+
+def test_near_copies_see_through_a_step_aside_but_not_a_change_of_move():
+    from gpchoreo.measure import metrics as M
+    t = np.arange(60) / 60
+    move = np.stack([np.stack([np.sin(2 * np.pi * t) * (j + 1), np.cos(2 * np.pi * t), 0 * t], -1)
+                     for j in range(4)], 1)                                   # (60, 4, 3)
+    other = move[:, :, [1, 0, 2]] * 1.5
+    pos, bars = _bars_motion([move, move, other, move], shifts=[[0, 0, 0], [3, 0, 2], [0, 0, 0], [-1, 0, 0]])
+    traj = M.bar_trajectories(pos, 30.0, bars, hip_index=0)
+    assert M.near_copy_share(traj) == pytest.approx(0.75)                     # bars 0, 1, 3 are one move
+    absolute = M.bar_trajectories(pos, 30.0, bars, hip_index=None)
+    assert M.near_copy_share(absolute) < 0.75                                 # without the hip reference, a step aside counts
+    # the RMS distance is scipy's Euclidean distance over the flattened trajectories / sqrt(size)
+    from scipy.spatial.distance import pdist, squareform
+    flat = traj.reshape(len(traj), -1)
+    np.testing.assert_allclose(M.bar_distances(traj), squareform(pdist(flat)) / np.sqrt(flat.shape[1]), atol=1e-6)
+
+
+def test_pose_variety_of_a_vertical_offset_is_its_rms():
+    from gpchoreo.measure import metrics as M
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=(60, 5, 3))
+    pos, bars = _bars_motion([base, base], shifts=[[0, 0, 0], [0, 0.9, 0]])
+    traj = M.bar_trajectories(pos, 30.0, bars, hip_index=0)
+    assert M.pose_variety(traj) == pytest.approx(0.9 / np.sqrt(3), rel=1e-6)   # only y differs: RMS over x, y, z
+    with pytest.raises(ParameterError):
+        M.pose_variety(traj[:1])
+
+
+def test_kinetic_variety_of_two_constant_speeds():
+    from gpchoreo.measure import metrics as M
+    fps = 30.0
+    n = 60
+    t = np.arange(2 * n) / fps
+    pos = np.zeros((2 * n, 2, 3))
+    # joint 0 moves at 1 unit/s in bar 0 and 3 units/s in bar 1; joint 1 stands still throughout
+    pos[:n + 1, 0, 0] = t[:n + 1]
+    pos[n:, 0, 0] = t[n] + 3 * (t[n:] - t[n])
+    bars = np.array([[0, n], [n, 2 * n - 1]]) / fps
+    # per-joint mean speeds: (1, 0) and (3, 0); RMS over the 2 joints of the difference = 2 / sqrt(2)
+    assert M.kinetic_variety(pos, fps, bars) == pytest.approx(2 / np.sqrt(2), rel=1e-6)

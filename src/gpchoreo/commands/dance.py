@@ -65,10 +65,11 @@ def register(sub) -> None:
                         "clusters as `gpchoreo info STYLE` lists them)")
     p.add_argument("--zip", type=float, default=0.0, metavar="Z",
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
-    p.add_argument("--render", choices=("sharp", "medoid", "centroid"), default="sharp",
-                   help="what a cluster plays: a typical member that moves at least as much as the cluster's "
-                        "lower quartile (sharp, default), the member nearest the centroid (medoid), or the paper's "
-                        "centroid (the members' mean, which moves least)")
+    p.add_argument("--render", choices=("members", "sharp", "medoid", "centroid"), default="members",
+                   help="what a bar plays: one real bar (member) of its cluster, a new one each time unless the "
+                        "music repeats (members, default); or one representative per cluster: a typical member "
+                        "that moves at least as much as the cluster's lower quartile (sharp), the member nearest "
+                        "the centroid (medoid), or the paper's centroid (the members' mean, which moves least)")
     p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
     p.add_argument("--no-structure", action="store_true",
                    help="do not repeat the dance where the music repeats (a second chorus gets new moves)")

@@ -172,10 +172,12 @@ class Style:
         tempo = np.array([float(s.get("tempo_bpm", 0.0)) for s in self.metadata.get("sources", [])] or [0.0])
         return tempo[self.member_source]
 
-    def member_renderer(self, drift: bool = True):
+    def member_renderer(self, drift: bool = True, gain=None):
         """A function ``f(member, phases (m,)) -> poses (m, d)`` playing one training bar's own model.
 
         As :meth:`renderer`, but indexed by member (row of ``member_cluster``) instead of cluster.
+        ``gain`` (N,), optional: each member's periodic part is scaled by it about its mean over the
+        bar (bigger moves; quaternions are renormalised when the poses are decoded).
         """
         from .gp import predict_from_grid
         drift_ = self.member_drift if drift else np.zeros_like(self.member_drift)
@@ -184,6 +186,9 @@ class Style:
             ph = np.asarray(phases, dtype=np.float64)
             periodic = predict_from_grid(self.member_curves[m], self.member_lam[m], self.member_noise_var[m],
                                          np.mod(ph, 1.0))
+            if gain is not None and gain[m] != 1.0:
+                mean = self.member_curves[m].mean(axis=0)
+                periodic = mean + gain[m] * (periodic - mean)
             return periodic + (ph - 0.5)[:, None] * drift_[m][None, :]
 
         return render_member

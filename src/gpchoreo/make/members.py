@@ -47,7 +47,7 @@ class MemberOptions:
         Weight of ``log2(member tempo / bar tempo)²``.
     """
 
-    join: float = 1.0
+    join: float = 3.0
     reuse: float = 3.0
     recency: float = 16.0
     floor: float = 0.25
@@ -121,6 +121,30 @@ def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Mean squared difference of every row of a with every row of b, shape (len(a), len(b))."""
     d2 = (np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * a @ b.T) / a.shape[1]
     return np.clip(d2, 0.0, None)
+
+
+def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1) -> np.ndarray:
+    """Cost of following cluster i with cluster j when members play them, shape (K, K).
+
+    The ``quantile`` of the join costs between the members of i and the members of j: a pair of
+    clusters joins well when some of their members do, since :func:`choose_members` then picks
+    those. Normalised so that the median off-diagonal cost is 1, as
+    :func:`gpchoreo.make.sequence.join_costs`.
+    """
+    cand = candidates(style)
+    K = style.n_clusters
+    pool = np.concatenate([cand[k] for k in range(K)])
+    owner = np.concatenate([np.full(len(cand[k]), k) for k in range(K)])
+    ends, leads = join_features(style, pool, blend_fraction)
+    c = _sq_dist(ends, leads)
+    cost = np.zeros((K, K))
+    for i in range(K):
+        ri = owner == i
+        for j in range(K):
+            cost[i, j] = np.quantile(c[np.ix_(ri, owner == j)], quantile)
+    off = cost[~np.eye(K, dtype=bool)]
+    med = float(np.median(off)) if off.size else 1.0
+    return cost / (med if med > 0 else 1.0)
 
 
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
@@ -209,7 +233,7 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             continue
         score = -unary[t] / temp
         if t > 0:
-            score = score - opt.join * _sq_dist(ends[chosen[t - 1]][None], leads[r])[0] / med / temp
+            score = score - opt.join * _sq_dist(ends[[chosen[t - 1]]], leads[r])[0] / med / temp
         nxt = t + 1
         if nxt in copies and copies[nxt] < t:          # the next bar is already known: join it exactly
             score = score - opt.join * _sq_dist(ends[r], leads[chosen[copies[nxt]]][None])[:, 0] / med / temp

@@ -120,11 +120,13 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
-                  blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None) -> np.ndarray:
+                  blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
+                  gain: np.ndarray | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
-    (n_bars,) is given, from the style's member ``members[k]`` (one real bar's own model); in the bar's last beat they blend
+    (n_bars,) is given, from the style's member ``members[k]`` (one real bar's own model, its moves
+    scaled by ``gain[members[k]]``, :meth:`Style.member_renderer`); in the bar's last beat they blend
     (:func:`blend_weight`) toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
@@ -132,7 +134,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     from ..learn.gp import predict_from_grid
 
     if members is not None:
-        model, clusters = style.member_renderer(drift=drift), np.asarray(members)
+        model, clusters = style.member_renderer(drift=drift, gain=gain), np.asarray(members)
     else:
         model = style.renderer(render, drift=drift)
     n_bars = len(clusters)
@@ -171,7 +173,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
                max_repeat: int = 2, min_support: int = 3, blend: str = "smooth",
                foot_lock: bool = True, repeats: dict | None = None,
-               member_options=None) -> tuple[Motion, np.ndarray]:
+               member_options=None, blend_beats: float = 1.0, amplitude: float = 1.0) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -211,6 +213,12 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         bar j dances bar i's move, as choreographies repeat a chorus. User pins win.
     member_options : MemberOptions, optional
         Weights of the member choice (``render="members"``).
+    blend_beats : float
+        Beats at the end of each bar that blend into the next move (:func:`plan_frames`; 1 = the paper's).
+    amplitude : float
+        With ``render="members"``: a member learned at a faster tempo than the song's plays bigger by
+        ``(its tempo / the song's) ** amplitude`` (at most :data:`MAX_GAIN`), so that a slow song keeps
+        the moves' energy (:func:`tempo_gain`); 0 = as learned.
 
     Returns
     -------
@@ -224,8 +232,12 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     from ..body import pose_ops
     by_member = render == Style.MEMBER_RENDER
     cluster_render = "sharp" if by_member else render
-    cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
-                      pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
+    if by_member:
+        from .members import member_join_costs
+        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter))
+    else:
+        cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
+                          pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     log_trans = transition_log_prob(style.transitions)
     eligible = _eligible(style, min_support)
     clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=pins,
@@ -243,7 +255,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
                                    max_repeat=max_repeat, eligible=eligible)
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
-    plan = plan_frames(grid, times, zip_amount)
+    plan = plan_frames(grid, times, zip_amount, blend_beats=blend_beats)
     members = None
     if by_member:
         from .members import choose_members
@@ -253,7 +265,10 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
                                  options=member_options, blend_fraction=1.0 / max(1, grid.meter))
-    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members)
+    gain = None
+    if by_member and amplitude > 0:
+        gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), amplitude)
+    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members, gain=gain)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)
@@ -261,6 +276,17 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         from .footlock import lock_feet
         lock_feet(motion)
     return motion, clusters
+
+
+#: Largest amplitude gain for moves slowed down to a song's tempo.
+MAX_GAIN = 1.5
+
+
+def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) -> np.ndarray:
+    """How much bigger each member plays when slowed to the song: ``(member / song tempo) ** amplitude``,
+    clipped to [1, MAX_GAIN]. A move slowed to a slow song loses speed; a larger move gives some back."""
+    ratio = np.asarray(member_tempo, dtype=np.float64) / max(song_tempo, 1e-6)
+    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0, MAX_GAIN)
 
 
 def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
