@@ -67,7 +67,7 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
 def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
     """The default render plays real bars: on each downbeat the pose is one member's own pose."""
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
-    motion, clusters = synthesize(style, grid, 40.0, seed=3)
+    motion, clusters = synthesize(style, grid, 40.0, seed=3, amplitude=0.0)   # the members as learned
     enc = style.encoder()
     poses = enc.transform(motion)
     qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
@@ -85,6 +85,21 @@ def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
         assert errs[best] < 0.5
         played.add(best)
     assert len(played) >= 0.8 * (len(clusters) - 2)      # a new bar nearly every time
+
+
+def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
+    from gpchoreo.make.synth import MAX_GAIN, tempo_gain
+    from gpchoreo.measure.evaluate import evaluate_motion
+
+    g = tempo_gain(np.array([60.0, 120.0, 150.0, 400.0]), 100.0, 1.0)
+    np.testing.assert_allclose(g, [1.0, 1.2, 1.5, MAX_GAIN])
+    assert np.all(tempo_gain(np.array([150.0]), 100.0, 0.0) == 1.0)
+    grid = BeatGrid.from_bpm(90, offset=0.5, meter=4, duration=40.0)
+    energy = []
+    for amp in (0.0, 1.0):
+        m, _ = synthesize(style, grid, 40.0, seed=2, amplitude=amp)
+        energy.append(evaluate_motion(m, grid, 0, duration=40.0)["energy"])
+    assert 1.05 * energy[0] < energy[1] < MAX_GAIN * energy[0]
 
 
 def test_joins_are_not_rougher_than_the_moves(style):
