@@ -12,8 +12,8 @@ Systems (``--systems``):
 - ``before``: the defaults before issue 11: a style without mirrored bars, one sharp representative
   per cluster (``render="sharp"``);
 - ``sharp+mirror``: mirrored bars, sharp representatives;
-- ``members-nomirror``: the member level, without mirrored bars;
-- ``members``: the member level with mirrored bars (the new defaults).
+- ``members``: the member level (the new defaults; training without mirrored bars);
+- ``members+mirror``: the member level with mirrored bars (``gpchoreo train --mirror``).
 
 Dances are split: ``TUNE`` were used to choose the member weights, ``HELD_OUT`` were not; the
 summary is given for each split separately, with the number of dances that miss each target.
@@ -48,7 +48,7 @@ HELD_OUT = ["wavefile", "glass_bead", "rough", "roly_poly", "tricolor", "suki_yu
 SMALL = [("kiss_me_aishiteru", "kiss_me_aishiteru_modified_L.vmd"), ("tricolor", None), ("glass_bead", None),
          ("roly_poly", None)]
 SYSTEMS = {"before": (False, "sharp"), "sharp+mirror": (True, "sharp"),
-           "members-nomirror": (False, "members"), "members": (True, "members")}
+           "members": (False, "members"), "members+mirror": (True, "members")}
 KEYS = ["near_copy_share", "pose_variety", "kinetic_variety", "energy", "accel_ratio_p99"]
 SHORT = {"near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var",
          "energy": "energy", "accel_ratio_p99": "acc j/i"}

@@ -27,8 +27,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data")
     ap.add_argument("-o", "--output", type=Path, default=REPO / "src" / "gpchoreo" / "styles" / "default.npz")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
-                    help="also learn the mirror image of every bar (default on)")
+    ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=False,
+                    help="also learn the mirror image of every bar (default off)")
     args = ap.parse_args(argv)
 
     entries = [e for e in load_manifest(args.data / "corpus.toml") if e.derivatives_ok]

@@ -146,10 +146,11 @@ def test_pca_scores_match_scikit_learn(shape):
     assert np.allclose(np.abs(ours), np.abs(ref.transform(X)), atol=1e-8)
 
 
-def test_mirrored_members_are_the_mirror_images_and_survive_the_file(small_style, tmp_path):
+def test_mirrored_members_are_the_mirror_images_and_survive_the_file(data_dir, tmp_path):
     from gpchoreo.body.mirror import mirror_poses
 
-    style, report = small_style
+    entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias")]
+    style, report = train_style(entries, seed=0, mirror=True)
     enc = style.encoder()
     tw = style.member_twin
     mirrored = np.nonzero(tw >= 0)[0]
@@ -171,6 +172,6 @@ def test_mirrored_members_are_the_mirror_images_and_survive_the_file(small_style
 
 def test_training_without_mirror_has_no_twins(data_dir):
     entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias")]
-    style, report = train_style(entries, seed=0, mirror=False)
+    style, report = train_style(entries, seed=0)
     assert np.all(style.member_twin == -1) and report.n_mirrored == 0
     assert style.metadata["mirror"] is False

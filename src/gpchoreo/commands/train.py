@@ -23,8 +23,9 @@ def register(sub) -> None:
     p.add_argument("--meter", type=int, help="beats per bar (default: 4 for motions without audio)")
     p.add_argument("--max-clusters", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=True,
-                   help="also learn the left-right mirror image of every bar (default: on; --no-mirror to skip)")
+    p.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=False,
+                   help="also learn the left-right mirror image of every bar: twice the moves, for a very small "
+                        "corpus (default: off)")
     p.set_defaults(func=run)
 
 

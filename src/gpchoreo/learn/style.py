@@ -215,7 +215,8 @@ class Style:
         if render == "sharp":
             m = self.sharp_member
             return self.sharps, self.member_lam[m], self.member_noise_var[m], self.member_drift[m]
-        raise ParameterError(f"render must be one of {', '.join(self.RENDERS)}, got {render!r}")
+        raise ParameterError(f"render must be one of {', '.join((self.MEMBER_RENDER,) + self.RENDERS)}, "
+                             f"got {render!r}")
 
     def renderer(self, render: str = "sharp", drift: bool = True):
         """A function ``f(cluster, phases (m,)) -> poses (m, d)`` for the cluster models.
@@ -439,7 +440,8 @@ def describe_style(path, plot=None, n_phases: int = 8) -> str:
     lines = [
         f"{path}",
         f"  style:      {meta.get('name', '(unnamed)')} (schema {meta.get('schema')} v{meta.get('schema_version')})",
-        f"  clusters:   {style.n_clusters} from {len(style.member_cluster)} bars of {len(sources)} motions",
+        f"  clusters:   {style.n_clusters} from {len(style.member_cluster)} bars of {len(sources)} motions"
+        + (f" ({int(style.member_mirrored.sum())} of them mirror images)" if style.member_mirrored.any() else ""),
         f"  pose dims:  {style.n_dims} on {len(style.phases)} phases per bar",
         f"  tempo seen: {lo:.0f}-{hi:.0f} BPM",
     ]

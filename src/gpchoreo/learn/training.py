@@ -210,7 +210,7 @@ def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.
 
 
 def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHASES, seed: int = 0,
-                max_clusters: int = 64, mirror: bool = True) -> tuple[Style, TrainReport]:
+                max_clusters: int = 64, mirror: bool = False) -> tuple[Style, TrainReport]:
     """Learn a Style from corpus entries.
 
     Parameters
@@ -227,7 +227,8 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         Also learn the left-right mirror image of every bar (:mod:`gpchoreo.body.mirror`): dancers
         mirror moves all the time, and it doubles a small corpus's vocabulary. The mirrored bar's GP is
         the original's with its outputs mirrored (the likelihood does not change when output columns are
-        swapped and negated), so nothing is fitted twice.
+        swapped and negated), so nothing is fitted twice. Off by default: with the member level, it
+        adds no measured variety and made joins slightly rougher (``benchmarks/variety.py``).
 
     Returns
     -------
