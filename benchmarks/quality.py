@@ -7,7 +7,8 @@ ballroom songs generates a dance with each system of :mod:`gpchoreo.measure.base
 - ``real``: the real WAVEFILE dance for its own song (audio_start_frame 160; wavefile only),
 - ``random_bars``: random real training bars pasted onto the song's bars (no GP, no blending),
 - ``paper``: the paper as written (centroids, 4th-beat blend, connectivity only),
-- ``gpchoreo``: ``synthesize`` with its defaults,
+- ``one-per-clus``: ``synthesize`` with one sharp representative per cluster (the defaults before issue 11),
+- ``gpchoreo``: ``synthesize`` with its defaults (a member per bar),
 
 and evaluates each with :func:`gpchoreo.measure.evaluate.evaluate_motion` (standard skeleton, Fréchet
 distance against the training corpus' real bars). Prints one table: per song, and the mean
@@ -98,7 +99,7 @@ SHORT = {"beat_align": "BAS", "beat_align_fact": "BAS-F", "accel_ratio_p99": "ac
          "foot_below_floor": "below", "foot_slide_mean": "slide", "pfc": "PFC", "energy": "energy",
          "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus",
          "near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var"}
-SYSTEM_ROWS = ["real", "random-bars", "paper", "gpchoreo"]
+SYSTEM_ROWS = ["real", "random-bars", "paper", "one-per-clus", "gpchoreo"]
 
 
 def evaluate_all(style, ref, song_list, seeds):
@@ -121,8 +122,13 @@ def evaluate_all(style, ref, song_list, seeds):
         for system in SYSTEM_ROWS[1:]:
             per_seed = []
             for seed in seeds:
-                motion, labels = B.generate(system, grid, duration, seed=seed, style=style, corpus=bars,
-                                            audio_start_frame=asf)
+                if system == "one-per-clus":   # the defaults before issue 11: one sharp curve per cluster
+                    from gpchoreo.make.synth import synthesize
+                    motion, labels = synthesize(style, grid, duration, seed=seed, audio_start_frame=asf,
+                                                render="sharp", amplitude=0.0)
+                else:
+                    motion, labels = B.generate(system, grid, duration, seed=seed, style=style, corpus=bars,
+                                                audio_start_frame=asf)
                 per_seed.append(evaluate_motion(motion, grid, asf, duration=duration, clusters=labels,
                                                 reference_features=ref))
             rows[(name, system)] = {k: float(np.mean([r[k] for r in per_seed])) for k in per_seed[0]}

@@ -92,7 +92,7 @@ def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
     from gpchoreo.measure.evaluate import evaluate_motion
 
     g = tempo_gain(np.array([60.0, 120.0, 150.0, 400.0]), 100.0, 1.0)
-    np.testing.assert_allclose(g, [1.0, 1.2, 1.5, MAX_GAIN])
+    np.testing.assert_allclose(g, [1 / MAX_GAIN, 1.2, 1.5, MAX_GAIN])
     assert np.all(tempo_gain(np.array([150.0]), 100.0, 0.0) == 1.0)
     grid = BeatGrid.from_bpm(90, offset=0.5, meter=4, duration=40.0)
     energy = []

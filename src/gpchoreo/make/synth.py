@@ -217,8 +217,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
         Beats at the end of each bar that blend into the next move (:func:`plan_frames`; 1 = the paper's).
     amplitude : float
         With ``render="members"``: a member learned at a faster tempo than the song's plays bigger by
-        ``(its tempo / the song's) ** amplitude`` (at most :data:`MAX_GAIN`), so that a slow song keeps
-        the moves' energy (:func:`tempo_gain`); 0 = as learned.
+        ``(its tempo / the song's) ** amplitude``, one learned slower plays smaller (within
+        [1 / MAX_GAIN, MAX_GAIN]), so that a move keeps about its own speed (:func:`tempo_gain`);
+        0 = as learned.
 
     Returns
     -------
@@ -278,15 +279,32 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     return motion, clusters
 
 
-#: Largest amplitude gain for moves slowed down to a song's tempo.
+#: Largest amplitude gain for moves slowed down to a song's tempo (its inverse: the smallest, for sped-up moves).
 MAX_GAIN = 1.5
 
 
 def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) -> np.ndarray:
-    """How much bigger each member plays when slowed to the song: ``(member / song tempo) ** amplitude``,
-    clipped to [1, MAX_GAIN]. A move slowed to a slow song loses speed; a larger move gives some back."""
+    """How much bigger each member plays at the song's tempo: ``(member / song tempo) ** amplitude``,
+    clipped to [1 / MAX_GAIN, MAX_GAIN].
+
+    A move slowed down to a slow song loses speed and a larger move gives it back; a move sped up
+    to a fast song plays smaller, so each move keeps about the speed it was danced at.
+
+    Parameters
+    ----------
+    member_tempo : ndarray, shape (N,)
+        BPM at which each member was danced.
+    song_tempo : float
+        The song's tempo, BPM.
+    amplitude : float
+        Exponent; 0 = every gain 1.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
     ratio = np.asarray(member_tempo, dtype=np.float64) / max(song_tempo, 1e-6)
-    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0, MAX_GAIN)
+    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0 / MAX_GAIN, MAX_GAIN)
 
 
 def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
