@@ -63,6 +63,20 @@ def test_train_then_info_then_dance(capsys, data_dir, tmp_path, clip):
     assert rc == 0, err
 
 
+def test_train_mirror_then_dance_every_render(capsys, data_dir, tmp_path, clip):
+    style = tmp_path / "mirrored.npz"
+    rc, _, err = run(capsys, "-q", "train", data_dir / "dances/galaxias/galaxias_miku_v2.vmd", "-o", style, "--mirror")
+    assert rc == 0, err
+    rc, out, _ = run(capsys, "info", style)
+    assert rc == 0 and "mirror images" in out
+    for render in ("members", "sharp", "centroid"):
+        rc, _, err = run(capsys, "-q", "dance", clip, "--style", style, "--render", render, "-o", tmp_path / f"{render}.vmd")
+        assert rc == 0, err
+    a = load_motion(tmp_path / "members.vmd").quaternions
+    b = load_motion(tmp_path / "sharp.vmd").quaternions
+    assert np.abs(a - b).max() > 0.05
+
+
 @pytest.mark.parametrize("case", ["short", "silence", "bad_style", "pin_past_end", "no_folder", "overwrite"])
 def test_bad_input_is_one_line_exit_2_and_no_output(capsys, tmp_path, clip, case):
     out = tmp_path / "out.vmd"
