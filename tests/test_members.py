@@ -45,9 +45,10 @@ def test_no_member_comes_back_while_fresh_ones_remain(style):
         lax = choose_members(style, clusters, np.full(n, 130.0), np.random.default_rng(seed),
                              options=MemberOptions(reuse=0.0))
         assert len({keys[i] for i in lax}) < len({keys[i] for i in m})
-    # with more bars than members, uses spread evenly
+    # with more bars than members, uses spread evenly (joins and reuse only)
     n = 2 * n_ident + 1
-    m = choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(0))
+    m = choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(0),
+                       options=MemberOptions(beat=0.0, tempo=0.0))
     uses = np.unique([keys[i] for i in m], axis=0, return_counts=True)[1]
     assert uses.max() <= 4 and np.mean(uses) < 2.5
 
@@ -93,3 +94,23 @@ def test_bad_options_are_refused(style):
         MemberOptions(reuse=-1)
     with pytest.raises(ParameterError, match="bar_tempo"):
         choose_members(style, [0, 0], [120.0], np.random.default_rng(0))
+
+
+def test_a_member_shifted_off_the_beat_scores_worse(style):
+    from gpchoreo.make.members import beat_pause_score
+
+    s = copy.deepcopy(style)
+    scores = beat_pause_score(s, np.arange(len(s.member_curves)))
+    m = int(np.argmin(scores))                         # the member that pauses most on its beats
+    P = s.member_curves.shape[1]
+    s.member_curves[m] = np.roll(s.member_curves[m], P // 8, axis=0)   # half a beat late in 4/4
+    s.member_drift[m] = 0.0
+    shifted = beat_pause_score(s, np.array([m]))[0]
+    assert scores[m] < 1.0 < shifted
+    # and the chooser prefers the members that pause on their beats
+    k = _big_cluster(style)
+    n = 8
+    on = choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(0))
+    off = choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(0),
+                         options=MemberOptions(beat=0.0))
+    assert beat_pause_score(style, on).mean() < beat_pause_score(style, off).mean()

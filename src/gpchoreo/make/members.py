@@ -10,6 +10,9 @@ picks which of the family's real bars plays there, jointly over the song:
   costs most and no member comes back while fresh ones are at hand;
 - **tempo**: a member learned far from the song's tempo is slowed down or sped up to fit the bar,
   which drains or hurries it; it costs ``tempo · log2(member tempo / bar tempo)²``;
+- **beat**: a member that moves fastest on its own beats (cut from a dance whose bar grid was off by half
+  a beat, or a move that does not stop on the beat) costs ``beat · (speed on the beats / mean speed)``
+  (:func:`beat_pause_score`), so the dance keeps stopping on the song's beats;
 - **repeats**: where the music repeats an earlier bar (:func:`gpchoreo.music.structure.repeated_bars`),
   the bar plays exactly the earlier bar's member.
 
@@ -45,6 +48,8 @@ class MemberOptions:
         Share of the reuse cost that never fades.
     tempo : float
         Weight of ``log2(member tempo / bar tempo)²``.
+    beat : float
+        Weight of :func:`beat_pause_score`: members that slow down on their beats are preferred.
     """
 
     join: float = 3.0
@@ -52,9 +57,10 @@ class MemberOptions:
     recency: float = 16.0
     floor: float = 0.25
     tempo: float = 4.0
+    beat: float = 6.0
 
     def __post_init__(self):
-        for name in ("join", "reuse", "recency", "floor", "tempo"):
+        for name in ("join", "reuse", "recency", "floor", "tempo", "beat"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ParameterError(f"member option {name} must be a number >= 0, got {v}")
@@ -115,6 +121,22 @@ def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: 
             x[..., g] = np.where(np.sum(q * ref, axis=-1, keepdims=True) < 0, -q, q)
     n = len(members)
     return (ends / sc).reshape(n, -1), (leads / sc).reshape(n, -1)
+
+
+def beat_pause_score(style, members: np.ndarray, beats_per_bar: int = 4) -> np.ndarray:
+    """How fast each member moves on its beats relative to its mean speed, shape (n,); lower = pauses on the beat.
+
+    Speed is the norm of the central phase difference of the member's scaled curve (drift included) on the
+    canonical phases; the beats are the phases ``k / beats_per_bar``. Dancers hit the beat by stopping on it,
+    so a member that moves fastest on its beats was likely cut from a grid whose bar phase was wrong.
+    """
+    c = style.member_curves[members] / style.feature_scale                    # (n, P, d)
+    P = c.shape[1]
+    drift = (style.member_drift[members] / style.feature_scale)[:, None, :] / P
+    v = 0.5 * (np.roll(c, -1, axis=1) - np.roll(c, 1, axis=1)) + drift
+    speed = np.linalg.norm(v, axis=2)                                          # (n, P)
+    on_beat = (np.arange(beats_per_bar) * P) // beats_per_bar
+    return speed[:, on_beat].mean(axis=1) / np.maximum(speed.mean(axis=1), 1e-12)
 
 
 def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -210,7 +232,8 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         return np.array([row[int(m)] for m in cand[int(clusters[t])]])
 
     rows = [members_of(t) for t in range(n_bars)]
-    unary = [opt.tempo * (log_tempo[r] - np.log2(bar_tempo[t])) ** 2 for t, r in enumerate(rows)]
+    pause = opt.beat * beat_pause_score(style, pool) if opt.beat > 0 else np.zeros(len(pool))
+    unary = [opt.tempo * (log_tempo[r] - np.log2(bar_tempo[t])) ** 2 + pause[r] for t, r in enumerate(rows)]
 
     def pair_cost(ra, rb):
         c = opt.join * _sq_dist(ends[ra], leads[rb]) / med
