@@ -7,7 +7,8 @@ ballroom songs generates a dance with each system of :mod:`gpchoreo.measure.base
 - ``real``: the real WAVEFILE dance for its own song (audio_start_frame 160; wavefile only),
 - ``random_bars``: random real training bars pasted onto the song's bars (no GP, no blending),
 - ``paper``: the paper as written (centroids, 4th-beat blend, connectivity only),
-- ``gpchoreo``: ``synthesize`` with its defaults,
+- ``one-per-clus``: ``synthesize`` with one sharp representative per cluster (the defaults before issue 11),
+- ``gpchoreo``: ``synthesize`` with its defaults (a member per bar),
 
 and evaluates each with :func:`gpchoreo.measure.evaluate.evaluate_motion` (standard skeleton, Fréchet
 distance against the training corpus' real bars). Prints one table: per song, and the mean
@@ -92,11 +93,13 @@ def songs(names):
 
 #: Columns of the table (see gpchoreo.measure.evaluate.METRICS for their meaning).
 COLUMNS = ["beat_align", "beat_align_fact", "accel_ratio_p99", "jerk_ratio_p99", "foot_below_floor",
-           "foot_slide_mean", "pfc", "energy", "diversity", "fid_k", "distinct_clusters"]
+           "foot_slide_mean", "pfc", "energy", "diversity", "fid_k", "distinct_clusters",
+           "near_copy_share", "pose_variety", "kinetic_variety"]
 SHORT = {"beat_align": "BAS", "beat_align_fact": "BAS-F", "accel_ratio_p99": "acc j/i", "jerk_ratio_p99": "jerk j/i",
          "foot_below_floor": "below", "foot_slide_mean": "slide", "pfc": "PFC", "energy": "energy",
-         "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus"}
-SYSTEM_ROWS = ["real", "random-bars", "paper", "gpchoreo"]
+         "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus",
+         "near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var"}
+SYSTEM_ROWS = ["real", "random-bars", "paper", "one-per-clus", "gpchoreo"]
 
 
 def evaluate_all(style, ref, song_list, seeds):
@@ -119,8 +122,14 @@ def evaluate_all(style, ref, song_list, seeds):
         for system in SYSTEM_ROWS[1:]:
             per_seed = []
             for seed in seeds:
-                motion, labels = B.generate(system, grid, duration, seed=seed, style=style, corpus=bars,
-                                            audio_start_frame=asf)
+                if system == "one-per-clus":   # the defaults before issue 11: one sharp curve per cluster
+                    from gpchoreo.make.options import DanceOptions
+                    from gpchoreo.make.synth import synthesize
+                    motion, labels = synthesize(style, grid, duration, DanceOptions(
+                        seed=seed, audio_start_frame=asf, render="sharp", amplitude=0.0))
+                else:
+                    motion, labels = B.generate(system, grid, duration, seed=seed, style=style, corpus=bars,
+                                                audio_start_frame=asf)
                 per_seed.append(evaluate_motion(motion, grid, asf, duration=duration, clusters=labels,
                                                 reference_features=ref))
             rows[(name, system)] = {k: float(np.mean([r[k] for r in per_seed])) for k in per_seed[0]}
@@ -172,7 +181,9 @@ def main(argv=None) -> int:
     print("BAS/BAS-F: Beat Align Score (Bailando / FACT), higher better; acc/jerk j/i: p99 at bar joins / "
           "inside bars, 1 = seamless;\nbelow: share of frames with a foot under the floor; slide: planted-foot "
           "speed, units/s; PFC (EDGE, adapted), lower better;\nenergy: mean joint speed, units/s (closer to real "
-          "is better); div: bar feature diversity; FID_k: lower = closer to real bars; clus: distinct clusters")
+          "is better); div: bar feature diversity; FID_k: lower = closer to real bars; clus: distinct clusters;\n"
+          "copies: share of bars within 0.3 units RMS of another bar; pose var / kin var: mean distance between bars' "
+          "joint trajectories (units) / per-joint mean speeds (units/s)")
     print(table(rows, names))
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if args.json:

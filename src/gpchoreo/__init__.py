@@ -159,7 +159,7 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
 
 
 def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_frame: int = 0, seed: int = 0,
-          max_clusters: int = 64) -> Style:
+          max_clusters: int = 64, mirror: bool = False) -> Style:
     """Learn a dance style from .vmd motions.
 
     Parameters
@@ -178,6 +178,8 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
         Seeds X-means.
     max_clusters : int
         Upper bound on the number of clusters.
+    mirror : bool
+        Also learn the left-right mirror image of every bar (twice the moves, for a small corpus).
 
     Returns
     -------
@@ -194,7 +196,7 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
     g = grid if grid is not None else GridOptions()
     entries = collect_entries(list(inputs), audio=audio, beats=g.beats, bpm=g.bpm, offset=g.offset,
                               meter=g.meter, audio_start_frame=audio_start_frame)
-    style, _ = train_style(entries, seed=seed, max_clusters=max_clusters)
+    style, _ = train_style(entries, seed=seed, max_clusters=max_clusters, mirror=mirror)
     return style
 
 

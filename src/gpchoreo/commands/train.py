@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from ..io.progress import info
 
 
@@ -22,6 +24,9 @@ def register(sub) -> None:
     p.add_argument("--max-clusters", type=int, default=64,
                    help="upper bound on the clusters X-means may find (default 64)")
     p.add_argument("--seed", type=int, default=0, help="seeds X-means: same inputs + seed = the same style")
+    p.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=False,
+                   help="also learn the left-right mirror image of every bar: twice the moves, for a very small "
+                        "corpus (default: off)")
     p.set_defaults(func=run)
 
 
@@ -51,7 +56,8 @@ def run(args) -> int:
     inputs = files_read(entries) + list(args.inputs) + [f for f in (args.audio, args.beats) if f]
     from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
-    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters)
+    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
+                                mirror=args.mirror)
     save_style(style, args.output, inputs=inputs)
     info(report.summary())
     info(f"wrote {args.output}")

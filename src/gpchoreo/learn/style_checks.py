@@ -29,7 +29,7 @@ def check_values(style, path) -> None:
 
     for name, (kind, _) in ARRAYS.items():
         a = getattr(style, name)
-        if kind == "f" and not np.all(np.isfinite(a)):
+        if kind in ("f", "h") and not np.all(np.isfinite(a)):
             raise InvalidFileError(path, f"array '{name}' holds NaN or inf", "style arrays")
         rule = SIGNS.get(name)
         if rule == "positive" and a.size and not np.all(a > 0):

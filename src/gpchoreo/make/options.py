@@ -12,7 +12,7 @@ from ..errors import ParameterError
 
 __all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "MAX_AUDIO_START_FRAME"]
 
-RENDER_MODES = ("sharp", "medoid", "centroid")
+RENDER_MODES = ("members", "sharp", "medoid", "centroid")
 BLENDS = ("smooth", "linear")
 KEY_MODES = ("full", "reduced")
 # VMD keeps 20 bytes (Shift-JIS) for the model name.
@@ -34,8 +34,10 @@ class DanceOptions:
         ``gpchoreo info STYLE`` lists them.
     zip : float
         Speed warp in [0, 1]: slower along the circle right after each beat, faster before it.
-    render : {"sharp", "medoid", "centroid"}
-        Which curve represents a cluster (:meth:`gpchoreo.learn.style.Style.model`).
+    render : {"members", "sharp", "medoid", "centroid"}
+        ``"members"`` (default): every bar plays one real bar (a member) of its cluster, chosen jointly
+        over the song (:func:`gpchoreo.make.members.choose_members`); the others play one representative
+        curve per cluster (:meth:`gpchoreo.learn.style.Style.model`).
     max_repeat : int
         Longest run of one cluster, in bars, unless pinned.
     structure : bool
@@ -52,6 +54,14 @@ class DanceOptions:
         Weight curve of the last-beat join; "linear" is the paper's.
     foot_lock : bool
         Hold planted feet still.
+    blend_beats : float
+        Beats at the end of each bar that blend into the next move (1 = the paper's last beat).
+    amplitude : float
+        With ``render="members"``: a member learned faster than the song plays bigger by
+        ``(its tempo / the song's) ** amplitude`` (one learned slower, smaller), within
+        [1 / MAX_GAIN, MAX_GAIN], so that a move keeps about its own speed; 0 = as learned.
+    member_options : MemberOptions, optional
+        Weights of the member choice (:class:`gpchoreo.make.members.MemberOptions`).
 
     Raises
     ------
@@ -63,7 +73,7 @@ class DanceOptions:
     variety: float = 1.0
     pins: Mapping[int, int] = field(default_factory=dict)
     zip: float = 0.0
-    render: str = "sharp"
+    render: str = "members"
     max_repeat: int = 2
     structure: bool = True
     audio_start_frame: int = 0
@@ -72,6 +82,9 @@ class DanceOptions:
     min_support: int = 3
     blend: str = "smooth"
     foot_lock: bool = True
+    blend_beats: float = 1.0
+    amplitude: float = 1.0
+    member_options: object = None
 
     def __post_init__(self):
         if not 0 <= self.seed < 2 ** 63:
@@ -99,6 +112,10 @@ class DanceOptions:
             raise ParameterError(f"fps must be 1..240, got {self.fps}")
         if self.min_support < 1:
             raise ParameterError(f"min_support must be >= 1, got {self.min_support}")
+        if not (math.isfinite(self.blend_beats) and 0 < self.blend_beats <= 4):
+            raise ParameterError(f"blend_beats must be in (0, 4] beats, got {self.blend_beats}")
+        if not (math.isfinite(self.amplitude) and 0 <= self.amplitude <= 4):
+            raise ParameterError(f"amplitude must be in [0, 4], got {self.amplitude}")
         if self.blend not in BLENDS:
             raise ParameterError(f"blend must be one of {', '.join(BLENDS)}, got {self.blend!r}")
         for bar, cluster in self.pins.items():

@@ -121,17 +121,22 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
-                  blend: str = "smooth", drift: bool = True) -> np.ndarray:
+                  blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
+                  gain: np.ndarray | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
-    Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend
+    Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
+    (n_bars,) is given, from the style's member ``members[k]`` (one real bar's own model, its moves
+    scaled by ``gain[members[k]]``, :meth:`Style.member_renderer`); in the bar's last beat they blend
     (:func:`blend_weight`) toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
     """
-    from ..learn.gp import predict_from_grid
 
-    model = style.renderer(render, drift=drift)
+    if members is not None:
+        model, clusters = style.member_renderer(drift=drift, gain=gain), np.asarray(members)
+    else:
+        model = style.renderer(render, drift=drift)
     n_bars = len(clusters)
     d = style.n_dims
     out = np.zeros((len(plan.bar), d))
@@ -210,8 +215,14 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     max_repeat = min(o.max_repeat, grid.n_bars)
     rng = np.random.default_rng(seed)
     from ..body import pose_ops
-    cost = join_costs(style.renderer(render), style.n_clusters, style.feature_scale,
-                      pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
+    by_member = render == Style.MEMBER_RENDER
+    cluster_render = "sharp" if by_member else render
+    if by_member:
+        from .members import member_join_costs
+        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter))
+    else:
+        cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
+                          pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
     log_trans = transition_log_prob(style.transitions)
     eligible = _eligible(style, o.min_support)
     clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=pins,
@@ -229,8 +240,20 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
                                    max_repeat=max_repeat, eligible=eligible)
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
-    plan = plan_frames(grid, times, o.zip)
-    poses = render_curves(style, clusters, plan, render, blend)
+    plan = plan_frames(grid, times, o.zip, blend_beats=o.blend_beats)
+    members = None
+    if by_member:
+        from .members import choose_members
+        bars = np.asarray(grid.bars)
+        beats = np.asarray(grid.times)
+        n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
+        bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
+        members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
+                                 options=o.member_options, blend_fraction=1.0 / max(1, grid.meter))
+    gain = None
+    if by_member and o.amplitude > 0:
+        gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude)
+    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members, gain=gain)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=o.model_name)
     _keep_feet_above_floor(motion)
@@ -238,6 +261,34 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         from .footlock import lock_feet
         lock_feet(motion)
     return motion, clusters
+
+
+#: Largest amplitude gain for moves slowed down to a song's tempo (its inverse: the smallest, for sped-up moves).
+MAX_GAIN = 1.5
+
+
+def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) -> np.ndarray:
+    """How much bigger each member plays at the song's tempo: ``(member / song tempo) ** amplitude``,
+    clipped to [1 / MAX_GAIN, MAX_GAIN].
+
+    A move slowed down to a slow song loses speed and a larger move gives it back; a move sped up
+    to a fast song plays smaller, so each move keeps about the speed it was danced at.
+
+    Parameters
+    ----------
+    member_tempo : ndarray, shape (N,)
+        BPM at which each member was danced.
+    song_tempo : float
+        The song's tempo, BPM.
+    amplitude : float
+        Exponent; 0 = every gain 1.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    ratio = np.asarray(member_tempo, dtype=np.float64) / max(song_tempo, 1e-6)
+    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0 / MAX_GAIN, MAX_GAIN)
 
 
 def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
