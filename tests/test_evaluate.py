@@ -13,7 +13,7 @@ from gpchoreo.errors import NoBeatError, ParameterError
 from gpchoreo.measure.evaluate import METRICS, evaluate_motion, world_positions
 from gpchoreo.body.motion import Motion, load_motion
 
-START = 160  # WAVEFILE's audio_start_frame (corpus.toml)
+START = 155  # WAVEFILE's audio_start_frame (corpus.toml)
 CROP = 20.0  # seconds of the song evaluated, to stay fast
 
 
@@ -62,8 +62,7 @@ def test_real_dance_metrics_are_finite_and_sane(wavefile):
 
 def test_real_dance_beat_align_depends_on_phase(wavefile):
     # The dance is rhythmic at the song's beat: shifting it by half a beat from its best alignment
-    # must lose clearly. (Observed: WAVEFILE's speed minima sit ~7 frames = half a beat from the
-    # tracked beats at audio_start_frame 160, so the best shift is not 0 — see the report.)
+    # must lose clearly.
     motion, grid, pos = wavefile
     half = int(round(grid.period * 30 / 2))
     score = {s: evaluate_motion(motion, grid, START + s, duration=CROP - 1, positions=pos)["beat_align"]
@@ -72,6 +71,22 @@ def test_real_dance_beat_align_depends_on_phase(wavefile):
     opposite = best - half if best >= 0 else best + half
     assert score[best] > 1.5 * score[opposite]
     assert score[best] > 0.2
+
+
+def test_real_dance_is_on_the_beat_at_155_and_early_at_160(wavefile, data_dir):
+    """The lag metric on the one dance whose song offset is known: WAVEFILE hits its song's beats at
+    frame 155 (corpus.toml); evaluated as if the song started at 160 the same dance is 5 frames early.
+    The whole song: its first 20 s alone are 5 frames early (the dancer's pauses wander by a few
+    frames around the beat from section to section; benchmarks/motion_beats.py)."""
+    from gpchoreo.io.beats import read_beats
+    motion = load_motion(data_dir / "dances" / "wavefile" / "wavefile_v2.vmd")
+    pos, _, _ = world_positions(motion)
+    grid = read_beats(data_dir / "reference_beats" / "songs__wavefile_short.beats")
+    at_155 = evaluate_motion(motion, grid, 155, positions=pos)
+    at_160 = evaluate_motion(motion, grid, 160, positions=pos)
+    assert abs(at_155["beat_lag"]) <= 1
+    assert at_160["beat_lag"] == pytest.approx(at_155["beat_lag"] - 5, abs=1)
+    assert at_160["beat_align_at_lag"] > at_160["beat_align"]
 
 
 def test_fid_against_own_bars_is_zero_and_other_dance_is_not(wavefile, data_dir):
@@ -97,6 +112,12 @@ def test_music_time_is_shifted_by_audio_start_frame():
     wrong = evaluate_motion(m, grid, 45 + 8, duration=12.0)
     assert right["beat_align"] > 0.9
     assert wrong["beat_align"] < 0.1
+    assert right["beat_lag"] == 0 and right["beat_align_at_lag"] == right["beat_align"]
+    # as if the song started 4 frames later: the dance hits 4 frames before its beats; 8 frames
+    # later is more than half a beat (15 frames), so the nearest beat is 7 frames ahead
+    early = evaluate_motion(m, grid, 45 + 4, duration=12.0)
+    assert early["beat_lag"] == -4 and early["beat_align_at_lag"] > 0.9
+    assert wrong["beat_lag"] == 7
     # a motion made of one repeated move: joins as smooth as the inside
     assert right["accel_ratio_p99"] == pytest.approx(1.0, abs=0.15)
 
@@ -135,6 +156,7 @@ def test_cli_json_has_every_metric(data_dir, capsys):
     doc = json.loads(out)
     assert set(doc["metrics"]) == set(METRICS) - {"fid_k", "distinct_clusters"}
     assert all(np.isfinite(v) for v in doc["metrics"].values())
+    assert isinstance(doc["metrics"]["beat_lag"], int) and "early" in doc["descriptions"]["beat_lag"]
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -153,3 +175,14 @@ def test_cli_bad_input_one_line_exit_2(data_dir, capsys, argv, needle):
     err = capsys.readouterr().err
     assert rc == 2
     assert err.count("\n") == 1 and needle in err
+
+
+def test_cli_table_says_early(data_dir, capsys):
+    vmd = data_dir / "dances" / "wavefile" / "wavefile_v2.vmd"
+    song = data_dir / "songs" / "wavefile_short.mp3"
+    beats = data_dir / "reference_beats" / "songs__wavefile_short.beats"
+    rc = main(["-q", "evaluate", str(vmd), "--audio", str(song), "--audio-start-frame", "160", "--beats", str(beats)])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "beat_lag" in out and "beat_align_at_lag" in out
+    assert "frames (0.17 s) before the music's beats (lag -5)" in out

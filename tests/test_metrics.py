@@ -282,3 +282,59 @@ def test_bad_positions():
         metrics.kinematic_beats(bad, 30.0)
     with pytest.raises(ParameterError, match="fps"):
         metrics.motion_energy(np.zeros((10, 2, 3)), 0.0)
+
+
+# ----------------------------------------------------------------------------- beat lag
+
+def _brute_force_lag(music, kin, fps, period, sigma=0.05):
+    """Independent reference: score every shift with a full distance matrix, keep the best."""
+    half = int(np.floor(period * fps / 2 + 1e-9))
+    best = None
+    for s in sorted(range(-half, half + 1), key=lambda s: (abs(s), s)):
+        d = np.abs((music + s / fps)[:, None] - kin[None, :]).min(axis=1)
+        sc = float(np.mean(np.exp(-d ** 2 / (2 * sigma ** 2))))
+        if best is None or sc > best[1]:
+            best = (s, sc)
+    return best
+
+
+@pytest.mark.parametrize("true_lag", [-6, -3, -1, 0, 2, 5])
+def test_beat_lag_finds_a_known_shift_with_its_sign(true_lag):
+    # kinematic beats `true_lag` frames after each music beat (negative: before), plus jitter and
+    # a few spurious pauses; the lag must come back with its sign: < 0 = the dance is early
+    rng = np.random.default_rng(3)
+    fps, period = 30.0, 0.5
+    music = 1.0 + period * np.arange(40)
+    kin = music + true_lag / fps + rng.normal(0, 0.2 / fps, music.size)
+    kin = np.sort(np.concatenate([kin, rng.uniform(1, 20, 8)]))
+    lag, best = metrics.beat_lag(music, kin, fps)
+    assert lag == true_lag
+    assert best == pytest.approx(metrics.beat_align_score(music + lag / fps, kin))
+    assert best >= metrics.beat_align_score(music, kin)
+    assert (lag, best) == pytest.approx(_brute_force_lag(music, kin, fps, period))
+
+
+def test_beat_lag_matches_brute_force_on_random_beats():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        period = rng.uniform(0.3, 0.9)
+        music = np.cumsum(rng.normal(period, 0.01, 30))
+        kin = np.sort(rng.uniform(music[0] - 1, music[-1] + 1, rng.integers(5, 80)))
+        lag, best = metrics.beat_lag(music, kin, 30.0, period=period)
+        ref_lag, ref_best = _brute_force_lag(music, kin, 30.0, period)
+        assert best == pytest.approx(ref_best, abs=1e-12)
+        assert lag == ref_lag
+
+
+def test_beat_lag_searches_only_half_a_beat_and_handles_empty():
+    music = 0.5 * np.arange(1, 21)
+    # hits 10 frames late at 120 BPM (15 frames a beat) are 5 frames early of the next beat
+    lag, _ = metrics.beat_lag(music, music + 10 / 30, 30.0)
+    assert lag == -5
+    assert metrics.beat_lag(music, np.zeros(0), 30.0) == (0, 0.0)
+    with pytest.raises(NoBeatError):
+        metrics.beat_lag(np.zeros(0), music, 30.0)
+    with pytest.raises(NoBeatError):
+        metrics.beat_lag([1.0], music, 30.0)
+    with pytest.raises(ParameterError):
+        metrics.beat_lag(music, music, 0.0)

@@ -151,4 +151,13 @@ def run(args) -> int:
         table = format_table({name: result}).splitlines()
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
+        print(lag_note(result["beat_lag"], motion.fps))
     return 0
+
+
+def lag_note(lag: int, fps: float) -> str:
+    """One line saying whether the dance hits the beats, early or late (lag in frames, < 0 = early)."""
+    if abs(lag) <= 1:
+        return f"on the beat: the dance's pauses fall within one frame of the music's beats (lag {lag:+d})"
+    return (f"off the beat: the dance hits {abs(lag)} frames ({abs(lag) / fps:.2f} s) "
+            f"{'before' if lag < 0 else 'after'} the music's beats (lag {lag:+d})")

@@ -5,6 +5,8 @@ standard skeleton unless a model's is given), keeps the part that overlaps the s
 computes on the world positions of the body joints (:data:`BODY_JOINTS`):
 
 - Beat Align Score, Bailando and FACT variants (music beats from the grid, in motion time),
+- the beat lag: the whole-frame shift of the music's beats within half a beat that maximises the
+  Beat Align Score (negative = the dance hits before the music), and the score at that shift,
 - smoothness at the song's bar lines (acceleration / jerk p99 at joins vs inside bars),
 - foot contact (below the floor, sliding while planted, EDGE's PFC),
 - motion energy, diversity of the bars' kinetic features, distinct clusters (when given),
@@ -39,6 +41,8 @@ LENGTH_TOLERANCE = 0.10
 METRICS = {
     "beat_align": ("Beat Align Score, Bailando (per music beat)", "higher"),
     "beat_align_fact": ("Beat Align Score, FACT (per kinematic beat)", "higher"),
+    "beat_lag": ("frames the dance's hits are off the beats (< 0 = early, > 0 = late)", "closer to 0"),
+    "beat_align_at_lag": ("Beat Align Score with the music shifted by beat_lag", "higher"),
     "accel_join_p99": ("joint acceleration p99 at bar joins, units/s²", "lower"),
     "accel_inside_p99": ("joint acceleration p99 inside bars, units/s²", ""),
     "accel_ratio_p99": ("join / inside acceleration p99", "lower"),
@@ -207,6 +211,7 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
     out["beat_align"] = metrics.beat_align_score(music, kin)
     # FACT's variant averages over kinematic beats; a motion that never pauses has none and hits none.
     out["beat_align_fact"] = metrics.beat_align_score_fact(music, kin) if kin.size else 0.0
+    out["beat_lag"], out["beat_align_at_lag"] = metrics.beat_lag(music, kin, fps, period=_beat_period(grid))
 
     bars = np.asarray(grid.bars) + shift
     inside = bars[(bars[:, 0] >= -1e-9) & (bars[:, 1] <= span + 1e-9)] if len(bars) else bars
@@ -250,6 +255,12 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
         if not np.isfinite(v):
             raise GpchoreoError(f"metric {k} is not finite ({v}): the motion or the grid is degenerate")
     return out
+
+
+def _beat_period(grid) -> float | None:
+    """The grid's median beat period in seconds (None with fewer than two beats)."""
+    t = np.asarray(grid.times, dtype=np.float64)
+    return float(np.median(np.diff(t))) if t.size >= 2 else None
 
 
 def format_table(results: dict) -> str:

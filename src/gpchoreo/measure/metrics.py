@@ -242,6 +242,66 @@ def beat_align_score_fact(music_beats, kinematic_beats, sigma: float = 0.05) -> 
     return float(np.mean(np.exp(-d ** 2 / (2 * sigma ** 2))))
 
 
+def beat_lag(music_beats, kinematic_beats, fps: float, period: float | None = None,
+             sigma: float = 0.05) -> tuple[int, float]:
+    """How early or late a dance hits the music's beats: the best whole-frame shift and its score.
+
+    Every shift ``s`` of the music beats by whole frames within half a beat (``|s| / fps <=
+    period / 2``) is scored with :func:`beat_align_score` of ``music_beats + s / fps`` against
+    ``kinematic_beats``; the shift with the highest score is the lag (ties go to the smallest
+    ``|s|``, then to the negative one). **Negative lag = the dance hits before the music** (its
+    kinematic beats come ``-lag`` frames ahead of the beats); positive = after. A dance on the beat
+    has lag 0 and its best score equals the plain Beat Align Score.
+
+    Parameters
+    ----------
+    music_beats : array_like, shape (n_music,)
+        Music beat times, seconds (in motion time, restricted to the motion's span).
+    kinematic_beats : array_like, shape (n_kin,)
+        Kinematic beat times, seconds (:func:`kinematic_beats`).
+    fps : float
+        Frame rate: the lag is searched in steps of ``1 / fps``.
+    period : float, optional
+        Beat period in seconds; default the median interval of ``music_beats``.
+    sigma : float
+        Tolerance of the Beat Align Score, seconds.
+
+    Returns
+    -------
+    lag : int
+        Frames; 0 when the dance has no kinematic beats.
+    best : float
+        Beat Align Score at that lag, in [0, 1].
+
+    Raises
+    ------
+    NoBeatError
+        No music beats, or a single one and no ``period``.
+    """
+    if not (np.isfinite(fps) and fps > 0):
+        raise ParameterError(f"fps must be positive, got {fps}")
+    m = _check_times(music_beats, "music beats")
+    k = _check_times(kinematic_beats, "kinematic beats")
+    if m.size == 0:
+        raise NoBeatError("the beat lag needs music beats, got none")
+    if period is None:
+        if m.size < 2:
+            raise NoBeatError("the beat lag needs two music beats (or the beat period), got one")
+        period = float(np.median(np.diff(m)))
+    if not (np.isfinite(period) and period > 0):
+        raise ParameterError(f"the beat period must be positive, got {period}")
+    if k.size == 0:
+        return 0, 0.0
+    half = int(np.floor(period * fps / 2 + 1e-9))
+    shifts = np.arange(-half, half + 1)
+    # smallest |s| first, negative before positive: argmax keeps the first of equal scores
+    shifts = shifts[np.lexsort((shifts, np.abs(shifts)))]
+    scores = np.array([np.mean(np.exp(-_nearest_distance(m + s / fps, k) ** 2 / (2 * sigma ** 2)))
+                       for s in shifts])
+    i = int(np.argmax(scores))
+    return int(shifts[i]), float(scores[i])
+
+
 # ----------------------------------------------------------------------------- smoothness
 
 def _percentiles(x: np.ndarray, prefix: str, out: dict) -> None:
