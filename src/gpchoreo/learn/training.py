@@ -37,6 +37,7 @@ class TrainReport:
 
     used: list = field(default_factory=list)      # (path, n_bars, tempo_bpm, grid_source)
     left_out: list = field(default_factory=list)  # (path, reason)
+    warnings: list = field(default_factory=list)  # (path, message): e.g. a song offset the dance contradicts
     n_bars: int = 0
     n_still: int = 0
     n_unfaithful: int = 0
@@ -49,6 +50,8 @@ class TrainReport:
             lines.append(f"  used  {path}: {n} bars at {bpm:.1f} BPM (grid from {src})")
         for path, why in self.left_out:
             lines.append(f"  left out  {path}: {why}")
+        for path, why in self.warnings:
+            lines.append(f"  warning  {path}: {why}")
         lines.append(f"bars: {self.n_bars} (dropped {self.n_still} still bars and {self.n_unfaithful} whose "
                      f"turns a bar model cannot follow), clusters: {self.n_clusters}, time: {self.seconds:.1f} s")
         return "\n".join(lines)
@@ -93,6 +96,27 @@ def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
     return grid_from_motion(motion, meter=entry.meter or 4, name=str(entry.motion)), "motion"
 
 
+#: A dance whose pauses sit more than this many frames off its song's beats gets a warning.
+MAX_SONG_LAG = 2
+
+
+def check_song_offset(entry: CorpusEntry, motion, grid: BeatGrid) -> str | None:
+    """A warning when a dance's kinematic beats disagree with its song's grid, else None.
+
+    A real dance made for its song pauses on the song's beats; when its pauses sit more than
+    :data:`MAX_SONG_LAG` frames off them, the song offset (``audio_start_frame``) is probably wrong.
+    The message names the offset that would fit. The grid is used as given: a user's offset is
+    never corrected silently.
+    """
+    from ..music.motion_beats import grid_lag
+    lag, n = grid_lag(motion, grid)
+    if n == 0 or abs(lag) <= MAX_SONG_LAG:
+        return None
+    return (f"its pauses fall {abs(lag)} frames {'before' if lag < 0 else 'after'} its song's beats at "
+            f"audio_start_frame = {entry.audio_start_frame}; audio_start_frame = {entry.audio_start_frame + lag} "
+            f"would fit, or a whole number of beats from it (the offset was used as given; check it)")
+
+
 def corpus_bars(entries, encoder, report: TrainReport):
     """Load every entry and cut it into bars; failures are reported in ``report`` and skipped.
 
@@ -126,6 +150,10 @@ def corpus_bars(entries, encoder, report: TrainReport):
         if not bars:
             report.left_out.append((str(entry.motion), "no full bar with movement on its beat grid"))
             continue
+        if src in ("audio", "beats file"):
+            note = check_song_offset(entry, motion, grid)
+            if note:
+                report.warnings.append((str(entry.motion), note))
         si = len(sources)
         sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": src,
                         "tempo_bpm": round(float(grid.tempo), 3), **entry.credit})

@@ -389,3 +389,53 @@ def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range
     """
     return analyze_motion(motion, meter=meter, bpm=bpm, bpm_range=bpm_range, start=start, end=end,
                           skeleton=skeleton, min_confidence=min_confidence, name=name).grid
+
+
+def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tuple[int, int]:
+    """How many frames a dance's pauses sit off a given beat grid (a song's, in motion time).
+
+    The dance's kinematic beats are the local minima of its mean body-joint speed smoothed by a
+    Gaussian of ``fps / 12`` frames (the definition of :func:`gpchoreo.measure.metrics.kinematic_beats`);
+    every whole-frame shift ``s`` of the grid's beats within half a beat is scored by the Beat Align
+    Score (for each beat, ``exp(-d² / 2 sigma²)`` with ``d`` the distance to the nearest kinematic
+    beat, averaged), as :func:`gpchoreo.measure.metrics.beat_lag` does, and the best shift is the lag.
+
+    Parameters
+    ----------
+    motion : Motion
+    grid : BeatGrid
+        Beats in motion time (seconds from frame 0).
+    skeleton : Skeleton, optional
+    sigma : float
+        Seconds.
+
+    Returns
+    -------
+    lag : int
+        Frames; negative = the dance pauses before the grid's beats. A song offset
+        ``audio_start_frame + lag`` would put them on the beats.
+    n_beats : int
+        Grid beats inside the motion that were compared (0: no lag could be measured).
+    """
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.signal import argrelmin
+
+    fps = float(motion.fps)
+    if motion.n_frames < 3:
+        return 0, 0
+    speed = gaussian_filter1d(_speed(_world_joints(motion, skeleton), fps), fps / 12.0)
+    kin = argrelmin(speed)[0] / fps
+    beats = np.asarray(grid.times, dtype=np.float64)
+    beats = beats[(beats >= 0) & (beats <= (motion.n_frames - 1) / fps)]
+    if kin.size == 0 or beats.size < 8:
+        return 0, int(beats.size)
+    half = int(np.floor(np.median(np.diff(beats)) * fps / 2))
+    shifts = np.arange(-half, half + 1)
+    shifts = shifts[np.lexsort((shifts, np.abs(shifts)))]  # ties: the smallest shift wins
+    score = []
+    for s in shifts:
+        b = beats + s / fps
+        j = np.clip(np.searchsorted(kin, b), 1, max(1, kin.size - 1))
+        d = np.minimum(np.abs(b - kin[j - 1]), np.abs(b - kin[np.minimum(j, kin.size - 1)]))
+        score.append(np.mean(np.exp(-d ** 2 / (2 * sigma ** 2))))
+    return int(shifts[int(np.argmax(score))]), int(beats.size)
