@@ -124,3 +124,25 @@ def test_repeated_music_repeats_the_moves_and_pins_win(style):
         if j != 20:
             assert cl[j] == cl[i]
     assert not all(free[j] == free[i] for j, i in repeats.items())   # without it they differ
+
+
+def test_waltz_bars_play_four_beat_models_beat_by_beat():
+    # 3/4 at 90 BPM (bars of 2 s from 1 s): with 4-beat models, song beat i plays model beat i, and
+    # the next move blends in over the last beat at its own last beat, reaching its downbeat on time
+    grid = BeatGrid.from_bpm(90, offset=1.0, meter=3, duration=10.0)
+    times = np.arange(0, 10.5, 1 / 30)
+    plan = plan_frames(grid, times, model_beats=4)
+    even = plan_frames(grid, times)
+    beat = 60 / 90
+    for i in range(3):
+        f = np.argmin(np.abs(times - (1.0 + i * beat)))
+        assert plan.bar[f] == 0
+        assert plan.phase[f] == pytest.approx(i / 4, abs=0.02)          # hits on the model's beats
+        assert even.phase[f] == pytest.approx(i / 3, abs=0.02)          # the even spread (the paper)
+    last = (plan.bar == 0) & (times >= 1.0 + 2 * beat)
+    assert plan.next_phase[last][0] == pytest.approx(-0.25, abs=0.02)
+    assert plan.next_phase[last][-1] == pytest.approx(0.0, abs=0.02)    # the next move's downbeat pose
+    # 4/4 bars with 4-beat models: the same plan as before
+    g4 = BeatGrid.from_bpm(120, offset=1.0, meter=4, duration=10.0)
+    a, b = plan_frames(g4, times, model_beats=4), plan_frames(g4, times)
+    assert np.array_equal(a.phase, b.phase) and a.next_phase is None

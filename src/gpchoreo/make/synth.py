@@ -55,15 +55,23 @@ class FramePlan:
     blend : ndarray, shape (n_frames,)
         Progress in [0, 1] through the blend into the *next* model (the following bar's, or the
         neutral pose at the edges); :func:`blend_weight` turns it into a weight.
+    next_phase : ndarray, shape (n_frames,), optional
+        Phase at which the next bar's move plays while blending in; it reaches 1 (its own downbeat
+        pose) on the next downbeat. None: ``phase - 1`` (bars with the models' beat count).
     """
 
     bar: np.ndarray
     phase: np.ndarray
     blend: np.ndarray
+    next_phase: np.ndarray | None = None
+
+
+#: Beats per bar of the bar models: training cuts the corpus dances (all 4/4) into 4-beat bars.
+MODEL_BEATS = 4
 
 
 def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
-                blend_beats: float = 1.0) -> FramePlan:
+                blend_beats: float = 1.0, model_beats: int | None = None) -> FramePlan:
     """Bar, phase and blend progress of every output frame.
 
     Parameters
@@ -77,6 +85,13 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     blend_beats : float
         How many beats at the end of each bar blend into the next move (1 = the paper's last
         beat; at most the bar's length minus one beat, so the downbeat stays the bar's own).
+    model_beats : int, optional
+        Beats per bar of the bar models (the style's dances: 4). A bar with another number of
+        beats (a waltz's 3) then plays the models beat by beat: its beat ``i`` is the models' beat
+        ``i`` (phase ``(i + u) / model_beats``), and the next move blends in over the bar's last beat
+        at the phases of the models' last beat, so that every hit of a move lands on a beat of
+        the song. Without it (the paper) the bar's beats are spread evenly over the model's
+        cycle, which puts a 4-beat move's hits between a waltz's beats.
     """
     bars = np.asarray(grid.bars)
     n_bars = len(bars)
@@ -85,6 +100,7 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     bar_of = np.full(n, -1, dtype=np.int64)
     phase = np.zeros(n)
     blend = np.zeros(n)
+    next_phase = None
     for k, (s, e) in enumerate(bars):
         sel = (times >= s) & (times < e)
         if not sel.any():
@@ -95,7 +111,17 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
         t = times[sel]
         i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, m - 1)
         u = (t - knots[i]) / (knots[i + 1] - knots[i])
-        phase[sel] = (i + speed_warp(u, zip_amount)) / m
+        warped = speed_warp(u, zip_amount)
+        phase[sel] = (i + warped) / m
+        if model_beats is not None and m != model_beats:
+            M = int(model_beats)
+            if next_phase is None:
+                next_phase = phase - 1.0  # frames already planned keep the plain mapping
+            phase[sel] = (i + warped) / M
+            # the next move plays its own last beat while it blends in, ending on its downbeat
+            next_phase[sel] = np.where(i == m - 1, (M - 1 + warped) / M - 1.0, phase[sel] - 1.0)
+        elif next_phase is not None:
+            next_phase[sel] = phase[sel] - 1.0
         bar_of[sel] = k
         # Blend into the next move during the bar's last beat(s) (the paper's "fourth beat").
         nb = float(np.clip(blend_beats, 1e-3, max(1.0, m - 1.0)))
@@ -116,7 +142,10 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     bar_of[post] = n_bars
     phase[post] = np.mod((times[post] - el) / (el - sl), 1.0)
     blend[post] = np.clip((times[post] - el) / beatl, 0.0, 1.0)
-    return FramePlan(bar_of, phase, blend)
+    if next_phase is not None:
+        outside = (bar_of < 0) | (bar_of >= n_bars)
+        next_phase[outside] = phase[outside] - 1.0
+    return FramePlan(bar_of, phase, blend, next_phase)
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
@@ -155,7 +184,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
         else:
             cur = model(clusters[b], ph)
             if b + 1 < n_bars:
-                nxt = model(clusters[b + 1], ph - 1.0)
+                nxt = model(clusters[b + 1], ph - 1.0 if plan.next_phase is None else plan.next_phase[sel])
             else:
                 nxt = cur  # the last bar's last beat: keep going, the ease-out follows
         out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0], consistent=True)
@@ -232,7 +261,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
                                    max_repeat=max_repeat, eligible=eligible)
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
-    plan = plan_frames(grid, times, zip_amount)
+    plan = plan_frames(grid, times, zip_amount, model_beats=MODEL_BEATS)
     poses = render_curves(style, clusters, plan, render, blend)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
