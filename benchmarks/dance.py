@@ -139,10 +139,11 @@ def main(argv=None) -> int:
     print(f"\n2. wavefile_short.mp3 ({grid.n_bars} bars), style trained without the WAVEFILE dance "
           f"({style.n_clusters} clusters); the real dance with audio_start_frame {asf}:")
     print(f"   {'':<18}{'acc p99 join':>13}{'inside':>9}{'ratio':>7}{'below floor':>13}{'planted slides':>16}"
-          f"{'energy':>8}{'clusters':>10}")
+          f"{'energy':>8}{'clusters':>10}{'lag':>6}{'BAS':>7}")
     for name, (r, b, s) in rows.items():
         print(f"   {name:<18}{r['accel_join_p99']:>13.0f}{r['accel_inside_p99']:>9.0f}{r['accel_ratio_p99']:>7.2f}"
-              f"{b:>13.3f}{s:>16.3f}{r['energy']:>8.2f}{r.get('distinct_clusters', '-'):>10}")
+              f"{b:>13.3f}{s:>16.3f}{r['energy']:>8.2f}{r.get('distinct_clusters', '-'):>10}"
+              f"{r['beat_lag']:>+6d}{r['beat_align']:>7.3f}")
     print(f"   (below floor: share of frames with an ankle/toe > 0.1 unit under its standing height; planted slides:"
           f" share of planted foot samples moving > {SLIDE_SPEED} units/s horizontally)")
 

@@ -3,7 +3,7 @@
 Prints, in one run:
 - WAVEFILE (both model fits): the motion's tempo and grid against its song's grids from
   gpchoreo.music.tracking.track_beats and, when the optional extra is installed, madmom's downbeat tracker
-  (motion time = audio time + 160/30 s): tempo error %, beat offset, the share of motion downbeats
+  (motion time = audio time + 155/30 s): tempo error %, beat offset, the share of motion downbeats
   within 1/3/5 frames of an audio downbeat, and the audio beat number at each motion downbeat.
 - The dance loops (120 BPM, one bar of 60 frames from a downbeat), tiled 8 times: bar phase and
   beat parity right, and how mirror-symmetric each loop is at half a bar.
@@ -51,8 +51,8 @@ def main() -> int:
         refs["madmom (optional extra)"] = track_beats_madmom(samples, sr, name=str(song))
     except Exception as e:  # the optional extra may be missing
         print(f"(madmom reference skipped: {e})")
-    shift = 160 / fps
-    print("== WAVEFILE motion grid vs the audio grids of wavefile_short.mp3 (motion time = audio + 160/30 s)")
+    shift = 155 / fps  # corpus.toml: the song starts at motion frame 155
+    print("== WAVEFILE motion grid vs the audio grids of wavefile_short.mp3 (motion time = audio + 155/30 s)")
     r = None
     for wf in ("wavefile_v2.vmd", "wavefile_lat.vmd"):
         m = load_motion(DATA / "dances" / "wavefile" / wf)
@@ -160,7 +160,7 @@ def plot_wavefile(m, r, beats_a, path):
                 ax.axvline(x, color="tab:red", lw=2.5 if n == 1 else 1, ls="--")
         ax.set_xlim(s, e)
         ax.set_ylabel("units/s")
-    axes[0].set_title("WAVEFILE: speed; blue = audio beats (librosa, +160 frames); red dashed = motion grid "
+    axes[0].set_title("WAVEFILE: speed; blue = audio beats (+155 frames); red dashed = motion grid "
                       "(thick = downbeat)")
     axes[-1].set_xlabel("motion time (s)")
     fig.tight_layout()

@@ -4,7 +4,7 @@ Trains a style on every shared dance except WAVEFILE (cached in the git-ignored 
 ``--retrain`` to rebuild it), then for ../shared/data/songs/wavefile_short.mp3 and the four
 ballroom songs generates a dance with each system of :mod:`gpchoreo.measure.baselines`:
 
-- ``real``: the real WAVEFILE dance for its own song (audio_start_frame 160; wavefile only),
+- ``real``: the real WAVEFILE dance for its own song (audio_start_frame 155; wavefile only),
 - ``random_bars``: random real training bars pasted onto the song's bars (no GP, no blending),
 - ``paper``: the paper as written (centroids, 4th-beat blend, connectivity only),
 - ``gpchoreo``: ``synthesize`` with its defaults,
@@ -33,7 +33,7 @@ HELD_OUT = "wavefile"
 STYLE_CACHE = OUT / "style_no_wavefile.npz"
 REF_CACHE = OUT / "ref_features_no_wavefile.npz"
 WAVEFILE_SONG = DATA / "songs" / "wavefile_short.mp3"
-WAVEFILE_START = 160
+WAVEFILE_START = 155  # corpus.toml
 BALLROOM = ["C_2", "R_2", "T_5", "W_1"]
 
 
@@ -91,9 +91,9 @@ def songs(names):
 
 
 #: Columns of the table (see gpchoreo.measure.evaluate.METRICS for their meaning).
-COLUMNS = ["beat_align", "beat_align_fact", "accel_ratio_p99", "jerk_ratio_p99", "foot_below_floor",
+COLUMNS = ["beat_lag", "beat_align", "beat_align_at_lag", "beat_align_fact", "accel_ratio_p99", "jerk_ratio_p99", "foot_below_floor",
            "foot_slide_mean", "pfc", "energy", "diversity", "fid_k", "distinct_clusters"]
-SHORT = {"beat_align": "BAS", "beat_align_fact": "BAS-F", "accel_ratio_p99": "acc j/i", "jerk_ratio_p99": "jerk j/i",
+SHORT = {"beat_lag": "lag", "beat_align_at_lag": "BAS@lag", "beat_align": "BAS", "beat_align_fact": "BAS-F", "accel_ratio_p99": "acc j/i", "jerk_ratio_p99": "jerk j/i",
          "foot_below_floor": "below", "foot_slide_mean": "slide", "pfc": "PFC", "energy": "energy",
          "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus"}
 SYSTEM_ROWS = ["real", "random-bars", "paper", "gpchoreo"]
@@ -169,6 +169,8 @@ def main(argv=None) -> int:
     print(f"leave-one-out: style trained without '{HELD_OUT}' ({style.n_clusters} clusters, "
           f"{int(style.metadata.get('n_bars', 0))} bars); FID_k against {len(ref)} real training bars; "
           f"generating systems averaged over seeds {seeds}")
+    print("lag: frames the dance's pauses are off the beats (< 0 = early; mean over songs of the per-song "
+          "mean over seeds); BAS@lag: BAS with the beats shifted by the lag;")
     print("BAS/BAS-F: Beat Align Score (Bailando / FACT), higher better; acc/jerk j/i: p99 at bar joins / "
           "inside bars, 1 = seamless;\nbelow: share of frames with a foot under the floor; slide: planted-foot "
           "speed, units/s; PFC (EDGE, adapted), lower better;\nenergy: mean joint speed, units/s (closer to real "

@@ -154,17 +154,19 @@ def test_wavefile_tempo():
 def test_wavefile_bar_phase_matches_madmom_downbeats():
     """The motion's bar lines sit on the song's downbeats as madmom tracks them.
 
-    Reference (benchmarks/motion_beats.py, madmom's RNN+DBN downbeats of wavefile_short.mp3, +160
-    frames): downbeats on a line 6.2466 s + k * 1.77778 s (135.00 BPM, max residual 19 ms). The
-    dance runs 0.3 % faster than its song, so its constant-tempo grid drifts by about +-4 frames
-    against the song over the dance; every bar must still start within 5 frames of a madmom downbeat.
+    Reference (benchmarks/motion_beats.py, madmom's RNN+DBN downbeats of wavefile_short.mp3, +155
+    frames): downbeats on a line 6.0800 s + k * 1.77778 s (135.00 BPM, max residual 19 ms). The
+    motion's tempo comes out 0.3 % fast (135.4 BPM: the dancer's bounce moves from the off-beat in
+    the first 30 s to about 3 frames after the beat later, and a constant-tempo fit reads that as
+    a faster tempo), so its bar lines drift from 8 frames late to on time over the dance. Every
+    bar must still start within 9 frames (less than a beat) of a madmom downbeat: the bar phase is right.
     """
     m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
     r = mb.analyze_motion(m, name="wavefile_v2.vmd")
     db = r.grid.downbeats[(r.grid.downbeats > 6.0) & (r.grid.downbeats < 87.0)]
     bar = 1.77778391
-    err = (db - 6.24662745 + bar / 2) % bar - bar / 2
-    assert np.mean(np.abs(err) <= 5 / 30) >= 0.95
+    err = (db - (6.24662745 - 5 / 30) + bar / 2) % bar - bar / 2
+    assert np.mean(np.abs(err) <= 9 / 30) >= 0.95
 
 
 def test_error_names_the_file_else_the_model():
@@ -173,3 +175,29 @@ def test_error_names_the_file_else_the_model():
         mb.grid_from_motion(still, name="dances/x.vmd")
     with pytest.raises(NoBeatError, match=r"the motion \(made for model 'ぜかまし'\)"):
         mb.grid_from_motion(still)
+
+
+def test_dance_loops_beats_within_a_frame():
+    """The loops' beats are on frames 0, 15, 30, 45 (corpus.toml): the motion grid's median offset
+    is within one frame on 6 of the 7 loops and over all of them (04 lands on the off-beats)."""
+    loops = sorted((DATA / "dances" / "dance_loops").glob("*.vmd"))
+    med = []
+    for f in loops:
+        r = mb.analyze_motion(_tiled_loop(f), min_confidence=0.0)
+        med.append(np.median((r.grid.times * 30 + 7.5) % 15 - 7.5))
+    med = np.array(med)
+    assert np.sum(np.abs(med) <= 1) >= 6, med
+    assert abs(np.median(med)) <= 1
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion tempo is 0.3 % fast, so its "
+                                       "grid is +2.6 frames (median) off the song's beats")
+def test_wavefile_motion_grid_within_a_frame_of_its_song():
+    from gpchoreo.io.beats import read_beats
+    m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
+    r = mb.analyze_motion(m, name="wavefile_v2.vmd")
+    song = read_beats(DATA / "reference_beats" / "songs__wavefile_short.beats").times + 155 / 30
+    g = r.grid.times[(r.grid.times > r.active[0]) & (r.grid.times < r.active[1])]
+    j = np.clip(np.searchsorted(song, g), 1, song.size - 1)
+    d = np.where(np.abs(g - song[j - 1]) < np.abs(g - song[j]), g - song[j - 1], g - song[j]) * 30
+    assert abs(np.median(d)) <= 1
