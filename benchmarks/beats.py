@@ -86,8 +86,8 @@ def bar_phase(trackers):
         est = track_beats(y, sr)
         if label == "wavefile_short":
             mg = grid_from_motion(load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd"))
-            c = bar_phase_counts(est, BeatGrid(mg.times - 160 / 30, mg.beat_numbers), tol=0.5 * est.period)
-            print(f"  {label:30s} vs the dance's motion downbeats (audio = motion - 160/30 s): {c.tolist()}  "
+            c = bar_phase_counts(est, BeatGrid(mg.times - 155 / 30, mg.beat_numbers), tol=0.5 * est.period)
+            print(f"  {label:30s} vs the dance's motion downbeats (audio = motion - 155/30 s): {c.tolist()}  "
                   f"majority beat {c.argmax() + 1}")
         if "madmom" not in trackers:
             continue

@@ -145,7 +145,7 @@ def _beat_numbers_at(downbeats, ref: BeatGrid, tol: float) -> np.ndarray:
 
 def test_wavefile_bar_lines_match_the_real_dance():
     """WAVEFILE's dancer lands beat 1 where the song's bar starts (the motion's downbeats agree with madmom's in
-    every bar); our downbeats must fall on the motion's beat 1 (motion time = audio time + 160/30 s).
+    every bar); our downbeats must fall on the motion's beat 1 (motion time = audio time + 155/30 s, corpus.toml).
 
     Four-on-the-floor: every beat carries the same kick, so only the bass-note change tells the bar line
     (without it the bar line came one beat late)."""
@@ -154,14 +154,17 @@ def test_wavefile_bar_lines_match_the_real_dance():
 
     g = _tracked("songs/wavefile_short.mp3")
     motion_grid = grid_from_motion(load_motion(DATA / "dances/wavefile/wavefile_v2.vmd"))
-    in_audio = BeatGrid(motion_grid.times - 160 / 30, motion_grid.beat_numbers)
+    in_audio = BeatGrid(motion_grid.times - 155 / 30, motion_grid.beat_numbers)
     nums = _beat_numbers_at(g.downbeats, in_audio, tol=0.5 * g.period)
     assert nums.size >= 40
     assert np.mean(nums == 1) >= 0.9, np.bincount(nums)
     # and within a few frames: the bar phase is right, not merely the beat
     lines = in_audio.downbeats
     err = np.array([np.min(np.abs(lines - d)) for d in g.downbeats if lines[0] - 0.1 < d < lines[-1] + 0.1])
-    assert np.median(err) < 3 / 30, np.median(err)
+    # 4 frames: the motion's own grid runs 2.6 frames (median) after the song's beats and drifts by
+    # +-4 frames (its tempo reads 0.3 % fast; benchmarks/motion_beats.py, issue 10). At the wrong
+    # offset 160 the two errors cancelled and 3 frames passed.
+    assert np.median(err) < 4 / 30, np.median(err)
 
 
 def _madmom_available():

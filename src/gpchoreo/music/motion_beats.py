@@ -31,11 +31,16 @@ The grid covers the whole motion at a constant tempo (extrapolated over intro an
 changes are rare in MMD dances. A walk cycle is periodic too and gets a (walking-pace) grid: the
 steadiness check rejects motion without rhythm, not rhythm without dance.
 
-Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the song. WAVEFILE runs
-0.3 % faster (135.4 BPM) than its song (135.0 BPM by madmom and by the onset periodogram), so its
-bar lines drift by about +-4 frames against the song's downbeats (98 % within 5 frames, 24 % within
-one frame) while the bar phase matches madmom's downbeats (and gpchoreo's own audio tracker's) in
-every bar. When a dance is a move plus its left/right mirror two beats
+Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the song. WAVEFILE's
+motion tempo comes out 135.4 BPM against its song's 135.0 (madmom and the onset periodogram): the
+dancer's bounce sits on the off-beat for the first 30 s and 2-3 frames after the beat later, and a
+constant-tempo fit over the whole dance reads that shift as a faster tempo. Its bar lines therefore
+drift from 8 frames late to on time against the song at offset 155 (median +2.6 frames on the
+beats), while the bar phase matches madmom's downbeats (and gpchoreo's own audio tracker's) in every
+bar. A tempo from 32-beat windows (135.12 BPM) and a phase from where the speed minima gather
+brought WAVEFILE to +2.1 but moved other dances off their round song tempi (120.0 -> 120.3 BPM,
+150.0 -> 155.9) and made a style trained on the whole corpus less rhythmic, so they were not kept.
+When a dance is a move plus its left/right mirror two beats
 later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
 nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
 novelty at all, so the loops' downbeat is right in only 2 of 7. The hit weight (0.5) was kept
