@@ -161,7 +161,7 @@ def test_wavefile_bar_lines_match_the_real_dance():
     # and within a few frames: the bar phase is right, not merely the beat
     lines = in_audio.downbeats
     err = np.array([np.min(np.abs(lines - d)) for d in g.downbeats if lines[0] - 0.1 < d < lines[-1] + 0.1])
-    # 4 frames: the motion's own grid runs 2.6 frames (median) after the song's beats and drifts by
+    # 4 frames: the motion's own grid runs 2.5 frames (median) after the song's beats and drifts by
     # +-4 frames (its tempo reads 0.3 % fast; benchmarks/motion_beats.py, issue 10). At the wrong
     # offset 160 the two errors cancelled and 3 frames passed.
     assert np.median(err) < 4 / 30, np.median(err)

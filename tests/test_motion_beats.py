@@ -191,7 +191,7 @@ def test_dance_loops_beats_within_a_frame():
 
 
 @pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion tempo is 0.3 % fast, so its "
-                                       "grid is +2.6 frames (median) off the song's beats")
+                                       "grid is +2.5 frames (median) off the song's beats")
 def test_wavefile_motion_grid_within_a_frame_of_its_song():
     from gpchoreo.io.beats import read_beats
     m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")

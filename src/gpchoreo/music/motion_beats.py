@@ -15,8 +15,12 @@ periodic at beat and bar level, so we read the grid from the motion:
    multiples of the candidate period, up to 4 s of lag), weighed by a broad tempo prior centred on
    130 BPM, gives the beat period to a frame; then the period is refined by maximising the
    periodogram of the hit signal (its first three harmonics) over ±3 % of it, which pins the tempo
-   to a small fraction of a percent over a minute of dance. The phase of the fundamental puts the
-   beats on the hits.
+   to a small fraction of a percent over a minute of dance. The phases of the fundamentals of
+   the hits and of the body's height tell the beat from the off-beat; the beat then goes where
+   the dance's pauses (speed minima, each counted once) gather within 0.4 beat of that. The
+   fundamental alone put the beats 2-3 frames after most pauses (a mean over the cycle, pulled
+   late by deep late dips and by a body that sinks after the hit), and styles trained on such
+   grids danced 2-3 frames early.
 5. **Downbeat.** For each of the ``meter`` possible beat-in-bar offsets, score how much the pose
    changes across a bar line at that offset (a checkerboard novelty on the beat-synchronous pose
    self-similarity: a dancer lands the first pose of a new move on beat 1) plus how strongly the dancer hits those beats. The
@@ -35,12 +39,11 @@ Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the s
 motion tempo comes out 135.4 BPM against its song's 135.0 (madmom and the onset periodogram): the
 dancer's bounce sits on the off-beat for the first 30 s and 2-3 frames after the beat later, and a
 constant-tempo fit over the whole dance reads that shift as a faster tempo. Its bar lines therefore
-drift from 8 frames late to on time against the song at offset 155 (median +2.6 frames on the
+drift from 8 frames late to on time against the song at offset 155 (median +2.5 frames on the
 beats), while the bar phase matches madmom's downbeats (and gpchoreo's own audio tracker's) in every
-bar. A tempo from 32-beat windows (135.12 BPM) and a phase from where the speed minima gather
-brought WAVEFILE to +2.1 but moved other dances off their round song tempi (120.0 -> 120.3 BPM,
-150.0 -> 155.9) and made a style trained on the whole corpus less rhythmic, so they were not kept.
-When a dance is a move plus its left/right mirror two beats
+bar. (A tempo from 32-beat windows, 135.12 BPM, moved other dances off their round song tempi,
+120.0 -> 120.3 BPM and 150.0 -> 155.9, and was not kept.) On the dance loops 6 of 7 grids are
+within one frame of the beats, loop 04 within 2.1 frames. When a dance is a move plus its left/right mirror two beats
 later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
 nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
 novelty at all, so the loops' downbeat is right in only 2 of 7. The hit weight (0.5) was kept
@@ -204,17 +207,67 @@ def _coherence(x: np.ndarray, frames: np.ndarray, period: float) -> complex:
     return complex(np.sum(x * np.exp(-2j * np.pi * frames / period)) / norm) if norm > 0 else 0j
 
 
-def _phase(hits: np.ndarray, centre_y: np.ndarray, frames: np.ndarray, period: float) -> float:
-    """Beat phase in frames: where the hits peak and the body is lowest.
+def _coarse_phase(hits: np.ndarray, centre_y: np.ndarray, frames: np.ndarray, period: float) -> float:
+    """Beat phase in frames from the fundamentals of the hits and of the body's height.
 
     Dancers often hit every half beat, which leaves the hits' fundamental weak and its phase
-    uncertain; they also bounce down once per beat, at the hit (the dance loops: down on the
-    beat; WAVEFILE: down at its hits). The two normalised coefficients are added, so the
-    stronger cue leads.
+    uncertain; they also bounce down once per beat (the dance loops: down on the beat). The two
+    normalised coefficients are added, so the stronger cue leads. This tells the beat from the
+    off-beat, but not where in the beat the hits are: a fundamental is a mean over the cycle, and
+    deep dips that come late, hits on the beat averaged with early off-beat hits, or a body that
+    sinks after the hit (WAVEFILE: lowest 4-5 frames after its song's beats) pull it late.
+    :func:`_phase` refines it.
     """
     z = _coherence(hits, frames, period) + _coherence(-centre_y, frames, period)
     # x ~ cos(2 pi (f - phase) / period) gives angle(z) = -2 pi phase / period
     return float((-np.angle(z) / (2 * np.pi) * period) % period)
+
+
+#: Gaussian smoothing (frames) of the speed before its minima are taken as the dance's pauses:
+#: just enough that a minimum between two nearly equal samples is not split by noise.
+PAUSE_SMOOTHING = 0.75
+#: Width (frames) of the kernel that counts pauses near a candidate beat phase.
+PAUSE_KERNEL = 1.0
+#: The phase is refined within this share of a beat either side of the coarse phase (less than
+#: half, so that the refinement keeps the coarse phase's choice of beat over off-beat).
+PHASE_SEARCH = 0.4
+
+
+def pauses(speed: np.ndarray) -> np.ndarray:
+    """Where the dance pauses: local minima of the lightly smoothed speed, in (sub-)frames, shape (n,).
+
+    A parabola through each minimum and its two neighbours places it between samples.
+    """
+    from scipy.ndimage import gaussian_filter1d
+    from scipy.signal import argrelmin
+
+    s = gaussian_filter1d(np.asarray(speed, dtype=np.float64), PAUSE_SMOOTHING)
+    i = argrelmin(s)[0]
+    i = i[(i > 0) & (i < s.size - 1)]
+    a, b, c = s[i - 1], s[i], s[i + 1]
+    den = a - 2 * b + c
+    off = np.where(den > 0, 0.5 * (a - c) / np.where(den > 0, den, 1.0), 0.0)
+    return i + np.clip(off, -0.5, 0.5)
+
+
+def _phase(hits: np.ndarray, centre_y: np.ndarray, speed: np.ndarray, frames: np.ndarray, period: float) -> float:
+    """Beat phase in frames: where the dance's pauses gather, near the coarse phase.
+
+    Every pause (:func:`pauses`) counts once, however deep; among the phases within
+    :data:`PHASE_SEARCH` of a beat around :func:`_coarse_phase`, the one with the most pauses
+    within about :data:`PAUSE_KERNEL` frames wins. A style learns its moves on these beats, so
+    its dances pause where the real dances paused most often: on the beat. The fundamental
+    alone put the beats 2-3 frames after most pauses, and styles trained on such grids danced
+    2-3 frames early (benchmarks/lag.py).
+    """
+    coarse = _coarse_phase(hits, centre_y, frames, period)
+    x = pauses(speed) + frames[0]
+    if x.size < 8:
+        return coarse
+    cand = coarse + np.arange(-PHASE_SEARCH * period, PHASE_SEARCH * period + 1e-9, 0.1)
+    d = (x[None, :] - cand[:, None] + period / 2) % period - period / 2
+    score = np.exp(-0.5 * (d / PAUSE_KERNEL) ** 2).sum(axis=1)
+    return float(cand[int(np.argmax(score))] % period)
 
 
 def _confidence(hits: np.ndarray, frames: np.ndarray, period: float, phase: float) -> float:
@@ -351,7 +404,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
         period = _refine(h, frames, _coarse_period(h, fps, (lo_bpm, hi_bpm)))
     else:
         period = _refine(h, frames, 60.0 * fps / bpm, span=0.005)
-    phase = _phase(h, p[a:b, 0, 1], frames, period)
+    phase = _phase(h, p[a:b, 0, 1], speed[a:b], frames, period)
     conf = _confidence(h, frames, period, phase)
     if conf < min_confidence:
         raise NoBeatError(f"no steady beat found in {label} (confidence {conf:.2f} < {min_confidence})")
