@@ -101,6 +101,8 @@ def main(argv=None) -> int:
     ap.add_argument("--styles", default="default,corpus",
                     help="comma-separated: default (built-in), corpus (whole shared corpus) or STYLE.npz files")
     ap.add_argument("--songs", default="", help="comma-separated song names (default: all)")
+    ap.add_argument("--moves", action="store_true",
+                    help="instead: the lag of each move of each style played alone on 60 s of C_2 (reference grid)")
     args = ap.parse_args(argv)
     seeds = [int(s) for s in args.seeds.split(",")]
     styles = {}
@@ -110,6 +112,8 @@ def main(argv=None) -> int:
             styles[Path(s).stem] = load_style(s)
         else:
             styles[s] = load_default_style() if s == "default" else corpus_style(args.retrain)
+    if args.moves:
+        return moves(styles)
     t0 = time.perf_counter()
     rows = []
     wanted = set(filter(None, args.songs.split(",")))
@@ -155,6 +159,31 @@ def main(argv=None) -> int:
     allv = {c: [row[c][0] for row in rows if row[c] is not None] for c in cols}
     print("median lag over songs: " + ", ".join(f"{c}: {np.median(v):+.1f}" for c, v in allv.items() if v))
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
+    return 0
+
+
+def moves(styles) -> int:
+    """Each move (cluster) alone: every bar pinned to it. Where a style's dances hit is a mix of these."""
+    from collections import Counter
+
+    from gpchoreo.io.beats import read_beats
+    from gpchoreo.make.synth import synthesize
+    from gpchoreo.measure.evaluate import evaluate_motion
+    grid = read_beats(DATA / "reference_beats" / "ballroom_songs__C_2__audio.beats").crop(0.0, 60.0)
+    for sname, style in styles.items():
+        sources = style.metadata["sources"]
+        lags = []
+        print(f"== {sname}: lag of each move alone (frames, < 0 = early), its size and its main dances")
+        for k in range(style.n_clusters):
+            pins = {b: k for b in range(grid.n_bars)}
+            motion, _ = synthesize(style, grid, 60.0, pins=pins, max_repeat=grid.n_bars)
+            r = evaluate_motion(motion, grid, 0, duration=60.0)
+            members = np.asarray(style.member_source)[np.asarray(style.member_cluster) == k]
+            top = Counter(sources[i]["path"] for i in members).most_common(2)
+            lags.append(r["beat_lag"])
+            print(f"  move {k:2d}: lag {r['beat_lag']:+3d}  BAS at lag {r['beat_align_at_lag']:.2f}  "
+                  f"{members.size:4d} bars  {', '.join(f'{p} ({n})' for p, n in top)}")
+        print(f"  lags from {min(lags):+d} to {max(lags):+d}, median {np.median(lags):+.1f}")
     return 0
 
 
