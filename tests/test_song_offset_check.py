@@ -48,3 +48,14 @@ def test_training_summary_warns_and_keeps_the_users_offset(data_dir, wavefile):
     grid, src = grid_for_entry(entry, load_motion(vmd))
     assert src == "beats file"
     assert grid.times[0] == pytest.approx(read_beats(beats).times[0] + 160 / 30)
+
+
+def test_cli_train_warns_even_when_quiet(data_dir, wavefile, tmp_path, capsys):
+    from gpchoreo.cli import main
+    _, beats = wavefile
+    vmd = data_dir / "dances" / "wavefile" / "wavefile_v2.vmd"
+    out = tmp_path / "s.npz"
+    rc = main(["-q", "train", str(vmd), "--beats", str(beats), "--audio-start-frame", "160", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0 and out.is_file()
+    assert err.count("\n") == 1 and "warning" in err and "audio_start_frame = 160" in err

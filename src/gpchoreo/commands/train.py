@@ -49,5 +49,9 @@ def run(args) -> int:
     style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters)
     save_style(style, args.output, inputs=inputs)
     info(report.summary())
+    from ..io import progress
+    if progress.QUIET:  # a song offset the dance contradicts is shown even with -q
+        for path, why in report.warnings:
+            info(f"warning: {path}: {why}", quiet=False)
     info(f"wrote {args.output}")
     return 0
