@@ -46,7 +46,7 @@ bar. (A tempo from 32-beat windows, 135.12 BPM, moved other dances off their rou
 within one frame of the beats, loop 04 within 2.1 frames. When a dance is a move plus its left/right mirror two beats
 later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
 nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
-novelty at all, so the loops' downbeat is right in only 2 of 7. The hit weight (0.5) was kept
+novelty at all, so the loops' downbeat is right in only 1 of 7 (2 with the beats on the fundamental's phase). The hit weight (0.5) was kept
 because it made the downbeats of the two halves of each real dance agree most often (12 of 22
 dances, against 8 with novelty alone or hits alone).
 """
