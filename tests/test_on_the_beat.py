@@ -33,8 +33,6 @@ def _lags(data_dir, name, seeds):
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 not done: the built-in style (16 moves from 5 dances) dances 1-3 "
-                                       "frames early; its lag follows its few largest moves (benchmarks/lag.py)")
 def test_wavefile_short_dance_is_on_the_beat(data_dir):
     # the real WAVEFILE dance scores BAS 0.250 on this grid at its offset 155
     res = _lags(data_dir, "songs__wavefile_short", (0, 1, 2))
@@ -54,3 +52,20 @@ def test_waltz_is_danced_on_its_beats_like_a_four_four_song(data_dir):
     for (lw, bw), (l4, _) in zip(waltz, four):
         assert abs(lw / pw - l4 / p4) <= 0.15, (waltz, four)
         assert bw > 0.25, waltz
+
+
+def test_each_move_is_played_with_its_pauses_on_the_beats(data_dir):
+    # The built-in style's largest moves (Spring Shower's) paused 5 frames before the beats when
+    # played as learned (benchmarks/lag.py --moves); played shifted by move_phase_shifts they pause
+    # on them. Without the shift the same move is still early: the test can fail.
+    grid = read_beats(data_dir / "reference_beats" / "ballroom_songs__C_2__audio.beats").crop(0.0, 40.0)
+    style = load_default_style()
+    sizes = np.bincount(style.member_cluster, minlength=style.n_clusters)
+    lags = {}
+    for align in (True, False):
+        for k in np.argsort(-sizes)[:3]:
+            pins = {b: int(k) for b in range(grid.n_bars)}
+            motion, _ = synthesize(style, grid, 40.0, pins=pins, max_repeat=grid.n_bars, align_moves=align)
+            lags[align, int(k)] = evaluate_motion(motion, grid, 0, duration=40.0)["beat_lag"]
+    assert all(abs(v) <= 1 for (a, _), v in lags.items() if a), lags
+    assert any(abs(v) >= 3 for (a, _), v in lags.items() if not a), lags

@@ -50,13 +50,15 @@ def test_plan_frames_phases_blends_and_edges():
 
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
+    from gpchoreo.make.synth import move_phase_shifts
     motion, clusters = synthesize(style, grid, 40.0, seed=3)
+    shifts = move_phase_shifts(style, clusters)   # each move is played this far ahead (its pauses on the beats)
     enc = style.encoder()
     poses = enc.transform(motion)
     bars = grid.bars
     for k in range(1, len(clusters) - 1):
         f = int(np.ceil(bars[k, 0] * 30 - 1e-9))
-        phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0])
+        phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0]) + shifts[int(clusters[k])]
         want = style.renderer("sharp")(clusters[k], [phase])[0]
         qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
         got_q = poses[f, qcols].reshape(-1, 4)

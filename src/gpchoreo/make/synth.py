@@ -148,14 +148,68 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     return FramePlan(bar_of, phase, blend, next_phase)
 
 
+def move_phase_shifts(style: Style, clusters, render: str = "sharp", fps: float = 30.0) -> dict:
+    """How far to play each move ahead or behind so that its pauses land on the beats.
+
+    A move pauses where the real bars it was learned from paused, which can be a few frames off
+    their beats (a dancer hitting early or late, a bar grid read a little off from the motion).
+    Each move is rendered over one bar at 120 BPM (15 frames a beat) plus a beat either side,
+    posed, and its kinematic beats (speed minima after the Beat Align Score's ``fps / 12``-frame
+    smoothing, :func:`gpchoreo.music.motion_beats.pauses`) compared with its beats: the shift
+    within :data:`MOVE_PHASE_SEARCH` of a beat with the highest Beat Align Score wins.
+
+    Parameters
+    ----------
+    style : Style
+    clusters : iterable of int
+        The moves to measure.
+    render : str
+        Which representative plays (see :meth:`Style.renderer`).
+    fps : float
+
+    Returns
+    -------
+    dict of int -> float
+        Cluster -> bar-phase shift (cycles; +0.05 = play the move 3 frames ahead at 120 BPM).
+    """
+    from ..music.motion_beats import motion_speed, pauses
+
+    beat = 15.0
+    bar = beat * MODEL_BEATS
+    frames = np.arange(-beat, bar + beat)
+    model = style.renderer(render)
+    encoder = style.encoder()
+    out = {}
+    for k in sorted({int(c) for c in clusters}):
+        motion = encoder.inverse_transform(model(k, frames / bar), fps=fps)
+        x = pauses(motion_speed(motion)[0], smoothing=fps / 12.0) - beat   # frames from the downbeat
+        if x.size == 0:
+            out[k] = 0.0
+            continue
+        # the Beat Align Score of the move's beats shifted by each candidate (sigma 0.05 s)
+        cand = np.arange(-MOVE_PHASE_SEARCH * beat, MOVE_PHASE_SEARCH * beat + 1e-9, 0.25)
+        beats = beat * np.arange(MODEL_BEATS)
+        d = np.abs(x[None, None, :] - (beats[None, :, None] + cand[:, None, None])).min(axis=2)
+        score = np.exp(-0.5 * (d / (0.05 * fps)) ** 2).mean(axis=1)
+        best = np.flatnonzero(score >= score.max() - 1e-12)
+        out[k] = float(cand[best[np.argmin(np.abs(cand[best]))]] / bar)
+    return out
+
+
+#: A move is played at most this share of a beat ahead or behind to put its pauses on the beats.
+MOVE_PHASE_SEARCH = 0.4
+
+
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
-                  blend: str = "smooth", drift: bool = True) -> np.ndarray:
+                  blend: str = "smooth", drift: bool = True, shifts: dict | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]``; in the bar's last beat they blend
     (:func:`blend_weight`) toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
+    ``shifts`` (cluster -> bar-phase shift, :func:`move_phase_shifts`) plays each move that much
+    ahead (default: none).
     """
     from ..learn.gp import predict_from_grid
 
@@ -169,6 +223,11 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
 
     # Phases run past the bar where a move leads into its own downbeat (phase - 1) or carries on
     # after the song's last bar (phase + 1): the periodic part wraps, the drift continues.
+    shifts = shifts or {}
+
+    def play(k, phases):
+        return model(k, phases + shifts.get(int(k), 0.0))
+
     for b in range(-1, n_bars + 1):
         sel = np.nonzero(plan.bar == b)[0]
         if len(sel) == 0:
@@ -177,14 +236,14 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
         w = blend_weight(plan.blend[sel], blend)[:, None]
         if b == -1:
             cur = np.broadcast_to(rest, (len(sel), d))
-            nxt = model(clusters[0], ph - 1.0)
+            nxt = play(clusters[0], ph - 1.0)
         elif b == n_bars:
-            cur = model(clusters[-1], ph + 1.0)
+            cur = play(clusters[-1], ph + 1.0)
             nxt = np.broadcast_to(rest, (len(sel), d))
         else:
-            cur = model(clusters[b], ph)
+            cur = play(clusters[b], ph)
             if b + 1 < n_bars:
-                nxt = model(clusters[b + 1], ph - 1.0 if plan.next_phase is None else plan.next_phase[sel])
+                nxt = play(clusters[b + 1], ph - 1.0 if plan.next_phase is None else plan.next_phase[sel])
             else:
                 nxt = cur  # the last bar's last beat: keep going, the ease-out follows
         out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0], consistent=True)
@@ -195,7 +254,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
                pins: dict | None = None, zip_amount: float = 0.0, render: str = "sharp",
                audio_start_frame: int = 0, fps: float = 30.0, model_name: str = "",
                max_repeat: int = 2, min_support: int = 3, blend: str = "smooth",
-               foot_lock: bool = True, repeats: dict | None = None) -> tuple[Motion, np.ndarray]:
+               foot_lock: bool = True, repeats: dict | None = None,
+               align_moves: bool = True) -> tuple[Motion, np.ndarray]:
     """A new dance for a song.
 
     Parameters
@@ -231,6 +291,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     repeats : dict of int -> int, optional
         Bar j -> an earlier bar i whose music it repeats (:func:`gpchoreo.music.structure.repeated_bars`):
         bar j dances bar i's move, as choreographies repeat a chorus. User pins win.
+    align_moves : bool
+        Play each move a little ahead or behind so that its pauses land on the beats
+        (:func:`move_phase_shifts`).
 
     Returns
     -------
@@ -262,7 +325,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, seed: int = 0, var
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
     plan = plan_frames(grid, times, zip_amount, model_beats=MODEL_BEATS)
-    poses = render_curves(style, clusters, plan, render, blend)
+    shifts = move_phase_shifts(style, clusters, render, fps) if align_moves else None
+    poses = render_curves(style, clusters, plan, render, blend, shifts=shifts)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=model_name)
     _keep_feet_above_floor(motion)

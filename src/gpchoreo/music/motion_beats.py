@@ -233,15 +233,17 @@ PAUSE_KERNEL = 1.0
 PHASE_SEARCH = 0.4
 
 
-def pauses(speed: np.ndarray) -> np.ndarray:
-    """Where the dance pauses: local minima of the lightly smoothed speed, in (sub-)frames, shape (n,).
+def pauses(speed: np.ndarray, smoothing: float = PAUSE_SMOOTHING) -> np.ndarray:
+    """Where the dance pauses: local minima of the smoothed speed, in (sub-)frames, shape (n,).
 
-    A parabola through each minimum and its two neighbours places it between samples.
+    ``smoothing`` is the Gaussian's width in frames (default :data:`PAUSE_SMOOTHING`; ``fps / 12``
+    is the kinematic-beat definition of the Beat Align Score). A parabola through each minimum
+    and its two neighbours places it between samples.
     """
     from scipy.ndimage import gaussian_filter1d
     from scipy.signal import argrelmin
 
-    s = gaussian_filter1d(np.asarray(speed, dtype=np.float64), PAUSE_SMOOTHING)
+    s = gaussian_filter1d(np.asarray(speed, dtype=np.float64), smoothing)
     i = argrelmin(s)[0]
     i = i[(i > 0) & (i < s.size - 1)]
     a, b, c = s[i - 1], s[i], s[i + 1]
