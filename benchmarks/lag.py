@@ -172,18 +172,25 @@ def moves(styles) -> int:
     grid = read_beats(DATA / "reference_beats" / "ballroom_songs__C_2__audio.beats").crop(0.0, 60.0)
     for sname, style in styles.items():
         sources = style.metadata["sources"]
-        lags = []
-        print(f"== {sname}: lag of each move alone (frames, < 0 = early), its size and its main dances")
+        lags = {True: [], False: []}
+        print(f"== {sname}: lag of each move alone (frames, < 0 = early) as learned / put in phase "
+              f"(synthesize's default), its size and its main dances")
         for k in range(style.n_clusters):
             pins = {b: k for b in range(grid.n_bars)}
-            motion, _ = synthesize(style, grid, 60.0, pins=pins, max_repeat=grid.n_bars)
-            r = evaluate_motion(motion, grid, 0, duration=60.0)
+            r = {}
+            for align in (False, True):
+                motion, _ = synthesize(style, grid, 60.0, pins=pins, max_repeat=grid.n_bars, align_moves=align)
+                r[align] = evaluate_motion(motion, grid, 0, duration=60.0)
+                lags[align].append(r[align]["beat_lag"])
             members = np.asarray(style.member_source)[np.asarray(style.member_cluster) == k]
             top = Counter(sources[i]["path"] for i in members).most_common(2)
-            lags.append(r["beat_lag"])
-            print(f"  move {k:2d}: lag {r['beat_lag']:+3d}  BAS at lag {r['beat_align_at_lag']:.2f}  "
+            print(f"  move {k:2d}: lag {r[False]['beat_lag']:+3d} / {r[True]['beat_lag']:+3d}  BAS at lag "
+                  f"{r[False]['beat_align_at_lag']:.2f} / {r[True]['beat_align_at_lag']:.2f}  "
                   f"{members.size:4d} bars  {', '.join(f'{p} ({n})' for p, n in top)}")
-        print(f"  lags from {min(lags):+d} to {max(lags):+d}, median {np.median(lags):+.1f}")
+        for align, name in ((False, "as learned"), (True, "in phase")):
+            v = lags[align]
+            print(f"  {name}: lags from {min(v):+d} to {max(v):+d}, median {np.median(v):+.1f}, "
+                  f"{sum(abs(x) > 1 for x in v)} of {len(v)} moves off by more than a frame")
     return 0
 
 
