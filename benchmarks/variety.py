@@ -78,7 +78,7 @@ def cached_style(name: str, train_entries, mirror: bool):
 def target(dance_id: str):
     """(real motion, grid, audio_start_frame, duration) of a held-out dance."""
     from gpchoreo.body.motion import load_motion
-    from gpchoreo.io.beats import read_beats
+    from gpchoreo.music.beatgrid import read_grid
     from gpchoreo.learn.training import grid_for_entry
 
     e = next(e for e in entries() if e.dance_id == dance_id)
@@ -86,7 +86,7 @@ def target(dance_id: str):
     if dance_id == "wavefile":
         from gpchoreo.io.audio import load_audio
         samples, sr = load_audio(WAVEFILE_SONG)
-        return motion, read_beats(WAVEFILE_BEATS), WAVEFILE_START, len(samples) / sr
+        return motion, read_grid(WAVEFILE_BEATS), WAVEFILE_START, len(samples) / sr
     grid, _ = grid_for_entry(e, motion)
     return motion, grid, 0, motion.duration
 
@@ -168,13 +168,13 @@ def summary(results, dances, systems, split: str) -> None:
 
 
 def small_corpora(systems, seeds) -> None:
-    from gpchoreo.io.beats import read_beats
+    from gpchoreo.music.beatgrid import read_grid
     from gpchoreo.io.audio import load_audio
 
     all_entries = entries()
     samples, sr = load_audio(WAVEFILE_SONG)
     duration = len(samples) / sr
-    grid = read_beats(WAVEFILE_BEATS)
+    grid = read_grid(WAVEFILE_BEATS)
     real_motion, _, asf, _ = target("wavefile")
     real = measure(real_motion, grid, asf, duration)
     print("\nstyles from ONE dance, dancing WAVEFILE's song (reference grid), against the real WAVEFILE dance")

@@ -53,7 +53,9 @@ def test_save_load_round_trip(small_style, tmp_path):
     save_style(style, path)
     back = load_style(path)
     assert back.n_clusters == style.n_clusters
-    assert np.allclose(back.medoids, style.medoids, atol=1e-5)
+    # curves are stored at float16 (0.05°, 0.6 mm); the medoids are rebuilt from the member curves
+    assert np.allclose(back.medoids, style.medoids, rtol=2e-3, atol=2e-3)
+    assert np.array_equal(back.medoids, back.member_curves[back.medoid_member])
     assert back.metadata["encoder"] == style.metadata["encoder"]
     assert np.array_equal(back.member_cluster, style.member_cluster)
     # no pickled objects inside: every array loads with allow_pickle=False

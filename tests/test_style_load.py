@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gpchoreo.errors import GpchoreoError, InvalidFileError
-from gpchoreo.learn.style import ARRAYS, default_style_path, load_style
+from gpchoreo.learn.style import ARRAYS, DERIVED, default_style_path, load_style
 from gpchoreo.make.options import DanceOptions
 from gpchoreo.make.synth import synthesize
 from gpchoreo.music.beatgrid import BeatGrid
@@ -100,7 +100,7 @@ _ARRAYS, _META = _parts()
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(target=st.sampled_from(sorted(ARRAYS) + ["meta"]), index=st.integers(0, 10 ** 6),
+@given(target=st.sampled_from(sorted(set(ARRAYS) - set(DERIVED)) + ["meta"]), index=st.integers(0, 10 ** 6),
        value=st.floats(allow_nan=True, allow_infinity=True) | st.integers(-5, 5), field=st.data(), junk=_JSON)
 def test_fuzzed_styles_load_or_refuse_and_a_loaded_one_dances(tmp_path, target, index, value, field, junk):
     arrays = {k: v.copy() for k, v in _ARRAYS.items()}

@@ -50,13 +50,16 @@ def test_plan_frames_phases_blends_and_edges():
 
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
+    from gpchoreo.make.synth import move_phase_shifts
     motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, render="sharp"))
+    # each move is played this far ahead (its pauses on the beats)
+    shifts = move_phase_shifts(style, clusters, style.renderer("sharp"))
     enc = style.encoder()
     poses = enc.transform(motion)
     bars = grid.bars
     for k in range(1, len(clusters) - 1):
         f = int(np.ceil(bars[k, 0] * 30 - 1e-9))
-        phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0])
+        phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0]) + shifts[int(clusters[k])]
         want = style.renderer("sharp")(clusters[k], [phase])[0]
         qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
         got_q = poses[f, qcols].reshape(-1, 4)
@@ -67,7 +70,8 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
 def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
     """The default render plays real bars: on each downbeat the pose is one member's own pose."""
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
-    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, amplitude=0.0))   # the members as learned
+    # the members as learned: no tempo gain, no phase shift (each tested on its own)
+    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, amplitude=0.0, align_moves=False))
     enc = style.encoder()
     poses = enc.transform(motion)
     qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
@@ -162,3 +166,25 @@ def test_repeated_music_repeats_the_moves_and_pins_win(style):
         if j != 20:
             assert cl[j] == cl[i]
     assert not all(free[j] == free[i] for j, i in repeats.items())   # without it they differ
+
+
+def test_waltz_bars_play_four_beat_models_beat_by_beat():
+    # 3/4 at 90 BPM (bars of 2 s from 1 s): with 4-beat models, song beat i plays model beat i, and
+    # the next move blends in over the last beat at its own last beat, reaching its downbeat on time
+    grid = BeatGrid.from_bpm(90, offset=1.0, meter=3, duration=10.0)
+    times = np.arange(0, 10.5, 1 / 30)
+    plan = plan_frames(grid, times, model_beats=4)
+    even = plan_frames(grid, times)
+    beat = 60 / 90
+    for i in range(3):
+        f = np.argmin(np.abs(times - (1.0 + i * beat)))
+        assert plan.bar[f] == 0
+        assert plan.phase[f] == pytest.approx(i / 4, abs=0.02)          # hits on the model's beats
+        assert even.phase[f] == pytest.approx(i / 3, abs=0.02)          # the even spread (the paper)
+    last = (plan.bar == 0) & (times >= 1.0 + 2 * beat)
+    assert plan.next_phase[last][0] == pytest.approx(-0.25, abs=0.02)
+    assert plan.next_phase[last][-1] == pytest.approx(0.0, abs=0.02)    # the next move's downbeat pose
+    # 4/4 bars with 4-beat models: the same plan as before
+    g4 = BeatGrid.from_bpm(120, offset=1.0, meter=4, duration=10.0)
+    a, b = plan_frames(g4, times, model_beats=4), plan_frames(g4, times)
+    assert np.array_equal(a.phase, b.phase) and a.next_phase is None

@@ -24,7 +24,7 @@ SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level renderin
 #: array name -> (dtype kind, number of dimensions)
 ARRAYS = {
     "phases": ("f", 1),            # (P,) canonical phase grid
-    "centroids": ("f", 3),         # (K, P, d) mean of the members' curves
+    "centroids": ("h", 3),         # (K, P, d) mean of the members' curves (stored as float16, like the members)
     "medoids": ("f", 3),           # (K, P, d) curve of the member nearest each centroid
     "sharps": ("f", 3),            # (K, P, d) curve of the member nearest the centroid among the livelier ones
     "medoid_member": ("i", 1),     # (K,) index into members
@@ -37,7 +37,7 @@ ARRAYS = {
     "member_bar": ("i", 1),        # (N,) bar index inside its source's grid
     "member_lam": ("f", 1),        # (N,) fitted λ of each bar
     "member_noise_var": ("f", 1),  # (N,) fitted σ² of each bar
-    "member_drift": ("f", 2),      # (N, d) each bar's pose change from downbeat to downbeat, removed before the GP
+    "member_drift": ("h", 2),      # (N, d) float16: each bar's pose change from downbeat to downbeat, removed before the GP
     "centroid_drift": ("f", 2),    # (K, d) mean drift of each cluster's members
     "transitions": ("f", 2),       # (K, K) how often cluster j followed cluster i in real dances
     "feature_scale": ("f", 1),     # (d,) per-dimension scale used for join costs and clustering
@@ -277,6 +277,10 @@ class Style:
         check_metadata(self.metadata, path, d)
 
 
+#: Arrays that are other arrays' rows and so are not stored: rebuilt on loading from the member curves.
+DERIVED = {"medoids": "medoid_member", "sharps": "sharp_member"}
+
+
 def save_style(style: Style, path, inputs=()) -> None:
     """Write ``style`` to ``path`` (.npz + JSON metadata) atomically."""
     style.validate(path)
@@ -285,6 +289,8 @@ def save_style(style: Style, path, inputs=()) -> None:
     meta["schema_version"] = SCHEMA_VERSION
     arrays = {}
     for name, (kind, _) in ARRAYS.items():
+        if name in DERIVED:
+            continue
         a = np.asarray(getattr(style, name))
         if name == "member_curves":
             a = a[np.asarray(style.member_twin) < 0]      # mirror images are rebuilt on loading
@@ -343,10 +349,11 @@ def load_style(path) -> Style:
     try:
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
-            missing = (set(ARRAYS) | {"metadata"}) - names
+            stored = [name for name in ARRAYS if name not in DERIVED]
+            missing = (set(stored) | {"metadata"}) - names
             if missing:
                 raise InvalidFileError(path, f"not a gpchoreo style: missing {', '.join(sorted(missing))}")
-            raw = {name: z[name] for name in list(ARRAYS) + ["metadata"]}
+            raw = {name: z[name] for name in stored + ["metadata"]}
     except InvalidFileError:
         raise
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
@@ -363,11 +370,19 @@ def load_style(path) -> Style:
                   f"{SCHEMA_VERSION}", "metadata")
     arrays = {}
     for name, (kind, ndim) in ARRAYS.items():
+        if name in DERIVED:
+            continue
         a = raw[name]
         if a.dtype.kind not in ("f" if kind in "fh" else "iu") or a.ndim != ndim:
             raise InvalidFileError(path, f"array '{name}' has dtype {a.dtype} and {a.ndim} dims", "style arrays")
         arrays[name] = a.astype(np.float64 if kind in "fh" else np.int64)
     arrays["member_curves"] = _with_mirror_images(path, arrays["member_curves"], arrays["member_twin"], meta)
+    n_members = arrays["member_curves"].shape[0]
+    for name, index in DERIVED.items():
+        idx = arrays[index]
+        if idx.size and (idx.min() < 0 or idx.max() >= n_members):
+            raise InvalidFileError(path, f"{index} refers to a member that does not exist", "style arrays")
+        arrays[name] = arrays["member_curves"][idx]
     style = Style(**arrays, metadata=meta)
     style.validate(path)
     return style

@@ -60,6 +60,8 @@ class DanceOptions:
         With ``render="members"``: a member learned faster than the song plays bigger by
         ``(its tempo / the song's) ** amplitude`` (one learned slower, smaller), within
         [1 / MAX_GAIN, MAX_GAIN], so that a move keeps about its own speed; 0 = as learned.
+    align_moves : bool
+        Play each move a little ahead or behind (within 0.4 beat) so that its pauses land on the beats.
     member_options : MemberOptions, optional
         Weights of the member choice (:class:`gpchoreo.make.members.MemberOptions`).
 
@@ -84,6 +86,7 @@ class DanceOptions:
     foot_lock: bool = True
     blend_beats: float = 1.0
     amplitude: float = 1.0
+    align_moves: bool = True
     member_options: object = None
 
     def __post_init__(self):

@@ -56,15 +56,23 @@ class FramePlan:
     blend : ndarray, shape (n_frames,)
         Progress in [0, 1] through the blend into the *next* model (the following bar's, or the
         neutral pose at the edges); :func:`blend_weight` turns it into a weight.
+    next_phase : ndarray, shape (n_frames,), optional
+        Phase at which the next bar's move plays while blending in; it reaches 1 (its own downbeat
+        pose) on the next downbeat. None: ``phase - 1`` (bars with the models' beat count).
     """
 
     bar: np.ndarray
     phase: np.ndarray
     blend: np.ndarray
+    next_phase: np.ndarray | None = None
+
+
+#: Beats per bar of the bar models: training cuts the corpus dances (all 4/4) into 4-beat bars.
+MODEL_BEATS = 4
 
 
 def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
-                blend_beats: float = 1.0) -> FramePlan:
+                blend_beats: float = 1.0, model_beats: int | None = None) -> FramePlan:
     """Bar, phase and blend progress of every output frame.
 
     Parameters
@@ -78,6 +86,13 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     blend_beats : float
         How many beats at the end of each bar blend into the next move (1 = the paper's last
         beat; at most the bar's length minus one beat, so the downbeat stays the bar's own).
+    model_beats : int, optional
+        Beats per bar of the bar models (the style's dances: 4). A bar with another number of
+        beats (a waltz's 3) then plays the models beat by beat: its beat ``i`` is the models' beat
+        ``i`` (phase ``(i + u) / model_beats``), and the next move blends in over the bar's last beat
+        at the phases of the models' last beat, so that every hit of a move lands on a beat of
+        the song. Without it (the paper) the bar's beats are spread evenly over the model's
+        cycle, which puts a 4-beat move's hits between a waltz's beats.
     """
     bars = np.asarray(grid.bars)
     n_bars = len(bars)
@@ -86,6 +101,7 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     bar_of = np.full(n, -1, dtype=np.int64)
     phase = np.zeros(n)
     blend = np.zeros(n)
+    next_phase = None
     for k, (s, e) in enumerate(bars):
         sel = (times >= s) & (times < e)
         if not sel.any():
@@ -96,7 +112,17 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
         t = times[sel]
         i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, m - 1)
         u = (t - knots[i]) / (knots[i + 1] - knots[i])
-        phase[sel] = (i + speed_warp(u, zip_amount)) / m
+        warped = speed_warp(u, zip_amount)
+        phase[sel] = (i + warped) / m
+        if model_beats is not None and m != model_beats:
+            M = int(model_beats)
+            if next_phase is None:
+                next_phase = phase - 1.0  # frames already planned keep the plain mapping
+            phase[sel] = (i + warped) / M
+            # the next move plays its own last beat while it blends in, ending on its downbeat
+            next_phase[sel] = np.where(i == m - 1, (M - 1 + warped) / M - 1.0, phase[sel] - 1.0)
+        elif next_phase is not None:
+            next_phase[sel] = phase[sel] - 1.0
         bar_of[sel] = k
         # Blend into the next move during the bar's last beat(s) (the paper's "fourth beat").
         nb = float(np.clip(blend_beats, 1e-3, max(1.0, m - 1.0)))
@@ -117,12 +143,66 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     bar_of[post] = n_bars
     phase[post] = np.mod((times[post] - el) / (el - sl), 1.0)
     blend[post] = np.clip((times[post] - el) / beatl, 0.0, 1.0)
-    return FramePlan(bar_of, phase, blend)
+    if next_phase is not None:
+        outside = (bar_of < 0) | (bar_of >= n_bars)
+        next_phase[outside] = phase[outside] - 1.0
+    return FramePlan(bar_of, phase, blend, next_phase)
+
+
+def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
+    """How far to play each move ahead or behind so that its pauses land on the beats.
+
+    A move pauses where the real bars it was learned from paused, which can be a few frames off
+    their beats (a dancer hitting early or late, a bar grid read a little off from the motion).
+    Each move is rendered over one bar at 120 BPM (15 frames a beat) plus a beat either side,
+    posed, and its kinematic beats (speed minima after the Beat Align Score's ``fps / 12``-frame
+    smoothing, :func:`gpchoreo.music.motion_beats.pauses`) compared with its beats: the shift
+    within :data:`MOVE_PHASE_SEARCH` of a beat with the highest Beat Align Score wins.
+
+    Parameters
+    ----------
+    style : Style
+    moves : iterable of int
+        The moves to measure: clusters, or members when each bar plays a member.
+    model : callable
+        ``model(move, phases) -> poses`` (:meth:`Style.renderer` or :meth:`Style.member_renderer`).
+    fps : float
+
+    Returns
+    -------
+    dict of int -> float
+        Move -> bar-phase shift (cycles; +0.05 = play the move 3 frames ahead at 120 BPM).
+    """
+    from ..music.motion_beats import motion_speed, pauses
+
+    beat = 15.0
+    bar = beat * MODEL_BEATS
+    frames = np.arange(-beat, bar + beat)
+    encoder = style.encoder()
+    out = {}
+    for k in sorted({int(c) for c in moves}):
+        motion = encoder.inverse_transform(model(k, frames / bar), fps=fps)
+        x = pauses(motion_speed(motion)[0], smoothing=fps / 12.0) - beat   # frames from the downbeat
+        if x.size == 0:
+            out[k] = 0.0
+            continue
+        # the Beat Align Score of the move's beats shifted by each candidate (sigma 0.05 s)
+        cand = np.arange(-MOVE_PHASE_SEARCH * beat, MOVE_PHASE_SEARCH * beat + 1e-9, 0.25)
+        beats = beat * np.arange(MODEL_BEATS)
+        d = np.abs(x[None, None, :] - (beats[None, :, None] + cand[:, None, None])).min(axis=2)
+        score = np.exp(-0.5 * (d / (0.05 * fps)) ** 2).mean(axis=1)
+        best = np.flatnonzero(score >= score.max() - 1e-12)
+        out[k] = float(cand[best[np.argmin(np.abs(cand[best]))]] / bar)
+    return out
+
+
+#: A move is played at most this share of a beat ahead or behind to put its pauses on the beats.
+MOVE_PHASE_SEARCH = 0.4
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
                   blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
-                  gain: np.ndarray | None = None) -> np.ndarray:
+                  gain: np.ndarray | None = None, shifts: dict | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
@@ -131,6 +211,8 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     (:func:`blend_weight`) toward the next bar's cluster at the same phase (the next model reaches its own phase-0 pose
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
+    ``shifts`` (move -> bar-phase shift, :func:`move_phase_shifts`; keyed by member when ``members``
+    is given) plays each move that much ahead (default: none).
     """
 
     if members is not None:
@@ -146,6 +228,11 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
 
     # Phases run past the bar where a move leads into its own downbeat (phase - 1) or carries on
     # after the song's last bar (phase + 1): the periodic part wraps, the drift continues.
+    shifts = shifts or {}
+
+    def play(k, phases):
+        return model(k, phases + shifts.get(int(k), 0.0))
+
     for b in range(-1, n_bars + 1):
         sel = np.nonzero(plan.bar == b)[0]
         if len(sel) == 0:
@@ -154,14 +241,14 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
         w = blend_weight(plan.blend[sel], blend)[:, None]
         if b == -1:
             cur = np.broadcast_to(rest, (len(sel), d))
-            nxt = model(clusters[0], ph - 1.0)
+            nxt = play(clusters[0], ph - 1.0)
         elif b == n_bars:
-            cur = model(clusters[-1], ph + 1.0)
+            cur = play(clusters[-1], ph + 1.0)
             nxt = np.broadcast_to(rest, (len(sel), d))
         else:
-            cur = model(clusters[b], ph)
+            cur = play(clusters[b], ph)
             if b + 1 < n_bars:
-                nxt = model(clusters[b + 1], ph - 1.0)
+                nxt = play(clusters[b + 1], ph - 1.0 if plan.next_phase is None else plan.next_phase[sel])
             else:
                 nxt = cur  # the last bar's last beat: keep going, the ease-out follows
         out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0], consistent=True)
@@ -240,7 +327,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
                                    max_repeat=max_repeat, eligible=eligible)
     n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - audio_start_frame) / fps
-    plan = plan_frames(grid, times, o.zip, blend_beats=o.blend_beats)
+    plan = plan_frames(grid, times, o.zip, blend_beats=o.blend_beats, model_beats=MODEL_BEATS)
     members = None
     if by_member:
         from .members import choose_members
@@ -253,7 +340,14 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     gain = None
     if by_member and o.amplitude > 0:
         gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude)
-    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members, gain=gain)
+    shifts = None
+    if o.align_moves:
+        # what plays in each bar: a member (its own model, scaled by its gain) or the cluster's curve
+        played = members if by_member else clusters
+        model = style.member_renderer(gain=gain) if by_member else style.renderer(cluster_render)
+        shifts = move_phase_shifts(style, played, model, fps)
+    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members, gain=gain,
+                          shifts=shifts)
     encoder = style.encoder()
     motion = encoder.inverse_transform(poses, fps=fps, model_name=o.model_name)
     _keep_feet_above_floor(motion)
