@@ -62,3 +62,28 @@ def test_a_swallowed_interrupt_still_writes_nothing(tmp_path):
     with atomic_write(out) as f:   # outside the block, writing works again
         f.write(b"ok")
     assert out.read_bytes() == b"ok"
+
+
+class _RaisesOnDelete:
+    def __init__(self, exc):
+        self.exc = exc
+
+    def __del__(self):
+        raise self.exc   # as from inside a ctypes callback: "unraisable", nobody can catch it
+
+
+def test_an_interrupt_no_caller_can_see_prints_no_traceback(monkeypatch):
+    """numba compiles through a ctypes callback; an interrupt raised there is "unraisable". It is recorded
+    (the command still stops with rc 130), and Python's "Exception ignored ... Traceback" is not shown;
+    other unraisable errors still reach the previous hook."""
+    seen = []
+    monkeypatch.setattr("sys.unraisablehook", lambda u: seen.append(type(u.exc_value).__name__))
+    with interrupts.handle_signals():
+        obj = _RaisesOnDelete(interrupts.Interrupted(signal.SIGINT))
+        del obj
+        obj = _RaisesOnDelete(ValueError("not an interrupt"))
+        del obj
+    assert seen == ["ValueError"]
+    obj = _RaisesOnDelete(interrupts.Interrupted(signal.SIGINT))
+    del obj
+    assert seen == ["ValueError", "Interrupted"]   # outside the block, reported as usual

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 
 __all__ = ["Interrupted", "handle_signals", "raise_if_interrupted", "received", "acknowledge"]
@@ -64,9 +65,20 @@ def handle_signals():
         return
     # A signal the parent set to be ignored (nohup, a shell's background job) stays ignored.
     previous = {s: signal.signal(s, _handler) for s in _SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    hook = sys.unraisablehook
+
+    def quiet_interrupts(unraisable):
+        # An interrupt raised inside a callback that cannot pass it on (numba/llvmlite's ctypes callback
+        # while it compiles) is already recorded; Python's "Exception ignored ... Traceback" would only
+        # put a traceback on the user's screen.
+        if not isinstance(unraisable.exc_value, Interrupted):
+            hook(unraisable)
+
+    sys.unraisablehook = quiet_interrupts
     try:
         yield
     finally:
+        sys.unraisablehook = hook
         for s, h in previous.items():
             signal.signal(s, h)
         _received = None  # handled (or reported) by now; library calls after the block start clean
