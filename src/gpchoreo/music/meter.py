@@ -19,10 +19,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Weights of the per-beat cues (z-scored over the song). The bass note changes mostly on beat 1 (the chord
-#: root moves with the bar); it is what tells the bar line in songs whose kick and full-band onsets are the
-#: same on every beat (four-on-the-floor).
+#: Weights of the per-beat cues (z-scored over the song) in the meter choice. The F statistic does not
+#: care which way a cue leans, only how much it differs between the positions in the bar.
 WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
+#: Weights of the cues in the bar phase: how much each says "this beat is beat 1". The bass note changes
+#: mostly on beat 1 (the chord root moves with the bar); it is what tells the bar line in songs whose kick
+#: is the same on every beat (four-on-the-floor). The kick and the bass land on beat 1, while what sounds
+#: above the bass - the backbeat snare or clap on 2 and 4, the waltz's "pah-pah" chords on 2 and 3 - falls
+#: off it: onsets above ``LOW_HZ`` count *against* a beat as beat 1, as much as the low band counts for it.
+#: (The full-band onset, which is mostly those upper bands, used to count for beat 1 and put a jazz
+#: combo's bar lines on its backbeat; chosen on the TUNE part of ``benchmarks/beats.py``, leave-one-out.)
+PHASE_WEIGHTS = {"low": 1.0, "high": -1.0, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
 METERS = (3, 4)
 
 
@@ -62,7 +69,7 @@ def beat_sync(feat, t: np.ndarray) -> dict:
     Returns
     -------
     dict of ndarray (n_beats,)
-        ``low``, ``onset`` (onset at the beat), ``change``, ``bass_change`` (chroma / bass chroma change
+        ``low``, ``onset``, ``high`` (onset at the beat: below ``LOW_HZ``, all bands, above), ``change``, ``bass_change`` (chroma / bass chroma change
         from the previous beat), ``loud`` (mean level until the next beat, dB) and ``chroma``
         (n_beats, 12).
     """
@@ -74,6 +81,7 @@ def beat_sync(feat, t: np.ndarray) -> dict:
     return {
         "low": sample_at(feat.low, t, fps),
         "onset": sample_at(feat.onset, t, fps),
+        "high": sample_at(feat.high, t, fps),
         "change": _change(cn),
         "bass_change": _change(_per_beat_chroma(feat.bass, bounds)),
         "loud": loud,
@@ -102,7 +110,7 @@ def phase_scores(sync: dict, meter: int) -> np.ndarray:
     """(meter,) how strongly the beats at each position look like downbeats (weighted mean z-score)."""
     n = sync["low"].size
     total = np.zeros(n)
-    for k, w in WEIGHTS.items():
+    for k, w in PHASE_WEIGHTS.items():
         total += w * _z(sync[k])
     return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
 

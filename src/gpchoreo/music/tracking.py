@@ -61,6 +61,8 @@ class Features:
         Spectral flux of the log-mel spectrogram, all bands.
     low : ndarray (n_frames,)
         Spectral flux of the bands below ``LOW_HZ``.
+    high : ndarray (n_frames,)
+        Spectral flux of the bands from ``LOW_HZ`` up (snare, claps, hi-hat, chords: all but kick and bass).
     chroma : ndarray (12, n_frames)
         Chroma energy per frame (normalised to a maximum of 1).
     bass : ndarray (12, n_frames)
@@ -77,6 +79,7 @@ class Features:
 
     onset: np.ndarray
     low: np.ndarray
+    high: np.ndarray
     chroma: np.ndarray
     bass: np.ndarray
     rms: np.ndarray
@@ -127,12 +130,13 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     flux = np.maximum(0.0, np.diff(logmel, axis=1, prepend=logmel[:, :1]))
     onset = flux.mean(axis=0)
     low = flux[low_bands].mean(axis=0)
+    high = flux[~low_bands].mean(axis=0)
     rms = logmel.mean(axis=0)
     del flux
     cnorm = chroma.max(axis=0, keepdims=True)
     chroma = chroma / np.maximum(cnorm, 1e-10)
     bass /= np.maximum(bass.max(axis=0, keepdims=True), 1e-10)
-    return Features(onset=_detrend(onset), low=_detrend(low), chroma=chroma, bass=bass, rms=rms,
+    return Features(onset=_detrend(onset), low=_detrend(low), high=_detrend(high), chroma=chroma, bass=bass, rms=rms,
                     level=level, fps=sr / HOP, duration=n / sr)
 
 
@@ -427,7 +431,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     attach_confidence(grid, conf)
     if return_info:
         return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "meter": choice, "sync": sync,
-                      "confidence": conf}
+                      "confidence": conf, "beats": t}
     return grid
 
 
