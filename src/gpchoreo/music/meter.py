@@ -1,16 +1,17 @@
 """Meter and bar phase from beat-synchronous accent and harmony cues.
 
-Given the beats of a song, every beat gets a few *cues* that are larger on a bar's first beat than on
-the others in most music: the low-band onset (kick, bass), the full-band onset, the harmonic (chroma)
-change and the bass-note change from the previous beat, and the loudness. The meter ``M`` (3 or 4) is
-the grouping under which the cues differ most between the positions in the bar, measured per cue by the
-one-way ANOVA F statistic of the cue grouped by ``beat index mod M`` (an F statistic, unlike a max-minus-
-median contrast, has the same null distribution whatever ``M`` is, so 3 and 4 compete fairly). The bar
-phase is the position whose beats carry the largest weighted mean cue; in 4/4 the two-bar harmony change
+Given the beats of a song, every beat gets a few *cues*: the onset below ``LOW_HZ`` (kick, bass), the
+onset above it (snare, claps, hi-hat, chords), the full-band onset, the harmonic (chroma) change and the
+bass-note change from the previous beat, and the loudness. The meter ``M`` (3 or 4) is the grouping under
+which the cues differ most between the positions in the bar, measured per cue by the one-way ANOVA F
+statistic of the cue grouped by ``beat index mod M`` (an F statistic, unlike a max-minus-median contrast,
+has the same null distribution whatever ``M`` is, so 3 and 4 compete fairly). The bar phase is the
+position whose beats carry the largest weighted mean cue (:data:`PHASE_WEIGHTS`: the kick, the bass and
+the harmony move on beat 1, the sounds above the bass fall off it); in 4/4 the two-bar harmony change
 (:func:`bar_novelty`) then decides between that beat and the one half a bar away.
 
-Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, 13 of 14 bar phases
-as madmom's or the annotation's); the REPORT part was never used to set them.
+Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, all 14 bar phases as
+madmom's or the annotation's); the REPORT part was never used to set them.
 """
 
 from __future__ import annotations
