@@ -7,6 +7,13 @@ clips in beats/) are split once, here, into a part the tracker's constants may b
 that is only ever reported (REPORT). Genres are mixed in both. Do not move a song between the parts after
 looking at its result, and never fit a constant to one file.
 
+The REPORT part is no longer untouched: its failures (the tango T_2 and the drum-and-bass stem, bar lines one
+beat off) were looked at, as a diagnosis of which kind of error they are, in the session that changed the bar
+phase (issue 9: the onsets above the bass count against beat 1). Every method and constant of that change was
+chosen on TUNE (``benchmarks/bar_phase.py --table``: per-song margins, leave one song out), and REPORT was run
+once afterwards. A figure on REPORT is still evidence about songs nobody tuned *on*, but not about songs
+nobody looked at; a new held-out set of songs is what would be.
+
 Per song: beat F and downbeat F (mir_eval, +-70 ms) against madmom's grid in ``reference_beats/`` (a
 strong tracker, not the truth; the annotated clips are also scored against their human annotation), the
 tempo ratio ours / madmom's, our meter against the genre's (waltz 3, other ballroom genres 4), the

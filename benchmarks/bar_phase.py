@@ -1,0 +1,147 @@
+"""Which beat is beat 1: the bar-phase cues per beat position, against madmom's bar, with a plot.
+
+Run: .venv/bin/python benchmarks/bar_phase.py [--table] [--plot OUT.png] [SONG ...]
+
+``--table`` prints, for every TUNE song of ``benchmarks/beats.py`` (never the REPORT ones), how far the
+chosen beat 1 is from madmom's (or the annotation's) with the earlier phase weights (the full-band onset
+counting *for* beat 1) and with :data:`gpchoreo.music.meter.PHASE_WEIGHTS` (the onsets above the bass
+counting against it), the margin of each choice, and a leave-one-song-out choice of the weight of those
+upper-band onsets. The margin is, in 4/4, the best score of madmom's beats 1 and 3 minus the best of its
+beats 2 and 4 (the two-bar harmony change picks between 1 and 3 afterwards), in 3/4 beat 1's score minus
+the best other; both in units of the scores' standard deviation, negative = that choice is wrong.
+
+``--plot`` draws, for each SONG (paths under ``../shared/data``; default the jazz song of TUNE), the mean
+z-score of every cue at each beat position of madmom's bar and both phase scores: where we and madmom
+disagree, it shows which cue pulls the bar line where.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import mir_eval
+import numpy as np
+
+from beats import DATA, DOUBT, HUMAN, TUNE, reference_of
+from gpchoreo.io.audio import load_audio
+from gpchoreo.music import meter as M
+from gpchoreo.music.beatgrid import read_grid
+from gpchoreo.music.tracking import track_beats
+
+#: the phase weights before the upper-band onsets counted against beat 1 (for comparison only)
+EARLIER = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
+HIGH_WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)  # leave-one-out grid for -PHASE_WEIGHTS["high"]
+
+
+def song(rel: str) -> dict:
+    """Tracked beats, their cues, the meter, and madmom's (or the annotation's) beat 1 among them."""
+    y, sr = load_audio(DATA / rel)
+    grid, info = track_beats(y, sr, return_info=True)
+    t, m = info["beats"], grid.meter
+    ref = read_grid(DATA / HUMAN[rel]) if rel in HUMAN else reference_of(rel)
+    f = [mir_eval.beat.f_measure(ref.downbeats, t[p::m]) for p in range(m)]
+    return {"rel": rel, "t": t, "meter": m, "sync": info["sync"], "target": int(np.argmax(f)), "f": f}
+
+
+def choose(sync: dict, m: int, weights: dict) -> tuple[int, np.ndarray]:
+    """Beat-1 position with ``weights`` in place of PHASE_WEIGHTS (the rest of infer_meter_phase as is)."""
+    saved = M.PHASE_WEIGHTS
+    M.PHASE_WEIGHTS = weights
+    try:
+        c = M.infer_meter_phase(sync, m)
+    finally:
+        M.PHASE_WEIGHTS = saved
+    return c.phase, c.phase_scores
+
+
+def margin(sc: np.ndarray, target: int) -> float:
+    m = sc.size
+    if m == 4:
+        lead = max(sc[target], sc[(target + 2) % 4]) - max(sc[(target + 1) % 4], sc[(target + 3) % 4])
+    else:
+        lead = sc[target] - np.max(np.delete(sc, target))
+    return float(lead / max(sc.std(), 1e-9))
+
+
+def table():
+    songs = [song(rel) for rel, _, _ in TUNE]
+    with_high = lambda w: dict(M.PHASE_WEIGHTS, high=-w)  # noqa: E731
+    print(f"{'TUNE song':40s} meter  earlier: off, margin   now: off, margin")
+    for s in songs:
+        row = []
+        for w in (EARLIER, M.PHASE_WEIGHTS):
+            p, sc = choose(s["sync"], s["meter"], w)
+            row.append(f"{(p - s['target']) % s['meter']:d}, {margin(sc, s['target']):+.2f}")
+        mark = "*" if s["rel"] in DOUBT else " "
+        print(f"{mark}{s['rel']:40s} {s['meter']:3d}     {row[0]:>12s}     {row[1]:>12s}")
+    counted = [s for s in songs if s["rel"] not in DOUBT]
+
+    def right(w, subset):
+        out = []
+        for s in subset:
+            p, sc = choose(s["sync"], s["meter"], with_high(w))
+            out.append((p == s["target"], margin(sc, s["target"])))
+        return out
+
+    hits, picks = 0, []
+    for i, s in enumerate(counted):
+        rest = counted[:i] + counted[i + 1:]
+        best = max(HIGH_WEIGHTS, key=lambda w: (sum(ok for ok, _ in right(w, rest)),
+                                                np.median([mg for _, mg in right(w, rest)])))
+        picks.append(best)
+        hits += right(best, [s])[0][0]
+    print(f"leave one song out (weight of the upper-band onsets from {HIGH_WEIGHTS} on the other "
+          f"{len(counted) - 1}): beat 1 right on {hits} of {len(counted)}; weights picked {sorted(set(picks))}")
+    for w in HIGH_WEIGHTS:
+        r = right(w, counted)
+        print(f"  weight of high {-w:+5.2f}: right {sum(ok for ok, _ in r):2d}/{len(counted)}, smallest margin "
+              f"{min(mg for _, mg in r):+.2f}")
+
+
+def plot(rels, out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = ("low", "high", "onset", "change", "bass_change", "loud")
+    fig, axes = plt.subplots(1, len(rels), figsize=(6.5 * len(rels), 4.8), squeeze=False)
+    for ax, rel in zip(axes[0], rels):
+        s = song(rel)
+        m, tgt = s["meter"], s["target"]
+        prof = {k: np.array([M._z(s["sync"][k])[(tgt + p)::m].mean() for p in range(m)]) for k in keys}
+        x = np.arange(m)
+        for i, k in enumerate(keys):
+            ax.bar(x + (i - 2.5) * 0.11, prof[k], 0.11, label=k)
+        for w, style, name in ((EARLIER, "k--o", "earlier (onset +0.5)"), (M.PHASE_WEIGHTS, "k-s", "now (high -1)")):
+            ax.plot(x, sum(v * prof[k] for k, v in w.items()) / 3, style, label=f"phase score / 3, {name}")
+        ax.axhline(0, color="gray", lw=0.5)
+        ax.set_xticks(x)
+        ax.set_xticklabels([f"beat {p + 1}" for p in range(m)])
+        ax.set_ylabel("mean z-score at the position")
+        ax.set_title(f"{rel}\nbeats numbered in madmom's bar; ours: beat {(choose(s['sync'], m, M.PHASE_WEIGHTS)[0] - tgt) % m + 1}",
+                     fontsize=9)
+        print(rel, {k: np.round(v, 2).tolist() for k, v in prof.items()})
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    print("wrote", out)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("songs", nargs="*", default=["songs_more/vibe_ace.ogg"])
+    ap.add_argument("--table", action="store_true")
+    ap.add_argument("--plot", metavar="OUT.png")
+    a = ap.parse_args()
+    if a.table:
+        table()
+    if a.plot:
+        plot(a.songs, a.plot)
+    if not (a.table or a.plot):
+        sys.exit("nothing to do: give --table and/or --plot OUT.png")
+
+
+if __name__ == "__main__":
+    main()
