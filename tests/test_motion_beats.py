@@ -75,6 +75,19 @@ def test_synthetic_dance_grid(bpm, phase, downbeat):
     assert r.grid.times[-1] <= m.duration
 
 
+@pytest.mark.parametrize("bpm", [131.3, 97.7, 150.2])
+def test_non_round_tempo_is_kept(bpm):
+    """The round-tempo prior only wins when the pauses fit it as well: a steady dance at a tempo
+    0.2-0.3 BPM off a round one keeps its own (over 40 s that would drift 2-3 frames)."""
+    r = mb.analyze_motion(synthetic_dance(bpm=bpm, phase=0.2))
+    assert r.tempo == pytest.approx(bpm, abs=0.02)
+
+
+def test_round_tempo_is_exact():
+    r = mb.analyze_motion(synthetic_dance(bpm=128.0, phase=0.31))
+    assert r.tempo == pytest.approx(128.0, abs=1e-9)
+
+
 def test_intro_is_skipped_and_grid_extrapolated():
     m = synthetic_dance(bpm=140.0, phase=0.1, intro=8.0)
     r = mb.analyze_motion(m)
@@ -146,8 +159,9 @@ def test_dance_loops_tempo_and_beats():
 def test_wavefile_tempo():
     m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
     r = mb.analyze_motion(m, name="wavefile_v2.vmd")
-    # the song's tempo from its audio beats (benchmarks/motion_beats.py): 135.1-135.4 BPM
-    assert r.tempo == pytest.approx(135.3, rel=0.01)
+    # the song's tempo from its audio beats (benchmarks/motion_beats.py): 135.0 BPM (madmom's downbeats
+    # on a line), 135.2 (gpchoreo's tracker); the periodogram alone said 135.4, the round-tempo prior 135.0
+    assert r.tempo == pytest.approx(135.0, abs=0.05)
     assert 4.0 < r.active[0] < 8.0
 
 

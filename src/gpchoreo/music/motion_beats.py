@@ -86,7 +86,8 @@ class MotionBeats:
     grid : BeatGrid
         Beats over the whole motion (seconds from frame 0).
     tempo : float
-        BPM (refined, not rounded).
+        BPM: refined, or a round tempo (a multiple of :data:`ROUND_BPM_STEP`) when the dance's
+        pauses fit that as well (see :func:`_round_period`).
     confidence : float
         Share of hit energy phase-locked to the grid, in [0, 1] (real dances: 0.13-0.42).
     downbeat_scores : ndarray, shape (meter,)
@@ -272,6 +273,59 @@ def _phase(hits: np.ndarray, centre_y: np.ndarray, speed: np.ndarray, frames: np
     return float(cand[int(np.argmax(score))] % period)
 
 
+#: Round tempi considered by :func:`_round_period`: multiples of this many BPM.
+ROUND_BPM_STEP = 0.5
+
+
+def _pause_fit(x: np.ndarray, a: int, b: int, period: float, kernel: float = PAUSE_KERNEL) -> tuple[float, float]:
+    """How well a grid of ``period`` frames lands on the pauses ``x`` (frames) in frames ``[a, b)``.
+
+    For every phase (0.1-frame steps) each beat scores ``exp(-d² / 2 kernel²)``, ``d`` the
+    distance to its nearest pause (the Beat Align Score's form, in frames); the best phase's mean
+    is the fit. Returns the fit and its standard error (spread of the beats' scores over the
+    square root of their number).
+    """
+    phases = np.arange(0.0, period, 0.1)
+    k = np.arange(np.floor((a - period) / period), np.ceil(b / period) + 1)
+    g = phases[:, None] + k[None, :] * period
+    inside = (g >= a) & (g < b)
+    j = np.clip(np.searchsorted(x, g), 1, x.size - 1)
+    d = np.minimum(np.abs(g - x[j - 1]), np.abs(g - x[j]))
+    v = np.where(inside, np.exp(-0.5 * (d / kernel) ** 2), 0.0)
+    n = inside.sum(axis=1)
+    mean = v.sum(axis=1) / np.maximum(n, 1)
+    i = int(np.argmax(mean))
+    sd = np.sqrt(np.sum(np.where(inside[i], (v[i] - mean[i]) ** 2, 0.0)) / max(n[i], 1))
+    return float(mean[i]), float(sd / np.sqrt(max(n[i], 1)))
+
+
+def _round_period(x: np.ndarray, a: int, b: int, period: float, fps: float) -> float:
+    """The period of a round tempo when the pauses fit it as well as the periodogram's, else ``period``.
+
+    Dance songs are mostly made in a DAW at a round tempo (an integer BPM, sometimes a half), so a
+    round tempo is the prior. The candidates are the multiples of :data:`ROUND_BPM_STEP` BPM that
+    drift less than one beat from the refined tempo over the dancing span (``60 / T`` BPM, the
+    resolution of a tempo measured over ``T`` seconds). The best-fitting one (:func:`_pause_fit`)
+    replaces the refined period if its fit is within one standard error of the refined period's:
+    the data cannot tell them apart, and the prior can. The periodogram weighs every dip by its
+    depth, and a dancer whose bounce moves across the beat (WAVEFILE: from the off-beat to 2-3
+    frames late) pulls it off the song's tempo (135.4 BPM for a 135.0 song); the pauses, each
+    counted once, do not reject 135.0.
+    """
+    if x.size < 8:
+        return period
+    bpm = 60.0 * fps / period
+    lobe = 60.0 / ((b - a) / fps)
+    cand = np.arange(np.ceil((bpm - lobe) / ROUND_BPM_STEP), np.floor((bpm + lobe) / ROUND_BPM_STEP) + 1) * ROUND_BPM_STEP
+    cand = cand[cand > 0]
+    if cand.size == 0:
+        return period
+    fit, se = _pause_fit(x, a, b, period)
+    fits = [_pause_fit(x, a, b, 60.0 * fps / c)[0] for c in cand]
+    i = int(np.argmax(fits))
+    return 60.0 * fps / float(cand[i]) if fits[i] >= fit - se else period
+
+
 def _confidence(hits: np.ndarray, frames: np.ndarray, period: float, phase: float) -> float:
     """Mean over 8-beat windows of the hits' resultant length on the beat circle, weighted by energy."""
     ang = 2 * np.pi * (frames - phase) / period
@@ -404,6 +458,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
         raise NoBeatError(f"no steady beat found in {label}: its speed never dips")
     if bpm is None:
         period = _refine(h, frames, _coarse_period(h, fps, (lo_bpm, hi_bpm)))
+        period = _round_period(pauses(speed[a:b]) + a, a, b, period, fps)
     else:
         period = _refine(h, frames, 60.0 * fps / bpm, span=0.005)
     phase = _phase(h, p[a:b, 0, 1], speed[a:b], frames, period)
