@@ -8,10 +8,11 @@ Prints, in one run:
 - The dance loops (120 BPM, one bar of 60 frames from a downbeat), tiled 8 times: bar phase and
   beat parity right, and how mirror-symmetric each loop is at half a bar.
 - Every other real dance: tempo, meter, confidence, downbeat margin, dancing span.
+- The two halves of every real dance analysed apart: do they put beat 1 on the same beat?
 - The non-dances: the error or the grid.
 Writes out/motion_beats_wavefile.png (speed with beats and downbeats) — look at it.
 
-Run: /work/venv/bin/python benchmarks/motion_beats.py
+Run: python benchmarks/motion_beats.py
 """
 
 from __future__ import annotations
@@ -114,6 +115,17 @@ def main() -> int:
                   f"dancing {rr.active[0]:6.1f}-{rr.active[1]:6.1f} s")
         except NoBeatError as e:
             print(f"{f.parent.name + '/' + f.name:60.60s} NoBeatError: {e}")
+    print("\n== the two halves of each real dance: same bar phase? (each half analysed alone at the dance's tempo;"
+          " its downbeats read as beat numbers of the whole dance's grid)")
+    n_agree = n_dances = 0
+    for f in sorted((DATA / "dances").rglob("*.vmd")):
+        if f.parent.name == "dance_loops":
+            continue
+        n_dances += 1
+        ok, what = halves_agree(load_motion(f), f.name)
+        n_agree += ok
+        print(f"  {f.parent.name + '/' + f.name:60.60s} {'agree' if ok else 'DIFFER'}  {what}")
+    print(f"halves agree on the bar phase: {n_agree} of {n_dances} dances")
     print("\n== non-dances")
     for f in sorted((DATA / "non_dance").glob("*.vmd")):
         try:
@@ -122,6 +134,30 @@ def main() -> int:
         except NoBeatError as e:
             print(f"{f.name:40s} NoBeatError: {e}")
     return 0
+
+
+def halves_agree(m, name):
+    """Whether the first and second half of a dance, each analysed alone, put beat 1 on the same beat.
+
+    Both halves are analysed at the whole dance's tempo; each half's downbeats inside its span are
+    read as beat numbers of the whole dance's grid, and the most common number is that half's bar
+    phase. Returns (agree, description).
+    """
+    from gpchoreo.music import motion_beats as mb
+    from gpchoreo.errors import NoBeatError
+    r = mb.analyze_motion(m, name=name)
+    a, b = r.active
+    mid = 0.5 * (a + b)
+    phases = []
+    for s, e in ((a, mid), (mid, b)):
+        try:
+            rh = mb.analyze_motion(m, bpm=r.tempo, start=s, end=e, name=name)
+        except NoBeatError as err:
+            return False, f"half {s:.0f}-{e:.0f} s: {err}"
+        db = rh.grid.downbeats[(rh.grid.downbeats >= s) & (rh.grid.downbeats < e)]
+        nums = r.grid.beat_numbers[[int(np.argmin(np.abs(r.grid.times - x))) for x in db]]
+        phases.append(int(np.bincount(nums).argmax()))
+    return phases[0] == phases[1], f"beat 1 of each half = beat {phases[0]} / {phases[1]} of the whole grid"
 
 
 def mirror_residual(m, half=30):

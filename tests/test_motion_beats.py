@@ -204,6 +204,34 @@ def test_dance_loops_beats_within_a_frame():
     assert abs(np.median(med)) <= 1
 
 
+def test_dance_loops_downbeats():
+    """Each loop is one bar from a downbeat (corpus.toml), tiled: no bar differs from the next, so
+    the novelty and hit scores have no evidence beyond one bar, and beat 1 goes where the movement
+    starts. Before that prior 1 of 7 loops had its downbeat right (5 are mirror images at half a bar)."""
+    loops = sorted((DATA / "dances" / "dance_loops").glob("*.vmd"))
+    on_bar = within_frame = 0
+    for f in loops:
+        r = mb.analyze_motion(_tiled_loop(f), min_confidence=0.0)
+        err = (r.grid.downbeats * 30 + 30) % 60 - 30
+        on_bar += np.all(np.abs(err) < 7.5)  # beat 1 on the bar line's beat (not beat 2, 3 or 4)
+        within_frame += np.all(np.abs(err) <= 1)
+    assert on_bar == 7
+    assert within_frame >= 6  # loop 04's beats sit 2.1 frames late
+
+
+def test_onset_prior_does_not_override_clear_scores():
+    """A dance cut mid-bar that moves from its first frame: its downbeat comes from the scores."""
+    m = synthetic_dance(bpm=120.0, phase=0.4, meter=3, downbeat=2)
+    r = mb.analyze_motion(m, meter=3)
+    assert not r.downbeat_from_start
+
+
+def test_movement_onset():
+    speed = np.r_[np.zeros(10), np.full(5, 0.5), np.full(20, 3.0)]
+    assert mb.movement_onset(speed) == 15
+    assert mb.movement_onset(np.zeros(5)) == 0
+
+
 @pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion tempo is 0.3 % fast, so its "
                                        "grid is +2.5 frames (median) off the song's beats")
 def test_wavefile_motion_grid_within_a_frame_of_its_song():

@@ -76,6 +76,14 @@ PRIOR_OCTAVES = 0.8
 #: Weight of the hit strength against the bar-line pose novelty in the downbeat score.
 HIT_WEIGHT = 0.5
 
+#: The downbeat scores decide against the onset-of-movement prior only when the best beats the
+#: prior's offset by more than this many standard errors of their paired difference.
+DOWNBEAT_TIE_SE = 1.0
+
+#: The onset of movement counts as a bar line only within this share of a beat of a grid beat
+#: (else the dance starts with a lead-in, off the grid, and says nothing about beat 1).
+ONSET_ON_BEAT = 0.25
+
 
 @dataclass(frozen=True)
 class MotionBeats:
@@ -96,6 +104,9 @@ class MotionBeats:
         Best score minus the second best, in units of the scores' spread (larger = surer).
     active : tuple of float
         Start and end (seconds) of the span where the dancing happens.
+    downbeat_from_start : bool
+        True when the scores were a tie within their noise and beat 1 was put on the beat
+        nearest the onset of movement (:func:`movement_onset`) instead of the best score.
     """
 
     grid: BeatGrid
@@ -104,6 +115,7 @@ class MotionBeats:
     downbeat_scores: np.ndarray
     downbeat_margin: float
     active: tuple
+    downbeat_from_start: bool = False
 
 
 def _world_joints(motion, skeleton=None) -> np.ndarray:
@@ -343,8 +355,19 @@ def _confidence(hits: np.ndarray, frames: np.ndarray, period: float, phase: floa
     return float(np.average(r, weights=w))
 
 
-def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: np.ndarray, meter: int) -> np.ndarray:
-    """Score per beat-in-bar offset: pose novelty across bar lines plus hit strength."""
+def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: np.ndarray,
+                     meter: int) -> tuple[np.ndarray, np.ndarray]:
+    """Score per beat-in-bar offset (pose novelty across bar lines plus hit strength), bar by bar.
+
+    Returns
+    -------
+    scores : ndarray, shape (meter,)
+        Standardised across the offsets; the largest is the downbeat's offset.
+    per_bar : ndarray, shape (n_distinct_bars, meter)
+        The beats' own scores bar by bar (their column means are about ``scores``), one row per
+        distinct bar: a bar whose key poses repeat an earlier bar's (a copy-pasted move, a tiled
+        loop) adds no evidence, so a one-bar loop is one sample however often it repeats.
+    """
     n = p.shape[0]
     bf = beat_frames[(beat_frames >= 0) & (beat_frames <= n - 1)]
     # key poses at the beats, relative to the centre bone (the first body joint). A dancer
@@ -366,13 +389,45 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
     valid[L:nb - L + 1] = True
     # hit strength near each beat (+-2 frames)
     strength = np.array([hits[max(0, int(round(f)) - 2):int(round(f)) + 3].max() for f in bf])
+    offset = np.arange(nb) % meter
 
-    def per_offset(x):
-        out = np.array([x[(np.arange(nb) % meter == j) & valid].mean() for j in range(meter)])
-        sd = out.std()
-        return (out - out.mean()) / sd if sd > 0 else out * 0
+    def per_beat(x):
+        """Each beat's value standardised as its offset's mean is (so that the offsets' means are z-scores)."""
+        means = np.array([x[(offset == j) & valid].mean() for j in range(meter)])
+        sd = means.std()
+        return (x - means.mean()) / sd if sd > 0 else x * 0
 
-    return per_offset(nov) + HIT_WEIGHT * per_offset(strength)
+    c = per_beat(nov) + HIT_WEIGHT * per_beat(strength)
+    scores = np.array([c[(offset == j) & valid].mean() for j in range(meter)])
+    # per bar (beats meter*i .. meter*i + meter-1, all valid), the beats' scores: the bars are the samples
+    bars = [i for i in range(nb // meter) if valid[i * meter:(i + 1) * meter].all()]
+    per_bar = np.array([c[i * meter:(i + 1) * meter] for i in bars]).reshape(-1, meter)
+    # a bar whose key poses repeat an earlier bar's (a copy-pasted move, a tiled loop) is no new sample
+    tiny = 0.01 * np.median(d[np.triu_indices(nb, 1)]) if nb > 1 else 0.0
+    keep = []
+    for n_i, i in enumerate(bars):
+        same = [np.all(np.diagonal(d[i * meter:(i + 1) * meter, bars[q] * meter:(bars[q] + 1) * meter]) <= tiny)
+                for q in keep]
+        if not any(same):
+            keep.append(n_i)
+    return scores, per_bar[keep]
+
+
+def _clearly_better(diff: np.ndarray) -> bool:
+    """Whether per-bar score differences, shape (n_bars,), are positive beyond their noise.
+
+    Their mean must exceed :data:`DOWNBEAT_TIE_SE` standard errors (paired over bars). Fewer than
+    two distinct bars are no evidence: nothing tells a cue of the move from chance.
+    """
+    if diff.size < 2:
+        return False
+    return bool(diff.mean() > DOWNBEAT_TIE_SE * diff.std(ddof=1) / np.sqrt(diff.size))
+
+
+def movement_onset(speed: np.ndarray) -> int:
+    """First frame where the body moves at dancing speed (:data:`MIN_DANCE_SPEED`), or 0."""
+    on = np.flatnonzero(np.asarray(speed) >= MIN_DANCE_SPEED)
+    return int(on[0]) if on.size else 0
 
 
 def _label(motion, name) -> str:
@@ -472,14 +527,25 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     k = np.arange(k0, k1 + 1)
     beat_frames = phase + k * period
     inside = (beat_frames >= a) & (beat_frames < b)
+    from_start = False
     if meter > 1 and inside.sum() >= 3 * meter:
-        scores = _downbeat_scores(p[a:b], h, fps, beat_frames[inside] - a, meter)
+        scores, per_bar = _downbeat_scores(p[a:b], h, fps, beat_frames[inside] - a, meter)
         # scores[j]: beats whose index (counted from the first inside beat) = j mod meter
         first = int(np.flatnonzero(inside)[0])
         j = int(np.argmax(scores))
         srt = np.sort(scores)
         spread = scores.std()
         margin = float((srt[-1] - srt[-2]) / spread) if spread > 0 else 0.0
+        # a dance starts its first move on a bar line: when the onset of movement is on a beat
+        # (and starts the span analysed, at most a bar before it), that beat is beat 1 unless the
+        # scores tell another offset from it beyond their noise
+        onset = movement_onset(speed)
+        u = (onset - phase) / period
+        prior = int((int(round(u)) - k[first]) % meter)
+        starts = a - meter * period <= onset < b
+        if starts and abs(u - round(u)) <= ONSET_ON_BEAT and prior != j and \
+                not _clearly_better(per_bar[:, j] - per_bar[:, prior]):
+            j, from_start = prior, True
         down_k = k[first] + j
     else:
         scores = np.zeros(max(meter, 1))
@@ -488,7 +554,8 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     numbers = ((k - down_k) % meter) + 1
     grid = BeatGrid(beat_frames / fps, numbers)
     return MotionBeats(grid=grid, tempo=60.0 * fps / period, confidence=conf,
-                       downbeat_scores=scores, downbeat_margin=margin, active=(a / fps, b / fps))
+                       downbeat_scores=scores, downbeat_margin=margin, active=(a / fps, b / fps),
+                       downbeat_from_start=from_start)
 
 
 def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
