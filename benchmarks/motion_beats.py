@@ -47,6 +47,8 @@ def main() -> int:
     song = DATA / "songs" / "wavefile_short.mp3"
     samples, sr = load_audio(song)
     refs = {"gpchoreo.music.tracking.track_beats": track_beats(samples, sr, name=str(song))}
+    from gpchoreo.music.beatgrid import read_grid
+    refs["madmom's grid in reference_beats/"] = read_grid(DATA / "reference_beats" / "songs__wavefile_short.beats")
     try:
         from gpchoreo.music.tracking import track_beats_madmom
         refs["madmom (optional extra)"] = track_beats_madmom(samples, sr, name=str(song))
@@ -83,7 +85,7 @@ def main() -> int:
 
     # ------------------------------------------------------------------ loops
     print("\n== dance loops (120 BPM, one bar = 60 frames from a downbeat), tiled 8x")
-    n_db = n_par = 0
+    n_db = n_par = n_bar = 0
     loops = sorted((DATA / "dances" / "dance_loops").glob("*.vmd"))
     for f in loops:
         rl = mb.analyze_motion(tiled(load_motion(f)), min_confidence=0.0, name=f.name)
@@ -94,10 +96,14 @@ def main() -> int:
         n_db += ok
         half_err = (down + 15) % 30 - 15
         n_par += np.all(np.abs(half_err) <= 1)
+        bar_ok = np.all(np.abs(down_err) < 7.5)
+        n_bar += bar_ok
         print(f"{f.name:22s} tempo {rl.tempo:7.2f}  conf {rl.confidence:.2f}  beat err {np.median(beat_err):+5.1f} fr  "
-              f"downbeat at {down[0]:5.1f} fr (mod 60: {down_err[0]:+5.1f}) {'ok' if ok else 'WRONG'}")
-    print(f"downbeats on multiples of 60 frames (bar phase right): {n_db}/{len(loops)}; on multiples of 30 "
-          f"(beat 1 or 3, parity right): {n_par}/{len(loops)}")
+              f"downbeat at {down[0]:5.1f} fr (mod 60: {down_err[0]:+5.1f}) "
+              f"{'ok' if ok else 'on beat 1, off by > 1 frame' if bar_ok else 'WRONG'}"
+              f"{'  (onset prior)' if rl.downbeat_from_start else ''}")
+    print(f"downbeats within 1 frame of multiples of 60 frames: {n_db}/{len(loops)}; on beat 1 (within half a beat): "
+          f"{n_bar}/{len(loops)}; within 1 frame of multiples of 30 (beat 1 or 3, parity right): {n_par}/{len(loops)}")
     print("mirror symmetry (pose at t vs the left/right mirror of the pose at t + 30 frames; 0 = beats 1 and 3 are "
           "mirror images, so no motion cue can tell them apart):")
     for f in loops:
@@ -112,7 +118,7 @@ def main() -> int:
             rr = mb.analyze_motion(load_motion(f), name=f.name)
             print(f"{f.parent.name + '/' + f.name:60.60s} {rr.tempo:7.2f} BPM  meter {rr.grid.meter}  "
                   f"conf {rr.confidence:.2f}  margin {rr.downbeat_margin:.2f}  bars {rr.grid.n_bars:4d}  "
-                  f"dancing {rr.active[0]:6.1f}-{rr.active[1]:6.1f} s")
+                  f"dancing {rr.active[0]:6.1f}-{rr.active[1]:6.1f} s{'  downbeat: onset prior' if rr.downbeat_from_start else ''}")
         except NoBeatError as e:
             print(f"{f.parent.name + '/' + f.name:60.60s} NoBeatError: {e}")
     print("\n== the two halves of each real dance: same bar phase? (each half analysed alone at the dance's tempo;"
@@ -156,8 +162,8 @@ def halves_agree(m, name):
             return False, f"half {s:.0f}-{e:.0f} s: {err}"
         db = rh.grid.downbeats[(rh.grid.downbeats >= s) & (rh.grid.downbeats < e)]
         nums = r.grid.beat_numbers[[int(np.argmin(np.abs(r.grid.times - x))) for x in db]]
-        phases.append(int(np.bincount(nums).argmax()))
-    return phases[0] == phases[1], f"beat 1 of each half = beat {phases[0]} / {phases[1]} of the whole grid"
+        phases.append(f"{int(np.bincount(nums).argmax())}{' (onset prior)' if rh.downbeat_from_start else ''}")
+    return phases[0][0] == phases[1][0], f"beat 1 of each half = beat {phases[0]} / {phases[1]} of the whole grid"
 
 
 def mirror_residual(m, half=30):

@@ -232,14 +232,30 @@ def test_movement_onset():
     assert mb.movement_onset(np.zeros(5)) == 0
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion tempo is 0.3 % fast, so its "
-                                       "grid is +2.5 frames (median) off the song's beats")
-def test_wavefile_motion_grid_within_a_frame_of_its_song():
+def _wavefile_offsets(wf):
+    """Frames from each motion-grid beat (inside the dancing span) to the nearest madmom beat of its song."""
     from gpchoreo.music.beatgrid import read_grid
-    m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
-    r = mb.analyze_motion(m, name="wavefile_v2.vmd")
+    m = load_motion(DATA / "dances" / "wavefile" / wf)
+    r = mb.analyze_motion(m, name=wf)
     song = read_grid(DATA / "reference_beats" / "songs__wavefile_short.beats").times + 155 / 30
     g = r.grid.times[(r.grid.times > r.active[0]) & (r.grid.times < r.active[1])]
     j = np.clip(np.searchsorted(song, g), 1, song.size - 1)
-    d = np.where(np.abs(g - song[j - 1]) < np.abs(g - song[j]), g - song[j - 1], g - song[j]) * 30
-    assert abs(np.median(d)) <= 1
+    return np.where(np.abs(g - song[j - 1]) < np.abs(g - song[j]), g - song[j - 1], g - song[j]) * 30
+
+
+@pytest.mark.parametrize("wf", ["wavefile_v2.vmd", "wavefile_lat.vmd"])
+def test_wavefile_motion_grid_does_not_drift(wf):
+    """At the round tempo the grid keeps one phase against the song: the beats' offsets to madmom's
+    beats spread by well under a frame (p10-p90; at 135.4 BPM they drifted from -3 to +6 frames),
+    and their median is within 1.5 frames (+1.3/+1.4; +2.5 before)."""
+    d = _wavefile_offsets(wf)
+    assert np.percentile(d, 90) - np.percentile(d, 10) < 0.5
+    assert abs(np.median(d)) <= 1.5
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion grid is +1.3/+1.4 frames (median) "
+                                       "after the song's madmom beats at offset 155: its pauses and hits gather "
+                                       "there (the metric's own kinematic beats: +0.5..+1.0), so a grid faithful "
+                                       "to the dance cannot be within one frame of madmom's")
+def test_wavefile_motion_grid_within_a_frame_of_its_song():
+    assert abs(np.median(_wavefile_offsets("wavefile_v2.vmd"))) <= 1

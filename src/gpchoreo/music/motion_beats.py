@@ -15,7 +15,10 @@ periodic at beat and bar level, so we read the grid from the motion:
    multiples of the candidate period, up to 4 s of lag), weighed by a broad tempo prior centred on
    130 BPM, gives the beat period to a frame; then the period is refined by maximising the
    periodogram of the hit signal (its first three harmonics) over ±3 % of it, which pins the tempo
-   to a small fraction of a percent over a minute of dance. The phases of the fundamentals of
+   to a small fraction of a percent over a minute of dance. Dance songs are mostly made at a
+   round tempo, so a multiple of 0.5 BPM within one beat of drift over the dance replaces it when
+   the dance's pauses fit a grid at that tempo within one standard error as well
+   (:func:`_round_period`). The phases of the fundamentals of
    the hits and of the body's height tell the beat from the off-beat; the beat then goes where
    the dance's pauses (speed minima, each counted once) gather within 0.4 beat of that. The
    fundamental alone put the beats 2-3 frames after most pauses (a mean over the cycle, pulled
@@ -24,7 +27,11 @@ periodic at beat and bar level, so we read the grid from the motion:
 5. **Downbeat.** For each of the ``meter`` possible beat-in-bar offsets, score how much the pose
    changes across a bar line at that offset (a checkerboard novelty on the beat-synchronous pose
    self-similarity: a dancer lands the first pose of a new move on beat 1) plus how strongly the dancer hits those beats. The
-   offset with the highest score is beat 1.
+   offset with the highest score is beat 1, unless it beats the offset of the onset of movement
+   by less than one standard error (paired over the distinct bars; a bar that repeats an earlier
+   one is no new sample, so a tiled one-bar loop has no evidence at all): a dance starts its first
+   move on a bar line, so when the movement starts on a beat, and the scores cannot tell, that
+   beat is beat 1.
 6. **Steadiness.** A motion that barely moves (mean joint speed below
    :data:`MIN_DANCE_SPEED`) or moves for less than 8 beats has no beat. Otherwise the share of hit energy phase-locked to the grid (the resultant length of the
    hits on the beat circle, per 8-beat window, averaged) is the confidence; below
@@ -35,20 +42,29 @@ The grid covers the whole motion at a constant tempo (extrapolated over intro an
 changes are rare in MMD dances. A walk cycle is periodic too and gets a (walking-pace) grid: the
 steadiness check rejects motion without rhythm, not rhythm without dance.
 
-Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the song. WAVEFILE's
-motion tempo comes out 135.4 BPM against its song's 135.0 (madmom and the onset periodogram): the
-dancer's bounce sits on the off-beat for the first 30 s and 2-3 frames after the beat later, and a
-constant-tempo fit over the whole dance reads that shift as a faster tempo. Its bar lines therefore
-drift from 8 frames late to on time against the song at offset 155 (median +2.5 frames on the
-beats), while the bar phase matches madmom's downbeats (and gpchoreo's own audio tracker's) in every
-bar. (A tempo from 32-beat windows, 135.12 BPM, moved other dances off their round song tempi,
-120.0 -> 120.3 BPM and 150.0 -> 155.9, and was not kept.) On the dance loops 6 of 7 grids are
-within one frame of the beats, loop 04 within 2.1 frames. When a dance is a move plus its left/right mirror two beats
-later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
-nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
-novelty at all, so the loops' downbeat is right in only 1 of 7 (2 with the beats on the fundamental's phase). The hit weight (0.5) was kept
-because it made the downbeats of the two halves of each real dance agree most often (12 of 22
-dances, against 8 with novelty alone or hits alone).
+Known limits (``python benchmarks/motion_beats.py``): the grid follows the dance, not the song.
+WAVEFILE's motion tempo is 135.00 BPM, its song's 135.0 (madmom's beats on a line; the periodogram
+alone read 135.4, because the dancer's bounce moves from the off-beat in the first 30 s to 2-3
+frames after the beat, and before the round-tempo prior its grid drifted from 8 frames late to on
+time). Its beats now keep one phase, +1.4 frames (median; wavefile_lat +1.3) after madmom's beats
+of the song at offset 155 and +1.0 (+0.9) after gpchoreo's own tracker's: that is where the
+dance's pauses and hits gather (the Beat Align Score of the real dance against madmom's grid peaks
+0.5-1.0 frame late), so the "within one frame of madmom's beats" target is missed by about half a
+frame (strict xfail in tests/test_motion_beats.py). Its bar phase matches madmom's downbeats in
+every bar. The round-tempo prior moved the other real dances by 0.00-0.19 BPM onto round tempi
+(two kept theirs: kiss_me_aishiteru L/R at 153.29 / 150.65, which the pauses do not let round).
+On the dance loops 6 of 7 grids are within one frame of the beats, loop 04 within 2.1 frames. 5 of
+the 7 loops are a move plus its left/right mirror two beats later (to within 2 % of their pose
+change), so nothing in their periodic motion tells beat 1 from beat 3, and tiled one-bar loops
+have no bar-to-bar novelty at all; the onset-of-movement prior puts beat 1 on the right beat in 7
+of 7 (within one frame in 6; 1 of 7 before). On the real dances the downbeat scores are weak: the
+two halves of a dance, analysed apart, put beat 1 on the same beat in only 7 of 22 (8 before the
+onset prior; chance is about 6); the prior decides 4 of the 22 whole dances (kimiiro x2,
+SpringShowerL, suki_yuki_maji_magic, whose scores tie at 0.6-0.8 standard errors), and where it
+decided a half (galaxias, magic_of_xyz, SpringShowerL) the other half's scores put beat 1 half a
+bar away: the mirror ambiguity of the loops, in real dances. The hit weight (0.5) was chosen when
+a hand count gave 12 of 22 agreeing halves (against 8 with novelty alone or hits alone); the
+benchmark's scripted count gives 8 for the same code.
 """
 
 from __future__ import annotations
