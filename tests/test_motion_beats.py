@@ -75,6 +75,19 @@ def test_synthetic_dance_grid(bpm, phase, downbeat):
     assert r.grid.times[-1] <= m.duration
 
 
+@pytest.mark.parametrize("bpm", [131.3, 97.7, 150.2])
+def test_non_round_tempo_is_kept(bpm):
+    """The round-tempo prior only wins when the pauses fit it as well: a steady dance at a tempo
+    0.2-0.3 BPM off a round one keeps its own (over 40 s that would drift 2-3 frames)."""
+    r = mb.analyze_motion(synthetic_dance(bpm=bpm, phase=0.2))
+    assert r.tempo == pytest.approx(bpm, abs=0.02)
+
+
+def test_round_tempo_is_exact():
+    r = mb.analyze_motion(synthetic_dance(bpm=128.0, phase=0.31))
+    assert r.tempo == pytest.approx(128.0, abs=1e-9)
+
+
 def test_intro_is_skipped_and_grid_extrapolated():
     m = synthetic_dance(bpm=140.0, phase=0.1, intro=8.0)
     r = mb.analyze_motion(m)
@@ -146,8 +159,9 @@ def test_dance_loops_tempo_and_beats():
 def test_wavefile_tempo():
     m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
     r = mb.analyze_motion(m, name="wavefile_v2.vmd")
-    # the song's tempo from its audio beats (benchmarks/motion_beats.py): 135.1-135.4 BPM
-    assert r.tempo == pytest.approx(135.3, rel=0.01)
+    # the song's tempo from its audio beats (benchmarks/motion_beats.py): 135.0 BPM (madmom's downbeats
+    # on a line), 135.2 (gpchoreo's tracker); the periodogram alone said 135.4, the round-tempo prior 135.0
+    assert r.tempo == pytest.approx(135.0, abs=0.05)
     assert 4.0 < r.active[0] < 8.0
 
 
@@ -190,14 +204,58 @@ def test_dance_loops_beats_within_a_frame():
     assert abs(np.median(med)) <= 1
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion tempo is 0.3 % fast, so its "
-                                       "grid is +2.5 frames (median) off the song's beats")
-def test_wavefile_motion_grid_within_a_frame_of_its_song():
+def test_dance_loops_downbeats():
+    """Each loop is one bar from a downbeat (corpus.toml), tiled: no bar differs from the next, so
+    the novelty and hit scores have no evidence beyond one bar, and beat 1 goes where the movement
+    starts. Before that prior 1 of 7 loops had its downbeat right (5 are mirror images at half a bar)."""
+    loops = sorted((DATA / "dances" / "dance_loops").glob("*.vmd"))
+    on_bar = within_frame = 0
+    for f in loops:
+        r = mb.analyze_motion(_tiled_loop(f), min_confidence=0.0)
+        err = (r.grid.downbeats * 30 + 30) % 60 - 30
+        on_bar += np.all(np.abs(err) < 7.5)  # beat 1 on the bar line's beat (not beat 2, 3 or 4)
+        within_frame += np.all(np.abs(err) <= 1)
+    assert on_bar == 7
+    assert within_frame >= 6  # loop 04's beats sit 2.1 frames late
+
+
+def test_onset_prior_does_not_override_clear_scores():
+    """A dance cut mid-bar that moves from its first frame: its downbeat comes from the scores."""
+    m = synthetic_dance(bpm=120.0, phase=0.4, meter=3, downbeat=2)
+    r = mb.analyze_motion(m, meter=3)
+    assert not r.downbeat_from_start
+
+
+def test_movement_onset():
+    speed = np.r_[np.zeros(10), np.full(5, 0.5), np.full(20, 3.0)]
+    assert mb.movement_onset(speed) == 15
+    assert mb.movement_onset(np.zeros(5)) == 0
+
+
+def _wavefile_offsets(wf):
+    """Frames from each motion-grid beat (inside the dancing span) to the nearest madmom beat of its song."""
     from gpchoreo.music.beatgrid import read_grid
-    m = load_motion(DATA / "dances" / "wavefile" / "wavefile_v2.vmd")
-    r = mb.analyze_motion(m, name="wavefile_v2.vmd")
+    m = load_motion(DATA / "dances" / "wavefile" / wf)
+    r = mb.analyze_motion(m, name=wf)
     song = read_grid(DATA / "reference_beats" / "songs__wavefile_short.beats").times + 155 / 30
     g = r.grid.times[(r.grid.times > r.active[0]) & (r.grid.times < r.active[1])]
     j = np.clip(np.searchsorted(song, g), 1, song.size - 1)
-    d = np.where(np.abs(g - song[j - 1]) < np.abs(g - song[j]), g - song[j - 1], g - song[j]) * 30
-    assert abs(np.median(d)) <= 1
+    return np.where(np.abs(g - song[j - 1]) < np.abs(g - song[j]), g - song[j - 1], g - song[j]) * 30
+
+
+@pytest.mark.parametrize("wf", ["wavefile_v2.vmd", "wavefile_lat.vmd"])
+def test_wavefile_motion_grid_does_not_drift(wf):
+    """At the round tempo the grid keeps one phase against the song: the beats' offsets to madmom's
+    beats spread by well under a frame (p10-p90; at 135.4 BPM they drifted from -3 to +6 frames),
+    and their median is within 1.5 frames (+1.3/+1.4; +2.5 before)."""
+    d = _wavefile_offsets(wf)
+    assert np.percentile(d, 90) - np.percentile(d, 10) < 0.5
+    assert abs(np.median(d)) <= 1.5
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 not done: WAVEFILE's motion grid is +1.3/+1.4 frames (median) "
+                                       "after the song's madmom beats at offset 155: its pauses and hits gather "
+                                       "there (the metric's own kinematic beats: +0.5..+1.0), so a grid faithful "
+                                       "to the dance cannot be within one frame of madmom's")
+def test_wavefile_motion_grid_within_a_frame_of_its_song():
+    assert abs(np.median(_wavefile_offsets("wavefile_v2.vmd"))) <= 1

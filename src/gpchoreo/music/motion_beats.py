@@ -15,7 +15,10 @@ periodic at beat and bar level, so we read the grid from the motion:
    multiples of the candidate period, up to 4 s of lag), weighed by a broad tempo prior centred on
    130 BPM, gives the beat period to a frame; then the period is refined by maximising the
    periodogram of the hit signal (its first three harmonics) over ±3 % of it, which pins the tempo
-   to a small fraction of a percent over a minute of dance. The phases of the fundamentals of
+   to a small fraction of a percent over a minute of dance. Dance songs are mostly made at a
+   round tempo, so a multiple of 0.5 BPM within one beat of drift over the dance replaces it when
+   the dance's pauses fit a grid at that tempo within one standard error as well
+   (:func:`_round_period`). The phases of the fundamentals of
    the hits and of the body's height tell the beat from the off-beat; the beat then goes where
    the dance's pauses (speed minima, each counted once) gather within 0.4 beat of that. The
    fundamental alone put the beats 2-3 frames after most pauses (a mean over the cycle, pulled
@@ -24,7 +27,11 @@ periodic at beat and bar level, so we read the grid from the motion:
 5. **Downbeat.** For each of the ``meter`` possible beat-in-bar offsets, score how much the pose
    changes across a bar line at that offset (a checkerboard novelty on the beat-synchronous pose
    self-similarity: a dancer lands the first pose of a new move on beat 1) plus how strongly the dancer hits those beats. The
-   offset with the highest score is beat 1.
+   offset with the highest score is beat 1, unless it beats the offset of the onset of movement
+   by less than one standard error (paired over the distinct bars; a bar that repeats an earlier
+   one is no new sample, so a tiled one-bar loop has no evidence at all): a dance starts its first
+   move on a bar line, so when the movement starts on a beat, and the scores cannot tell, that
+   beat is beat 1.
 6. **Steadiness.** A motion that barely moves (mean joint speed below
    :data:`MIN_DANCE_SPEED`) or moves for less than 8 beats has no beat. Otherwise the share of hit energy phase-locked to the grid (the resultant length of the
    hits on the beat circle, per 8-beat window, averaged) is the confidence; below
@@ -35,20 +42,29 @@ The grid covers the whole motion at a constant tempo (extrapolated over intro an
 changes are rare in MMD dances. A walk cycle is periodic too and gets a (walking-pace) grid: the
 steadiness check rejects motion without rhythm, not rhythm without dance.
 
-Known limits (benchmarks/motion_beats.py): the grid follows the dance, not the song. WAVEFILE's
-motion tempo comes out 135.4 BPM against its song's 135.0 (madmom and the onset periodogram): the
-dancer's bounce sits on the off-beat for the first 30 s and 2-3 frames after the beat later, and a
-constant-tempo fit over the whole dance reads that shift as a faster tempo. Its bar lines therefore
-drift from 8 frames late to on time against the song at offset 155 (median +2.5 frames on the
-beats), while the bar phase matches madmom's downbeats (and gpchoreo's own audio tracker's) in every
-bar. (A tempo from 32-beat windows, 135.12 BPM, moved other dances off their round song tempi,
-120.0 -> 120.3 BPM and 150.0 -> 155.9, and was not kept.) On the dance loops 6 of 7 grids are
-within one frame of the beats, loop 04 within 2.1 frames. When a dance is a move plus its left/right mirror two beats
-later (5 of the 7 dance loops are mirror images at half a bar, to within 2 % of their pose change)
-nothing in the motion tells beat 1 from beat 3, and in tiled one-bar loops there is no bar-to-bar
-novelty at all, so the loops' downbeat is right in only 1 of 7 (2 with the beats on the fundamental's phase). The hit weight (0.5) was kept
-because it made the downbeats of the two halves of each real dance agree most often (12 of 22
-dances, against 8 with novelty alone or hits alone).
+Known limits (``python benchmarks/motion_beats.py``): the grid follows the dance, not the song.
+WAVEFILE's motion tempo is 135.00 BPM, its song's 135.0 (madmom's beats on a line; the periodogram
+alone read 135.4, because the dancer's bounce moves from the off-beat in the first 30 s to 2-3
+frames after the beat, and before the round-tempo prior its grid drifted from 8 frames late to on
+time). Its beats now keep one phase, +1.4 frames (median; wavefile_lat +1.3) after madmom's beats
+of the song at offset 155 and +1.0 (+0.9) after gpchoreo's own tracker's: that is where the
+dance's pauses and hits gather (the Beat Align Score of the real dance against madmom's grid peaks
+0.5-1.0 frame late), so the "within one frame of madmom's beats" target is missed by about half a
+frame (strict xfail in tests/test_motion_beats.py). Its bar phase matches madmom's downbeats in
+every bar. The round-tempo prior moved the other real dances by 0.00-0.19 BPM onto round tempi
+(two kept theirs: kiss_me_aishiteru L/R at 153.29 / 150.65, which the pauses do not let round).
+On the dance loops 6 of 7 grids are within one frame of the beats, loop 04 within 2.1 frames. 5 of
+the 7 loops are a move plus its left/right mirror two beats later (to within 2 % of their pose
+change), so nothing in their periodic motion tells beat 1 from beat 3, and tiled one-bar loops
+have no bar-to-bar novelty at all; the onset-of-movement prior puts beat 1 on the right beat in 7
+of 7 (within one frame in 6; 1 of 7 before). On the real dances the downbeat scores are weak: the
+two halves of a dance, analysed apart, put beat 1 on the same beat in only 7 of 22 (8 before the
+onset prior; chance is about 6); the prior decides 4 of the 22 whole dances (kimiiro x2,
+SpringShowerL, suki_yuki_maji_magic, whose scores tie at 0.6-0.8 standard errors), and where it
+decided a half (galaxias, magic_of_xyz, SpringShowerL) the other half's scores put beat 1 half a
+bar away: the mirror ambiguity of the loops, in real dances. The hit weight (0.5) was chosen when
+a hand count gave 12 of 22 agreeing halves (against 8 with novelty alone or hits alone); the
+benchmark's scripted count gives 8 for the same code.
 """
 
 from __future__ import annotations
@@ -76,6 +92,14 @@ PRIOR_OCTAVES = 0.8
 #: Weight of the hit strength against the bar-line pose novelty in the downbeat score.
 HIT_WEIGHT = 0.5
 
+#: The downbeat scores decide against the onset-of-movement prior only when the best beats the
+#: prior's offset by more than this many standard errors of their paired difference.
+DOWNBEAT_TIE_SE = 1.0
+
+#: The onset of movement counts as a bar line only within this share of a beat of a grid beat
+#: (else the dance starts with a lead-in, off the grid, and says nothing about beat 1).
+ONSET_ON_BEAT = 0.25
+
 
 @dataclass(frozen=True)
 class MotionBeats:
@@ -86,7 +110,8 @@ class MotionBeats:
     grid : BeatGrid
         Beats over the whole motion (seconds from frame 0).
     tempo : float
-        BPM (refined, not rounded).
+        BPM: refined, or a round tempo (a multiple of :data:`ROUND_BPM_STEP`) when the dance's
+        pauses fit that as well (see :func:`_round_period`).
     confidence : float
         Share of hit energy phase-locked to the grid, in [0, 1] (real dances: 0.13-0.42).
     downbeat_scores : ndarray, shape (meter,)
@@ -95,6 +120,9 @@ class MotionBeats:
         Best score minus the second best, in units of the scores' spread (larger = surer).
     active : tuple of float
         Start and end (seconds) of the span where the dancing happens.
+    downbeat_from_start : bool
+        True when the scores were a tie within their noise and beat 1 was put on the beat
+        nearest the onset of movement (:func:`movement_onset`) instead of the best score.
     """
 
     grid: BeatGrid
@@ -103,6 +131,7 @@ class MotionBeats:
     downbeat_scores: np.ndarray
     downbeat_margin: float
     active: tuple
+    downbeat_from_start: bool = False
 
 
 def _world_joints(motion, skeleton=None) -> np.ndarray:
@@ -272,6 +301,59 @@ def _phase(hits: np.ndarray, centre_y: np.ndarray, speed: np.ndarray, frames: np
     return float(cand[int(np.argmax(score))] % period)
 
 
+#: Round tempi considered by :func:`_round_period`: multiples of this many BPM.
+ROUND_BPM_STEP = 0.5
+
+
+def _pause_fit(x: np.ndarray, a: int, b: int, period: float, kernel: float = PAUSE_KERNEL) -> tuple[float, float]:
+    """How well a grid of ``period`` frames lands on the pauses ``x`` (frames) in frames ``[a, b)``.
+
+    For every phase (0.1-frame steps) each beat scores ``exp(-d² / 2 kernel²)``, ``d`` the
+    distance to its nearest pause (the Beat Align Score's form, in frames); the best phase's mean
+    is the fit. Returns the fit and its standard error (spread of the beats' scores over the
+    square root of their number).
+    """
+    phases = np.arange(0.0, period, 0.1)
+    k = np.arange(np.floor((a - period) / period), np.ceil(b / period) + 1)
+    g = phases[:, None] + k[None, :] * period
+    inside = (g >= a) & (g < b)
+    j = np.clip(np.searchsorted(x, g), 1, x.size - 1)
+    d = np.minimum(np.abs(g - x[j - 1]), np.abs(g - x[j]))
+    v = np.where(inside, np.exp(-0.5 * (d / kernel) ** 2), 0.0)
+    n = inside.sum(axis=1)
+    mean = v.sum(axis=1) / np.maximum(n, 1)
+    i = int(np.argmax(mean))
+    sd = np.sqrt(np.sum(np.where(inside[i], (v[i] - mean[i]) ** 2, 0.0)) / max(n[i], 1))
+    return float(mean[i]), float(sd / np.sqrt(max(n[i], 1)))
+
+
+def _round_period(x: np.ndarray, a: int, b: int, period: float, fps: float) -> float:
+    """The period of a round tempo when the pauses fit it as well as the periodogram's, else ``period``.
+
+    Dance songs are mostly made in a DAW at a round tempo (an integer BPM, sometimes a half), so a
+    round tempo is the prior. The candidates are the multiples of :data:`ROUND_BPM_STEP` BPM that
+    drift less than one beat from the refined tempo over the dancing span (``60 / T`` BPM, the
+    resolution of a tempo measured over ``T`` seconds). The best-fitting one (:func:`_pause_fit`)
+    replaces the refined period if its fit is within one standard error of the refined period's:
+    the data cannot tell them apart, and the prior can. The periodogram weighs every dip by its
+    depth, and a dancer whose bounce moves across the beat (WAVEFILE: from the off-beat to 2-3
+    frames late) pulls it off the song's tempo (135.4 BPM for a 135.0 song); the pauses, each
+    counted once, do not reject 135.0.
+    """
+    if x.size < 8:
+        return period
+    bpm = 60.0 * fps / period
+    lobe = 60.0 / ((b - a) / fps)
+    cand = np.arange(np.ceil((bpm - lobe) / ROUND_BPM_STEP), np.floor((bpm + lobe) / ROUND_BPM_STEP) + 1) * ROUND_BPM_STEP
+    cand = cand[cand > 0]
+    if cand.size == 0:
+        return period
+    fit, se = _pause_fit(x, a, b, period)
+    fits = [_pause_fit(x, a, b, 60.0 * fps / c)[0] for c in cand]
+    i = int(np.argmax(fits))
+    return 60.0 * fps / float(cand[i]) if fits[i] >= fit - se else period
+
+
 def _confidence(hits: np.ndarray, frames: np.ndarray, period: float, phase: float) -> float:
     """Mean over 8-beat windows of the hits' resultant length on the beat circle, weighted by energy."""
     ang = 2 * np.pi * (frames - phase) / period
@@ -289,8 +371,19 @@ def _confidence(hits: np.ndarray, frames: np.ndarray, period: float, phase: floa
     return float(np.average(r, weights=w))
 
 
-def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: np.ndarray, meter: int) -> np.ndarray:
-    """Score per beat-in-bar offset: pose novelty across bar lines plus hit strength."""
+def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: np.ndarray,
+                     meter: int) -> tuple[np.ndarray, np.ndarray]:
+    """Score per beat-in-bar offset (pose novelty across bar lines plus hit strength), bar by bar.
+
+    Returns
+    -------
+    scores : ndarray, shape (meter,)
+        Standardised across the offsets; the largest is the downbeat's offset.
+    per_bar : ndarray, shape (n_distinct_bars, meter)
+        The beats' own scores bar by bar (their column means are about ``scores``), one row per
+        distinct bar: a bar whose key poses repeat an earlier bar's (a copy-pasted move, a tiled
+        loop) adds no evidence, so a one-bar loop is one sample however often it repeats.
+    """
     n = p.shape[0]
     bf = beat_frames[(beat_frames >= 0) & (beat_frames <= n - 1)]
     # key poses at the beats, relative to the centre bone (the first body joint). A dancer
@@ -312,13 +405,45 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
     valid[L:nb - L + 1] = True
     # hit strength near each beat (+-2 frames)
     strength = np.array([hits[max(0, int(round(f)) - 2):int(round(f)) + 3].max() for f in bf])
+    offset = np.arange(nb) % meter
 
-    def per_offset(x):
-        out = np.array([x[(np.arange(nb) % meter == j) & valid].mean() for j in range(meter)])
-        sd = out.std()
-        return (out - out.mean()) / sd if sd > 0 else out * 0
+    def per_beat(x):
+        """Each beat's value standardised as its offset's mean is (so that the offsets' means are z-scores)."""
+        means = np.array([x[(offset == j) & valid].mean() for j in range(meter)])
+        sd = means.std()
+        return (x - means.mean()) / sd if sd > 0 else x * 0
 
-    return per_offset(nov) + HIT_WEIGHT * per_offset(strength)
+    c = per_beat(nov) + HIT_WEIGHT * per_beat(strength)
+    scores = np.array([c[(offset == j) & valid].mean() for j in range(meter)])
+    # per bar (beats meter*i .. meter*i + meter-1, all valid), the beats' scores: the bars are the samples
+    bars = [i for i in range(nb // meter) if valid[i * meter:(i + 1) * meter].all()]
+    per_bar = np.array([c[i * meter:(i + 1) * meter] for i in bars]).reshape(-1, meter)
+    # a bar whose key poses repeat an earlier bar's (a copy-pasted move, a tiled loop) is no new sample
+    tiny = 0.01 * np.median(d[np.triu_indices(nb, 1)]) if nb > 1 else 0.0
+    keep = []
+    for n_i, i in enumerate(bars):
+        same = [np.all(np.diagonal(d[i * meter:(i + 1) * meter, bars[q] * meter:(bars[q] + 1) * meter]) <= tiny)
+                for q in keep]
+        if not any(same):
+            keep.append(n_i)
+    return scores, per_bar[keep]
+
+
+def _clearly_better(diff: np.ndarray) -> bool:
+    """Whether per-bar score differences, shape (n_bars,), are positive beyond their noise.
+
+    Their mean must exceed :data:`DOWNBEAT_TIE_SE` standard errors (paired over bars). Fewer than
+    two distinct bars are no evidence: nothing tells a cue of the move from chance.
+    """
+    if diff.size < 2:
+        return False
+    return bool(diff.mean() > DOWNBEAT_TIE_SE * diff.std(ddof=1) / np.sqrt(diff.size))
+
+
+def movement_onset(speed: np.ndarray) -> int:
+    """First frame where the body moves at dancing speed (:data:`MIN_DANCE_SPEED`), or 0."""
+    on = np.flatnonzero(np.asarray(speed) >= MIN_DANCE_SPEED)
+    return int(on[0]) if on.size else 0
 
 
 def _label(motion, name) -> str:
@@ -404,6 +529,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
         raise NoBeatError(f"no steady beat found in {label}: its speed never dips")
     if bpm is None:
         period = _refine(h, frames, _coarse_period(h, fps, (lo_bpm, hi_bpm)))
+        period = _round_period(pauses(speed[a:b]) + a, a, b, period, fps)
     else:
         period = _refine(h, frames, 60.0 * fps / bpm, span=0.005)
     phase = _phase(h, p[a:b, 0, 1], speed[a:b], frames, period)
@@ -417,14 +543,25 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     k = np.arange(k0, k1 + 1)
     beat_frames = phase + k * period
     inside = (beat_frames >= a) & (beat_frames < b)
+    from_start = False
     if meter > 1 and inside.sum() >= 3 * meter:
-        scores = _downbeat_scores(p[a:b], h, fps, beat_frames[inside] - a, meter)
+        scores, per_bar = _downbeat_scores(p[a:b], h, fps, beat_frames[inside] - a, meter)
         # scores[j]: beats whose index (counted from the first inside beat) = j mod meter
         first = int(np.flatnonzero(inside)[0])
         j = int(np.argmax(scores))
         srt = np.sort(scores)
         spread = scores.std()
         margin = float((srt[-1] - srt[-2]) / spread) if spread > 0 else 0.0
+        # a dance starts its first move on a bar line: when the onset of movement is on a beat
+        # (and starts the span analysed, at most a bar before it), that beat is beat 1 unless the
+        # scores tell another offset from it beyond their noise
+        onset = movement_onset(speed)
+        u = (onset - phase) / period
+        prior = int((int(round(u)) - k[first]) % meter)
+        starts = a - meter * period <= onset < b
+        if starts and abs(u - round(u)) <= ONSET_ON_BEAT and prior != j and \
+                not _clearly_better(per_bar[:, j] - per_bar[:, prior]):
+            j, from_start = prior, True
         down_k = k[first] + j
     else:
         scores = np.zeros(max(meter, 1))
@@ -433,7 +570,8 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     numbers = ((k - down_k) % meter) + 1
     grid = BeatGrid(beat_frames / fps, numbers)
     return MotionBeats(grid=grid, tempo=60.0 * fps / period, confidence=conf,
-                       downbeat_scores=scores, downbeat_margin=margin, active=(a / fps, b / fps))
+                       downbeat_scores=scores, downbeat_margin=margin, active=(a / fps, b / fps),
+                       downbeat_from_start=from_start)
 
 
 def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
