@@ -74,6 +74,8 @@ CASES = {
                                      "--audio-start-frame"),
     "dance model-name too long": ("dance {song} -o {out}/a.vmd --model-name abcdefghijklmnopqrstuvwxyz",
                                   "--model-name"),
+    "dance structure contradicted": ("dance {song} -o {out}/a.vmd --structure exact --no-structure",
+                                     "--no-structure and --structure exact"),
     "dance pin bar 0": ("dance {song} -o {out}/a.vmd --pin 0=1", "bars count from 1"),
     "dance beats 1 ms apart": ("dance {song} -o {out}/a.vmd --beats {dir}/dense.beats", "dense.beats: line 2"),
     "dance beats 600 BPM": ("dance {song} -o {out}/a.vmd --beats {dir}/fast.beats", "600 BPM"),

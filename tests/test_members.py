@@ -65,13 +65,52 @@ def test_same_seed_same_members_and_variety_zero_is_deterministic(style):
     assert np.array_equal(z1, z2)
 
 
-def test_repeated_music_plays_the_same_member(style):
+def test_repeated_music_plays_fresh_members_of_the_same_families(style):
+    # default ("moves"): where the music repeats, same cluster but never the earlier bar's own real bar
     clusters = np.resize(np.arange(min(4, style.n_clusters)), 16)
     repeats = {j: j - 8 for j in range(8, 16)}
-    m = choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0), repeats=repeats)
-    assert np.array_equal(m[8:], m[:8])
+    keys = member_keys(style)
+    for seed in range(3):
+        m = choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(seed), repeats=repeats)
+        assert np.array_equal(style.member_cluster[m[8:]], style.member_cluster[m[:8]])
+        assert all(keys[m[j]] != keys[m[i]] for j, i in repeats.items())
+    exact = choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0), repeats=repeats,
+                           repeat_mode="exact")
+    assert np.array_equal(exact[8:], exact[:8])
     free = choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0))
     assert not np.array_equal(free[8:], free[:8])
+    with pytest.raises(ParameterError, match="repeat_mode"):
+        choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0), repeat_mode="copy")
+
+
+def _with_mirror_images(style):
+    """The style with the left-right mirror image of every member added to the member's cluster."""
+    import dataclasses
+
+    from gpchoreo.body.mirror import mirror_poses
+
+    enc = style.encoder()
+    n = len(style.member_cluster)
+    both = {name: np.concatenate([getattr(style, name)] * 2)
+            for name in ("member_cluster", "member_source", "member_bar", "member_lam", "member_noise_var")}
+    return dataclasses.replace(
+        style, **both,
+        member_curves=np.concatenate([style.member_curves, mirror_poses(enc, style.member_curves)]),
+        member_drift=np.concatenate([style.member_drift, mirror_poses(enc, style.member_drift)]),
+        member_twin=np.concatenate([np.full(n, -1), np.arange(n)]))
+
+
+def test_repeated_music_prefers_the_mirror_image_of_the_earlier_member(style):
+    s = _with_mirror_images(style)
+    keys = member_keys(s)
+    clusters = np.resize(np.arange(min(4, s.n_clusters)), 16)
+    repeats = {j: j - 8 for j in range(8, 16)}
+    m = choose_members(s, clusters, np.full(16, 128.0), np.random.default_rng(0), repeats=repeats)
+    twin = [keys[m[j]][:2] == keys[m[i]][:2] and keys[m[j]][2] != keys[m[i]][2] for j, i in repeats.items()]
+    assert np.mean(twin) >= 0.75
+    plain = choose_members(s, clusters, np.full(16, 128.0), np.random.default_rng(0), repeats=repeats,
+                           options=MemberOptions(echo=0.0))
+    assert sum(keys[plain[j]][:2] == keys[plain[i]][:2] for j, i in repeats.items()) < sum(twin)
 
 
 def test_members_learned_near_the_song_tempo_are_preferred(style):

@@ -168,6 +168,28 @@ def test_repeated_music_repeats_the_moves_and_pins_win(style):
     assert not all(free[j] == free[i] for j, i in repeats.items())   # without it they differ
 
 
+def test_repeated_music_repeats_families_not_bars_unless_exact(style):
+    """Default: a repeated section dances the same clusters with fresh real bars (no near copies);
+    ``structure="exact"`` copies the bars; ``"off"`` ignores the repeats."""
+    from gpchoreo.measure.evaluate import evaluate_motion
+
+    grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=60.0)
+    repeats = {j: j - 12 for j in range(12, 24)}         # bars 12..23 repeat bars 0..11
+    share, cl = {}, {}
+    for mode in ("moves", "exact", "off"):
+        motion, cl[mode] = synthesize(style, grid, 60.0, DanceOptions(seed=2, structure=mode), repeats=repeats)
+        share[mode] = evaluate_motion(motion, grid, 0, duration=60.0)["near_copy_share"]
+    for mode in ("moves", "exact"):
+        assert all(cl[mode][j] == cl[mode][i] for j, i in repeats.items())
+    assert not all(cl["off"][j] == cl["off"][i] for j, i in repeats.items())
+    n = grid.n_bars
+    assert share["exact"] >= 0.8 * 2 * len(repeats) / n        # sources and their copies
+    assert share["moves"] <= 0.1 and share["off"] <= 0.1
+    assert DanceOptions(structure=True).structure == "moves" and DanceOptions(structure=False).structure == "off"
+    with pytest.raises(ParameterError, match="--structure"):
+        DanceOptions(structure="copy")
+
+
 def test_waltz_bars_play_four_beat_models_beat_by_beat():
     # 3/4 at 90 BPM (bars of 2 s from 1 s): with 4-beat models, song beat i plays model beat i, and
     # the next move blends in over the last beat at its own last beat, reaching its downbeat on time

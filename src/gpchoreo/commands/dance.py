@@ -37,8 +37,13 @@ def dance_options(args):
     """The :class:`~gpchoreo.make.options.DanceOptions` of parsed arguments (checked)."""
     from ..make.options import DanceOptions
 
+    structure = args.structure or "moves"
+    if args.no_structure:
+        if args.structure not in (None, "off"):
+            raise ParameterError(f"--no-structure and --structure {args.structure} contradict each other; give one")
+        structure = "off"
     return DanceOptions(seed=args.seed, variety=args.variety, pins=parse_pins(args.pin), zip=args.zip,
-                        render=args.render, max_repeat=args.max_repeat, structure=not args.no_structure,
+                        render=args.render, max_repeat=args.max_repeat, structure=structure,
                         audio_start_frame=args.audio_start_frame, model_name=args.model_name)
 
 
@@ -65,8 +70,12 @@ def register(sub) -> None:
                         "that moves at least as much as the cluster's lower quartile (sharp), the member nearest "
                         "the centroid (medoid), or the paper's centroid (the members' mean, which moves least)")
     p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
+    p.add_argument("--structure", choices=("moves", "exact", "off"), default=None,
+                   help="where the music repeats an earlier section: dance its move families again, each bar a "
+                        "fresh real bar of the family (moves, default: the chorus looks like the chorus, no bar a "
+                        "copy), repeat the earlier bars exactly (exact), or ignore the repeats (off)")
     p.add_argument("--no-structure", action="store_true",
-                   help="do not repeat the dance where the music repeats (a second chorus gets new moves)")
+                   help="the same as --structure off: a second chorus gets new moves")
     p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="VMD frame at which the song starts (default 0)")
@@ -132,7 +141,8 @@ def run(args) -> int:
              f"{result.song_duration:.1f}-s song; the rest holds still")
     motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
     info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
-         + (f" ({len(repeats)} repeat earlier music and their moves)" if repeats else "")
+         + (f" ({len(repeats)} repeat earlier music and "
+            f"{'their moves exactly' if options.structure == 'exact' else 'its move families'})" if repeats else "")
          + f"; {len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
     if args.preview:

@@ -14,7 +14,12 @@ picks which of the family's real bars plays there, jointly over the song:
   a beat, or a move that does not stop on the beat) costs ``beat · (speed on the beats / mean speed)``
   (:func:`beat_pause_score`), so the dance keeps stopping on the song's beats;
 - **repeats**: where the music repeats an earlier bar (:func:`gpchoreo.music.structure.repeated_bars`),
-  the bar plays exactly the earlier bar's member.
+  the bar is in the earlier bar's cluster (the sequence arranges that) and, by default
+  (``repeat_mode="moves"``), plays a *fresh* member of it: never the earlier bar's own member, and
+  preferably its mirror image (``echo``) when the style has mirrored bars. Real dances repeat a chorus's
+  moves, yet almost none of their bars is a near copy of another; playing the earlier member again
+  made 54-75 % of a pop or ballroom song's bars copies. ``repeat_mode="exact"`` plays exactly the
+  earlier bar's member.
 
 The chain over members is sampled like the cluster sequence: backward messages over join and
 tempo costs (log-sum-exp, or max when ``variety`` is 0), then a forward pass that samples each
@@ -50,6 +55,10 @@ class MemberOptions:
         Weight of ``log2(member tempo / bar tempo)²``.
     beat : float
         Weight of :func:`beat_pause_score`: members that slow down on their beats are preferred.
+    echo : float
+        Where the music repeats (``repeat_mode="moves"``): bonus for playing the mirror image of the
+        member the earlier bar played, when the cluster has it (a dancer answering a move with its
+        mirror); in units of a median join, like the costs.
     """
 
     join: float = 3.0
@@ -58,9 +67,10 @@ class MemberOptions:
     floor: float = 0.25
     tempo: float = 4.0
     beat: float = 6.0
+    echo: float = 10.0
 
     def __post_init__(self):
-        for name in ("join", "reuse", "recency", "floor", "tempo", "beat"):
+        for name in ("join", "reuse", "recency", "floor", "tempo", "beat", "echo"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ParameterError(f"member option {name} must be a number >= 0, got {v}")
@@ -171,7 +181,7 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
 
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
                    repeats: dict | None = None, options: MemberOptions | None = None,
-                   blend_fraction: float = 0.25) -> np.ndarray:
+                   blend_fraction: float = 0.25, repeat_mode: str = "moves") -> np.ndarray:
     """One member per bar, from the bar's cluster.
 
     Parameters
@@ -186,11 +196,14 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     variety : float
         Temperature >= 0 (0: the best-scoring choice).
     repeats : dict of int -> int, optional
-        Bar j -> earlier bar i: bar j plays bar i's member (when both have the same cluster, as
+        Bar j -> earlier bar i whose music it repeats (honoured when both have the same cluster, as
         :func:`gpchoreo.make.synth.synthesize` arranges).
     options : MemberOptions, optional
     blend_fraction : float
         Share of the bar that is blended into the next (1 / beats per bar).
+    repeat_mode : {"moves", "exact"}
+        ``"moves"``: a repeated bar plays any member of its cluster but the earlier bar's own, its
+        mirror image preferred (``options.echo``); ``"exact"``: the earlier bar's member.
 
     Returns
     -------
@@ -207,6 +220,8 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         raise ParameterError(f"bar_tempo must be {n_bars} positive BPM values")
     if variety < 0:
         raise ParameterError(f"variety must be >= 0, got {variety}")
+    if repeat_mode not in ("moves", "exact"):
+        raise ParameterError(f"repeat_mode must be 'moves' or 'exact', got {repeat_mode!r}")
     cand = candidates(style)
     for k in np.unique(clusters):
         if len(cand.get(int(k), ())) == 0:
@@ -225,8 +240,13 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     log_tempo = np.log2(np.maximum(style.member_tempo()[pool], 1e-3))
 
     temp = max(variety, 1e-3)
-    copies = {int(j): int(i) for j, i in (repeats or {}).items()
+    echoes = {int(j): int(i) for j, i in (repeats or {}).items()
               if 0 <= int(i) < int(j) < n_bars and clusters[int(i)] == clusters[int(j)]}
+    copies = echoes if repeat_mode == "exact" else {}
+    if repeat_mode == "moves" and echoes:
+        # the mirror image of each member (same dance and bar, the other side), where the style has it
+        twin_of = {(k[0], k[1], 1 - k[2]): key_id[k] for k in key_id}
+        mirror_id = np.array([twin_of.get(keys[int(m)], -1) for m in pool])
 
     def members_of(t):
         return np.array([row[int(m)] for m in cand[int(clusters[t])]])
@@ -270,6 +290,12 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             if gaps.size:
                 pen[i] = opt.reuse * np.sum(opt.floor + np.exp(-gaps / opt.recency))
         score = score - pen / temp
+        if t in echoes:
+            # the music repeats bar `src`: same family, but not the same real bar; its mirror if at hand
+            src = chosen[echoes[t]]
+            score = score + opt.echo * (ident[r] == mirror_id[src]) / temp
+            if np.any(ident[r] != ident[src]):
+                score = np.where(ident[r] == ident[src], -np.inf, score)
         if variety > 0:
             p = np.exp(score - score.max())
             pick = int(rng.choice(len(r), p=p / p.sum()))

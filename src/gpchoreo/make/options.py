@@ -10,9 +10,10 @@ from typing import Mapping
 from ..body.motion import MAX_AUDIO_START_FRAME
 from ..errors import ParameterError
 
-__all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "MAX_AUDIO_START_FRAME"]
+__all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "STRUCTURE_MODES", "MAX_AUDIO_START_FRAME"]
 
 RENDER_MODES = ("members", "sharp", "medoid", "centroid")
+STRUCTURE_MODES = ("moves", "exact", "off")
 BLENDS = ("smooth", "linear")
 KEY_MODES = ("full", "reduced")
 # VMD keeps 20 bytes (Shift-JIS) for the model name.
@@ -40,8 +41,16 @@ class DanceOptions:
         curve per cluster (:meth:`gpchoreo.learn.style.Style.model`).
     max_repeat : int
         Longest run of one cluster, in bars, unless pinned.
-    structure : bool
-        Repeat the dance where the music repeats (used by :func:`gpchoreo.dance`).
+    structure : {"moves", "exact", "off"}
+        What the dance does where the music repeats an earlier section (found by
+        :func:`gpchoreo.music.structure.repeated_bars` in :func:`gpchoreo.dance`). ``"moves"``
+        (default): the repeated bars dance the earlier bars' move families (the same cluster
+        sequence, so a chorus looks like the chorus) but each plays a fresh member of its family,
+        the mirror image of the earlier bar's member when the style has it; real dances repeat a
+        chorus this way, with almost no bar a near copy of another. ``"exact"``: the repeated bars
+        play exactly the earlier bars' members. ``"off"``: no repeats. ``True`` / ``False`` mean
+        ``"moves"`` / ``"off"``. With one curve per cluster (``render`` other than ``"members"``)
+        ``"moves"`` and ``"exact"`` are the same.
     audio_start_frame : int
         The VMD frame that plays at audio time 0.
     model_name : str
@@ -77,7 +86,7 @@ class DanceOptions:
     zip: float = 0.0
     render: str = "members"
     max_repeat: int = 2
-    structure: bool = True
+    structure: str = "moves"
     audio_start_frame: int = 0
     model_name: str = "gpchoreo"
     fps: float = 30.0
@@ -98,6 +107,10 @@ class DanceOptions:
             raise ParameterError(f"--zip must be between 0 and 1, got {self.zip}")
         if self.render not in RENDER_MODES:
             raise ParameterError(f"--render must be one of {', '.join(RENDER_MODES)}, got {self.render!r}")
+        if self.structure is True or self.structure is False:      # the bool of the first API
+            object.__setattr__(self, "structure", "moves" if self.structure else "off")
+        if self.structure not in STRUCTURE_MODES:
+            raise ParameterError(f"--structure must be one of {', '.join(STRUCTURE_MODES)}, got {self.structure!r}")
         if self.max_repeat < 1:
             raise ParameterError(f"--max-repeat must be >= 1 (bars in a row), got {self.max_repeat}")
         if not 0 <= self.audio_start_frame <= MAX_AUDIO_START_FRAME:

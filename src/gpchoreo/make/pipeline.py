@@ -28,7 +28,8 @@ class Dance:
     clusters : ndarray of int, shape (n_bars,)
         The cluster (move family) of every bar.
     repeats : dict of int -> int
-        Bar j (from 0) -> the earlier bar whose music, and so whose move, it repeats.
+        Bar j (from 0) -> the earlier bar whose music, and so whose move family (``structure="moves"``)
+        or exact move (``"exact"``), it repeats.
     song_duration : float
         Length of the song, seconds.
     """
@@ -70,7 +71,7 @@ def dance_song(samples, sr: int, style: Style, grid: BeatGrid, options: DanceOpt
     duration = len(samples) / sr
     grid = fit_grid_to_song(grid, -o.audio_start_frame / o.fps, duration)
     repeats = {}
-    if o.structure:
+    if o.structure != "off":
         from ..music.structure import repeated_bars
         repeats = repeated_bars(samples, sr, grid)
     motion, clusters = synthesize(style, grid, duration, o, repeats=repeats)

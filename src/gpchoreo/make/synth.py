@@ -270,8 +270,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         Seed, variety, pins, speed warp, render mode, ... (defaults: :class:`DanceOptions`).
     repeats : dict of int -> int, optional
         Bar j -> an earlier bar i whose music it repeats (bar indices from 0;
-        :func:`gpchoreo.music.structure.repeated_bars`): bar j dances bar i's move, as
-        choreographies repeat a chorus. User pins win.
+        :func:`gpchoreo.music.structure.repeated_bars`): bar j dances bar i's move family, as
+        choreographies repeat a chorus, a fresh member of it or exactly bar i's as
+        ``options.structure`` says (``"off"``: ignored). User pins win.
 
     Returns
     -------
@@ -315,7 +316,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=pins,
                                max_repeat=max_repeat, eligible=eligible)
     copies = {j: i for j, i in (repeats or {}).items()
-              if 0 <= i < j < grid.n_bars and j not in (pins or {})}
+              if 0 <= i < j < grid.n_bars and j not in (pins or {})} if o.structure != "off" else {}
     if copies:
         # Second pass: the repeated bars copy their source's move; the sources keep theirs, and
         # the bars in between are drawn again around these pins (connectivity still holds).
@@ -336,7 +337,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
         bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
-                                 options=o.member_options, blend_fraction=1.0 / max(1, grid.meter))
+                                 options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
+                                 repeat_mode="exact" if o.structure == "exact" else "moves")
     gain = None
     if by_member and o.amplitude > 0:
         gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude)
