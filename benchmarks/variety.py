@@ -24,6 +24,18 @@ dances) instead of all fifteen, as a new user's default style is.
 ``--small``: styles trained on ONE dance (each of ``SMALL``), dancing WAVEFILE's song on its reference
 grid, against the real WAVEFILE dance.
 
+``--amplitude A --max-gain G``: the tempo amplitude rule measured (``DanceOptions.amplitude`` /
+``max_gain``: a member learned at tempo T plays ``(T / song tempo) ** A`` bigger, within [1/G, G]).
+
+``--real``: only the real dances: every shared dance on its own grid (its song's where it has one),
+copies and variety, the figures a generated dance is held to.
+
+``--songs``: the whole ``gpchoreo dance`` path, music-structure repeats included
+(:func:`gpchoreo.make.pipeline.dance_song`), on songs with a reference grid (``reference_beats/``):
+WAVEFILE's song (style: the built-in corpus without WAVEFILE, compared with the real dance) and the
+ballroom songs (style: the whole built-in corpus; no real dance exists for them). Systems are the
+``--structure`` modes: ``moves`` (default), ``exact``, ``off``.
+
 Run: .venv/bin/python benchmarks/variety.py [--dances a,b] [--systems ...] [--seeds 0,1,2] [--small]
 """
 
@@ -97,13 +109,17 @@ def measure(motion, grid, asf, duration) -> dict:
     return {k: r[k] for k in KEYS} | {"tempo": float(grid.tempo)}
 
 
+#: DanceOptions that every generated dance gets (set from --amplitude / --max-gain).
+EXTRA: dict = {}
+
+
 def run_system(style, system, grid, asf, duration, seeds, **kw) -> dict:
     from gpchoreo.make.options import DanceOptions
     from gpchoreo.make.synth import synthesize
     rows = []
     for seed in seeds:
         motion, _ = synthesize(style, grid, duration, DanceOptions(seed=seed, render=SYSTEMS[system][1],
-                                                                   audio_start_frame=asf, **kw))
+                                                                   audio_start_frame=asf, **EXTRA, **kw))
         rows.append(measure(motion, grid, asf, duration))
     return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
 
@@ -191,6 +207,89 @@ def small_corpora(systems, seeds) -> None:
         sys.stdout.flush()
 
 
+def real_dances() -> None:
+    """Copies and variety of every shared real dance (first motion of each), on its own grid."""
+    from gpchoreo.body.motion import load_motion
+    from gpchoreo.errors import ParameterError
+    from gpchoreo.learn.training import grid_for_entry
+
+    print("real dances, each on its own grid (the song's when the corpus has it, else the motion's)")
+    print(header())
+    rows = []
+    seen = set()
+    for e in entries():
+        if e.dance_id in seen:
+            continue
+        seen.add(e.dance_id)
+        motion = load_motion(e.motion)
+        grid, _ = grid_for_entry(e, motion)        # motion time already
+        try:
+            r = measure(motion, grid, 0, None)
+        except ParameterError as exc:              # a loop of one bar has no bar to copy
+            print(f"{e.dance_id}: left out ({exc})")
+            continue
+        rows.append(r)
+        print(fmt_row(f"{e.dance_id} ({r['tempo']:.0f} BPM)", r))
+        sys.stdout.flush()
+    c = np.array([r["near_copy_share"] for r in rows])
+    print(f"\n{len(rows)} real dances: near copies mean {c.mean():.1%}, max {c.max():.1%}, "
+          f"{int(np.sum(c > 0))} with any, {int(np.sum(c > 0.3))} above 30 %")
+
+
+#: Songs with a reference grid for --songs: (name, audio, beat file).
+def reference_songs():
+    ref = DATA / "reference_beats"
+    out = [("wavefile", WAVEFILE_SONG, WAVEFILE_BEATS)]
+    out += [(p.parent.name, p, ref / f"ballroom_songs__{p.parent.name}__audio.beats")
+            for p in sorted((DATA / "ballroom_songs").glob("*/audio.mp3"))]
+    out += [(p.stem.replace("ballroom_", ""), p, ref / f"songs_more__{p.stem}.beats")
+            for p in sorted((DATA / "songs_more").glob("ballroom_*.mp3"))]
+    return [s for s in out if s[2].is_file()]
+
+
+def songs_with_structure(modes, seeds, names=None) -> None:
+    """``gpchoreo dance`` with each --structure mode on the reference-grid songs: copies and variety."""
+    from gpchoreo.io.audio import load_audio
+    from gpchoreo.make.options import DanceOptions
+    from gpchoreo.make.pipeline import dance_song
+    from gpchoreo.music.beatgrid import read_grid
+
+    builtin = [e for e in entries() if e.derivatives_ok]
+    print("gpchoreo dance (music structure on) with the song's reference grid; style: the built-in corpus "
+          "(without WAVEFILE for its song)")
+    print(header() + f"{'repeats':>10}")
+    per_mode = {m: [] for m in modes}
+    for name, audio, beats in reference_songs():
+        if names and name not in names:
+            continue
+        samples, sr = load_audio(audio)
+        grid = read_grid(beats)
+        asf = WAVEFILE_START if name == "wavefile" else 0
+        if name == "wavefile":
+            style = cached_style("builtin_no_wavefile", [e for e in builtin if e.dance_id != "wavefile"], False)
+            real_motion, _, _, _ = target("wavefile")
+            real = measure(real_motion, grid, asf, len(samples) / sr)
+            print(fmt_row(f"{name} real ({real['tempo']:.0f} BPM)", real))
+        else:
+            style, real = cached_style("builtin_all", builtin, False), None
+            print(f"{name} ({grid.tempo:.0f} BPM, {grid.meter}/4, {grid.n_bars} bars)")
+        for mode in modes:
+            rows = []
+            for seed in seeds:
+                d = dance_song(samples, sr, style, grid, DanceOptions(seed=seed, audio_start_frame=asf,
+                                                                      structure=mode, **EXTRA))
+                rows.append(measure(d.motion, d.grid, asf, d.song_duration))
+            r = {k: float(np.mean([x[k] for x in rows])) for k in rows[0]}
+            per_mode[mode].append(r["near_copy_share"])
+            print(fmt_row(f"  structure {mode}", r, real) + f"{len(d.repeats):>5}/{d.grid.n_bars}")
+        sys.stdout.flush()
+    for mode, c in per_mode.items():
+        c = np.array(c)
+        if c.size:
+            print(f"structure {mode}: near copies mean {c.mean():.1%}, max {c.max():.1%}, "
+                  f"songs above 30 %: {int(np.sum(c > 0.3))} of {c.size}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dances", default=",".join(TUNE + HELD_OUT))
@@ -199,11 +298,26 @@ def main(argv=None) -> int:
     ap.add_argument("--small", action="store_true", help="only the one-dance styles")
     ap.add_argument("--builtin", action="store_true",
                     help="train on the built-in style's corpus (derivatives_ok dances) instead of every dance")
+    ap.add_argument("--amplitude", type=float, help="DanceOptions.amplitude (default: the package's)")
+    ap.add_argument("--max-gain", type=float, help="DanceOptions.max_gain (default: the package's)")
+    ap.add_argument("--real", action="store_true", help="only the real dances' copies and variety")
+    ap.add_argument("--songs", nargs="?", const="", metavar="NAMES",
+                    help="gpchoreo dance with structure on the reference-grid songs (optionally only NAMES, "
+                         "comma-separated, e.g. wavefile,R_8); --systems then lists structure modes")
     args = ap.parse_args(argv)
     systems = [s for s in args.systems.split(",") if s]
     seeds = [int(s) for s in args.seeds.split(",")]
+    if args.amplitude is not None:
+        EXTRA["amplitude"] = args.amplitude
+    if args.max_gain is not None:
+        EXTRA["max_gain"] = args.max_gain
     t0 = time.perf_counter()
-    if args.small:
+    if args.real:
+        real_dances()
+    elif args.songs is not None:
+        modes = [s for s in systems if s in ("moves", "exact", "off")] or ["moves", "exact", "off"]
+        songs_with_structure(modes, seeds, [n for n in args.songs.split(",") if n])
+    elif args.small:
         small_corpora(systems, seeds)
     else:
         dances = [d for d in args.dances.split(",") if d]

@@ -98,6 +98,11 @@ def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
     g = tempo_gain(np.array([60.0, 120.0, 150.0, 400.0]), 100.0, 1.0)
     np.testing.assert_allclose(g, [1 / MAX_GAIN, 1.2, 1.5, MAX_GAIN])
     assert np.all(tempo_gain(np.array([150.0]), 100.0, 0.0) == 1.0)
+    # a softer rule: the square root of the tempo ratio, within [0.8, 1.25]
+    g = tempo_gain(np.array([60.0, 121.0, 144.0, 400.0]), 100.0, 0.5, max_gain=1.25)
+    np.testing.assert_allclose(g, [0.8, 1.1, 1.2, 1.25])
+    with pytest.raises(ParameterError, match="max_gain"):
+        DanceOptions(max_gain=0.9)
     grid = BeatGrid.from_bpm(90, offset=0.5, meter=4, duration=40.0)
     energy = []
     for amp in (0.0, 1.0):

@@ -68,7 +68,9 @@ class DanceOptions:
     amplitude : float
         With ``render="members"``: a member learned faster than the song plays bigger by
         ``(its tempo / the song's) ** amplitude`` (one learned slower, smaller), within
-        [1 / MAX_GAIN, MAX_GAIN], so that a move keeps about its own speed; 0 = as learned.
+        [1 / max_gain, max_gain], so that a move keeps about its own speed; 0 = as learned.
+    max_gain : float
+        Largest amplitude gain (>= 1) of ``amplitude``; its inverse is the smallest.
     align_moves : bool
         Play each move a little ahead or behind (within 0.4 beat) so that its pauses land on the beats.
     member_options : MemberOptions, optional
@@ -95,6 +97,7 @@ class DanceOptions:
     foot_lock: bool = True
     blend_beats: float = 1.0
     amplitude: float = 1.0
+    max_gain: float = 1.5
     align_moves: bool = True
     member_options: object = None
 
@@ -132,6 +135,8 @@ class DanceOptions:
             raise ParameterError(f"blend_beats must be in (0, 4] beats, got {self.blend_beats}")
         if not (math.isfinite(self.amplitude) and 0 <= self.amplitude <= 4):
             raise ParameterError(f"amplitude must be in [0, 4], got {self.amplitude}")
+        if not (math.isfinite(self.max_gain) and 1 <= self.max_gain <= 4):
+            raise ParameterError(f"max_gain must be in [1, 4], got {self.max_gain}")
         if self.blend not in BLENDS:
             raise ParameterError(f"blend must be one of {', '.join(BLENDS)}, got {self.blend!r}")
         for bar, cluster in self.pins.items():

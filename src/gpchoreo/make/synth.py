@@ -173,16 +173,25 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
     dict of int -> float
         Move -> bar-phase shift (cycles; +0.05 = play the move 3 frames ahead at 120 BPM).
     """
-    from ..music.motion_beats import motion_speed, pauses
+    from ..music.motion_beats import _speed, _world_joints, pauses
 
     beat = 15.0
     bar = beat * MODEL_BEATS
     frames = np.arange(-beat, bar + beat)
     encoder = style.encoder()
     out = {}
-    for k in sorted({int(c) for c in moves}):
-        motion = encoder.inverse_transform(model(k, frames / bar), fps=fps)
-        x = pauses(motion_speed(motion)[0], smoothing=fps / 12.0) - beat   # frames from the downbeat
+    keys = sorted({int(c) for c in moves})
+    speeds = {}
+    # One pose decoding and forward-kinematics pass for a batch of moves (frames are independent there;
+    # the speed is taken per move), far cheaper than one pass per move.
+    for c0 in range(0, len(keys), MOVE_BATCH):
+        batch = keys[c0:c0 + MOVE_BATCH]
+        poses = np.concatenate([model(k, frames / bar) for k in batch])
+        joints = _world_joints(encoder.inverse_transform(poses, fps=fps)).reshape(len(batch), len(frames), -1, 3)
+        for k, p in zip(batch, joints):
+            speeds[k] = _speed(p, fps)
+    for k in keys:
+        x = pauses(speeds[k], smoothing=fps / 12.0) - beat   # frames from the downbeat
         if x.size == 0:
             out[k] = 0.0
             continue
@@ -198,6 +207,10 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
 
 #: A move is played at most this share of a beat ahead or behind to put its pauses on the beats.
 MOVE_PHASE_SEARCH = 0.4
+#: Score member joins on the members as played (phase shifts and gains), at one FK pass over the candidates.
+JOIN_AS_PLAYED = True
+#: Moves posed together in one forward-kinematics pass by :func:`move_phase_shifts` (bounds its memory).
+MOVE_BATCH = 64
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
@@ -305,9 +318,21 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     from ..body import pose_ops
     by_member = render == Style.MEMBER_RENDER
     cluster_render = "sharp" if by_member else render
+    gain = pool_shifts = None
     if by_member:
-        from .members import member_join_costs
-        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter))
+        from .members import candidates, member_join_costs
+        bars = np.asarray(grid.bars)
+        beats = np.asarray(grid.times)
+        n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
+        bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
+        if o.amplitude > 0:
+            gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
+        if o.align_moves and JOIN_AS_PLAYED:
+            # Joins are scored on the members as they will play (in phase, scaled), not as learned:
+            # a member moved by up to 0.4 beat reaches the join in another pose.
+            pool = np.concatenate(list(candidates(style).values()))
+            pool_shifts = move_phase_shifts(style, pool, style.member_renderer(gain=gain), fps)
+        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter), shifts=pool_shifts, gain=gain)
     else:
         cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
                           pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
@@ -332,18 +357,14 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     members = None
     if by_member:
         from .members import choose_members
-        bars = np.asarray(grid.bars)
-        beats = np.asarray(grid.times)
-        n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
-        bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
                                  options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
-                                 repeat_mode="exact" if o.structure == "exact" else "moves")
-    gain = None
-    if by_member and o.amplitude > 0:
-        gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude)
+                                 repeat_mode="exact" if o.structure == "exact" else "moves",
+                                 shifts=pool_shifts, gain=gain)
     shifts = None
-    if o.align_moves:
+    if pool_shifts is not None:
+        shifts = {int(m): pool_shifts[int(m)] for m in members}
+    elif o.align_moves:
         # what plays in each bar: a member (its own model, scaled by its gain) or the cluster's curve
         played = members if by_member else clusters
         model = style.member_renderer(gain=gain) if by_member else style.renderer(cluster_render)
@@ -363,9 +384,10 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
 MAX_GAIN = 1.5
 
 
-def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) -> np.ndarray:
+def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float,
+               max_gain: float = MAX_GAIN) -> np.ndarray:
     """How much bigger each member plays at the song's tempo: ``(member / song tempo) ** amplitude``,
-    clipped to [1 / MAX_GAIN, MAX_GAIN].
+    clipped to [1 / max_gain, max_gain].
 
     A move slowed down to a slow song loses speed and a larger move gives it back; a move sped up
     to a fast song plays smaller, so each move keeps about the speed it was danced at.
@@ -378,13 +400,15 @@ def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) ->
         The song's tempo, BPM.
     amplitude : float
         Exponent; 0 = every gain 1.
+    max_gain : float
+        Largest gain (>= 1); its inverse is the smallest.
 
     Returns
     -------
     ndarray, shape (N,)
     """
     ratio = np.asarray(member_tempo, dtype=np.float64) / max(song_tempo, 1e-6)
-    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0 / MAX_GAIN, MAX_GAIN)
+    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0 / max_gain, max_gain)
 
 
 def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
