@@ -207,8 +207,11 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
 
 #: A move is played at most this share of a beat ahead or behind to put its pauses on the beats.
 MOVE_PHASE_SEARCH = 0.4
-#: Score member joins on the members as played (phase shifts and gains), at one FK pass over the candidates.
-JOIN_AS_PLAYED = True
+#: Styles with at most this many candidate members have their joins scored on the members as played (phase
+#: shifts as well as gains): that costs posing every candidate (about 3 ms each), 0.3 s for the built-in style's
+#: 376; a larger style (the shared corpus: 1124) keeps synthesis under 2 s and scores joins on the members in
+#: their learned phase (whether scoring them as played would help there too was not measured).
+JOIN_AS_PLAYED_MAX = 400
 #: Moves posed together in one forward-kinematics pass by :func:`move_phase_shifts` (bounds its memory).
 MOVE_BATCH = 64
 
@@ -327,10 +330,10 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         if o.amplitude > 0:
             gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
-        if o.align_moves and JOIN_AS_PLAYED:
+        pool = np.concatenate(list(candidates(style).values()))
+        if o.align_moves and len(pool) <= JOIN_AS_PLAYED_MAX:
             # Joins are scored on the members as they will play (in phase, scaled), not as learned:
             # a member moved by up to 0.4 beat reaches the join in another pose.
-            pool = np.concatenate(list(candidates(style).values()))
             pool_shifts = move_phase_shifts(style, pool, style.member_renderer(gain=gain), fps)
         cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter), shifts=pool_shifts, gain=gain)
     else:
