@@ -113,29 +113,6 @@ def test_repeated_music_prefers_the_mirror_image_of_the_earlier_member(style):
     assert sum(keys[plain[j]][:2] == keys[plain[i]][:2] for j, i in repeats.items()) < sum(twin)
 
 
-def test_joins_are_scored_on_members_as_they_play(style):
-    """A member played a quarter bar ahead joins with the poses it has a quarter bar later; a gain
-    scales its periodic part about the bar's mean."""
-    import dataclasses
-
-    from gpchoreo.make.members import join_features
-
-    m = np.array([int(candidates(style)[_big_cluster(style)][0])])
-    P = style.member_curves.shape[1]
-    rolled = style.member_curves.copy()
-    rolled[m[0]] = np.roll(rolled[m[0]], -P // 4, axis=0)          # the curve a quarter bar on
-    still = np.zeros_like(style.member_drift)                       # no drift: the curve is exactly periodic
-    a = dataclasses.replace(style, member_drift=still)
-    b = dataclasses.replace(style, member_drift=still, member_curves=rolled)
-    shifted = join_features(a, m, 0.25, shifts={int(m[0]): 0.25})
-    np.testing.assert_allclose(shifted[0], join_features(b, m, 0.25)[0], atol=1e-6)
-    np.testing.assert_allclose(shifted[1], join_features(b, m, 0.25)[1], atol=1e-6)
-    assert np.abs(shifted[0] - join_features(a, m, 0.25)[0]).max() > 1e-3
-    gain = np.ones(len(style.member_cluster))
-    gain[m[0]] = 1.5
-    assert np.abs(join_features(a, m, 0.25, gain=gain)[0] - join_features(a, m, 0.25)[0]).max() > 1e-3
-
-
 def test_members_learned_near_the_song_tempo_are_preferred(style):
     k = _big_cluster(style)
     tempo = style.member_tempo()[candidates(style)[k]]

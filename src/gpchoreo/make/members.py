@@ -104,11 +104,8 @@ def candidates(style) -> dict[int, np.ndarray]:
     return {k: np.asarray(v, dtype=np.int64) for k, v in out.items()}
 
 
-def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: int = 8, shifts=None, gain=None):
+def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: int = 8):
     """Scaled poses of each member at the end of its bar and leading into its downbeat.
-
-    ``shifts`` (member -> bar-phase shift, :func:`gpchoreo.make.synth.move_phase_shifts`) and ``gain``
-    (N,) play each member as synthesis will; default: as learned.
 
     Returns
     -------
@@ -120,11 +117,10 @@ def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: 
     """
     from ..body import pose_ops
 
-    render = style.member_renderer(gain=gain)
-    shifts = shifts or {}
+    render = style.member_renderer()
     ph = 1.0 - blend_fraction + blend_fraction * (np.arange(n_samples) + 0.5) / n_samples
-    ends = np.stack([render(int(m), ph + shifts.get(int(m), 0.0)) for m in members])             # (n, w, d)
-    leads = np.stack([render(int(m), ph - 1.0 + shifts.get(int(m), 0.0)) for m in members])
+    ends = np.stack([render(int(m), ph) for m in members])             # (n, w, d)
+    leads = np.stack([render(int(m), ph - 1.0) for m in members])
     g = pose_ops.quat_groups(style.encoder())
     sc = np.array(style.feature_scale, dtype=np.float64, copy=True)
     if len(g):
@@ -159,20 +155,19 @@ def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.clip(d2, 0.0, None)
 
 
-def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1,
-                      shifts=None, gain=None) -> np.ndarray:
+def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1) -> np.ndarray:
     """Cost of following cluster i with cluster j when members play them, shape (K, K).
 
     The ``quantile`` of the join costs between the members of i and the members of j: a pair of
     clusters joins well when some of their members do, since :func:`choose_members` then picks
     those. Normalised so that the median off-diagonal cost is 1, as
-    :func:`gpchoreo.make.sequence.join_costs`. ``shifts`` and ``gain``: as :func:`join_features`.
+    :func:`gpchoreo.make.sequence.join_costs`.
     """
     cand = candidates(style)
     K = style.n_clusters
     pool = np.concatenate([cand[k] for k in range(K)])
     owner = np.concatenate([np.full(len(cand[k]), k) for k in range(K)])
-    ends, leads = join_features(style, pool, blend_fraction, shifts=shifts, gain=gain)
+    ends, leads = join_features(style, pool, blend_fraction)
     c = _sq_dist(ends, leads)
     cost = np.zeros((K, K))
     for i in range(K):
@@ -186,8 +181,7 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
 
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
                    repeats: dict | None = None, options: MemberOptions | None = None,
-                   blend_fraction: float = 0.25, repeat_mode: str = "moves", shifts=None,
-                   gain=None) -> np.ndarray:
+                   blend_fraction: float = 0.25, repeat_mode: str = "moves") -> np.ndarray:
     """One member per bar, from the bar's cluster.
 
     Parameters
@@ -210,11 +204,6 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     repeat_mode : {"moves", "exact"}
         ``"moves"``: a repeated bar plays any member of its cluster but the earlier bar's own, its
         mirror image preferred (``options.echo``); ``"exact"``: the earlier bar's member.
-    shifts : dict of int -> float, optional
-        Member -> bar-phase shift it will play with (:func:`gpchoreo.make.synth.move_phase_shifts`);
-        joins are scored on the members as they will play.
-    gain : ndarray, shape (N,), optional
-        Each member's amplitude gain (:func:`gpchoreo.make.synth.tempo_gain`), likewise.
 
     Returns
     -------
@@ -239,7 +228,7 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             raise ParameterError(f"cluster {k} has no member to play")
     used_k = np.unique(clusters)
     pool = np.concatenate([cand[int(k)] for k in used_k])
-    ends, leads = join_features(style, pool, blend_fraction, shifts=shifts, gain=gain)
+    ends, leads = join_features(style, pool, blend_fraction)
     row = {int(m): i for i, m in enumerate(pool)}
     # Join costs in units of the median join between members of the pool (as the cluster costs).
     sample = np.linspace(0, len(pool) - 1, min(len(pool), 256)).astype(np.int64)

@@ -207,11 +207,6 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
 
 #: A move is played at most this share of a beat ahead or behind to put its pauses on the beats.
 MOVE_PHASE_SEARCH = 0.4
-#: Styles with at most this many candidate members have their joins scored on the members as played (phase
-#: shifts as well as gains): that costs posing every candidate (about 3 ms each), 0.3 s for the built-in style's
-#: 376; a larger style (the shared corpus: 1124) keeps synthesis under 2 s and scores joins on the members in
-#: their learned phase (whether scoring them as played would help there too was not measured).
-JOIN_AS_PLAYED_MAX = 400
 #: Moves posed together in one forward-kinematics pass by :func:`move_phase_shifts` (bounds its memory).
 MOVE_BATCH = 64
 
@@ -321,21 +316,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     from ..body import pose_ops
     by_member = render == Style.MEMBER_RENDER
     cluster_render = "sharp" if by_member else render
-    gain = pool_shifts = None
     if by_member:
-        from .members import candidates, member_join_costs
-        bars = np.asarray(grid.bars)
-        beats = np.asarray(grid.times)
-        n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
-        bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
-        if o.amplitude > 0:
-            gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
-        pool = np.concatenate(list(candidates(style).values()))
-        if o.align_moves and len(pool) <= JOIN_AS_PLAYED_MAX:
-            # Joins are scored on the members as they will play (in phase, scaled), not as learned:
-            # a member moved by up to 0.4 beat reaches the join in another pose.
-            pool_shifts = move_phase_shifts(style, pool, style.member_renderer(gain=gain), fps)
-        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter), shifts=pool_shifts, gain=gain)
+        from .members import member_join_costs
+        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter))
     else:
         cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
                           pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
@@ -360,14 +343,18 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     members = None
     if by_member:
         from .members import choose_members
+        bars = np.asarray(grid.bars)
+        beats = np.asarray(grid.times)
+        n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
+        bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
                                  options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
-                                 repeat_mode="exact" if o.structure == "exact" else "moves",
-                                 shifts=pool_shifts, gain=gain)
+                                 repeat_mode="exact" if o.structure == "exact" else "moves")
+    gain = None
+    if by_member and o.amplitude > 0:
+        gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
     shifts = None
-    if pool_shifts is not None:
-        shifts = {int(m): pool_shifts[int(m)] for m in members}
-    elif o.align_moves:
+    if o.align_moves:
         # what plays in each bar: a member (its own model, scaled by its gain) or the cluster's curve
         played = members if by_member else clusters
         model = style.member_renderer(gain=gain) if by_member else style.renderer(cluster_render)
