@@ -98,6 +98,11 @@ def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
     g = tempo_gain(np.array([60.0, 120.0, 150.0, 400.0]), 100.0, 1.0)
     np.testing.assert_allclose(g, [1 / MAX_GAIN, 1.2, 1.5, MAX_GAIN])
     assert np.all(tempo_gain(np.array([150.0]), 100.0, 0.0) == 1.0)
+    # a softer rule: the square root of the tempo ratio, within [0.8, 1.25]
+    g = tempo_gain(np.array([60.0, 121.0, 144.0, 400.0]), 100.0, 0.5, max_gain=1.25)
+    np.testing.assert_allclose(g, [0.8, 1.1, 1.2, 1.25])
+    with pytest.raises(ParameterError, match="max_gain"):
+        DanceOptions(max_gain=0.9)
     grid = BeatGrid.from_bpm(90, offset=0.5, meter=4, duration=40.0)
     energy = []
     for amp in (0.0, 1.0):
@@ -166,6 +171,28 @@ def test_repeated_music_repeats_the_moves_and_pins_win(style):
         if j != 20:
             assert cl[j] == cl[i]
     assert not all(free[j] == free[i] for j, i in repeats.items())   # without it they differ
+
+
+def test_repeated_music_repeats_families_not_bars_unless_exact(style):
+    """Default: a repeated section dances the same clusters with fresh real bars (no near copies);
+    ``structure="exact"`` copies the bars; ``"off"`` ignores the repeats."""
+    from gpchoreo.measure.evaluate import evaluate_motion
+
+    grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=60.0)
+    repeats = {j: j - 12 for j in range(12, 24)}         # bars 12..23 repeat bars 0..11
+    share, cl = {}, {}
+    for mode in ("moves", "exact", "off"):
+        motion, cl[mode] = synthesize(style, grid, 60.0, DanceOptions(seed=2, structure=mode), repeats=repeats)
+        share[mode] = evaluate_motion(motion, grid, 0, duration=60.0)["near_copy_share"]
+    for mode in ("moves", "exact"):
+        assert all(cl[mode][j] == cl[mode][i] for j, i in repeats.items())
+    assert not all(cl["off"][j] == cl["off"][i] for j, i in repeats.items())
+    n = grid.n_bars
+    assert share["exact"] >= 0.8 * 2 * len(repeats) / n        # sources and their copies
+    assert share["moves"] <= 0.1 and share["off"] <= 0.1
+    assert DanceOptions(structure=True).structure == "moves" and DanceOptions(structure=False).structure == "off"
+    with pytest.raises(ParameterError, match="--structure"):
+        DanceOptions(structure="copy")
 
 
 def test_waltz_bars_play_four_beat_models_beat_by_beat():

@@ -173,16 +173,25 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
     dict of int -> float
         Move -> bar-phase shift (cycles; +0.05 = play the move 3 frames ahead at 120 BPM).
     """
-    from ..music.motion_beats import motion_speed, pauses
+    from ..music.motion_beats import _speed, _world_joints, pauses
 
     beat = 15.0
     bar = beat * MODEL_BEATS
     frames = np.arange(-beat, bar + beat)
     encoder = style.encoder()
     out = {}
-    for k in sorted({int(c) for c in moves}):
-        motion = encoder.inverse_transform(model(k, frames / bar), fps=fps)
-        x = pauses(motion_speed(motion)[0], smoothing=fps / 12.0) - beat   # frames from the downbeat
+    keys = sorted({int(c) for c in moves})
+    speeds = {}
+    # One pose decoding and forward-kinematics pass for a batch of moves (frames are independent there;
+    # the speed is taken per move), far cheaper than one pass per move.
+    for c0 in range(0, len(keys), MOVE_BATCH):
+        batch = keys[c0:c0 + MOVE_BATCH]
+        poses = np.concatenate([model(k, frames / bar) for k in batch])
+        joints = _world_joints(encoder.inverse_transform(poses, fps=fps)).reshape(len(batch), len(frames), -1, 3)
+        for k, p in zip(batch, joints):
+            speeds[k] = _speed(p, fps)
+    for k in keys:
+        x = pauses(speeds[k], smoothing=fps / 12.0) - beat   # frames from the downbeat
         if x.size == 0:
             out[k] = 0.0
             continue
@@ -198,6 +207,8 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
 
 #: A move is played at most this share of a beat ahead or behind to put its pauses on the beats.
 MOVE_PHASE_SEARCH = 0.4
+#: Moves posed together in one forward-kinematics pass by :func:`move_phase_shifts` (bounds its memory).
+MOVE_BATCH = 64
 
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
@@ -270,8 +281,9 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         Seed, variety, pins, speed warp, render mode, ... (defaults: :class:`DanceOptions`).
     repeats : dict of int -> int, optional
         Bar j -> an earlier bar i whose music it repeats (bar indices from 0;
-        :func:`gpchoreo.music.structure.repeated_bars`): bar j dances bar i's move, as
-        choreographies repeat a chorus. User pins win.
+        :func:`gpchoreo.music.structure.repeated_bars`): bar j dances bar i's move family, as
+        choreographies repeat a chorus, a fresh member of it or exactly bar i's as
+        ``options.structure`` says (``"off"``: ignored). User pins win.
 
     Returns
     -------
@@ -315,7 +327,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     clusters = choose_sequence(grid.n_bars, cost, log_trans, rng, variety=variety, pins=pins,
                                max_repeat=max_repeat, eligible=eligible)
     copies = {j: i for j, i in (repeats or {}).items()
-              if 0 <= i < j < grid.n_bars and j not in (pins or {})}
+              if 0 <= i < j < grid.n_bars and j not in (pins or {})} if o.structure != "off" else {}
     if copies:
         # Second pass: the repeated bars copy their source's move; the sources keep theirs, and
         # the bars in between are drawn again around these pins (connectivity still holds).
@@ -336,10 +348,11 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         n_beats = np.searchsorted(beats, bars[:, 1] - 1e-6) - np.searchsorted(beats, bars[:, 0] - 1e-6)
         bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
-                                 options=o.member_options, blend_fraction=1.0 / max(1, grid.meter))
+                                 options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
+                                 repeat_mode="exact" if o.structure == "exact" else "moves")
     gain = None
     if by_member and o.amplitude > 0:
-        gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude)
+        gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
     shifts = None
     if o.align_moves:
         # what plays in each bar: a member (its own model, scaled by its gain) or the cluster's curve
@@ -361,9 +374,10 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
 MAX_GAIN = 1.5
 
 
-def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) -> np.ndarray:
+def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float,
+               max_gain: float = MAX_GAIN) -> np.ndarray:
     """How much bigger each member plays at the song's tempo: ``(member / song tempo) ** amplitude``,
-    clipped to [1 / MAX_GAIN, MAX_GAIN].
+    clipped to [1 / max_gain, max_gain].
 
     A move slowed down to a slow song loses speed and a larger move gives it back; a move sped up
     to a fast song plays smaller, so each move keeps about the speed it was danced at.
@@ -376,13 +390,15 @@ def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float) ->
         The song's tempo, BPM.
     amplitude : float
         Exponent; 0 = every gain 1.
+    max_gain : float
+        Largest gain (>= 1); its inverse is the smallest.
 
     Returns
     -------
     ndarray, shape (N,)
     """
     ratio = np.asarray(member_tempo, dtype=np.float64) / max(song_tempo, 1e-6)
-    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0 / MAX_GAIN, MAX_GAIN)
+    return np.clip(np.where(ratio > 0, ratio, 1.0) ** amplitude, 1.0 / max_gain, max_gain)
 
 
 def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
