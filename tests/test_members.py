@@ -138,14 +138,18 @@ def test_bad_options_are_refused(style):
 def test_a_member_shifted_off_the_beat_scores_worse(style):
     from gpchoreo.make.members import beat_pause_score
 
-    s = copy.deepcopy(style)
-    scores = beat_pause_score(s, np.arange(len(s.member_curves)))
-    m = int(np.argmin(scores))                         # the member that pauses most on its beats
-    P = s.member_curves.shape[1]
-    s.member_curves[m] = np.roll(s.member_curves[m], P // 8, axis=0)   # half a beat late in 4/4
-    s.member_drift[m] = 0.0
-    shifted = beat_pause_score(s, np.array([m]))[0]
-    assert scores[m] < 1.0 < shifted
+    scores = beat_pause_score(style, np.arange(len(style.member_curves)))
+    P = style.member_curves.shape[1]
+    best = np.argsort(scores)[:10]                     # the members that pause most on their beats
+    shifted = np.empty(best.size)
+    for i, m in enumerate(best):
+        s = copy.deepcopy(style)
+        s.member_curves[m] = np.roll(s.member_curves[m], P // 8, axis=0)   # half a beat late in 4/4
+        s.member_drift[m] = 0.0
+        shifted[i] = beat_pause_score(s, np.array([m]))[0]
+    # every one scores worse half a beat off (a move that also pauses on its half-beats only a little)
+    assert np.all(shifted > scores[best])
+    assert shifted.mean() > 1.5 * scores[best].mean() and scores[best].mean() < 1.0
     # and the chooser prefers the members that pause on their beats
     k = _big_cluster(style)
     n = 8
