@@ -49,8 +49,9 @@ frames after the beat, and before the round-tempo prior its grid drifted from 8 
 time). Its beats now keep one phase, +1.4 frames (median; wavefile_lat +1.3) after madmom's beats
 of the song at offset 155 and +1.0 (+0.9) after gpchoreo's own tracker's: that is where the
 dance's pauses and hits gather (the Beat Align Score of the real dance against madmom's grid peaks
-0.5-1.0 frame late), so the "within one frame of madmom's beats" target is missed by about half a
-frame (strict xfail in tests/test_motion_beats.py). Its bar phase matches madmom's downbeats in
+0.5-1.0 frame late), so it is within one frame of the dance's own hits by the Beat Align Score's lag,
+while the "within one frame of madmom's beats" target is missed by about half a frame (the real
+dance itself hits a frame after madmom's beats at offset 155 by that lag; tests/test_motion_beats.py). Its bar phase matches madmom's downbeats in
 every bar. The round-tempo prior moved the other real dances by 0.00-0.19 BPM onto round tempi
 (two kept theirs: kiss_me_aishiteru L/R at 153.29 / 150.65, which the pauses do not let round).
 On the dance loops 6 of 7 grids are within one frame of the beats, loop 04 within 2.1 frames. 5 of
