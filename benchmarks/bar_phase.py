@@ -27,11 +27,13 @@ from beats import DATA, DOUBT, HUMAN, TUNE, reference_of
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music import meter as M
 from gpchoreo.music.beatgrid import read_grid
+from gpchoreo.music.confidence import PHASE_SCALE
 from gpchoreo.music.tracking import track_beats
 
 #: the phase weights before the upper-band onsets counted against beat 1 (for comparison only)
 EARLIER = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
 HIGH_WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)  # leave-one-out grid for -PHASE_WEIGHTS["high"]
+PUSHED_SHARES = (0.0, 0.25, 0.5, 0.75, 1.0)  # leave-one-out grid for meter.PUSHED
 
 
 def song(rel: str) -> dict:
@@ -44,15 +46,21 @@ def song(rel: str) -> dict:
     return {"rel": rel, "t": t, "meter": m, "sync": info["sync"], "target": int(np.argmax(f)), "f": f}
 
 
-def choose(sync: dict, m: int, weights: dict) -> tuple[int, np.ndarray]:
-    """Beat-1 position with ``weights`` in place of PHASE_WEIGHTS (the rest of infer_meter_phase as is)."""
+def choose(sync: dict, m: int, weights: dict, full: bool = False):
+    """Beat-1 position with ``weights`` in place of PHASE_WEIGHTS (the rest of infer_meter_phase as is);
+    with ``full`` the whole MeterChoice."""
     saved = M.PHASE_WEIGHTS
     M.PHASE_WEIGHTS = weights
     try:
         c = M.infer_meter_phase(sync, m)
     finally:
         M.PHASE_WEIGHTS = saved
-    return c.phase, c.phase_scores
+    return c if full else (c.phase, c.phase_scores)
+
+
+def phase_confidence(choice) -> float:
+    """The bar-phase confidence track_beats reports for a MeterChoice."""
+    return float(1.0 - np.exp(-max(choice.phase_margin, 0.0) / PHASE_SCALE))
 
 
 def margin(sc: np.ndarray, target: int) -> float:
@@ -64,39 +72,60 @@ def margin(sc: np.ndarray, target: int) -> float:
     return float(lead / max(sc.std(), 1e-9))
 
 
-def table():
-    songs = [song(rel) for rel, _, _ in TUNE]
-    with_high = lambda w: dict(M.PHASE_WEIGHTS, high=-w)  # noqa: E731
-    print(f"{'TUNE song':40s} meter  earlier: off, margin   now: off, margin")
-    for s in songs:
-        row = []
-        for w in (EARLIER, M.PHASE_WEIGHTS):
-            p, sc = choose(s["sync"], s["meter"], w)
-            row.append(f"{(p - s['target']) % s['meter']:d}, {margin(sc, s['target']):+.2f}")
-        mark = "*" if s["rel"] in DOUBT else " "
-        print(f"{mark}{s['rel']:40s} {s['meter']:3d}     {row[0]:>12s}     {row[1]:>12s}")
-    counted = [s for s in songs if s["rel"] not in DOUBT]
+def with_pushed(share: float) -> dict:
+    """PHASE_WEIGHTS with ``share`` of each harmony change's weight on its pushed reading."""
+    w = dict(M.PHASE_WEIGHTS)
+    for k in ("change", "bass_change"):
+        total = w[k] + w[k + "_pushed"]
+        w[k], w[k + "_pushed"] = total * (1.0 - share), total * share
+    return w
 
-    def right(w, subset):
+
+def leave_one_out(counted: list, grid: tuple, weights_of, what: str):
+    """Choose the value of one weight from ``grid`` on all songs but one (most right, then the largest
+    median margin), score the one left out; and every value on all songs."""
+    def right(v, subset):
         out = []
         for s in subset:
-            p, sc = choose(s["sync"], s["meter"], with_high(w))
+            p, sc = choose(s["sync"], s["meter"], weights_of(v))
             out.append((p == s["target"], margin(sc, s["target"])))
         return out
 
     hits, picks = 0, []
     for i, s in enumerate(counted):
         rest = counted[:i] + counted[i + 1:]
-        best = max(HIGH_WEIGHTS, key=lambda w: (sum(ok for ok, _ in right(w, rest)),
-                                                np.median([mg for _, mg in right(w, rest)])))
+        best = max(grid, key=lambda v: (sum(ok for ok, _ in right(v, rest)),
+                                        np.median([mg for _, mg in right(v, rest)])))
         picks.append(best)
         hits += right(best, [s])[0][0]
-    print(f"leave one song out (weight of the upper-band onsets from {HIGH_WEIGHTS} on the other "
-          f"{len(counted) - 1}): beat 1 right on {hits} of {len(counted)}; weights picked {sorted(set(picks))}")
-    for w in HIGH_WEIGHTS:
-        r = right(w, counted)
-        print(f"  weight of high {-w:+5.2f}: right {sum(ok for ok, _ in r):2d}/{len(counted)}, smallest margin "
-              f"{min(mg for _, mg in r):+.2f}")
+    print(f"leave one song out ({what} from {grid} on the other {len(counted) - 1}): beat 1 right on "
+          f"{hits} of {len(counted)}; values picked {sorted(set(picks))}")
+    for v in grid:
+        r = right(v, counted)
+        print(f"  {what} {v:5.2f}: right {sum(ok for ok, _ in r):2d}/{len(counted)}, smallest margin "
+              f"{min(mg for _, mg in r):+.2f}, median {np.median([mg for _, mg in r]):+.2f}")
+
+
+def table():
+    songs = [song(rel) for rel, _, _ in TUNE]
+    on_beat = with_pushed(0.0)  # round 1 of issue 9: the harmony changes read on the beat only
+    print(f"{'TUNE song':40s} meter  earlier: off, margin  on the beat: off, margin, conf   now: off, margin, conf")
+    for s in songs:
+        row = []
+        for w in (EARLIER, on_beat, M.PHASE_WEIGHTS):
+            c = choose(s["sync"], s["meter"], w, full=True)
+            conf = ""
+            if w is on_beat:  # round 1's confidence: the lead over the runner-up with these weights only
+                lead = np.sort(c.phase_scores)[-1] - np.sort(c.phase_scores)[-2]
+                conf = f", {1.0 - np.exp(-lead / PHASE_SCALE):.2f}"
+            elif w is M.PHASE_WEIGHTS:
+                conf = f", {phase_confidence(c):.2f}"
+            row.append(f"{(c.phase - s['target']) % s['meter']:d}, {margin(c.phase_scores, s['target']):+.2f}{conf}")
+        mark = "*" if s["rel"] in DOUBT else " "
+        print(f"{mark}{s['rel']:40s} {s['meter']:3d}     {row[0]:>12s}     {row[1]:>18s}     {row[2]:>18s}")
+    counted = [s for s in songs if s["rel"] not in DOUBT]
+    leave_one_out(counted, HIGH_WEIGHTS, lambda v: dict(M.PHASE_WEIGHTS, high=-v), "weight of the upper-band onsets")
+    leave_one_out(counted, PUSHED_SHARES, with_pushed, "share of the harmony weight read as pushed")
 
 
 def plot(rels, out):

@@ -7,7 +7,7 @@ import pytest
 
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid
-from gpchoreo.music.meter import infer_meter_phase
+from gpchoreo.music.meter import _change, _per_beat_chroma, beat_sync, infer_meter_phase, pushed_change
 from gpchoreo.music.tracking import track_beats
 
 from conftest import DATA
@@ -16,10 +16,12 @@ from conftest import DATA
 def _sync(pattern: dict, n_bars: int = 40, seed: int = 0) -> dict:
     """Per-beat cues repeating ``pattern`` (cue -> per-position values) bar after bar, plus a little noise."""
     rng = np.random.default_rng(seed)
-    keys = ("low", "high", "onset", "change", "bass_change", "loud")
+    keys = ("low", "high", "onset", "change", "bass_change", "change_pushed", "bass_change_pushed", "loud")
     out = {}
     for k in keys:
-        per_bar = np.asarray(pattern.get(k, [0.0] * len(pattern["low"])), dtype=float)
+        # a pushed reading not given is the on-the-beat one (no pushes in the pattern)
+        default = pattern.get(k.replace("_pushed", ""), [0.0] * len(pattern["low"]))
+        per_bar = np.asarray(pattern.get(k, default), dtype=float)
         out[k] = np.tile(per_bar, n_bars) + 0.05 * rng.standard_normal(per_bar.size * n_bars)
     n = out["low"].size
     out["chroma"] = np.tile(np.eye(12)[0], (n, 1))  # one chord all song: no bar-level harmony cue
@@ -63,3 +65,69 @@ def test_jazz_bar_lines_on_madmoms_beat_one():
     ref = read_grid(DATA / "reference_beats/songs_more__vibe_ace.beats")
     assert est.meter == 4
     assert mir_eval.beat.f_measure(ref.downbeats, est.downbeats) >= 0.8
+
+
+def _bar_chords(n_beats: int, beat_frames: int, push: int) -> tuple[np.ndarray, np.ndarray]:
+    """Frame chroma (12, n) of a chord per 4-beat bar (roots C, F, G, A, ...), each arriving ``push``
+    frames before its bar line, and the beat frames (n_beats,)."""
+    idx = np.arange(n_beats) * beat_frames + 40
+    n = idx[-1] + beat_frames
+    roots = [0, 5, 7, 9]
+    chroma = np.zeros((12, n))
+    for b in range(0, n_beats, 4):
+        start = max(0, idx[b] - push)
+        end = idx[b + 4] - push if b + 4 < n_beats else n
+        chroma[roots[(b // 4) % 4], start:end] = 1.0
+    return chroma, idx
+
+
+def test_pushed_change_belongs_to_the_beat_it_anticipates():
+    """A chord change half a beat (or less) before the bar line shows in full on the bar line and not on
+    the beat before; the beat-to-beat change splits it between the two. A change on the beat shows on it."""
+    beat = 20
+    for push in (beat // 2, beat // 4, 0):
+        chroma, idx = _bar_chords(32, beat, push)
+        got = pushed_change(chroma, idx)
+        on_bar = got[4::4]
+        assert np.all(on_bar > 0.9), (push, on_bar)
+        assert np.all(np.delete(got, np.arange(0, 32, 4)) < 1e-9), push
+    chroma, idx = _bar_chords(32, beat, beat // 2)
+    plain = _change(_per_beat_chroma(chroma, np.concatenate([idx, [chroma.shape[1]]])))
+    assert np.all(plain[4::4] < 0.5) and np.all(plain[7:28:4] > 0.1)  # split between beat 4 and beat 1
+
+
+class _Frames:
+    """The frame features beat_sync reads, made by hand (100 frames per second)."""
+
+    def __init__(self, chroma, bass, low):
+        n = chroma.shape[1]
+        self.fps, self.chroma, self.bass, self.low = 100.0, chroma, bass, low
+        self.onset = self.high = np.zeros(n)
+        self.rms = np.zeros(n)
+
+
+def test_pushed_bass_and_chords_put_the_bar_line_after_the_push():
+    """Bass and chords that change half a beat before every bar line, over a kick that is as strong on
+    every beat: the bar line is the beat the change anticipates (position 0), not the beat before it."""
+    beat = 20
+    chroma, idx = _bar_chords(64, beat, beat // 2)
+    low = np.zeros(chroma.shape[1])
+    low[idx] = 1.0
+    sync = beat_sync(_Frames(chroma, chroma, low), idx / 100.0)
+    choice = infer_meter_phase(sync, meter=4)
+    assert choice.phase % 2 == 0, choice.phase_scores
+    assert choice.phase_scores[0] > choice.phase_scores[3] + 0.3, choice.phase_scores
+
+
+def test_phase_unsure_when_pushes_decide_the_bar_line():
+    """The kick leans a little to beat 1 while the harmony changes land on beat 4 read on the beat and on
+    beat 1 read as pushed: which beat is beat 1 depends on how the changes are heard, so the phase lead
+    must not be large (no confident bar line); when both readings agree, it is."""
+    low = [0.2, 0.0, 0.0, 0.0]
+    torn = infer_meter_phase(_sync({
+        "low": low, "change": [0.3, 0.0, 0.0, 1.0], "bass_change": [0.3, 0.0, 0.0, 1.0],
+        "change_pushed": [1.0, 0.0, 0.0, 0.3], "bass_change_pushed": [1.0, 0.0, 0.0, 0.3]}), meter=4)
+    agreed = infer_meter_phase(_sync({
+        "low": low, "change": [1.0, 0.0, 0.0, 0.3], "bass_change": [1.0, 0.0, 0.0, 0.3]}), meter=4)
+    assert agreed.phase == 0 and agreed.phase_margin > 1.0, agreed
+    assert torn.phase_margin <= 0.0, torn

@@ -30,7 +30,12 @@ WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 
 #: off it: onsets above ``LOW_HZ`` count *against* a beat as beat 1, as much as the low band counts for it.
 #: (The full-band onset, which is mostly those upper bands, used to count for beat 1 and put a jazz
 #: combo's bar lines on its backbeat; chosen on the TUNE part of ``benchmarks/beats.py``, leave-one-out.)
-PHASE_WEIGHTS = {"low": 1.0, "high": -1.0, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
+#: The chord and bass-note changes are read two ways, ``PUSHED`` of their weight each way: as they fall
+#: on the beat (``change``, ``bass_change``) and as *pushed* (``*_pushed``, :func:`pushed_change`), where
+#: a change up to half a beat before a beat belongs to that beat.
+PUSHED = 0.5
+PHASE_WEIGHTS = {"low": 1.0, "high": -1.0, "change": 1.0 - PUSHED, "change_pushed": PUSHED,
+                 "bass_change": 1.0 - PUSHED, "bass_change_pushed": PUSHED, "loud": 0.25}
 METERS = (3, 4)
 
 
@@ -57,6 +62,43 @@ def _change(cn: np.ndarray) -> np.ndarray:
     return out
 
 
+def pushed_change(chroma: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """(n_beats,) harmony change at each beat, read so that a change pushed up to half a beat early counts.
+
+    Players anticipate the bar line: the chord or the bass note that belongs to beat 1 often arrives on
+    the "and" of the beat before (a push), and it is the same harmonic event. The beat-to-beat change
+    (:func:`_change` of whole-beat windows) splits such a change between the beat before and the beat;
+    here the half beat just before each beat is left out of the comparison: the chroma of the half beat
+    from the beat, ``[t_i, t_i + P/2)``, against that of the half beat before the preceding off-beat,
+    ``[t_i - P, t_i - P/2)``. A change anywhere in ``(t_i - P/2, t_i]`` (pushed, or on the beat) shows
+    in full at beat ``i`` and not at all at the beats around it.
+
+    Parameters
+    ----------
+    chroma : ndarray (12, n_frames)
+        Frame chroma (harmony or bass).
+    idx : ndarray of int (n_beats,)
+        Beat frames, increasing.
+
+    Returns
+    -------
+    ndarray (n_beats,)
+        Cosine distance, 0 at the first beat.
+    """
+    n, nfr = idx.size, chroma.shape[1]
+    out = np.zeros(n)
+    if n < 2:
+        return out
+    nxt = np.concatenate([idx[1:], [min(nfr, 2 * idx[-1] - idx[-2])]])
+    mid = (idx + nxt) // 2  # the off-beat after each beat (frame)
+    cum = np.concatenate([np.zeros((chroma.shape[0], 1)), np.cumsum(chroma, axis=1, dtype=np.float64)], axis=1)
+    first_half = (cum[:, np.maximum(mid, idx + 1).clip(max=nfr)] - cum[:, idx]).T  # (n, 12): [t_i, t_i + P/2)
+    a, b = first_half[:-1], first_half[1:]
+    cos = np.sum(a * b, axis=1) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-12)
+    out[1:] = 1.0 - cos
+    return out
+
+
 def beat_sync(feat, t: np.ndarray) -> dict:
     """Per-beat cues of a song.
 
@@ -70,9 +112,10 @@ def beat_sync(feat, t: np.ndarray) -> dict:
     Returns
     -------
     dict of ndarray (n_beats,)
-        ``low``, ``onset``, ``high`` (onset at the beat: below ``LOW_HZ``, all bands, above), ``change``, ``bass_change`` (chroma / bass chroma change
-        from the previous beat), ``loud`` (mean level until the next beat, dB) and ``chroma``
-        (n_beats, 12).
+        ``low``, ``onset``, ``high`` (onset at the beat: below ``LOW_HZ``, all bands, above), ``change``,
+        ``bass_change`` (chroma / bass chroma change from the previous beat), ``change_pushed``,
+        ``bass_change_pushed`` (the same read with pushes, :func:`pushed_change`), ``loud`` (mean level
+        until the next beat, dB) and ``chroma`` (n_beats, 12).
     """
     fps = feat.fps
     idx = np.clip(np.round(t * fps).astype(np.int64), 0, feat.onset.size - 1)
@@ -85,6 +128,8 @@ def beat_sync(feat, t: np.ndarray) -> dict:
         "high": sample_at(feat.high, t, fps),
         "change": _change(cn),
         "bass_change": _change(_per_beat_chroma(feat.bass, bounds)),
+        "change_pushed": pushed_change(feat.chroma, idx),
+        "bass_change_pushed": pushed_change(feat.bass, idx),
         "loud": loud,
         "chroma": cn,
     }
@@ -107,13 +152,26 @@ def f_statistic(x: np.ndarray, meter: int) -> float:
     return float((ss_between / (meter - 1)) / max(ss_within / (n - meter), 1e-12))
 
 
-def phase_scores(sync: dict, meter: int) -> np.ndarray:
-    """(meter,) how strongly the beats at each position look like downbeats (weighted mean z-score)."""
+def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndarray:
+    """(meter,) how strongly the beats at each position look like downbeats (weighted mean z-score;
+    ``weights`` default :data:`PHASE_WEIGHTS`)."""
     n = sync["low"].size
     total = np.zeros(n)
-    for k, w in PHASE_WEIGHTS.items():
+    for k, w in (PHASE_WEIGHTS if weights is None else weights).items():
         total += w * _z(sync[k])
     return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
+
+
+def harmony_readings(weights: dict) -> list[dict]:
+    """``weights`` with the harmony changes read only on the beat, and only as pushed (each ``*_pushed``
+    weight moved onto its on-the-beat cue, or the other way round)."""
+    on_beat, pushed = dict(weights), dict(weights)
+    for k in weights:
+        if k.endswith("_pushed") and k[:-len("_pushed")] in weights:
+            plain = k[:-len("_pushed")]
+            on_beat[plain], on_beat[k] = weights[plain] + weights[k], 0.0
+            pushed[k], pushed[plain] = weights[plain] + weights[k], 0.0
+    return [on_beat, pushed]
 
 
 def bar_novelty(chroma: np.ndarray, meter: int) -> np.ndarray:
@@ -153,7 +211,11 @@ class MeterChoice:
         Weighted sum over the cues of ``log F(3) - log F(4)`` (positive: 3/4); its size says how clear
         the meter is (0 when the meter was given).
     phase_margin : float
-        Best phase score minus the runner-up, in z units (0: a tie).
+        How far the chosen beat's phase score leads the runner-up, in z units (0: a tie): the smallest
+        lead with :data:`PHASE_WEIGHTS` (over every other beat of the bar) and with the harmony changes
+        read only on the beat or only as pushed (:func:`harmony_readings`; over the beats next to it).
+        Negative when one reading puts beat 1 a beat away: whether the chords are pushed is then what
+        decides the bar line, and the phase is not sure.
     phase_scores : ndarray (meter,)
     """
 
@@ -173,13 +235,20 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
             margin += w * (np.log(f_statistic(x, 3)) - np.log(f_statistic(x, 4)))
         meter = 3 if margin > 0 else 4
     sc = phase_scores(sync, int(meter))
-    order = np.sort(sc)[::-1]
     phase = int(np.argmax(sc))
+    lead = float(sc[phase] - np.max(np.delete(sc, phase))) if sc.size > 1 else 0.0
+    if sc.size > 1:
+        # a push moves a change to the beat before, so each reading is asked only whether the beats next
+        # to the chosen one score lower (beat 1 against beat 3 is the two-bar change's call, below)
+        nearby = [(phase - 1) % meter, (phase + 1) % meter]
+        for w in harmony_readings(PHASE_WEIGHTS):
+            alt = phase_scores(sync, int(meter), w)
+            lead = min(lead, float(alt[phase] - np.max(alt[nearby])))
     if meter == 4:
         # beat 1 or beat 3? the beat-level cues often tie; the two-bar harmony change decides
         nov = _z(bar_novelty(sync["chroma"], 4))
         other = (phase + 2) % 4
         if nov[other::4].mean() > nov[phase::4].mean():
             phase = other
-    return MeterChoice(meter=int(meter), phase=phase, meter_margin=float(margin),
-                       phase_margin=float(order[0] - order[1]) if sc.size > 1 else 0.0, phase_scores=sc)
+    return MeterChoice(meter=int(meter), phase=phase, meter_margin=float(margin), phase_margin=lead,
+                       phase_scores=sc)
