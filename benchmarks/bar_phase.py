@@ -6,7 +6,9 @@ Run: .venv/bin/python benchmarks/bar_phase.py [--table] [--plot OUT.png] [SONG .
 chosen beat 1 is from madmom's (or the annotation's) with the earlier phase weights (the full-band onset
 counting *for* beat 1) and with :data:`gpchoreo.music.meter.PHASE_WEIGHTS` (the onsets above the bass
 counting against it), the margin of each choice, and a leave-one-song-out choice of the weight of those
-upper-band onsets. The margin is, in 4/4, the best score of madmom's beats 1 and 3 minus the best of its
+upper-band onsets; also with the harmony changes read on the beat only (issue 9 round 1) against now (half
+their weight read as pushed, :func:`gpchoreo.music.meter.pushed_change`), the bar-phase confidence, and a
+leave-one-song-out choice of that share (:data:`gpchoreo.music.meter.PUSHED`). The margin is, in 4/4, the best score of madmom's beats 1 and 3 minus the best of its
 beats 2 and 4 (the two-bar harmony change picks between 1 and 3 afterwards), in 3/4 beat 1's score minus
 the best other; both in units of the scores' standard deviation, negative = that choice is wrong.
 
@@ -60,7 +62,7 @@ def choose(sync: dict, m: int, weights: dict, full: bool = False):
 
 def phase_confidence(choice) -> float:
     """The bar-phase confidence track_beats reports for a MeterChoice."""
-    return float(1.0 - np.exp(-max(choice.phase_margin, 0.0) / PHASE_SCALE))
+    return float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE))
 
 
 def margin(sc: np.ndarray, target: int) -> float:
@@ -114,12 +116,7 @@ def table():
         row = []
         for w in (EARLIER, on_beat, M.PHASE_WEIGHTS):
             c = choose(s["sync"], s["meter"], w, full=True)
-            conf = ""
-            if w is on_beat:  # round 1's confidence: the lead over the runner-up with these weights only
-                lead = np.sort(c.phase_scores)[-1] - np.sort(c.phase_scores)[-2]
-                conf = f", {1.0 - np.exp(-lead / PHASE_SCALE):.2f}"
-            elif w is M.PHASE_WEIGHTS:
-                conf = f", {phase_confidence(c):.2f}"
+            conf = "" if w is EARLIER else f", {phase_confidence(c):.2f}"
             row.append(f"{(c.phase - s['target']) % s['meter']:d}, {margin(c.phase_scores, s['target']):+.2f}{conf}")
         mark = "*" if s["rel"] in DOUBT else " "
         print(f"{mark}{s['rel']:40s} {s['meter']:3d}     {row[0]:>12s}     {row[1]:>18s}     {row[2]:>18s}")
@@ -134,7 +131,7 @@ def plot(rels, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = ("low", "high", "onset", "change", "bass_change", "loud")
+    keys = ("low", "high", "onset", "change", "change_pushed", "bass_change", "bass_change_pushed", "loud")
     fig, axes = plt.subplots(1, len(rels), figsize=(6.5 * len(rels), 4.8), squeeze=False)
     for ax, rel in zip(axes[0], rels):
         s = song(rel)
@@ -142,8 +139,9 @@ def plot(rels, out):
         prof = {k: np.array([M._z(s["sync"][k])[(tgt + p)::m].mean() for p in range(m)]) for k in keys}
         x = np.arange(m)
         for i, k in enumerate(keys):
-            ax.bar(x + (i - 2.5) * 0.11, prof[k], 0.11, label=k)
-        for w, style, name in ((EARLIER, "k--o", "earlier (onset +0.5)"), (M.PHASE_WEIGHTS, "k-s", "now (high -1)")):
+            ax.bar(x + (i - 3.5) * 0.09, prof[k], 0.09, label=k)
+        for w, style, name in ((EARLIER, "k--o", "earlier (onset +0.5)"), (with_pushed(0.0), "k:^", "on the beat (high -1)"),
+                                 (M.PHASE_WEIGHTS, "k-s", f"now (pushed {M.PUSHED})")):
             ax.plot(x, sum(v * prof[k] for k, v in w.items()) / 3, style, label=f"phase score / 3, {name}")
         ax.axhline(0, color="gray", lw=0.5)
         ax.set_xticks(x)

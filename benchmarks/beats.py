@@ -14,6 +14,13 @@ chosen on TUNE (``benchmarks/bar_phase.py --table``: per-song margins, leave one
 once afterwards. A figure on REPORT is still evidence about songs nobody tuned *on*, but not about songs
 nobody looked at; a new held-out set of songs is what would be.
 
+This is the second look at REPORT. Round 2 of issue 9 added the *pushed* reading of the chord and bass-note
+changes (a change up to half a beat before a beat belongs to that beat). The idea came partly from the
+round-1 diagnosis of a REPORT song (the drum-and-bass stem, thought to push its bass ahead of the bar line)
+and partly from TUNE songs (the jazz song's and a cha-cha's chords changing early); its weight was chosen on
+TUNE only (``benchmarks/bar_phase.py --table``), and REPORT was run once afterwards (still 6 of 7). REPORT
+is weaker evidence now than before either look.
+
 Per song: beat F and downbeat F (mir_eval, +-70 ms) against madmom's grid in ``reference_beats/`` (a
 strong tracker, not the truth; the annotated clips are also scored against their human annotation), the
 tempo ratio ours / madmom's, our meter against the genre's (waltz 3, other ballroom genres 4), the

@@ -118,16 +118,3 @@ def test_pushed_bass_and_chords_put_the_bar_line_after_the_push():
     assert choice.phase % 2 == 0, choice.phase_scores
     assert choice.phase_scores[0] > choice.phase_scores[3] + 0.3, choice.phase_scores
 
-
-def test_phase_unsure_when_pushes_decide_the_bar_line():
-    """The kick leans a little to beat 1 while the harmony changes land on beat 4 read on the beat and on
-    beat 1 read as pushed: which beat is beat 1 depends on how the changes are heard, so the phase lead
-    must not be large (no confident bar line); when both readings agree, it is."""
-    low = [0.2, 0.0, 0.0, 0.0]
-    torn = infer_meter_phase(_sync({
-        "low": low, "change": [0.3, 0.0, 0.0, 1.0], "bass_change": [0.3, 0.0, 0.0, 1.0],
-        "change_pushed": [1.0, 0.0, 0.0, 0.3], "bass_change_pushed": [1.0, 0.0, 0.0, 0.3]}), meter=4)
-    agreed = infer_meter_phase(_sync({
-        "low": low, "change": [1.0, 0.0, 0.0, 0.3], "bass_change": [1.0, 0.0, 0.0, 0.3]}), meter=4)
-    assert agreed.phase == 0 and agreed.phase_margin > 1.0, agreed
-    assert torn.phase_margin <= 0.0, torn

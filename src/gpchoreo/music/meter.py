@@ -7,11 +7,13 @@ which the cues differ most between the positions in the bar, measured per cue by
 statistic of the cue grouped by ``beat index mod M`` (an F statistic, unlike a max-minus-median contrast,
 has the same null distribution whatever ``M`` is, so 3 and 4 compete fairly). The bar phase is the
 position whose beats carry the largest weighted mean cue (:data:`PHASE_WEIGHTS`: the kick, the bass and
-the harmony move on beat 1, the sounds above the bass fall off it); in 4/4 the two-bar harmony change
+the harmony move on beat 1, the sounds above the bass fall off it; a harmony change pushed up to half a beat
+early counts for the beat it anticipates, :func:`pushed_change`); in 4/4 the two-bar harmony change
 (:func:`bar_novelty`) then decides between that beat and the one half a bar away.
 
 Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, all 14 bar phases as
-madmom's or the annotation's); the REPORT part was never used to set them.
+madmom's or the annotation's); no constant was set on the REPORT part, but the pushed reading's idea came
+partly from a diagnosis of a REPORT song (see that script's docstring).
 """
 
 from __future__ import annotations
@@ -162,18 +164,6 @@ def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndar
     return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
 
 
-def harmony_readings(weights: dict) -> list[dict]:
-    """``weights`` with the harmony changes read only on the beat, and only as pushed (each ``*_pushed``
-    weight moved onto its on-the-beat cue, or the other way round)."""
-    on_beat, pushed = dict(weights), dict(weights)
-    for k in weights:
-        if k.endswith("_pushed") and k[:-len("_pushed")] in weights:
-            plain = k[:-len("_pushed")]
-            on_beat[plain], on_beat[k] = weights[plain] + weights[k], 0.0
-            pushed[k], pushed[plain] = weights[plain] + weights[k], 0.0
-    return [on_beat, pushed]
-
-
 def bar_novelty(chroma: np.ndarray, meter: int) -> np.ndarray:
     """(n_beats,) how much the harmony of the two bars from each beat differs from the two bars before it.
 
@@ -211,11 +201,7 @@ class MeterChoice:
         Weighted sum over the cues of ``log F(3) - log F(4)`` (positive: 3/4); its size says how clear
         the meter is (0 when the meter was given).
     phase_margin : float
-        How far the chosen beat's phase score leads the runner-up, in z units (0: a tie): the smallest
-        lead with :data:`PHASE_WEIGHTS` (over every other beat of the bar) and with the harmony changes
-        read only on the beat or only as pushed (:func:`harmony_readings`; over the beats next to it).
-        Negative when one reading puts beat 1 a beat away: whether the chords are pushed is then what
-        decides the bar line, and the phase is not sure.
+        Best phase score minus the runner-up, in z units (0: a tie).
     phase_scores : ndarray (meter,)
     """
 
@@ -237,13 +223,6 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
     sc = phase_scores(sync, int(meter))
     phase = int(np.argmax(sc))
     lead = float(sc[phase] - np.max(np.delete(sc, phase))) if sc.size > 1 else 0.0
-    if sc.size > 1:
-        # a push moves a change to the beat before, so each reading is asked only whether the beats next
-        # to the chosen one score lower (beat 1 against beat 3 is the two-bar change's call, below)
-        nearby = [(phase - 1) % meter, (phase + 1) % meter]
-        for w in harmony_readings(PHASE_WEIGHTS):
-            alt = phase_scores(sync, int(meter), w)
-            lead = min(lead, float(alt[phase] - np.max(alt[nearby])))
     if meter == 4:
         # beat 1 or beat 3? the beat-level cues often tie; the two-bar harmony change decides
         nov = _z(bar_novelty(sync["chroma"], 4))

@@ -426,7 +426,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     if meter_sure is None:
         meter_sure = 1.0 if meter is not None else float(1.0 - np.exp(-abs(choice.meter_margin) / METER_SCALE))
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
-                          phase=float(1.0 - np.exp(-max(choice.phase_margin, 0.0) / PHASE_SCALE)),
+                          phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
                           unsure=unsure_beats(env, feat.fps, t_all))
     attach_confidence(grid, conf)
     if return_info:
