@@ -8,9 +8,10 @@ counting *for* beat 1) and with :data:`gpchoreo.music.meter.PHASE_WEIGHTS` (the 
 counting against it), the margin of each choice, and a leave-one-song-out choice of the weight of those
 upper-band onsets; also with the harmony changes read on the beat only (issue 9 round 1) against now (half
 their weight read as pushed, :func:`gpchoreo.music.meter.pushed_change`), the bar-phase confidence, and a
-leave-one-song-out choice of that share (:data:`gpchoreo.music.meter.PUSHED`). The margin is, in 4/4, the best score of madmom's beats 1 and 3 minus the best of its
-beats 2 and 4 (the two-bar harmony change picks between 1 and 3 afterwards), in 3/4 beat 1's score minus
-the best other; both in units of the scores' standard deviation, negative = that choice is wrong.
+leave-one-song-out choice of that share (:data:`gpchoreo.music.meter.PUSHED`). The margin is, in 4/4, the
+best score of madmom's beats 1 and 3 minus the best of its beats 2 and 4 (the two-bar harmony change picks
+between 1 and 3 afterwards), in 3/4 beat 1's score minus the best other; both in units of the scores'
+standard deviation, negative = that choice is wrong.
 
 ``--plot`` draws, for each SONG (paths under ``../shared/data``; default the jazz song of TUNE), the mean
 z-score of every cue at each beat position of madmom's bar and both phase scores: where we and madmom
