@@ -177,3 +177,20 @@ def test_training_without_mirror_has_no_twins(data_dir):
     style, report = train_style(entries, seed=0)
     assert np.all(style.member_twin == -1) and report.n_mirrored == 0
     assert style.metadata["mirror"] is False
+
+
+def test_a_travelling_dancer_leaves_no_seam_at_the_downbeat(data_dir):
+    """glass_bead travels across the floor within its bars: its horizontal positions are detrended
+    before the GP, so the periodic curve spreads the way back over the bar instead of jumping back
+    across the downbeat (with the trend left in, the 4 steps around the downbeat held a third of the
+    horizontal path; evenly spread they hold 4/32)."""
+    entries = [e for e in load_manifest(data_dir / "corpus.toml") if e.dance_id == "glass_bead"][:1]
+    style, _ = train_style(entries, seed=0)
+    enc = style.encoder()
+    cols = [i for i, (_, kind, comp) in enumerate(enc.columns_) if kind == "pos" and comp in ("x", "z")]
+    c = style.member_curves[:, :, cols].astype(np.float64)
+    step = np.linalg.norm(np.roll(c, -1, axis=1) - c, axis=2)          # (N, P): phase k -> k + 1
+    near = step[:, [-2, -1, 0, 1]].sum(axis=1) / step.sum(axis=1)
+    assert near.mean() < 0.2
+    # the stored drift still keeps the dancer on the spot: no horizontal travel is added back
+    assert np.all(style.member_drift[:, cols] == 0)

@@ -282,7 +282,12 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
 
     drift_cols = drift_columns(encoder)
     drifts = np.stack([bar_drift(b, drift_cols) for b in bars])                      # (N, d)
-    periodic = [b.poses - (b.phases - 0.5)[:, None] * dr[None, :] for b, dr in zip(bars, drifts)]
+    # Every column is detrended before the GP, horizontal positions too: a dancer who travels
+    # during a bar ends it away from where it started, and a periodic fit of that would jump back
+    # at the downbeat (a seam the joins then show). The horizontal trend is not stored
+    # (``drifts``), so a generated dancer keeps to their spot: the travel is spread over the bar.
+    trends = np.stack([b.change for b in bars])
+    periodic = [b.poses - (b.phases - 0.5)[:, None] * tr[None, :] for b, tr in zip(bars, trends)]
     gp = BarGP().fit([b.phases for b in bars], periodic)
     phases = np.arange(n_phases) / n_phases
     curves = np.asarray(gp.predict(phases))                      # (N, P, d)
