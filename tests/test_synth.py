@@ -95,7 +95,7 @@ def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
     from gpchoreo.make.synth import MAX_GAIN, tempo_gain
     from gpchoreo.measure.evaluate import evaluate_motion
 
-    g = tempo_gain(np.array([60.0, 120.0, 150.0, 400.0]), 100.0, 1.0)
+    g = tempo_gain(np.array([40.0, 120.0, 150.0, 400.0]), 100.0, 1.0)
     np.testing.assert_allclose(g, [1 / MAX_GAIN, 1.2, 1.5, MAX_GAIN])
     assert np.all(tempo_gain(np.array([150.0]), 100.0, 0.0) == 1.0)
     # a softer rule: the square root of the tempo ratio, within [0.8, 1.25]

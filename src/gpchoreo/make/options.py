@@ -97,7 +97,7 @@ class DanceOptions:
     foot_lock: bool = True
     blend_beats: float = 1.0
     amplitude: float = 1.0
-    max_gain: float = 1.5
+    max_gain: float = 2.0
     align_moves: bool = True
     member_options: object = None
 

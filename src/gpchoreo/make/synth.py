@@ -371,7 +371,10 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
 
 
 #: Largest amplitude gain for moves slowed down to a song's tempo (its inverse: the smallest, for sped-up moves).
-MAX_GAIN = 1.5
+#: 2: a move danced at 130 BPM keeps its speed down to a 65-BPM song. At 1.5 the generated energy fell with the
+#: song's tempo below ~87 BPM while real dances' energy does not (README, Variety: energy across tempi).
+#: ``DanceOptions.max_gain`` defaults to this value.
+MAX_GAIN = 2.0
 
 
 def tempo_gain(member_tempo: np.ndarray, song_tempo: float, amplitude: float,
