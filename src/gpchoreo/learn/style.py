@@ -72,9 +72,10 @@ class Style:
         the bars as danced only and mirrors them again on loading (the mirror is exact).
     member_drift, centroid_drift : ndarray, shape (N, d) and (K, d)
         A real bar does not end where it started (the next bar starts where it ended), so each
-        bar's poses are split into a linear drift (its pose change from downbeat to downbeat;
-        zero for horizontal positions) and a periodic part that the GP models. A bar model
-        renders as ``GP(φ) + drift · (φ - 1/2)``.
+        bar's poses are split into a linear drift (its pose change from downbeat to downbeat)
+        and a periodic part that the GP models. A bar model renders as ``GP(φ) + drift · (φ - 1/2)``.
+        Horizontal positions are detrended too, but their drift is stored as zero, so the dancer
+        keeps to the spot (styles trained before issue 11's second round fitted them undetrended).
     transitions : ndarray, shape (K, K)
         Counts of cluster j following cluster i in consecutive real bars.
     metadata : dict
