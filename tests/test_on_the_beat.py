@@ -59,24 +59,28 @@ def test_waltz_is_danced_on_its_beats_like_a_four_four_song(data_dir):
 def test_each_move_is_played_with_its_pauses_on_the_beats(data_dir):
     # Each move pauses where its real bars paused, up to 7 frames off the beat (benchmarks/lag.py
     # --moves); move_phase_shifts plays it shifted so that its pauses fall on the beats. The built-in
-    # style's largest moves, and the same moves put a third of a beat off, must all land within a
-    # frame when aligned; unaligned, the shifted ones are late or early: the test can fail.
+    # style's largest move families, as learned and put a third of a beat off, must all land within a
+    # frame when aligned; unaligned, some are 2 or more frames off: the test can fail.
+    from gpchoreo.make.members import MemberOptions
+
     grid = read_grid(data_dir / "reference_beats" / "ballroom_songs__C_2__audio.beats").crop(0.0, 40.0)
     style = load_default_style()
     sizes = np.bincount(style.member_cluster, minlength=style.n_clusters)
-    off = copy.deepcopy(style)
     big = np.argsort(-sizes)[:3]
-    P = style.sharps.shape[1]
-    off.sharps[big] = np.roll(style.sharps[big], P // 12, axis=1)   # a third of a beat in 4/4
+    off = copy.deepcopy(style)
+    P = style.member_curves.shape[1]
+    fam = np.isin(style.member_cluster, big)
+    off.member_curves[fam] = np.roll(style.member_curves[fam], P // 12, axis=1)   # a third of a beat in 4/4
+    # a member per bar, without the member choice's preference for bars that pause on their beats,
+    # which would hide what the shift alone does
+    no_pref = MemberOptions(beat=0.0)
     lags = {}
     for name, st in (("as learned", style), ("a third of a beat off", off)):
         for align in (True, False):
             for k in big:
                 pins = {b + 1: int(k) for b in range(grid.n_bars)}
-                # one curve per cluster: the member choice also prefers bars that pause on their
-                # beats, which would hide what the shift alone does
                 motion, _ = synthesize(st, grid, 40.0, DanceOptions(pins=pins, max_repeat=grid.n_bars,
-                                                                    align_moves=align, render="sharp"))
+                                                                    align_moves=align, member_options=no_pref))
                 lags[name, align, int(k)] = evaluate_motion(motion, grid, 0, duration=40.0)["beat_lag"]
     assert all(abs(v) <= 1 for (_, a, _), v in lags.items() if a), lags
-    assert any(abs(v) >= 3 for (n, a, _), v in lags.items() if not a and n != "as learned"), lags
+    assert sum(abs(v) >= 2 for (_, a, _), v in lags.items() if not a) >= 2, lags
