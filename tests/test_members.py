@@ -83,6 +83,25 @@ def test_repeated_music_plays_fresh_members_of_the_same_families(style):
         choose_members(style, clusters, np.full(16, 128.0), np.random.default_rng(0), repeat_mode="copy")
 
 
+def test_a_repeat_in_a_two_bar_cluster_plays_the_other_bar(style):
+    # A cluster of two real bars, A and B: bar 0 plays one, bar 18 (after 17 bars of another family)
+    # either; bar 19 repeats bar 0's music. When bar 18 played the other one, the recency rule would
+    # forbid it and the repeat rule forbids bar 0's own: the repeat rule wins and nothing breaks.
+    cand = candidates(style)
+    keys = member_keys(style)
+    small = [k for k, ms in cand.items() if len({keys[m] for m in ms}) == 2]
+    if not small:
+        pytest.skip("the built-in style has no cluster of exactly two real bars")
+    k, other = small[0], _big_cluster(style)
+    clusters = np.array([k] + [other] * 17 + [k, k])
+    hit = 0
+    for seed in range(12):
+        m = choose_members(style, clusters, np.full(20, 128.0), np.random.default_rng(seed), repeats={19: 0})
+        assert keys[m[19]] != keys[m[0]]
+        hit += keys[m[18]] != keys[m[0]]
+    assert hit > 0                                     # the conflicting case did occur
+
+
 def _with_mirror_images(style):
     """The style with the left-right mirror image of every member added to the member's cluster."""
     import dataclasses

@@ -290,18 +290,19 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             if gaps.size:
                 pen[i] = opt.reuse * np.sum(opt.floor + np.exp(-gaps / opt.recency))
         score = score - pen / temp
-        # the soft cost alone lets a good join bring a bar back within a few bars (the join weighs
-        # 3x); while the cluster has members not played for `recency` bars, play one of those
-        recent = np.array([bool(last_use.get(int(c))) and t - last_use[int(c)][-1] < opt.recency
-                           for c in ident[r]])
-        if opt.reuse > 0 and recent.any() and not recent.all():
-            score = np.where(recent, -np.inf, score)
         if t in echoes:
             # the music repeats bar `src`: same family, but not the same real bar; its mirror if at hand
             src = chosen[echoes[t]]
             score = score + opt.echo * (ident[r] == mirror_id[src]) / temp
             if np.any(ident[r] != ident[src]):
                 score = np.where(ident[r] == ident[src], -np.inf, score)
+        # the soft cost alone lets a good join bring a bar back within a few bars (the join weighs
+        # 3x); while the cluster has members not played for `recency` bars, play one of those
+        recent = np.array([bool(last_use.get(int(c))) and t - last_use[int(c)][-1] < opt.recency
+                           for c in ident[r]])
+        allowed = np.isfinite(score)
+        if opt.reuse > 0 and np.any(recent & allowed) and np.any(~recent & allowed):
+            score = np.where(recent, -np.inf, score)
         if variety > 0:
             p = np.exp(score - score.max())
             pick = int(rng.choice(len(r), p=p / p.sum()))
