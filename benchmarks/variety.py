@@ -300,6 +300,7 @@ def main(argv=None) -> int:
                     help="train on the built-in style's corpus (derivatives_ok dances) instead of every dance")
     ap.add_argument("--amplitude", type=float, help="DanceOptions.amplitude (default: the package's)")
     ap.add_argument("--max-gain", type=float, help="DanceOptions.max_gain (default: the package's)")
+    ap.add_argument("--join-scale", type=float, help="DanceOptions.join_scale (default: the package's)")
     ap.add_argument("--real", action="store_true", help="only the real dances' copies and variety")
     ap.add_argument("--songs", nargs="?", const="", metavar="NAMES",
                     help="gpchoreo dance with structure on the reference-grid songs (optionally only NAMES, "
@@ -309,6 +310,8 @@ def main(argv=None) -> int:
     seeds = [int(s) for s in args.seeds.split(",")]
     if args.amplitude is not None:
         EXTRA["amplitude"] = args.amplitude
+    if args.join_scale is not None:
+        EXTRA["join_scale"] = args.join_scale
     if args.max_gain is not None:
         EXTRA["max_gain"] = args.max_gain
     t0 = time.perf_counter()

@@ -157,3 +157,34 @@ def test_a_member_shifted_off_the_beat_scores_worse(style):
     off = choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(0),
                          options=MemberOptions(beat=0.0))
     assert beat_pause_score(style, on).mean() < beat_pause_score(style, off).mean()
+
+
+def test_relative_join_costs_stop_favouring_small_moves(style):
+    """Absolute join costs pick the smallest members of a cluster; read against the moves' size they do not."""
+    from gpchoreo.make.members import member_spread, relative_join_scale
+
+    sp = np.array([1.0, 4.0])
+    assert np.array_equal(relative_join_scale(sp, sp, 2.0, 0.0), np.ones((2, 2)))
+    assert np.allclose(relative_join_scale(sp, sp, 2.0, 1.0), [[0.5, 1.25], [1.25, 2.0]])
+    k = _big_cluster(style)
+    pool = candidates(style)[k]
+    all_spread = member_spread(style, pool).mean()
+    n = min(len(pool), 24)
+    size = {}
+    for power in (0.0, 1.0):
+        picked = np.concatenate([choose_members(style, np.full(n, k), np.full(n, 130.0), np.random.default_rng(s),
+                                                options=MemberOptions(tempo=0.0, beat=0.0), join_scale=power)
+                                 for s in range(3)])
+        size[power] = member_spread(style, picked).mean()
+    assert size[0.0] < all_spread            # the bias being fixed
+    assert size[1.0] > size[0.0]
+
+
+def test_relative_cluster_join_costs_keep_their_units(style):
+    from gpchoreo.make.members import member_join_costs
+
+    for power in (0.0, 0.5):
+        c = member_join_costs(style, join_scale=power)
+        off = c[~np.eye(style.n_clusters, dtype=bool)]
+        assert np.isclose(np.median(off), 1.0) and np.all(c >= 0)
+    assert not np.allclose(member_join_costs(style, join_scale=0.5), member_join_costs(style))

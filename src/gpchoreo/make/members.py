@@ -149,19 +149,55 @@ def beat_pause_score(style, members: np.ndarray, beats_per_bar: int = 4) -> np.n
     return speed[:, on_beat].mean(axis=1) / np.maximum(speed.mean(axis=1), 1e-12)
 
 
+def member_spread(style, members: np.ndarray) -> np.ndarray:
+    """How far each member's scaled poses range over its bar: mean squared deviation from its mean, shape (n,).
+
+    In the units of the join costs (:func:`join_features`' scaled poses, quaternion components on one
+    pooled scale), so that a join's cost can be read relative to the size of the two moves it joins.
+    """
+    from ..body import pose_ops
+
+    c = np.asarray(style.member_curves[np.asarray(members, dtype=np.int64)], dtype=np.float64)   # (n, P, d)
+    g = pose_ops.quat_groups(style.encoder())
+    sc = np.array(style.feature_scale, dtype=np.float64, copy=True)
+    if len(g):
+        sc[g.reshape(-1)] = np.sqrt(np.mean(sc[g.reshape(-1)] ** 2))
+    x = c / sc
+    return np.mean((x - x.mean(axis=1, keepdims=True)) ** 2, axis=(1, 2))
+
+
+def relative_join_scale(spread_a: np.ndarray, spread_b: np.ndarray, median: float, power: float) -> np.ndarray:
+    """Divisor of the join cost of every pair, shape (len(a), len(b)): ``(mean spread of the pair / median) ** power``.
+
+    A join's cost is the squared pose distance over the blended beat; between two big moves it is large
+    for no fault of the join, as the moves themselves sweep far in a beat, and with absolute costs the
+    choice drifts to small moves (a generated dance moved 18 % less than its training bars through the
+    cluster choice and 11 % more through the member choice; ``benchmarks/energy_loss.py``). ``power = 1``
+    scores the join against the size of the moves it joins (as the joins metric scores joins against
+    the inside of the bars); 0 is the absolute cost.
+    """
+    if power == 0:
+        return np.ones((len(spread_a), len(spread_b)))
+    m = median if median > 0 else 1.0
+    pair = 0.5 * (np.asarray(spread_a)[:, None] + np.asarray(spread_b)[None, :]) / m
+    return np.maximum(pair, 1e-6) ** power
+
+
 def _sq_dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Mean squared difference of every row of a with every row of b, shape (len(a), len(b))."""
     d2 = (np.sum(a * a, 1)[:, None] + np.sum(b * b, 1)[None, :] - 2.0 * a @ b.T) / a.shape[1]
     return np.clip(d2, 0.0, None)
 
 
-def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1) -> np.ndarray:
+def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1,
+                      join_scale: float = 0.0) -> np.ndarray:
     """Cost of following cluster i with cluster j when members play them, shape (K, K).
 
     The ``quantile`` of the join costs between the members of i and the members of j: a pair of
     clusters joins well when some of their members do, since :func:`choose_members` then picks
     those. Normalised so that the median off-diagonal cost is 1, as
-    :func:`gpchoreo.make.sequence.join_costs`.
+    :func:`gpchoreo.make.sequence.join_costs`. ``join_scale``: each member pair's cost is divided by
+    :func:`relative_join_scale` with this power first (0: absolute costs).
     """
     cand = candidates(style)
     K = style.n_clusters
@@ -169,6 +205,9 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
     owner = np.concatenate([np.full(len(cand[k]), k) for k in range(K)])
     ends, leads = join_features(style, pool, blend_fraction)
     c = _sq_dist(ends, leads)
+    if join_scale > 0:
+        sp = member_spread(style, pool)
+        c = c / relative_join_scale(sp, sp, float(np.median(sp)), join_scale)
     cost = np.zeros((K, K))
     for i in range(K):
         ri = owner == i
@@ -181,7 +220,8 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
 
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
                    repeats: dict | None = None, options: MemberOptions | None = None,
-                   blend_fraction: float = 0.25, repeat_mode: str = "moves") -> np.ndarray:
+                   blend_fraction: float = 0.25, repeat_mode: str = "moves",
+                   join_scale: float = 0.0) -> np.ndarray:
     """One member per bar, from the bar's cluster.
 
     Parameters
@@ -204,6 +244,9 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     repeat_mode : {"moves", "exact"}
         ``"moves"``: a repeated bar plays any member of its cluster but the earlier bar's own, its
         mirror image preferred (``options.echo``); ``"exact"``: the earlier bar's member.
+    join_scale : float
+        Power of :func:`relative_join_scale`: join costs read against the size of the two moves
+        (1) or absolute (0).
 
     Returns
     -------
@@ -232,7 +275,14 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     row = {int(m): i for i, m in enumerate(pool)}
     # Join costs in units of the median join between members of the pool (as the cluster costs).
     sample = np.linspace(0, len(pool) - 1, min(len(pool), 256)).astype(np.int64)
-    med = float(np.median(_sq_dist(ends[sample], leads[sample])))
+    spread = member_spread(style, pool)
+    spread_med = float(np.median(spread))
+
+    def join(ra, rb):
+        """Join cost of every member row of ra followed by every one of rb, shape (len(ra), len(rb))."""
+        return _sq_dist(ends[ra], leads[rb]) / relative_join_scale(spread[ra], spread[rb], spread_med, join_scale)
+
+    med = float(np.median(join(sample, sample)))
     med = med if med > 0 else 1.0
     keys = member_keys(style)
     key_id = {k: i for i, k in enumerate(dict.fromkeys(keys))}
@@ -256,7 +306,7 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     unary = [opt.tempo * (log_tempo[r] - np.log2(bar_tempo[t])) ** 2 + pause[r] for t, r in enumerate(rows)]
 
     def pair_cost(ra, rb):
-        c = opt.join * _sq_dist(ends[ra], leads[rb]) / med
+        c = opt.join * join(ra, rb) / med
         same = ident[ra][:, None] == ident[rb][None, :]           # one bar played twice in a row
         return c + same * opt.reuse * (opt.floor + np.exp(-1.0 / opt.recency))
 
@@ -276,12 +326,13 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             continue
         score = -unary[t] / temp
         if t > 0:
-            score = score - opt.join * _sq_dist(ends[[chosen[t - 1]]], leads[r])[0] / med / temp
+            score = score - opt.join * join([chosen[t - 1]], r)[0] / med / temp
         nxt = t + 1
         if nxt in copies and copies[nxt] < t:          # the next bar is already known: join it exactly
-            score = score - opt.join * _sq_dist(ends[r], leads[chosen[copies[nxt]]][None])[:, 0] / med / temp
+            score = score - opt.join * join(r, [chosen[copies[nxt]]])[:, 0] / med / temp
         elif nxt in copies and copies[nxt] == t:       # the next bar repeats this one
-            score = score - opt.join * np.mean((ends[r] - leads[r]) ** 2, axis=1) / med / temp
+            score = score - opt.join * np.mean((ends[r] - leads[r]) ** 2, axis=1) / np.diagonal(
+                relative_join_scale(spread[r], spread[r], spread_med, join_scale)) / med / temp
         elif nxt < n_bars:
             score = score + beta[t]
         pen = np.zeros(len(r))

@@ -73,6 +73,12 @@ class DanceOptions:
         Largest amplitude gain (>= 1) of ``amplitude``; its inverse is the smallest.
     align_moves : bool
         Play each move a little ahead or behind (within 0.4 beat) so that its pauses land on the beats.
+    join_scale : float
+        With ``render="members"``: join costs (cluster sequence and member choice) are divided by the
+        joined moves' size to this power (:func:`gpchoreo.make.members.relative_join_scale`). 0 =
+        absolute costs (before): they favour small moves, and the dance moved 24 % less than its
+        style's bars (``benchmarks/energy_loss.py``); 1 over-corrects (112 %). 0.5 (default) was
+        chosen on the 4 tuning dances (README, Variety: energy).
     member_options : MemberOptions, optional
         Weights of the member choice (:class:`gpchoreo.make.members.MemberOptions`).
 
@@ -100,6 +106,7 @@ class DanceOptions:
     max_gain: float = 2.0
     align_moves: bool = True
     member_options: object = None
+    join_scale: float = 0.5
 
     def __post_init__(self):
         if not 0 <= self.seed < 2 ** 63:
@@ -137,6 +144,8 @@ class DanceOptions:
             raise ParameterError(f"amplitude must be in [0, 4], got {self.amplitude}")
         if not (math.isfinite(self.max_gain) and 1 <= self.max_gain <= 4):
             raise ParameterError(f"max_gain must be in [1, 4], got {self.max_gain}")
+        if not (math.isfinite(self.join_scale) and 0 <= self.join_scale <= 2):
+            raise ParameterError(f"join_scale must be in [0, 2], got {self.join_scale}")
         if self.blend not in BLENDS:
             raise ParameterError(f"blend must be one of {', '.join(BLENDS)}, got {self.blend!r}")
         for bar, cluster in self.pins.items():

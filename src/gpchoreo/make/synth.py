@@ -318,7 +318,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     cluster_render = "sharp" if by_member else render
     if by_member:
         from .members import member_join_costs
-        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter))
+        cost = member_join_costs(style, blend_fraction=1.0 / max(1, grid.meter), join_scale=o.join_scale)
     else:
         cost = join_costs(style.renderer(cluster_render), style.n_clusters, style.feature_scale,
                           pose_ops.quat_groups(style.encoder()), blend_fraction=1.0 / max(1, grid.meter))
@@ -349,7 +349,8 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         bar_tempo = 60.0 * np.maximum(n_beats, 1) / np.maximum(bars[:, 1] - bars[:, 0], 1e-6)
         members = choose_members(style, clusters, bar_tempo, rng, variety=variety, repeats=copies,
                                  options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
-                                 repeat_mode="exact" if o.structure == "exact" else "moves")
+                                 repeat_mode="exact" if o.structure == "exact" else "moves",
+                                 join_scale=o.join_scale)
     gain = None
     if by_member and o.amplitude > 0:
         gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
