@@ -188,3 +188,12 @@ def test_relative_cluster_join_costs_keep_their_units(style):
         off = c[~np.eye(style.n_clusters, dtype=bool)]
         assert np.isclose(np.median(off), 1.0) and np.all(c >= 0)
     assert not np.allclose(member_join_costs(style, join_scale=0.5), member_join_costs(style))
+
+
+def test_join_scale_out_of_range_is_refused():
+    from gpchoreo.make.options import DanceOptions
+
+    for bad in (-0.1, float("nan"), 3.0):
+        with pytest.raises(ParameterError, match="join_scale"):
+            DanceOptions(join_scale=bad)
+    assert DanceOptions().join_scale == 0.5
