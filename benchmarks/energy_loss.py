@@ -103,7 +103,6 @@ def main(argv=None) -> int:
             a, k = captured["args"], captured["kwargs"]
             clusters, plan = a[1], a[2]
             members, gain, shifts = k["members"], k["gain"], k["shifts"]
-            n_bars = len(members)
             song_bars = np.asarray(S.fit_grid_to_song(grid, -o.audio_start_frame / fps, duration).bars)
             picked["clusters"].extend(cluster_energy[cl[members]])
             picked["members"].extend(member_energy[members])
@@ -111,7 +110,6 @@ def main(argv=None) -> int:
             plain = style.member_renderer()
             for bi, m in enumerate(members):
                 bar = by_key[(int(style.member_source[m]), int(style.member_bar[m]))]
-                n_src = len(bar.phases)
                 for name, poses in (
                         ("real", bar.poses),
                         ("gp", predict_from_grid(style.member_curves[m], style.member_lam[m],
@@ -119,8 +117,7 @@ def main(argv=None) -> int:
                          + (bar.phases - 0.5)[:, None] * _only(bar.change, horizontal)[None, :]
                          + (bar.phases - 0.5)[:, None] * style.member_drift[m][None, :].astype(float)),
                         ("stored", plain(m, bar.phases))):
-                    e, n = _energy(encoder, poses, fps)
-                    # a bar's frames at its own tempo: ~n_src frames
+                    e, n = _energy(encoder, poses, fps)   # the bar's frames at its own tempo
                     steps[name][0] += e
                     steps[name][1] += n
                 s0, s1 = song_bars[bi]
@@ -129,7 +126,6 @@ def main(argv=None) -> int:
                 steps["tempo+gain"][0] += e
                 steps["tempo+gain"][1] += n
                 gains.append(1.0 if gain is None else float(gain[m]))
-                del n_src
             for name, sh in (("blend", None), ("shifts", shifts)):
                 poses = real_render(style, clusters, plan, "sharp", o.blend, members=members, gain=gain, shifts=sh)
                 e = _inside_bars(encoder.inverse_transform(poses, fps=fps), plan, fps)
@@ -137,7 +133,6 @@ def main(argv=None) -> int:
                 steps[name][1] += 1
             steps["synth"][0] += _inside_bars(motion, plan, fps)
             steps["synth"][1] += 1
-            del n_bars
     finally:
         S.render_curves = real_render
 
