@@ -51,6 +51,9 @@ def main(whl: str, model_id: int, out: str) -> None:
                      mode="offline")
     net = BDA(272, 150, 2, "cpu")
     weights = Path(whl) / "BeatNet" / "models" / f"model_{model_id}_weights.pt"
+    # BeatNet ships its weights only as a torch .pt file (a pickle); weights_only=True is torch's restricted
+    # loader (tensors only, no code). This one-off script in a scratch venv is the only place the
+    # repository reads one: nothing a gpchoreo user loads is a pickle.
     net.load_state_dict(torch.load(weights, weights_only=True), strict=False)
     net.eval()
     dbn = DBNDownBeatTrackingProcessor(beats_per_bar=[3, 4], fps=50)

@@ -173,7 +173,7 @@ def mirror_residual(m, half=30):
     from gpchoreo.body.skeleton import standard_skeleton
     sk = standard_skeleton()
     names = [j for j in mb.BODY_JOINTS if j in sk.names]
-    p = mb._world_joints(m)
+    p = mb.world_joints(m)
     rel = p - p[:, :1]
     swap = [names.index(n.replace("左", "#").replace("右", "左").replace("#", "右")) for n in names]
     mir = rel[:, swap] * np.array([-1.0, 1.0, 1.0])

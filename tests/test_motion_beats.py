@@ -264,7 +264,7 @@ def test_wavefile_motion_grid_on_the_dances_own_hits(wf):
 
     m = load_motion(DATA / "dances" / "wavefile" / wf)
     r = mb.analyze_motion(m, name=wf)
-    kin = kinematic_beats(mb._world_joints(m), 30.0)
+    kin = kinematic_beats(mb.world_joints(m), 30.0)
     g = r.grid.times[(r.grid.times > r.active[0]) & (r.grid.times < r.active[1])]
     assert abs(beat_lag(g, kin, 30.0)[0]) <= 1
     assert abs(beat_lag(g + 2.5 / 30, kin, 30.0)[0]) >= 2

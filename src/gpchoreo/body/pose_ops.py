@@ -29,6 +29,20 @@ def quat_groups(encoder) -> np.ndarray:
     return np.asarray(rows, dtype=np.int64).reshape(-1, 4)
 
 
+def pooled_scale(scale: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """Feature scale (d,) with every quaternion component on one pooled scale (their RMS), as a copy.
+
+    Distances between poses divide each column by its scale; a quaternion's four components share
+    one, so that a rotation's distance does not depend on which axis it turns about. ``groups`` is
+    :func:`quat_groups` (n_bones, 4), possibly empty.
+    """
+    sc = np.array(scale, dtype=np.float64, copy=True)
+    g = np.asarray(groups, dtype=np.int64).reshape(-1)
+    if g.size:
+        sc[g] = np.sqrt(np.mean(sc[g] ** 2))
+    return sc
+
+
 def renormalise(encoder, poses: np.ndarray) -> np.ndarray:
     """Poses (..., d) with every quaternion scaled back to unit length."""
     out = np.array(poses, dtype=np.float64, copy=True)

@@ -122,9 +122,8 @@ def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: 
     ends = np.stack([render(int(m), ph) for m in members])             # (n, w, d)
     leads = np.stack([render(int(m), ph - 1.0) for m in members])
     g = pose_ops.quat_groups(style.encoder())
-    sc = np.array(style.feature_scale, dtype=np.float64, copy=True)
+    sc = pose_ops.pooled_scale(style.feature_scale, g)
     if len(g):
-        sc[g.reshape(-1)] = np.sqrt(np.mean(sc[g.reshape(-1)] ** 2))
         ref = style.neutral_pose()[g]                                   # (nb, 4)
         for x in (ends, leads):
             q = x[..., g]
@@ -158,11 +157,7 @@ def member_spread(style, members: np.ndarray) -> np.ndarray:
     from ..body import pose_ops
 
     c = np.asarray(style.member_curves[np.asarray(members, dtype=np.int64)], dtype=np.float64)   # (n, P, d)
-    g = pose_ops.quat_groups(style.encoder())
-    sc = np.array(style.feature_scale, dtype=np.float64, copy=True)
-    if len(g):
-        sc[g.reshape(-1)] = np.sqrt(np.mean(sc[g.reshape(-1)] ** 2))
-    x = c / sc
+    x = c / pose_ops.pooled_scale(style.feature_scale, pose_ops.quat_groups(style.encoder()))
     return np.mean((x - x.mean(axis=1, keepdims=True)) ** 2, axis=(1, 2))
 
 

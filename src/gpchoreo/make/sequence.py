@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import logsumexp
 
+from ..body import pose_ops
 from ..errors import ParameterError
 
 
@@ -46,10 +47,8 @@ def join_costs(render, n_clusters: int, scale: np.ndarray, quat_groups: np.ndarr
     ends = np.stack([render(k, ph) for k in range(K)])            # (K, w, d) move i in its last beat
     leads = np.stack([render(k, ph - 1.0) for k in range(K)])     # (K, w, d) move j leading into beat 1
     d = ends.shape[-1]
-    sc = np.array(scale, dtype=np.float64, copy=True)
     g = np.asarray(quat_groups if quat_groups is not None else np.zeros((0, 4), int), dtype=np.int64)
-    if len(g):
-        sc[g.reshape(-1)] = np.sqrt(np.mean(sc[g.reshape(-1)] ** 2))
+    sc = pose_ops.pooled_scale(scale, g)
     a = ends[:, None, :, :] / sc                                   # (K, 1, w, d)
     b = np.broadcast_to(leads[None, :, :, :] / sc, (K, K, n_samples, d)).copy()
     if len(g):

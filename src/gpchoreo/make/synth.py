@@ -173,7 +173,7 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
     dict of int -> float
         Move -> bar-phase shift (cycles; +0.05 = play the move 3 frames ahead at 120 BPM).
     """
-    from ..music.motion_beats import _speed, _world_joints, pauses
+    from ..music.motion_beats import joint_speed, pauses, world_joints
 
     beat = 15.0
     bar = beat * MODEL_BEATS
@@ -187,9 +187,9 @@ def move_phase_shifts(style: Style, moves, model, fps: float = 30.0) -> dict:
     for c0 in range(0, len(keys), MOVE_BATCH):
         batch = keys[c0:c0 + MOVE_BATCH]
         poses = np.concatenate([model(k, frames / bar) for k in batch])
-        joints = _world_joints(encoder.inverse_transform(poses, fps=fps)).reshape(len(batch), len(frames), -1, 3)
+        joints = world_joints(encoder.inverse_transform(poses, fps=fps)).reshape(len(batch), len(frames), -1, 3)
         for k, p in zip(batch, joints):
-            speeds[k] = _speed(p, fps)
+            speeds[k] = joint_speed(p, fps)
     for k in keys:
         x = pauses(speeds[k], smoothing=fps / 12.0) - beat   # frames from the downbeat
         if x.size == 0:

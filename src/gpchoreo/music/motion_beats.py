@@ -135,7 +135,7 @@ class MotionBeats:
     downbeat_from_start: bool = False
 
 
-def _world_joints(motion, skeleton=None) -> np.ndarray:
+def world_joints(motion, skeleton=None) -> np.ndarray:
     """World positions of the body joints, shape (n_frames, n_joints, 3)."""
     from ..body.skeleton import forward_kinematics, standard_skeleton
     sk = standard_skeleton() if skeleton is None else skeleton
@@ -163,11 +163,12 @@ def motion_speed(motion, skeleton=None) -> tuple[np.ndarray, float]:
     """
     if motion.n_frames < 3:
         raise ParameterError(f"a motion of {motion.n_frames} frames is too short to have a speed")
-    p = _world_joints(motion, skeleton)
-    return _speed(p, motion.fps), float(motion.fps)
+    p = world_joints(motion, skeleton)
+    return joint_speed(p, motion.fps), float(motion.fps)
 
 
-def _speed(p: np.ndarray, fps: float) -> np.ndarray:
+def joint_speed(p: np.ndarray, fps: float) -> np.ndarray:
+    """Mean speed of joints ``p`` (n_frames, n_joints, 3) in every frame, units/s (central differences), shape (n_frames,)."""
     return np.linalg.norm(np.gradient(p, axis=0), axis=2).mean(axis=1) * fps
 
 
@@ -503,8 +504,8 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
     fps = float(motion.fps)
     if motion.n_frames < 3:
         raise NoBeatError(f"no steady beat found in {label}: only {motion.n_frames} frames")
-    p = _world_joints(motion, skeleton)
-    speed = _speed(p, fps)
+    p = world_joints(motion, skeleton)
+    speed = joint_speed(p, fps)
     hits = hit_signal(speed, fps)
     n = speed.size
 
@@ -622,7 +623,7 @@ def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tupl
     fps = float(motion.fps)
     if motion.n_frames < 3:
         return 0, 0
-    speed = gaussian_filter1d(_speed(_world_joints(motion, skeleton), fps), fps / 12.0)
+    speed = gaussian_filter1d(joint_speed(world_joints(motion, skeleton), fps), fps / 12.0)
     kin = argrelmin(speed)[0] / fps
     beats = np.asarray(grid.times, dtype=np.float64)
     beats = beats[(beats >= 0) & (beats <= (motion.n_frames - 1) / fps)]
