@@ -48,6 +48,11 @@ def test_plan_frames_phases_blends_and_edges():
     assert plan.blend[pre][-1] > 0.9
 
 
+def _body_quat_columns(enc):
+    """Rotation columns of the pose, except the foot IK targets' (the foot lock turns a planted flat foot)."""
+    return [i for i, c in enumerate(enc.columns_) if c[1] == "quat" and "足ＩＫ" not in c[0]]
+
+
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
     from gpchoreo.make.synth import move_phase_shifts
@@ -61,7 +66,7 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
         f = int(np.ceil(bars[k, 0] * 30 - 1e-9))
         phase = (f / 30 - bars[k, 0]) / (bars[k, 1] - bars[k, 0]) + shifts[int(clusters[k])]
         want = style.renderer("sharp")(clusters[k], [phase])[0]
-        qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
+        qcols = _body_quat_columns(enc)
         got_q = poses[f, qcols].reshape(-1, 4)
         want_q = quat.normalize(want[qcols].reshape(-1, 4))
         assert np.degrees(quat.angle_between(got_q, want_q)).max() < 0.5
@@ -74,7 +79,7 @@ def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
     motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, amplitude=0.0, align_moves=False))
     enc = style.encoder()
     poses = enc.transform(motion)
-    qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
+    qcols = _body_quat_columns(enc)
     render = style.member_renderer()
     played = set()
     for k in range(1, len(clusters) - 1):
