@@ -13,7 +13,8 @@ while the ankle is planted), ``toe`` (the toe held too, flat feet kept from turn
 (the default: and a foot is held at most ``MAX_OFFSET`` from where the move puts it, and handed
 back in the air no faster than ``HANDBACK_SPEED``). ``offset_p99`` is how far the lock moved the
 foot targets (units, 99th percentile) and ``added_speed`` the largest speed it added to them from one
-frame to the next (units/s): a lock that throws a foot back in one frame shows there.
+frame to the next (units/s): a lock that throws a foot back in one frame shows there; ``unreached``
+the share of frames where a held foot is out of the leg's reach (the ankle misses its IK target).
 
 Run: python benchmarks/feet.py [--songs ballroom_C_1,...] [--seeds 0,1] [--real]
 """
@@ -62,12 +63,20 @@ def point_slides(motion) -> dict:
 
 
 def lock_effect(raw, locked) -> dict:
-    """How far the lock moved the foot IK targets (``offset_p99``, units, horizontal) and the
-    largest speed it added to them from one frame to the next (``added_speed``, units/s)."""
+    """How far the lock moved the foot IK targets (``offset_p99``, units, horizontal), the
+    largest speed it added to them from one frame to the next (``added_speed``, units/s), and
+    the share of (frame, foot) samples where the leg does not reach its target: the ankle more
+    than 0.2 units from it after IK (``unreached``; standard skeleton)."""
+    from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+
     ik = [raw.bone_index(n) for n in ("左足ＩＫ", "右足ＩＫ")]
     off = np.linalg.norm(locked.positions[:, ik][..., [0, 2]] - raw.positions[:, ik][..., [0, 2]], axis=-1)
     step = [np.linalg.norm(np.diff(m.positions[:, ik], axis=0), axis=2) for m in (raw, locked)]
-    return {"offset_p99": float(np.percentile(off, 99)), "added_speed": float((step[1] - step[0]).max() * raw.fps)}
+    sk = standard_skeleton()
+    world, _ = forward_kinematics(locked, sk, ik=True)
+    miss = [np.linalg.norm(world[:, sk.index(f"{s}足首")] - world[:, sk.index(f"{s}足ＩＫ")], axis=1) for s in "左右"]
+    return {"offset_p99": float(np.percentile(off, 99)), "added_speed": float((step[1] - step[0]).max() * raw.fps),
+            "unreached": float(np.mean(np.concatenate(miss) > 0.2))}
 
 
 def generated(song_names, seeds):
@@ -126,7 +135,7 @@ def main(argv=None) -> int:
     songs = [s for s in args.songs.split(",") if s]
     seeds = [int(s) for s in args.seeds.split(",")]
     rows = generated(songs, seeds)
-    cols = KEYS + ["ankle_slide", "toe_slide", "offset_p99", "added_speed"]
+    cols = KEYS + ["ankle_slide", "toe_slide", "offset_p99", "added_speed", "unreached"]
     print(f"generated: {len(songs)} songs x seeds {seeds}, means")
     print(f"{'variant':<10}" + "".join(f"{c[:14]:>16}" for c in cols))
     for variant, rs in rows.items():
