@@ -108,6 +108,34 @@ def _yaw(v: np.ndarray) -> np.ndarray:
     return np.arctan2(v[..., 0], v[..., 2])
 
 
+def _contact_weight(length: int, edge_frames: int) -> np.ndarray:
+    """Contact weight over a run of ``length`` frames, shape (length,): 1 inside, ramping over
+    ``edge_frames`` frames (at most half the run) at both ends, never 0."""
+    k = max(1, min(edge_frames, length // 2))
+    c = np.ones(length)
+    ramp = np.arange(1, k + 1) / (k + 1)
+    c[:k] = ramp
+    c[length - k:] = np.minimum(c[length - k:], ramp[::-1])
+    return c
+
+
+def _hand_back(end: np.ndarray, gap: int, fps: float, toe_len: float, speed: float | None):
+    """Offsets (x, z, turn) over the ``gap - 1`` frames in the air after a contact that ended
+    with ``end`` (3,), shape (gap - 1, 3), and what is still held at the next touch-down (3,).
+
+    A smoothstep from ``end`` towards zero; with ``speed`` only the share of ``end`` whose
+    smoothstep peaks at most at ``speed`` (units/s, at the heel or the toe) is handed back.
+    """
+    share = 1.0
+    size = math.hypot(end[0], end[1]) + abs(end[2]) * toe_len        # largest shift of heel or toe
+    if speed is not None and size > 0:
+        # the smoothstep's peak speed is 1.5 x (distance / time)
+        share = min(1.0, speed * gap / (1.5 * fps * size))
+    u = np.arange(1, gap) / gap
+    s = u * u * (3.0 - 2.0 * u)
+    return end - (share * s)[:, None] * end, (1.0 - share) * end
+
+
 def lock_feet(motion: Motion, edge_frames: int = 1, min_frames: int = 3, toe: bool = True,
               handback_speed: float | None = HANDBACK_SPEED,
               max_offset: float | None = MAX_OFFSET, **contact) -> Motion:
@@ -166,12 +194,7 @@ def lock_feet(motion: Motion, edge_frames: int = 1, min_frames: int = 3, toe: bo
         off = np.zeros((n, 3))                                           # x, z, turn (radians)
         carry = np.zeros(3)                                              # offset still held at touch-down
         for (a, b), nxt in zip(runs, runs[1:] + [None]):
-            length = b - a
-            k = max(1, min(edge_frames, length // 2))
-            c = np.ones(length)
-            ramp = np.arange(1, k + 1) / (k + 1)
-            c[:k] = ramp
-            c[length - k:] = np.minimum(c[length - k:], ramp[::-1])
+            c = _contact_weight(b - a, edge_frames)
             ox, oz, turn = carry                                         # zero unless a lift was too short
             off[a] = carry
             for f in range(a + 1, b):
@@ -198,17 +221,7 @@ def lock_feet(motion: Motion, edge_frames: int = 1, min_frames: int = 3, toe: bo
                 off[b:] = off[b - 1]
                 continue
             stop = nxt[0]                                                # > b: runs are apart
-            gap = stop - (b - 1)
-            end = off[b - 1]
-            share = 1.0
-            size = math.hypot(end[0], end[1]) + abs(end[2]) * toe_len    # largest shift of heel or toe
-            if handback_speed is not None and size > 0:
-                # the smoothstep's peak speed is 1.5 x (distance / time)
-                share = min(1.0, handback_speed * gap / (1.5 * fps * size))
-            carry = (1.0 - share) * end
-            u = (np.arange(b, stop) - (b - 1)) / gap
-            s = u * u * (3.0 - 2.0 * u)
-            off[b:stop] = end - (share * s)[:, None] * end
+            off[b:stop], carry = _hand_back(off[b - 1], stop - (b - 1), fps, toe_len, handback_speed)
         motion.positions[:, i, 0] += off[:, 0]
         motion.positions[:, i, 2] += off[:, 1]
         if np.any(off[:, 2]):
