@@ -27,6 +27,9 @@ grid, against the real WAVEFILE dance.
 ``--amplitude A --max-gain G``: the tempo amplitude rule measured (``DanceOptions.amplitude`` /
 ``max_gain``: a member learned at tempo T plays ``(T / song tempo) ** A`` bigger, within [1/G, G]).
 
+``--energy X``: ``DanceOptions.energy`` (the dance moves X times as much as its style's typical dancer;
+``off``: no energy normalisation, as before issue 11's round 4).
+
 ``--real``: only the real dances: every shared dance on its own grid (its song's where it has one),
 copies and variety, the figures a generated dance is held to.
 
@@ -234,6 +237,20 @@ def real_dances() -> None:
     c = np.array([r["near_copy_share"] for r in rows])
     print(f"\n{len(rows)} real dances: near copies mean {c.mean():.1%}, max {c.max():.1%}, "
           f"{int(np.sum(c > 0))} with any, {int(np.sum(c > 0.3))} above 30 %")
+    band_shares(np.array([r["energy"] for r in rows]))
+
+
+def band_shares(real: np.ndarray, lo: float = 0.8, hi: float = 1.2) -> None:
+    """Print which generated energy E falls within lo..hi x of the most real dancers' energies.
+
+    For a hidden dance drawn from the same dancers, that share is the chance that E is in the band.
+    """
+    grid = np.round(np.arange(3.0, 12.0001, 0.05), 2)
+    share = np.array([np.mean((e >= lo * real) & (e <= hi * real)) for e in grid])
+    best = grid[share >= share.max() - 1e-12]
+    print(f"energy E within {lo}-{hi} x of a real dancer's: best {share.max():.0%} of the {len(real)} dances "
+          f"for E in {best.min():.2f}..{best.max():.2f} units/s (real median {np.median(real):.2f})")
+    print("  " + ", ".join(f"E {e:.1f}: {s:.0%}" for e, s in zip(grid, share) if abs(e * 2 - round(e * 2)) < 1e-9))
 
 
 #: Songs with a reference grid for --songs: (name, audio, beat file).
@@ -301,6 +318,8 @@ def main(argv=None) -> int:
     ap.add_argument("--amplitude", type=float, help="DanceOptions.amplitude (default: the package's)")
     ap.add_argument("--max-gain", type=float, help="DanceOptions.max_gain (default: the package's)")
     ap.add_argument("--join-scale", type=float, help="DanceOptions.join_scale (default: the package's)")
+    ap.add_argument("--energy", help="DanceOptions.energy: a factor, or 'off' for no energy normalisation "
+                                     "(default: the package's)")
     ap.add_argument("--real", action="store_true", help="only the real dances' copies and variety")
     ap.add_argument("--songs", nargs="?", const="", metavar="NAMES",
                     help="gpchoreo dance with structure on the reference-grid songs (optionally only NAMES, "
@@ -312,6 +331,8 @@ def main(argv=None) -> int:
         EXTRA["amplitude"] = args.amplitude
     if args.join_scale is not None:
         EXTRA["join_scale"] = args.join_scale
+    if args.energy is not None:
+        EXTRA["energy"] = None if args.energy == "off" else float(args.energy)
     if args.max_gain is not None:
         EXTRA["max_gain"] = args.max_gain
     t0 = time.perf_counter()

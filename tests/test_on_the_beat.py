@@ -71,8 +71,8 @@ def test_each_move_is_played_with_its_pauses_on_the_beats(data_dir):
     P = style.member_curves.shape[1]
     fam = np.isin(style.member_cluster, big)
     off.member_curves[fam] = np.roll(style.member_curves[fam], P // 12, axis=1)   # a third of a beat in 4/4
-    # a member per bar, without the member choice's preference for bars that pause on their beats,
-    # which would hide what the shift alone does
+    # a member per bar, without the member choice's preference for bars that pause on their beats
+    # or the energy scale, which would hide what the shift alone does
     no_pref = MemberOptions(beat=0.0)
     lags = {}
     for name, st in (("as learned", style), ("a third of a beat off", off)):
@@ -80,7 +80,8 @@ def test_each_move_is_played_with_its_pauses_on_the_beats(data_dir):
             for k in big:
                 pins = {b + 1: int(k) for b in range(grid.n_bars)}
                 motion, _ = synthesize(st, grid, 40.0, DanceOptions(pins=pins, max_repeat=grid.n_bars,
-                                                                    align_moves=align, member_options=no_pref))
+                                                                    align_moves=align, member_options=no_pref,
+                                                                    energy=None))
                 lags[name, align, int(k)] = evaluate_motion(motion, grid, 0, duration=40.0)["beat_lag"]
     assert all(abs(v) <= 1 for (_, a, _), v in lags.items() if a), lags
     assert sum(abs(v) >= 2 for (_, a, _), v in lags.items() if not a) >= 2, lags

@@ -51,7 +51,7 @@ def test_plan_frames_phases_blends_and_edges():
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
     from gpchoreo.make.synth import move_phase_shifts
-    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, render="sharp"))
+    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, render="sharp", energy=None))
     # each move is played this far ahead (its pauses on the beats)
     shifts = move_phase_shifts(style, clusters, style.renderer("sharp"))
     enc = style.encoder()
@@ -70,8 +70,9 @@ def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
 def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
     """The default render plays real bars: on each downbeat the pose is one member's own pose."""
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
-    # the members as learned: no tempo gain, no phase shift (each tested on its own)
-    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, amplitude=0.0, align_moves=False))
+    # the members as learned: no tempo gain, no phase shift, no energy scale (each tested on its own)
+    motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, amplitude=0.0, align_moves=False,
+                                                                  energy=None))
     enc = style.encoder()
     poses = enc.transform(motion)
     qcols = [i for i, c in enumerate(enc.columns_) if c[1] == "quat"]
@@ -106,7 +107,7 @@ def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
     grid = BeatGrid.from_bpm(90, offset=0.5, meter=4, duration=40.0)
     energy = []
     for amp in (0.0, 1.0):
-        m, _ = synthesize(style, grid, 40.0, DanceOptions(seed=2, amplitude=amp))
+        m, _ = synthesize(style, grid, 40.0, DanceOptions(seed=2, amplitude=amp, energy=None))
         energy.append(evaluate_motion(m, grid, 0, duration=40.0)["energy"])
     assert 1.05 * energy[0] < energy[1] < MAX_GAIN * energy[0]
 

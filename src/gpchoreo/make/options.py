@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
@@ -81,6 +82,12 @@ class DanceOptions:
         chosen on the 4 tuning dances (README, Variety: energy).
     member_options : MemberOptions, optional
         Weights of the member choice (:class:`gpchoreo.make.members.MemberOptions`).
+    energy : float or None
+        How much the dance moves, as a multiple of the style's typical dancer
+        (:func:`gpchoreo.make.energy.style_dancer_energy`: mean joint speed): 1 = like the style's
+        dancers, 0.7 calmer, 1.3 livelier. The moves' amplitude is scaled to get there, within
+        0.7-1.4 x (:mod:`gpchoreo.make.energy`), so very small or large values stop at those bounds.
+        In [0.25, 4]; None = no normalisation (the dance moves as its moves happen to).
 
     Raises
     ------
@@ -107,6 +114,7 @@ class DanceOptions:
     align_moves: bool = True
     member_options: object = None
     join_scale: float = 0.5
+    energy: float | None = 1.0
 
     def __post_init__(self):
         if not 0 <= self.seed < 2 ** 63:
@@ -146,6 +154,9 @@ class DanceOptions:
             raise ParameterError(f"max_gain must be in [1, 4], got {self.max_gain}")
         if not (math.isfinite(self.join_scale) and 0 <= self.join_scale <= 2):
             raise ParameterError(f"join_scale must be in [0, 2], got {self.join_scale}")
+        if self.energy is not None and not (isinstance(self.energy, numbers.Real) and math.isfinite(self.energy)
+                                            and 0.25 <= self.energy <= 4):
+            raise ParameterError(f"--energy must be a number in [0.25, 4] (1 = the style's dancers), got {self.energy}")
         if self.blend not in BLENDS:
             raise ParameterError(f"blend must be one of {', '.join(BLENDS)}, got {self.blend!r}")
         for bar, cluster in self.pins.items():

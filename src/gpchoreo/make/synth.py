@@ -213,7 +213,7 @@ MOVE_BATCH = 64
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
                   blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
-                  gain: np.ndarray | None = None, shifts: dict | None = None) -> np.ndarray:
+                  gain: np.ndarray | None = None, shifts: dict | None = None, scale: float = 1.0) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
@@ -223,13 +223,16 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     exactly on the next downbeat, because the bar models are periodic). Outside the bars the first/
     last move blends with the style's neutral standing pose (:meth:`Style.neutral_pose`).
     ``shifts`` (move -> bar-phase shift, :func:`move_phase_shifts`; keyed by member when ``members``
-    is given) plays each move that much ahead (default: none).
+    is given) plays each move that much ahead (default: none). ``scale`` multiplies every move's
+    amplitude about its mean pose over the bar (:func:`gpchoreo.make.energy.scaled_model`; 1 = as is).
     """
 
     if members is not None:
         model, clusters = style.member_renderer(drift=drift, gain=gain), np.asarray(members)
     else:
         model = style.renderer(render, drift=drift)
+    from .energy import scaled_model
+    model = scaled_model(model, scale, style.phases)
     n_bars = len(clusters)
     d = style.n_dims
     out = np.zeros((len(plan.bar), d))
@@ -360,11 +363,23 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         played = members if by_member else clusters
         model = style.member_renderer(gain=gain) if by_member else style.renderer(cluster_render)
         shifts = move_phase_shifts(style, played, model, fps)
-    poses = render_curves(style, clusters, plan, cluster_render, blend, members=members, gain=gain,
-                          shifts=shifts)
     encoder = style.encoder()
-    motion = encoder.inverse_transform(poses, fps=fps, model_name=o.model_name)
-    _keep_feet_above_floor(motion)
+
+    def make(scale: float) -> Motion:
+        poses = render_curves(style, clusters, plan, cluster_render, blend, members=members, gain=gain,
+                              shifts=shifts, scale=scale)
+        out = encoder.inverse_transform(poses, fps=fps, model_name=o.model_name)
+        _keep_feet_above_floor(out)
+        return out
+
+    motion = make(1.0)
+    if o.energy is not None:
+        # the dance moves about as much as the style's dancers (times the user's factor), measured where
+        # the bars play (the ease in and out hold the neutral pose)
+        from .energy import match_energy, style_dancer_energy
+        danced = np.flatnonzero((plan.bar >= 0) & (plan.bar < grid.n_bars))
+        motion, _ = match_energy(make, motion, o.energy * style_dancer_energy(style, fps),
+                                 int(danced[0]), int(danced[-1]) + 1)
     if o.foot_lock:
         from .footlock import lock_feet
         lock_feet(motion)
