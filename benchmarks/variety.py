@@ -28,7 +28,7 @@ grid, against the real WAVEFILE dance.
 ``max_gain``: a member learned at tempo T plays ``(T / song tempo) ** A`` bigger, within [1/G, G]).
 
 ``--energy X``: ``DanceOptions.energy`` (the dance moves X times as much as its style's typical dancer;
-``off``: no energy normalisation, as before issue 11's round 4).
+``off``: no energy normalisation, the default).
 
 ``--real``: only the real dances: every shared dance on its own grid (its song's where it has one),
 copies and variety, the figures a generated dance is held to.

@@ -125,3 +125,11 @@ def test_a_word_for_energy_is_one_line_and_exit_2(capsys, tmp_path):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--energy" in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_line_passes_the_factor_and_defaults_to_none():
+    from gpchoreo.cli import build_parser
+    from gpchoreo.commands.dance import dance_options
+    parser = build_parser()
+    assert dance_options(parser.parse_args(["dance", "s.wav", "-o", "a.vmd", "--energy", "0.7"])).energy == 0.7
+    assert dance_options(parser.parse_args(["dance", "s.wav", "-o", "a.vmd"])).energy is None

@@ -69,9 +69,10 @@ def register(sub) -> None:
                         "music repeats (members, default); or one representative per cluster: a typical member "
                         "that moves at least as much as the cluster's lower quartile (sharp), the member nearest "
                         "the centroid (medoid), or the paper's centroid (the members' mean, which moves least)")
-    p.add_argument("--energy", type=float, default=1.0, metavar="X",
-                   help="how much the dance moves: 1 = as much as the style's typical dancer (default), 0.7 calmer, "
-                        "1.3 livelier; the moves' amplitude is scaled 0.7-1.4 x to get there (X in 0.25..4)")
+    p.add_argument("--energy", type=float, default=None, metavar="X",
+                   help="how much the dance moves: 1 = as much as the style's typical dancer, 0.7 calmer, 1.3 "
+                        "livelier; the moves' amplitude is scaled 0.7-1.4 x to get there (X in 0.25..4; default: "
+                        "the moves as they are)")
     p.add_argument("--max-repeat", type=int, default=2, help="longest run of one move unless pinned")
     p.add_argument("--structure", choices=("moves", "exact", "off"), default=None,
                    help="where the music repeats an earlier section: dance its move families again, each bar a "

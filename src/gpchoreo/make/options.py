@@ -87,7 +87,9 @@ class DanceOptions:
         (:func:`gpchoreo.make.energy.style_dancer_energy`: mean joint speed): 1 = like the style's
         dancers, 0.7 calmer, 1.3 livelier. The moves' amplitude is scaled to get there, within
         0.7-1.4 x (:mod:`gpchoreo.make.energy`), so very small or large values stop at those bounds.
-        In [0.25, 4]; None = no normalisation (the dance moves as its moves happen to).
+        In [0.25, 4]. None (default) = no normalisation: the dance moves as its moves do; on the
+        held-out dances a fixed target per style was no closer to the real dancers (README, Variety:
+        energy normalisation).
 
     Raises
     ------
@@ -114,7 +116,7 @@ class DanceOptions:
     align_moves: bool = True
     member_options: object = None
     join_scale: float = 0.5
-    energy: float | None = 1.0
+    energy: float | None = None
 
     def __post_init__(self):
         if not 0 <= self.seed < 2 ** 63:
