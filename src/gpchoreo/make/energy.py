@@ -3,8 +3,9 @@
 How much a generated dance moves (its energy: the body joints' mean speed, units/s, as
 :func:`gpchoreo.measure.metrics.motion_energy` defines it) depended on which moves the sequence and the
 member choice picked and on the tempo gain: with the built-in corpus 8.4-9.6 units/s on one song,
-about 1.2-1.35 x its real dancer's. Real dances' energy shows no trend with tempo (README, Variety:
-energy across tempi), so the target is one figure per style: :func:`style_dancer_energy`, the median
+about 1.2-1.35 x its real dancer's (and about the corpus's own dancers', median 8.7). Real dances'
+energy shows no trend with tempo (README, Variety: energy across tempi), so the target is one figure
+per style: :func:`style_dancer_energy`, the median
 over the style's dances of how fast their bars move as the style stores them, times the user's
 ``DanceOptions.energy``.
 
@@ -16,6 +17,10 @@ the posture differences between moves and so the joins. Speed is not linear in t
 joins, the quaternions' renormalisation and the floor do not scale), so a first scale that misses
 by more than :data:`TOLERANCE` is corrected once by a secant step. The scale stays within
 [:data:`MIN_SCALE`, :data:`MAX_SCALE`] so that nothing flails or freezes.
+
+It is opt-in (``DanceOptions.energy``, ``gpchoreo dance --energy X``): on the tuning dances no fixed
+target per style came closer to the real dancers than the moves as they are, because a style's typical
+dancer is not the dancer of a new song (README, Variety: energy normalisation).
 """
 
 from __future__ import annotations
