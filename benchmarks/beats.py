@@ -1,6 +1,6 @@
 """Beat tracker figures on every shared song, split into a TUNE part and a REPORT part.
 
-Run: .venv/bin/python benchmarks/beats.py [--part tune|report|all] [--tracker default|madmom] [--hour]
+Run: .venv/bin/python benchmarks/beats.py [--part tune|report|all] [--tracker default|madmom] [--hour] [--excerpts]
 
 The songs (``../shared/data``: songs_more/*, ballroom_songs/*, songs/wavefile_short.mp3 and the two annotated
 clips in beats/) are split once, here, into a part the tracker's constants may be tuned on (TUNE) and a part
@@ -30,6 +30,13 @@ It is counted only where madmom's grid is not in doubt (``DOUBT``: ``songs_more/
 level of the three slow rumbas is uncertain, and the Brahms changes tempo and is 2/4, which madmom cannot
 answer); ``--strict`` also leaves out the songs that README marks with a tempo warning although it judges
 madmom probably right there (``TEMPO_FLAG``).
+
+``--excerpts`` prints, instead, a table of excerpts: every song cut at ``EXCERPTS`` seeded starts
+(:func:`excerpt_cuts`: 30 s, or 60 % of a short song, never starting near a bar line), each tracked alone
+and scored against madmom's grid of the whole song restricted to the excerpt, with the same right-rule.
+Whole songs tell the tracker where the music starts (often on a bar line); excerpts do not, so they show
+whether the bar phase leans on that, with four times the cases (still the same songs: not new evidence
+about unseen music, but the split holds).
 
 ``--hour`` also builds a one-hour input (the real songs concatenated, as .flac and, where PyAV has the
 encoders, .mp3 and .m4a, in a temporary directory) and runs ``gpchoreo beats`` on each in a fresh process,
@@ -192,6 +199,103 @@ def corpus(track, parts, strict=False):
     return results
 
 
+EXCERPTS = 4             # excerpts per song
+EXCERPT_SECONDS = 30.0   # their length (at most EXCERPT_SHARE of the song)
+EXCERPT_SHARE = 0.6
+EXCERPT_EDGE = 0.3       # seconds at each end of an excerpt left out of the scoring (a beat cut in half)
+EXCERPT_SEED = 0
+
+
+def excerpt_cuts(rel: str, duration: float, n: int = EXCERPTS, seed: int = EXCERPT_SEED):
+    """``n`` seeded (start, length) cuts of a song, in seconds, none starting near one of madmom's bar lines.
+
+    The length is ``EXCERPT_SECONDS`` or ``EXCERPT_SHARE`` of the song, whichever is shorter. The starts are
+    stratified (one uniform draw in each of ``n`` equal slices of ``[0, duration - length]``, so they spread
+    over the song) and redrawn while within a quarter beat of a reference downbeat: an excerpt that starts
+    on a bar line would tell the tracker the bar phase. Seeded by ``seed`` and the song's path (same cuts
+    every run, different ones per song).
+    """
+    import zlib
+
+    ref = reference_of(rel)
+    length = min(EXCERPT_SECONDS, EXCERPT_SHARE * duration)
+    period = float(np.median(np.diff(ref.times)))
+    rng = np.random.default_rng([seed, zlib.crc32(rel.encode())])
+    span = max(duration - length, 0.0)
+    cuts = []
+    for k in range(n):
+        for _ in range(100):
+            start = (k + rng.uniform()) * span / n
+            if ref.downbeats.size == 0 or np.min(np.abs(ref.downbeats - start)) > 0.25 * period:
+                break
+        cuts.append((float(start), float(length)))
+    return cuts
+
+
+def score_excerpt(rel: str, est, start: float, length: float) -> dict:
+    """Beat F, downbeat F of ``est`` (tracked on the excerpt, times from its start) against madmom's grid of
+    the whole song restricted to the excerpt; both leave out ``EXCERPT_EDGE`` s at each end. Also which of
+    madmom's beat numbers our beat 1 falls on most often (``ours_on``: 1 = the same bar phase)."""
+    ref = reference_of(rel)
+    lo, hi = EXCERPT_EDGE, length - EXCERPT_EDGE
+    rt = ref.times - start
+    keep = (rt >= lo) & (rt <= hi)
+    rb, rnum = rt[keep], ref.beat_numbers[keep]
+    rd = rb[rnum == 1]
+    et = est.times[(est.times >= lo) & (est.times <= hi)]
+    ed = est.downbeats[(est.downbeats >= lo) & (est.downbeats <= hi)]
+    on = [int(rnum[np.argmin(np.abs(rb - d))]) for d in ed if rb.size and np.min(np.abs(rb - d)) < 0.07]
+    return {"fb": mir_eval.beat.f_measure(rb, et), "fd": mir_eval.beat.f_measure(rd, ed),
+            "ours_on": int(np.bincount(on).argmax()) if on else 0}
+
+
+def excerpt_table(track, parts, strict=False):
+    """Every song cut into :func:`excerpt_cuts`, each excerpt tracked alone and scored against madmom's grid
+    restricted to it (:func:`score_excerpt`); the same right-rule as for whole songs, against madmom for all
+    (the annotated clips too). Returns {part: [row dicts]}."""
+    results = {}
+    for part, songs in parts.items():
+        print(f"== {part} excerpts: {EXCERPTS} per song, {EXCERPT_SECONDS:.0f} s (at most {EXCERPT_SHARE:.0%} of "
+              f"the song), seed {EXCERPT_SEED}; * = madmom in doubt, not counted")
+        print(f"  {'song':40s} {'start':>6s} {'len':>4s} {'beatF':>6s} {'downF':>6s} {'meter':>5s} {'ours on':>7s} "
+              f"{'conf':>5s}  verdict")
+        rows = []
+        for rel, genre, meter in songs:
+            y, sr = load_audio(DATA / rel)
+            for start, length in excerpt_cuts(rel, y.size / sr):
+                a = int(round(start * sr))
+                seg = y[a:a + int(round(length * sr))]
+                counted = rel not in DOUBT and not (strict and rel in TEMPO_FLAG)
+                try:
+                    est = track(seg, sr)
+                except GpchoreoError as exc:
+                    print(f"  {rel:40s} {start:6.1f} {length:4.0f} REFUSED: {exc}")
+                    rows.append({"rel": rel, "start": start, "refused": True, "counted": counted, "right": False})
+                    continue
+                s = score_excerpt(rel, est, start, length)
+                right = s["fb"] >= 0.9 and s["fd"] >= 0.8
+                conf = getattr(est, "confidence", None)
+                mark = "*" if rel in DOUBT else " "
+                verdict = ("right" if right else "WRONG") if counted else ("(right)" if right else "(wrong)")
+                mtxt = f"{est.meter}" + ("" if meter is None else ("" if est.meter == meter else "!"))
+                ctxt = f"{conf.overall:5.2f}" if conf is not None else "    -"
+                print(f" {mark}{rel:40s} {start:6.1f} {length:4.0f} {s['fb']:6.3f} {s['fd']:6.3f} {mtxt:>5s} "
+                      f"{s['ours_on']:7d} {ctxt}  {verdict}")
+                rows.append({"rel": rel, "start": start, "refused": False, "counted": counted, "right": right,
+                             "meter_ok": (est.meter == meter) if meter else None, **s})
+        results[part] = rows
+        counted = [r for r in rows if r["counted"]]
+        n_right = sum(r["right"] for r in counted)
+        wrong = sorted({r["rel"] for r in counted if not r["right"]})
+        phase_off = sum(1 for r in counted if not r["refused"] and r["fb"] >= 0.9 and r["fd"] < 0.8)
+        ball = [r for r in rows if r.get("meter_ok") is not None]
+        print(f"  {part} excerpts: right {n_right}/{len(counted)} ({100 * n_right / max(len(counted), 1):.0f} %) "
+              f"where madmom is not in doubt; {phase_off} with the beats right and the bar lines wrong; meter "
+              f"right on {sum(r['meter_ok'] for r in ball)}/{len(ball)} ballroom excerpts; refused "
+              f"{sum(r['refused'] for r in rows)}; songs with a wrong excerpt: {', '.join(wrong) or 'none'}")
+    return results
+
+
 def clips(trackers):
     print("== the annotated clips: beat / downbeat F vs the human annotation (mir_eval, ±70 ms, no trimming)")
     for label, audio, beats in CLIPS:
@@ -305,6 +409,8 @@ def main():
     ap.add_argument("--grids", metavar="DIR", help="score the grids another tracker wrote to DIR (see GridFiles) "
                     "instead of running one; the clips' human-annotation rows and the speed are skipped")
     ap.add_argument("--no-speed", action="store_true")
+    ap.add_argument("--excerpts", action="store_true", help="only the excerpt table: every song cut into "
+                    f"{EXCERPTS} seeded excerpts, each tracked alone (see excerpt_table)")
     a = ap.parse_args()
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
@@ -314,6 +420,9 @@ def main():
         parts = {a.part.upper(): parts[a.part.upper()]}
     if a.grids:
         corpus(GridFiles(a.grids), parts, strict=a.strict)
+        return
+    if a.excerpts:
+        excerpt_table(track, parts, strict=a.strict)
         return
     clips({a.tracker: track})
     corpus(track, parts, strict=a.strict)
