@@ -26,7 +26,8 @@ import sys
 import mir_eval
 import numpy as np
 
-from beats import DATA, DOUBT, HUMAN, TUNE, reference_of
+from beats import DATA, DOUBT, EXCERPT_EDGE, HUMAN, TUNE, excerpt_cuts, reference_of
+from gpchoreo.errors import GpchoreoError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music import meter as M
 from gpchoreo.music.beatgrid import read_grid
@@ -37,16 +38,45 @@ from gpchoreo.music.tracking import track_beats
 EARLIER = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 0.25}
 HIGH_WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)  # leave-one-out grid for -PHASE_WEIGHTS["high"]
 PUSHED_SHARES = (0.0, 0.25, 0.5, 0.75, 1.0)  # leave-one-out grid for meter.PUSHED
+BAR_WEIGHTS = (0.0, 0.1, 0.2, 0.3, 0.5, 1.0)  # leave-one-out grid for meter.BAR_WEIGHT
 
 
-def song(rel: str) -> dict:
-    """Tracked beats, their cues, the meter, and madmom's (or the annotation's) beat 1 among them."""
+def song(rel: str, cut: tuple | None = None) -> dict | None:
+    """Tracked beats, their cues, the meter, and madmom's (or the annotation's) beat 1 among them; for an
+    excerpt (``cut`` = (start, length) s, :func:`beats.excerpt_cuts`) against madmom's grid restricted to
+    it, and None where the bar phase has no answer there (tracked beats off madmom's, beat F < 0.9, or
+    another meter)."""
     y, sr = load_audio(DATA / rel)
-    grid, info = track_beats(y, sr, return_info=True)
+    ref = read_grid(DATA / HUMAN[rel]) if rel in HUMAN and cut is None else reference_of(rel)
+    rt, rd = ref.times, ref.downbeats
+    if cut is not None:
+        a = int(round(cut[0] * sr))
+        y = y[a:a + int(round(cut[1] * sr))]
+        rt, rd = rt - cut[0], rd - cut[0]
+        rt = rt[(rt >= EXCERPT_EDGE) & (rt <= cut[1] - EXCERPT_EDGE)]
+        rd = rd[(rd >= EXCERPT_EDGE) & (rd <= cut[1] - EXCERPT_EDGE)]
+    try:
+        grid, info = track_beats(y, sr, return_info=True)
+    except GpchoreoError:
+        return None
     t, m = info["beats"], grid.meter
-    ref = read_grid(DATA / HUMAN[rel]) if rel in HUMAN else reference_of(rel)
-    f = [mir_eval.beat.f_measure(ref.downbeats, t[p::m]) for p in range(m)]
-    return {"rel": rel, "t": t, "meter": m, "sync": info["sync"], "target": int(np.argmax(f)), "f": f}
+    if cut is not None and (m != ref.meter or mir_eval.beat.f_measure(rt, t) < 0.9):
+        return None
+    f = [mir_eval.beat.f_measure(rd, t[p::m]) for p in range(m)]
+    return {"rel": rel, "cut": cut, "t": t, "meter": m, "sync": info["sync"], "target": int(np.argmax(f)), "f": f}
+
+
+def round2_phase(sync: dict, m: int):
+    """Beat 1 as issue 9 round 2 chose it (no bar-level cue; in 4/4 the two-bar harmony change,
+    :func:`gpchoreo.music.meter.bar_novelty`, then overruling beat 1 against beat 3), and the scores."""
+    w = dict(M.PHASE_WEIGHTS, bar_unity=0.0, bass_bar_unity=0.0)
+    sc = M.phase_scores(sync, m, w)
+    phase = int(np.argmax(sc))
+    if m == 4:
+        nov = M._z(M.bar_novelty(sync["chroma"], 4))
+        if nov[(phase + 2) % 4::4].mean() > nov[phase::4].mean():
+            phase = (phase + 2) % 4
+    return phase, sc
 
 
 def choose(sync: dict, m: int, weights: dict, full: bool = False):
@@ -67,11 +97,9 @@ def phase_confidence(choice) -> float:
 
 
 def margin(sc: np.ndarray, target: int) -> float:
-    m = sc.size
-    if m == 4:
-        lead = max(sc[target], sc[(target + 2) % 4]) - max(sc[(target + 1) % 4], sc[(target + 3) % 4])
-    else:
-        lead = sc[target] - np.max(np.delete(sc, target))
+    """Score of madmom's beat 1 minus the best other position, in units of the scores' standard deviation
+    (negative = the choice is wrong)."""
+    lead = sc[target] - np.max(np.delete(sc, target))
     return float(lead / max(sc.std(), 1e-9))
 
 
@@ -84,9 +112,10 @@ def with_pushed(share: float) -> dict:
     return w
 
 
-def leave_one_out(counted: list, grid: tuple, weights_of, what: str):
+def leave_one_out(counted: list, grid: tuple, weights_of, what: str, by_smallest: bool = False):
     """Choose the value of one weight from ``grid`` on all songs but one (most right, then the largest
-    median margin), score the one left out; and every value on all songs."""
+    median margin, or with ``by_smallest`` the largest smallest margin), score the one left out (the
+    song and its excerpts together); and every value on all songs."""
     def right(v, subset):
         out = []
         for s in subset:
@@ -94,34 +123,53 @@ def leave_one_out(counted: list, grid: tuple, weights_of, what: str):
             out.append((p == s["target"], margin(sc, s["target"])))
         return out
 
+    def key(v, subset):
+        r = right(v, subset)
+        return sum(ok for ok, _ in r), (min if by_smallest else np.median)([mg for _, mg in r])
+
+    rels = sorted({s["rel"] for s in counted})
     hits, picks = 0, []
-    for i, s in enumerate(counted):
-        rest = counted[:i] + counted[i + 1:]
-        best = max(grid, key=lambda v: (sum(ok for ok, _ in right(v, rest)),
-                                        np.median([mg for _, mg in right(v, rest)])))
+    for rel in rels:
+        rest = [s for s in counted if s["rel"] != rel]
+        held = [s for s in counted if s["rel"] == rel]
+        best = max(grid, key=lambda v: key(v, rest))
         picks.append(best)
-        hits += right(best, [s])[0][0]
-    print(f"leave one song out ({what} from {grid} on the other {len(counted) - 1}): beat 1 right on "
-          f"{hits} of {len(counted)}; values picked {sorted(set(picks))}")
+        hits += sum(ok for ok, _ in right(best, held))
+    print(f"leave one song out ({what} from {grid}, chosen by the {'smallest' if by_smallest else 'median'} "
+          f"margin on the other {len(rels) - 1} songs): beat 1 right on {hits} of {len(counted)}; values "
+          f"picked {sorted(set(picks))}")
     for v in grid:
         r = right(v, counted)
+        full = [mg for (_, mg), s in zip(r, counted) if s["cut"] is None]
+        exc = [mg for (_, mg), s in zip(r, counted) if s["cut"] is not None]
         print(f"  {what} {v:5.2f}: right {sum(ok for ok, _ in r):2d}/{len(counted)}, smallest margin "
-              f"{min(mg for _, mg in r):+.2f}, median {np.median([mg for _, mg in r]):+.2f}")
+              f"{min(mg for _, mg in r):+.2f} (songs {min(full):+.2f}, excerpts {min(exc):+.2f}), median "
+              f"{np.median([mg for _, mg in r]):+.2f}")
 
 
 def table():
-    songs = [song(rel) for rel, _, _ in TUNE]
-    on_beat = with_pushed(0.0)  # round 1 of issue 9: the harmony changes read on the beat only
-    print(f"{'TUNE song':40s} meter  earlier: off, margin  on the beat: off, margin, conf   now: off, margin, conf")
-    for s in songs:
-        row = []
-        for w in (EARLIER, on_beat, M.PHASE_WEIGHTS):
-            c = choose(s["sync"], s["meter"], w, full=True)
-            conf = "" if w is EARLIER else f", {phase_confidence(c):.2f}"
-            row.append(f"{(c.phase - s['target']) % s['meter']:d}, {margin(c.phase_scores, s['target']):+.2f}{conf}")
+    cases = []
+    for rel, _, _ in TUNE:
+        cases.append(song(rel))
+        y, sr = load_audio(DATA / rel)
+        cases += [c for c in (song(rel, cut) for cut in excerpt_cuts(rel, y.size / sr)) if c is not None]
+    print(f"{'TUNE song (excerpt start)':48s} meter   round 2: off, margin   now: off, margin, conf")
+    for s in cases:
+        p2, sc2 = round2_phase(s["sync"], s["meter"])
+        c = choose(s["sync"], s["meter"], M.PHASE_WEIGHTS, full=True)
         mark = "*" if s["rel"] in DOUBT else " "
-        print(f"{mark}{s['rel']:40s} {s['meter']:3d}     {row[0]:>12s}     {row[1]:>18s}     {row[2]:>18s}")
-    counted = [s for s in songs if s["rel"] not in DOUBT]
+        name = s["rel"] + (f" ({s['cut'][0]:.0f} s)" if s["cut"] else "")
+        print(f"{mark}{name:48s} {s['meter']:3d}     {(p2 - s['target']) % s['meter']:d}, {margin(sc2, s['target']):+.2f}"
+              f"          {(c.phase - s['target']) % s['meter']:d}, {margin(c.phase_scores, s['target']):+.2f}, "
+              f"{phase_confidence(c):.2f}")
+    counted = [s for s in cases if s["rel"] not in DOUBT]
+    for part, sub in (("songs", [s for s in counted if s["cut"] is None]),
+                      ("excerpts", [s for s in counted if s["cut"] is not None])):
+        r2 = sum(round2_phase(s["sync"], s["meter"])[0] == s["target"] for s in sub)
+        now = sum(choose(s["sync"], s["meter"], M.PHASE_WEIGHTS)[0] == s["target"] for s in sub)
+        print(f"TUNE {part}: beat 1 as madmom's on {now} of {len(sub)} now, {r2} with round 2's two-bar override")
+    leave_one_out(counted, BAR_WEIGHTS, lambda v: dict(M.PHASE_WEIGHTS, bar_unity=v, bass_bar_unity=v),
+                  "weight of each bar-unity cue", by_smallest=True)
     leave_one_out(counted, HIGH_WEIGHTS, lambda v: dict(M.PHASE_WEIGHTS, high=-v), "weight of the upper-band onsets")
     leave_one_out(counted, PUSHED_SHARES, with_pushed, "share of the harmony weight read as pushed")
 

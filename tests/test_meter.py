@@ -7,7 +7,9 @@ import pytest
 
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid
-from gpchoreo.music.meter import _change, _per_beat_chroma, beat_sync, infer_meter_phase, pushed_change
+from gpchoreo.music import meter as M
+from gpchoreo.music.meter import (_change, _per_beat_chroma, bar_novelty, bar_unity, beat_sync, infer_meter_phase,
+                                  pushed_change)
 from gpchoreo.music.tracking import track_beats
 
 from conftest import DATA
@@ -25,6 +27,7 @@ def _sync(pattern: dict, n_bars: int = 40, seed: int = 0) -> dict:
         out[k] = np.tile(per_bar, n_bars) + 0.05 * rng.standard_normal(per_bar.size * n_bars)
     n = out["low"].size
     out["chroma"] = np.tile(np.eye(12)[0], (n, 1))  # one chord all song: no bar-level harmony cue
+    out["bass_chroma"] = out["chroma"].copy()
     return out
 
 
@@ -118,3 +121,53 @@ def test_pushed_bass_and_chords_put_the_bar_line_after_the_push():
     assert choice.phase % 2 == 0, choice.phase_scores
     assert choice.phase_scores[0] > choice.phase_scores[3] + 0.3, choice.phase_scores
 
+
+
+def _chords(per_bar: list, n_bars: int, shift: int = 0) -> np.ndarray:
+    """(n_bars * len(per_bar[0]), 12) unit beat chroma: bar k plays the roots ``per_bar[k % len]`` beat by beat,
+    the whole sequence moved ``shift`` beats later (the first beats then repeat the end)."""
+    beats = np.concatenate([np.asarray(per_bar[k % len(per_bar)]) for k in range(n_bars)])
+    return np.eye(12)[np.roll(beats, shift)] + 0.0
+
+
+def test_bar_unity_is_highest_on_the_bar_that_holds_one_chord():
+    """One chord per 4-beat bar: the window from beat 1 holds one chord (1.0), a window from any other
+    beat mixes two (|3 a + b| / 4 = 0.79 for two orthogonal chords); the windows past the end are neutral."""
+    cn = _chords([[0] * 4, [5] * 4, [7] * 4], 12)
+    u = bar_unity(cn, 4)
+    inner = np.arange(cn.shape[0] - 3)
+    assert np.allclose(u[inner[inner % 4 == 0]], 1.0)
+    assert np.allclose(u[inner[inner % 4 != 0]], [np.sqrt(10) / 4 if i % 4 in (1, 3) else np.sqrt(8) / 4
+                                                  for i in inner[inner % 4 != 0]])
+    assert np.allclose(u[-3:], u[inner].mean())
+    assert np.all(bar_unity(cn[:4], 4) == 0)  # no whole window to compare: no cue
+
+
+def test_bar_unity_decides_when_the_beat_cues_tie():
+    """Every beat-level cue is the same on beats 1 and 2 (kick, snare, loudness, beat-to-beat changes: a
+    pattern that cannot tell them apart, plus a little noise), while the chords and the bass notes hold for a
+    bar that starts on beat 1 (position 0). The bar-level cue must put the bar line there, for every seed
+    (without it the choice between 1 and 2 is a coin toss)."""
+    tie = {k: [1.0, 1.0, 0.0, 0.0] for k in ("low", "onset", "change", "bass_change", "loud")}
+    tie["high"] = [0.0, 0.0, 1.0, 1.0]
+    assert M.BAR_WEIGHT > 0
+    for seed in range(8):
+        sync = _sync(tie, n_bars=24, seed=seed)
+        roots = np.random.default_rng(seed).permutation(12)[:6]
+        sync["chroma"] = _chords([[r] * 4 for r in roots], 24)
+        sync["bass_chroma"] = _chords([[r] * 4 for r in roots[::-1]], 24)
+        assert infer_meter_phase(sync, meter=4).phase == 0, seed
+
+
+def test_beat_cues_are_not_overruled_by_the_two_bar_change():
+    """Kick and bass-note change on 1, the backbeat above the bass on 2 and 4, chords every two beats in a
+    two-bar progression that restarts on beat 3 (so the two-bar harmony change, bar_novelty, peaks there).
+    The beat cues say beat 1; the two-bar change used to overrule them and put the bar lines half a bar off
+    (as on 9 of 41 excerpts of the TUNE songs)."""
+    sync = _sync({"low": [1.0, 0.0, 0.4, 0.0], "high": [0.0, 1.0, 0.0, 1.0], "onset": [0.5, 1.0, 0.2, 1.0],
+                  "change": [0.8, 0.0, 0.6, 0.0], "bass_change": [0.8, 0.0, 0.6, 0.0]}, n_bars=24)
+    sync["chroma"] = _chords([[0, 0, 5, 5, 7, 7, 0, 0, 9, 9, 5, 5, 7, 7, 7, 7]], 6, shift=2)
+    nov = bar_novelty(sync["chroma"], 4)
+    inner = np.arange(16, nov.size - 16)
+    assert nov[inner[inner % 4 == 2]].mean() > nov[inner[inner % 4 == 0]].mean()  # the old rule's pick: 3
+    assert infer_meter_phase(sync, meter=4).phase == 0

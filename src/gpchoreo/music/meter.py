@@ -8,8 +8,13 @@ statistic of the cue grouped by ``beat index mod M`` (an F statistic, unlike a m
 has the same null distribution whatever ``M`` is, so 3 and 4 compete fairly). The bar phase is the
 position whose beats carry the largest weighted mean cue (:data:`PHASE_WEIGHTS`: the kick, the bass and
 the harmony move on beat 1, the sounds above the bass fall off it; a harmony change pushed up to half a beat
-early counts for the beat it anticipates, :func:`pushed_change`); in 4/4 the two-bar harmony change
-(:func:`bar_novelty`) then decides between that beat and the one half a bar away.
+early counts for the beat it anticipates, :func:`pushed_change`; and, over whole bars, the chord and the
+bass note hold through the bar that starts on beat 1, :func:`bar_unity`).
+
+The two-bar harmony change (:func:`bar_novelty`) used to overrule these cues between beat 1 and beat 3 in
+4/4. On excerpts of the TUNE songs (``benchmarks/beats.py --excerpts``) it was no better than a coin there
+and caused every bar line half a bar off, while the weighted cues alone picked beat 1 against beat 3 on all
+of them; it is kept for the benchmarks only.
 
 Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, all 14 bar phases as
 madmom's or the annotation's); no constant was set on the REPORT part, but the pushed reading's idea came
@@ -36,8 +41,16 @@ WEIGHTS = {"low": 1.0, "onset": 0.5, "change": 1.0, "bass_change": 1.0, "loud": 
 #: on the beat (``change``, ``bass_change``) and as *pushed* (``*_pushed``, :func:`pushed_change`), where
 #: a change up to half a beat before a beat belongs to that beat.
 PUSHED = 0.5
+#: Weight of each of the two bar-level cues (:func:`bar_unity` of the chroma and of the bass chroma): the
+#: chord and the bass note hold through the bar that starts on beat 1 and change across its bar line, so
+#: a bar drawn from the wrong beat mixes two of them. Chosen on the TUNE part, whole songs and excerpts,
+#: leave one song out (``benchmarks/bar_phase.py --table``).
+BAR_WEIGHT = 0.1
 PHASE_WEIGHTS = {"low": 1.0, "high": -1.0, "change": 1.0 - PUSHED, "change_pushed": PUSHED,
-                 "bass_change": 1.0 - PUSHED, "bass_change_pushed": PUSHED, "loud": 0.25}
+                 "bass_change": 1.0 - PUSHED, "bass_change_pushed": PUSHED, "loud": 0.25,
+                 "bar_unity": BAR_WEIGHT, "bass_bar_unity": BAR_WEIGHT}
+#: the cues of PHASE_WEIGHTS that depend on the meter (computed in :func:`phase_scores`, not in beat_sync)
+BAR_CUES = ("bar_unity", "bass_bar_unity")
 METERS = (3, 4)
 
 
@@ -117,23 +130,26 @@ def beat_sync(feat, t: np.ndarray) -> dict:
         ``low``, ``onset``, ``high`` (onset at the beat: below ``LOW_HZ``, all bands, above), ``change``,
         ``bass_change`` (chroma / bass chroma change from the previous beat), ``change_pushed``,
         ``bass_change_pushed`` (the same read with pushes, :func:`pushed_change`), ``loud`` (mean level
-        until the next beat, dB) and ``chroma`` (n_beats, 12).
+        until the next beat, dB), ``chroma`` and ``bass_chroma`` (n_beats, 12: unit-length mean chroma of
+        each beat).
     """
     fps = feat.fps
     idx = np.clip(np.round(t * fps).astype(np.int64), 0, feat.onset.size - 1)
     bounds = np.concatenate([idx, [feat.onset.size]])
     cn = _per_beat_chroma(feat.chroma, bounds)
+    cb = _per_beat_chroma(feat.bass, bounds)
     loud = np.array([feat.rms[a:max(a + 1, b)].mean() for a, b in zip(bounds[:-1], bounds[1:])])
     return {
         "low": sample_at(feat.low, t, fps),
         "onset": sample_at(feat.onset, t, fps),
         "high": sample_at(feat.high, t, fps),
         "change": _change(cn),
-        "bass_change": _change(_per_beat_chroma(feat.bass, bounds)),
+        "bass_change": _change(cb),
         "change_pushed": pushed_change(feat.chroma, idx),
         "bass_change_pushed": pushed_change(feat.bass, idx),
         "loud": loud,
         "chroma": cn,
+        "bass_chroma": cb,
     }
 
 
@@ -154,13 +170,47 @@ def f_statistic(x: np.ndarray, meter: int) -> float:
     return float((ss_between / (meter - 1)) / max(ss_within / (n - meter), 1e-12))
 
 
+def bar_unity(chroma: np.ndarray, meter: int) -> np.ndarray:
+    """(n_beats,) how much one chord (or bass note) fills the bar that starts at each beat.
+
+    The length of the mean of the unit beat chromas of beats ``[i, i + meter)``: 1 when they are all
+    alike, lower when the window mixes harmonies. Chords and bass notes change mostly on bar lines, so
+    the bar drawn from beat 1 is the most uniform and one drawn from any other beat straddles a change.
+    Unlike the beat-to-beat changes, this reads the whole bar, so a change that is smeared over a beat
+    or two (an arpeggio, a walking bass) still counts for the bar it belongs to. Windows that would leave
+    the song get the mean of the others (neutral once z-scored).
+
+    Parameters
+    ----------
+    chroma : ndarray (n_beats, 12)
+        Unit-length chroma per beat (``beat_sync``'s ``chroma`` or ``bass_chroma``).
+    meter : int
+        Beats per bar.
+    """
+    n = chroma.shape[0]
+    out = np.zeros(n)
+    if n < meter + 1:
+        return out
+    cum = np.vstack([np.zeros((1, chroma.shape[1])), np.cumsum(chroma, axis=0)])
+    i = np.arange(n - meter + 1)
+    out[i] = np.linalg.norm(cum[i + meter] - cum[i], axis=1) / meter
+    out[n - meter + 1:] = out[i].mean()
+    return out
+
+
 def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndarray:
     """(meter,) how strongly the beats at each position look like downbeats (weighted mean z-score;
-    ``weights`` default :data:`PHASE_WEIGHTS`)."""
+    ``weights`` default :data:`PHASE_WEIGHTS`; the :data:`BAR_CUES` are computed here, for this meter)."""
     n = sync["low"].size
     total = np.zeros(n)
     for k, w in (PHASE_WEIGHTS if weights is None else weights).items():
-        total += w * _z(sync[k])
+        if w == 0:
+            continue
+        if k in BAR_CUES:
+            x = bar_unity(sync["bass_chroma" if k.startswith("bass") else "chroma"], meter)
+        else:
+            x = sync[k]
+        total += w * _z(x)
     return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
 
 
@@ -169,8 +219,8 @@ def bar_novelty(chroma: np.ndarray, meter: int) -> np.ndarray:
 
     Cosine distance between the summed beat chroma of beats ``[i, i + 2 meter)`` and ``[i - 2 meter, i)``
     (0 where a window would leave the song). Phrases and chord progressions start on a bar line, so this
-    is larger on beat 1 than on beat 3, which the beat-level cues (same kick, chord changes on both)
-    cannot tell apart.
+    was meant to be larger on beat 1 than on beat 3. No longer used by :func:`infer_meter_phase` (see the
+    module docstring); ``benchmarks/bar_phase.py`` still compares against it.
     """
     n = chroma.shape[0]
     span = 2 * meter
@@ -223,11 +273,5 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
     sc = phase_scores(sync, int(meter))
     phase = int(np.argmax(sc))
     lead = float(sc[phase] - np.max(np.delete(sc, phase))) if sc.size > 1 else 0.0
-    if meter == 4:
-        # beat 1 or beat 3? the beat-level cues often tie; the two-bar harmony change decides
-        nov = _z(bar_novelty(sync["chroma"], 4))
-        other = (phase + 2) % 4
-        if nov[other::4].mean() > nov[phase::4].mean():
-            phase = other
     return MeterChoice(meter=int(meter), phase=phase, meter_margin=float(margin), phase_margin=lead,
                        phase_scores=sc)
