@@ -1,6 +1,6 @@
 """Which beat is beat 1: the bar-phase cues per beat position, against madmom's bar, with a plot.
 
-Run: .venv/bin/python benchmarks/bar_phase.py [--table] [--plot OUT.png] [SONG ...]
+Run: .venv/bin/python benchmarks/bar_phase.py [--table] [--plot OUT.png] [--grids OUT.png] [SONG ...]
 
 ``--table`` prints, for every TUNE song of ``benchmarks/beats.py`` (never the REPORT ones), how far the
 chosen beat 1 is from madmom's (or the annotation's) with the earlier phase weights (the full-band onset
@@ -15,7 +15,8 @@ standard deviation, negative = that choice is wrong.
 
 ``--plot`` draws, for each SONG (paths under ``../shared/data``; default the jazz song of TUNE), the mean
 z-score of every cue at each beat position of madmom's bar and both phase scores: where we and madmom
-disagree, it shows which cue pulls the bar line where.
+disagree, it shows which cue pulls the bar line where. ``--grids`` draws the first SONG's first 10 s: the
+onsets below and above the bass edge and the bass chroma, under madmom's bar lines and ours.
 """
 
 from __future__ import annotations
@@ -180,17 +181,20 @@ def plot(rels, out):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = ("low", "high", "onset", "change", "change_pushed", "bass_change", "bass_change_pushed", "loud")
-    fig, axes = plt.subplots(1, len(rels), figsize=(6.5 * len(rels), 4.8), squeeze=False)
+    keys = ("low", "high", "onset", "change", "change_pushed", "bass_change", "bass_change_pushed", "loud",
+            "bar_unity", "bass_bar_unity")
+    fig, axes = plt.subplots(1, len(rels), figsize=(6.5 * len(rels), 5.6), squeeze=False)
     for ax, rel in zip(axes[0], rels):
         s = song(rel)
         m, tgt = s["meter"], s["target"]
-        prof = {k: np.array([M._z(s["sync"][k])[(tgt + p)::m].mean() for p in range(m)]) for k in keys}
+        cues = dict(s["sync"], bar_unity=M.bar_unity(s["sync"]["chroma"], m),
+                    bass_bar_unity=M.bar_unity(s["sync"]["bass_chroma"], m))
+        prof = {k: np.array([M._z(cues[k])[(tgt + p)::m].mean() for p in range(m)]) for k in keys}
         x = np.arange(m)
         for i, k in enumerate(keys):
-            ax.bar(x + (i - 3.5) * 0.09, prof[k], 0.09, label=k)
+            ax.bar(x + (i - 4.5) * 0.08, prof[k], 0.08, label=k)
         for w, style, name in ((EARLIER, "k--o", "earlier (onset +0.5)"), (with_pushed(0.0), "k:^", "on the beat (high -1)"),
-                                 (M.PHASE_WEIGHTS, "k-s", f"now (pushed {M.PUSHED})")):
+                                 (M.PHASE_WEIGHTS, "k-s", f"now (pushed {M.PUSHED}, bar {M.BAR_WEIGHT})")):
             ax.plot(x, sum(v * prof[k] for k, v in w.items()) / 3, style, label=f"phase score / 3, {name}")
         ax.axhline(0, color="gray", lw=0.5)
         ax.set_xticks(x)
@@ -199,7 +203,48 @@ def plot(rels, out):
         ax.set_title(f"{rel}\nbeats numbered in madmom's bar; ours: beat {(choose(s['sync'], m, M.PHASE_WEIGHTS)[0] - tgt) % m + 1}",
                      fontsize=9)
         print(rel, {k: np.round(v, 2).tolist() for k, v in prof.items()})
-    axes[0][0].legend(fontsize=7)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7)
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
+    fig.savefig(out, dpi=80)
+    print("wrote", out)
+
+
+def plot_grids(rel: str, out: str, seconds: float = 10.0):
+    """The kick / bass (onsets below the bass edge), the sounds above it and the bass note (bass chroma)
+    over the first ``seconds`` of a song, under madmom's bar lines and ours: where the two grids disagree,
+    which sounds sit on which bar line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    y, sr = load_audio(DATA / rel)
+    grid, info = track_beats(y, sr, return_info=True)
+    feat = info["features"]
+    ref = reference_of(rel)
+    n = int(seconds * feat.fps)
+    tt = np.arange(n) / feat.fps
+    fig, axes = plt.subplots(3, 1, figsize=(13, 7), sharex=True)
+    axes[0].plot(tt, feat.low[:n], lw=0.8, color="tab:brown")
+    axes[0].set_ylabel("onsets below\nthe bass edge\n(kick, bass)")
+    axes[1].plot(tt, feat.high[:n], lw=0.8, color="tab:green")
+    axes[1].set_ylabel("onsets above it\n(snare, hats)")
+    axes[2].imshow(feat.bass[:, :n], aspect="auto", origin="lower", cmap="Greys",
+                   extent=(0, n / feat.fps, -0.5, 11.5), interpolation="nearest")
+    axes[2].set_yticks(range(12))
+    axes[2].set_yticklabels("C C# D D# E F F# G G# A A# B".split(), fontsize=7)
+    axes[2].set_ylabel("bass note\n(bass chroma)")
+    for ax in axes:
+        for b in ref.times[ref.times < seconds]:
+            ax.axvline(b, color="red", lw=0.4, alpha=0.4)
+        for i, d in enumerate(ref.downbeats[ref.downbeats < seconds]):
+            ax.axvline(d, color="red", lw=2.0, label="madmom's bar lines" if i == 0 else None)
+        for i, d in enumerate(grid.downbeats[grid.downbeats < seconds]):
+            ax.axvline(d, color="blue", lw=2.0, ls="--", label="ours" if i == 0 else None)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title(f"{rel}: madmom's beats (thin red), bar lines (red) and ours (blue, dashed)", fontsize=10)
+    axes[2].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(out, dpi=80)
     print("wrote", out)
@@ -210,13 +255,16 @@ def main():
     ap.add_argument("songs", nargs="*", default=["songs_more/vibe_ace.ogg"])
     ap.add_argument("--table", action="store_true")
     ap.add_argument("--plot", metavar="OUT.png")
+    ap.add_argument("--grids", metavar="OUT.png", help="the first SONG's onsets and bass notes under both grids")
     a = ap.parse_args()
     if a.table:
         table()
     if a.plot:
         plot(a.songs, a.plot)
-    if not (a.table or a.plot):
-        sys.exit("nothing to do: give --table and/or --plot OUT.png")
+    if a.grids:
+        plot_grids(a.songs[0], a.grids)
+    if not (a.table or a.plot or a.grids):
+        sys.exit("nothing to do: give --table, --plot OUT.png and/or --grids OUT.png")
 
 
 if __name__ == "__main__":

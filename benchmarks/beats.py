@@ -21,6 +21,11 @@ and partly from TUNE songs (the jazz song's and a cha-cha's chords changing earl
 TUNE only (``benchmarks/bar_phase.py --table``), and REPORT was run once afterwards (still 6 of 7). REPORT
 is weaker evidence now than before either look.
 
+Round 3 (issue 9) is the third look. The excerpt table (``--excerpts``) was printed for both parts on main
+first, as the baseline; the change (beat 1 against beat 3 left to the weighted cues, the two-bar harmony
+change no longer overruling them, and the bar-unity cue, :func:`gpchoreo.music.meter.bar_unity`) was chosen
+from the TUNE songs and excerpts only (``benchmarks/bar_phase.py --table``), and REPORT was run once afterwards.
+
 Per song: beat F and downbeat F (mir_eval, +-70 ms) against madmom's grid in ``reference_beats/`` (a
 strong tracker, not the truth; the annotated clips are also scored against their human annotation), the
 tempo ratio ours / madmom's, our meter against the genre's (waltz 3, other ballroom genres 4), the

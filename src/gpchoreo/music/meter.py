@@ -17,8 +17,9 @@ and caused every bar line half a bar off, while the weighted cues alone picked b
 of them; it is kept for the benchmarks only.
 
 Both were chosen on the TUNE part of ``benchmarks/beats.py`` (all 14 meters right, all 14 bar phases as
-madmom's or the annotation's); no constant was set on the REPORT part, but the pushed reading's idea came
-partly from a diagnosis of a REPORT song (see that script's docstring).
+madmom's or the annotation's, and beat 1 as madmom's on all 41 of its excerpts where the beats and the meter
+match); no constant was set on the REPORT part, but the pushed reading's idea came partly from a diagnosis
+of a REPORT song (see that script's docstring).
 """
 
 from __future__ import annotations
