@@ -2,16 +2,17 @@
 
 Run: .venv/bin/python benchmarks/bar_phase.py [--table] [--plot OUT.png] [--grids OUT.png] [SONG ...]
 
-``--table`` prints, for every TUNE song of ``benchmarks/beats.py`` (never the REPORT ones), how far the
-chosen beat 1 is from madmom's (or the annotation's) with the earlier phase weights (the full-band onset
-counting *for* beat 1) and with :data:`gpchoreo.music.meter.PHASE_WEIGHTS` (the onsets above the bass
-counting against it), the margin of each choice, and a leave-one-song-out choice of the weight of those
-upper-band onsets; also with the harmony changes read on the beat only (issue 9 round 1) against now (half
-their weight read as pushed, :func:`gpchoreo.music.meter.pushed_change`), the bar-phase confidence, and a
-leave-one-song-out choice of that share (:data:`gpchoreo.music.meter.PUSHED`). The margin is, in 4/4, the
-best score of madmom's beats 1 and 3 minus the best of its beats 2 and 4 (the two-bar harmony change picks
-between 1 and 3 afterwards), in 3/4 beat 1's score minus the best other; both in units of the scores'
-standard deviation, negative = that choice is wrong.
+``--table`` prints, for every TUNE song of ``benchmarks/beats.py`` (never the REPORT ones) and each of its
+excerpts (:func:`beats.excerpt_cuts`; only those whose tracked beats and meter match madmom's, as the bar
+phase has no answer elsewhere), how far the chosen beat 1 is from madmom's (or the annotation's) as issue 9
+round 2 chose it (the two-bar harmony change overruling the cues between beat 1 and beat 3 in 4/4) and now
+(:data:`gpchoreo.music.meter.PHASE_WEIGHTS` alone, with the bar-unity cues), the margin of each choice and
+the bar-phase confidence; then leave-one-song-out choices (the song and its excerpts left out together) of
+the bar-unity weight (:data:`gpchoreo.music.meter.BAR_WEIGHT`, by the smallest margin), of the weight of the
+upper-band onsets and of the share of the harmony changes read as pushed
+(:data:`gpchoreo.music.meter.PUSHED`), with every value's count and margins. The margin is the score of
+madmom's beat 1 minus the best other position, in units of the scores' standard deviation, negative = that
+choice is wrong.
 
 ``--plot`` draws, for each SONG (paths under ``../shared/data``; default the jazz song of TUNE), the mean
 z-score of every cue at each beat position of madmom's bar and both phase scores: where we and madmom
