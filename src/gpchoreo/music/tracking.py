@@ -10,7 +10,10 @@ involved):
    period ``P`` must show at ``P, 2P, 3P, 4P``, which tells the beat from the 2/3- and 3/4-multiples that
    ternary rhythms produce), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.75 octave).
    Its steadiness, the comb value times the square root of the number of frames (noise of any length
-   scores about 1), is what refuses silence, noise and speech; everything above that is danced.
+   scores about 1), is the first test against silence, noise and speech; everything above that is danced.
+   Audio below it is refused only when it also holds no notes (:mod:`.tonality`: spectral peaks that keep
+   their frequency for 0.4 s, on many semitones): a drumless waltz or a rubato passage is danced with a tempo
+   confidence of 0, so the user is warned.
    A song is cut into tempo windows only when a window's tempo is not a metrical relative of the song's
    (x1/2, 2/3, 3/4, 4/3, 3/2, 2) and explains that window clearly better (a DJ mix, not a steady song).
 3. **Beats**: dynamic-programming beat tracking (librosa) at that tempo, then an off-beat check (beats
@@ -36,6 +39,7 @@ from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
 from .meter import beat_sync, infer_meter_phase, sample_at
 from .spectrum import power_chunks
+from .tonality import MUSIC_NOTES, MUSIC_SHARE, held_pitches, sounds_tonal
 
 HOP = 512
 N_FFT = 2048
@@ -390,7 +394,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     Raises
     ------
     NoBeatError
-        Silence, noise or speech (no periodicity above that of noise), or a clip too short for a tempo.
+        Silence, noise or speech (no periodicity above that of noise and no held notes), or a clip too short
+        for a tempo.
     """
     y = np.asarray(samples, dtype=np.float32).reshape(-1)
     if meter is not None and int(meter) < 1:
@@ -404,9 +409,15 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     feat = compute_features(y, sr)
     env = feat.onset + feat.low
     bpm, steady = estimate_tempo(env, feat.fps, bpm_range)
-    if not np.isfinite(bpm) or steady < Z_REFUSE:
-        raise _refuse(name, f"its onsets are no more periodic than noise (steadiness {steady:.1f}, "
-                            f"music > {Z_REFUSE})")
+    if not np.isfinite(bpm):
+        raise _refuse(name, f"{duration:.1f} s is too short for a tempo")
+    if steady < Z_REFUSE:
+        # a faint beat: music still holds pitches (notes, chords); noise, clicks and speech do not
+        share, notes = held_pitches(y, sr)
+        if not sounds_tonal(share, notes):
+            raise _refuse(name, f"its onsets are no more periodic than noise (steadiness {steady:.1f}, music > "
+                                f"{Z_REFUSE}) and it holds no notes (held-pitch share {share:.2f} on {notes} "
+                                f"semitones, music >= {MUSIC_SHARE} on >= {MUSIC_NOTES})")
     t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
     if t.size < MIN_BEATS:
         raise _refuse(name, f"only {t.size} beats")
