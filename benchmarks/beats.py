@@ -26,6 +26,11 @@ first, as the baseline; the change (beat 1 against beat 3 left to the weighted c
 change no longer overruling them, and the bar-unity cue, :func:`gpchoreo.music.meter.bar_unity`) was chosen
 from the TUNE songs and excerpts only (``benchmarks/bar_phase.py --table``), and REPORT was run once afterwards.
 
+Round 4 (issue 9) is the fourth look: what is refused. The held-pitch sign (:mod:`gpchoreo.music.tonality`)
+has its two constants set between synthetic non-music (``benchmarks/refusal.py``) and the TUNE part's
+drumless waltz excerpts; REPORT's three refused excerpts were known from round 3, and REPORT was run once
+afterwards.
+
 Per song: beat F and downbeat F (mir_eval, +-70 ms) against madmom's grid in ``reference_beats/`` (a
 strong tracker, not the truth; the annotated clips are also scored against their human annotation), the
 tempo ratio ours / madmom's, our meter against the genre's (waltz 3, other ballroom genres 4), the
