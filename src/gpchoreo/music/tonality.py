@@ -26,10 +26,11 @@ SOUND_DB = 40.0       # frames within this many dB of the loud level (95th perce
 
 
 #: music: held pitches in at least this share of the sounding frames (speech-like signals and espeak-ng
-#: speech: at most 0.21 over 120 seeded signals; the TUNE part's drumless waltzes: 0.83 or more per excerpt)
+#: speech in benchmarks/refusal.py: at most 0.22; the TUNE part's string waltzes W_1, W_4, W_15 and the
+#: annotated waltz clip: 0.82 or more in every 30-s excerpt and its first 5 s)
 MUSIC_SHARE = 0.5
-#: ... on at least this many semitones (a constant hum with its harmonics: 7 at most; TUNE waltz excerpts: 27
-#: or more, 5-s cuts included); a semitone counts when a peak is held on it in 1 % of the sounding frames
+#: ... on at least this many semitones (a constant hum with its harmonics: 7 at most; those TUNE waltz
+#: excerpts: 27 or more, 5-s cuts included); a semitone counts when a peak is held on it in 1 % of the sounding frames
 MUSIC_NOTES = 14
 NOTE_PRESENCE = 0.01
 
