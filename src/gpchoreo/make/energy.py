@@ -4,7 +4,7 @@ How much a generated dance moves (its energy: the body joints' mean speed, units
 :func:`gpchoreo.measure.metrics.motion_energy` defines it) depended on which moves the sequence and the
 member choice picked and on the tempo gain: with the built-in corpus 8.4-9.6 units/s on one song,
 about 1.2-1.35 x its real dancer's (and about the corpus's own dancers', median 8.7). Real dances'
-energy shows no trend with tempo (README, Variety: energy across tempi), so the target is one figure
+energy shows no trend with tempo (docs/variety.md, "Energy across tempi"), so the target is one figure
 per style: :func:`style_dancer_energy`, the median
 over the style's dances of how fast their bars move as the style stores them, times the user's
 ``DanceOptions.energy``.
@@ -20,7 +20,7 @@ by more than :data:`TOLERANCE` is corrected once by a secant step. The scale sta
 
 It is opt-in (``DanceOptions.energy``, ``gpchoreo dance --energy X``): on the tuning dances no fixed
 target per style came closer to the real dancers than the moves as they are, because a style's typical
-dancer is not the dancer of a new song (README, Variety: energy normalisation).
+dancer is not the dancer of a new song (docs/variety.md, "Energy normalisation").
 """
 
 from __future__ import annotations

@@ -79,7 +79,7 @@ class DanceOptions:
         joined moves' size to this power (:func:`gpchoreo.make.members.relative_join_scale`). 0 =
         absolute costs (before): they favour small moves, and the dance moved 24 % less than its
         style's bars (``benchmarks/energy_loss.py``); 1 over-corrects (112 %). 0.5 (default) was
-        chosen on the 4 tuning dances (README, Variety: energy).
+        chosen on the 4 tuning dances (docs/variety.md, "Energy").
     member_options : MemberOptions, optional
         Weights of the member choice (:class:`gpchoreo.make.members.MemberOptions`).
     energy : float or None
@@ -88,8 +88,8 @@ class DanceOptions:
         dancers, 0.7 calmer, 1.3 livelier. The moves' amplitude is scaled to get there, within
         0.7-1.4 x (:mod:`gpchoreo.make.energy`), so very small or large values stop at those bounds.
         In [0.25, 4]. None (default) = no normalisation: the dance moves as its moves do; on the
-        held-out dances a fixed target per style was no closer to the real dancers (README, Variety:
-        energy normalisation).
+        tuning dances a fixed target per style was no closer to the real dancers (docs/variety.md,
+        "Energy normalisation").
 
     Raises
     ------

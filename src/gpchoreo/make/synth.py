@@ -388,7 +388,7 @@ def synthesize(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
 
 #: Largest amplitude gain for moves slowed down to a song's tempo (its inverse: the smallest, for sped-up moves).
 #: 2: a move danced at 130 BPM keeps its speed down to a 65-BPM song. At 1.5 the generated energy fell with the
-#: song's tempo below ~87 BPM while real dances' energy does not (README, Variety: energy across tempi).
+#: song's tempo below ~87 BPM while real dances' energy does not (docs/variety.md, "Energy across tempi").
 #: ``DanceOptions.max_gain`` defaults to this value.
 MAX_GAIN = 2.0
 
