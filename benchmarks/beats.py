@@ -31,11 +31,11 @@ has its two constants set between synthetic non-music (``benchmarks/refusal.py``
 drumless waltz excerpts; REPORT's three refused excerpts were known from round 3, and REPORT was run once
 afterwards.
 
-Round 5 (issue 9) is the fifth look: half-beat slips of the beat path and the octave of excerpts. The second
-beat path on the song's own band contrast (:mod:`gpchoreo.music.beat_lanes`) and the equal-span tempo comb
-were chosen on the TUNE songs and excerpts only (a small grid around the constants, leave one song out), and
-REPORT was run once afterwards (songs 6 of 7 as before, excerpts 18 of 28, was 19: a cha-cha excerpt lost to
-the second path).
+Round 5 (issue 9) is the fifth look: half-beat slips of the beat path and the octave of excerpts. A second
+beat path on the song's own band contrast and the equal-span tempo comb were chosen on the TUNE songs and
+excerpts only (a small grid around the constants, leave one song out), and REPORT was run once afterwards
+(songs 6 of 7 as before, excerpts 18 of 28, was 19: a cha-cha excerpt lost to the second path). The second
+path was then dropped, as REPORT gave it no support; only the comb shipped (the sixth look measured that).
 
 Per song: beat F and downbeat F (mir_eval, +-70 ms) against madmom's grid in ``reference_beats/`` (a
 strong tracker, not the truth; the annotated clips are also scored against their human annotation), the

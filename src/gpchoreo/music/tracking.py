@@ -17,9 +17,7 @@ involved):
    confidence of 0, so the user is warned.
    A song is cut into tempo windows only when a window's tempo is not a metrical relative of the song's
    (x1/2, 2/3, 3/4, 4/3, 3/2, 2) and explains that window clearly better (a DJ mix, not a steady song).
-3. **Beats**: dynamic-programming beat tracking (librosa) at that tempo; a second path on the song's own
-   beat-vs-off-beat band contrast replaces the first where the first slid half a beat for a stretch
-   (:mod:`.beat_lanes`); then an off-beat check (beats
+3. **Beats**: dynamic-programming beat tracking (librosa) at that tempo, then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
    not capture the tracker), then a local straight-line fit of beat time against beat index, which undoes
    the frame quantisation so tempo is accurate to well under 1 %.
@@ -37,7 +35,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beat_lanes import band_contrast, contrast_envelope, merge_lanes
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
@@ -48,7 +45,6 @@ from .tonality import MUSIC_NOTES, MUSIC_SHARE, held_pitches, sounds_tonal
 HOP = 512
 N_FFT = 2048
 N_MELS = 64
-N_GROUPS = 8           # mel-band groups of Features.bands (8 mel bands each)
 LOW_HZ = 180.0          # upper edge of the "bass" bands
 CHUNK_SECONDS = 60.0    # audio per feature chunk
 PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, cha-cha 120-128, pop 70-180)
@@ -56,7 +52,6 @@ PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on t
 COMB = 4                # the beat period must show at 1..COMB times itself
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 MIN_BEATS = 4
-LANE_MIN_BEATS = 8       # beats of the first path needed to learn a band contrast from
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
 
@@ -85,9 +80,6 @@ class Features:
         Frames per second.
     duration : float
         Song length in seconds.
-    bands : ndarray (N_GROUPS, n_frames), optional
-        Spectral flux of ``N_GROUPS`` equal groups of the mel bands, low to high, each detrended like
-        ``onset``: what :mod:`.beat_lanes` learns a song's beat-vs-off-beat contrast from.
     """
 
     onset: np.ndarray
@@ -99,7 +91,6 @@ class Features:
     level: np.ndarray
     fps: float
     duration: float
-    bands: np.ndarray | None = None
 
 
 def compute_features(samples: np.ndarray, sr: int) -> Features:
@@ -146,14 +137,12 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     low = flux[low_bands].mean(axis=0)
     high = flux[~low_bands].mean(axis=0)
     rms = logmel.mean(axis=0)
-    bands = np.stack([_detrend(flux[g].mean(axis=0)) for g in np.array_split(np.arange(N_MELS), N_GROUPS)])
     del flux
     cnorm = chroma.max(axis=0, keepdims=True)
     chroma = chroma / np.maximum(cnorm, 1e-10)
     bass /= np.maximum(bass.max(axis=0, keepdims=True), 1e-10)
     return Features(onset=_detrend(onset), low=_detrend(low), high=_detrend(high), chroma=chroma, bass=bass, rms=rms,
-                    level=level, fps=sr / HOP, duration=n / sr,
-                    bands=bands.astype(np.float32))
+                    level=level, fps=sr / HOP, duration=n / sr)
 
 
 def _detrend(x: np.ndarray) -> np.ndarray:
@@ -325,22 +314,11 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
     import librosa
 
     env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
-
-    def path(e):
-        _, frames = librosa.beat.beat_track(onset_envelope=e, sr=int(round(feat.fps * HOP)), hop_length=HOP,
-                                            bpm=bpm, tightness=TIGHTNESS, trim=True, units="frames")
-        return frames.astype(np.float64) / feat.fps
-
-    t = path(env)
+    _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(feat.fps * HOP)), hop_length=HOP,
+                                        bpm=bpm, tightness=TIGHTNESS, trim=True, units="frames")
+    t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t
-    if feat.bands is not None and t.size >= LANE_MIN_BEATS and env.std() > 0:
-        # a second path on the song's own beat-vs-off-beat band contrast, taken where it holds the other
-        # half-beat lane for a run of beats (see beat_lanes)
-        contrast = contrast_envelope(feat.bands, band_contrast(feat.bands, t, feat.fps))
-        second = path(env / env.std() + contrast)
-        if second.size >= 2:
-            t = merge_lanes(t, second)
     # off-beat check: the half-way points must not carry more low-band onset than the beats
     mids = 0.5 * (t[:-1] + t[1:])
     on_beats = sample_at(feat.low, t, feat.fps).mean() + 0.5 * sample_at(feat.onset, t, feat.fps).mean()
