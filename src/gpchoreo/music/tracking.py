@@ -8,7 +8,8 @@ involved):
    per frame (harmony).
 2. **Tempo**: one tempo for the song, from a comb over the onset envelope's autocorrelation (the beat
    period ``P`` must show at ``P, 2P, 3P, 4P``, which tells the beat from the 2/3- and 3/4-multiples that
-   ternary rhythms produce), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.75 octave).
+   ternary rhythms produce; every candidate's comb spans the same time, so a two-bar loop does not pull
+   the tempo down an octave), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.75 octave).
    Its steadiness, the comb value times the square root of the number of frames (noise of any length
    scores about 1), is the first test against silence, noise and speech; everything above that is danced.
    Audio below it is refused only when it also holds no notes (:mod:`.tonality`: spectral peaks that keep
@@ -166,13 +167,22 @@ def _acf(x: np.ndarray, max_lag: int) -> np.ndarray:
     return r / r[0] if r[0] > 0 else np.zeros_like(r)
 
 
-def _comb(r: np.ndarray, lags: np.ndarray) -> np.ndarray:
-    """Mean autocorrelation ``r`` at 1..COMB times each of ``lags`` (frames; multiples past ``r`` skipped)."""
+def _comb(r: np.ndarray, lags: np.ndarray, span: float | None = None) -> np.ndarray:
+    """Mean autocorrelation ``r`` at the multiples of each of ``lags`` (frames; multiples past ``r`` skipped).
+
+    With ``span`` None, the multiples 1..COMB. With ``span`` (frames), every multiple up to ``span`` (and at
+    least 1..COMB), so that every tempo's comb looks as far back in time: with 1..COMB only, a slow
+    candidate reaches lags twice as long as its double, and music that repeats strongly at two bars (a
+    loop, a riff) favours the slow one - a 30-s excerpt of a 130-BPM jazz song came out at 65.
+    """
     total = np.zeros(lags.size)
     count = np.zeros(lags.size)
     grid = np.arange(r.size)
-    for k in range(1, COMB + 1):
+    kmax = COMB if span is None else max(COMB, int(np.ceil(span / max(float(lags.min()), 1e-9))))
+    for k in range(1, kmax + 1):
         ok = k * lags < r.size - 1
+        if span is not None and k > COMB:
+            ok &= k * lags <= span * 1.0001
         total[ok] += np.interp(k * lags[ok], grid, r)
         count[ok] += 1
     return total / np.maximum(count, 1)
@@ -215,7 +225,8 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
     if not np.any(ok):
         return float("nan"), 0.0
     bpms, lags = bpms[ok], lags[ok]
-    score = _comb(r, lags)
+    # every candidate's comb spans what the slowest one's 1..COMB multiples span
+    score = _comb(r, lags, span=min(COMB * 60.0 * fps / lo, max_lag - 2))
     weighted = np.maximum(score, 0) * _prior(bpms)
     i = int(np.argmax(weighted))
     # parabolic refinement on the (log-spaced) grid
