@@ -1,18 +1,24 @@
 """What the beat tracker refuses: many seeded synthetic non-music signals, and every real song and excerpt.
 
-Run: .venv/bin/python benchmarks/refusal.py [--seeds N] [--part tune|report|all] [--no-real]
+Run: .venv/bin/python benchmarks/refusal.py [--seeds N] [--first-seed K] [--part tune|report|all] [--no-real]
 
 Non-music (all seeded; lengths 5-120 s): white, pink and brown noise; noise bursts at random times; clicks
 at random times; speech-like signals (harmonic glottal pulses through moving formants, random pitch
-contours, syllable-rate amplitude modulation, pauses, a little breath noise); real synthesized speech
-from ``espeak-ng`` where it is installed (several voices and texts); silence, near-silence (dither) and a
-constant hum with noise. Each must be refused (:class:`gpchoreo.errors.NoBeatError`).
+contours, syllable-rate amplitude modulation, pauses, a little breath noise), and the same with every
+syllable the same length (a chant); real synthesized speech from ``espeak-ng`` where it is installed
+(several voices, speeds, pitches, languages and texts), and espeak-ng words spoken one per beat (speech as
+periodic as a metronome); silence, near-silence (dither) and a constant hum with noise. Each must be
+refused (:class:`gpchoreo.errors.NoBeatError`). espeak-ng audio is made in a temporary folder at run time
+and never kept. Seeds 0-3 (the default) are the ones the speech sign's constants were set on
+(:mod:`gpchoreo.music.speech`); ``--first-seed 4`` draws held-out signals of the same kinds.
 
 Music: every song of ``benchmarks/beats.py``'s TUNE and REPORT parts, whole and cut into its excerpts
-(:func:`beats.excerpt_cuts`); each must be danced (tracked, not refused). The table prints the onset
-steadiness (``z``, :func:`gpchoreo.music.tracking.estimate_tempo`) and the held-pitch share
-(:func:`gpchoreo.music.tonality.held_pitch_share`) of every signal, so the margin of both tests shows, and
-the confidence line of everything danced below :data:`gpchoreo.music.confidence.Z_REFUSE`.
+(:func:`beats.excerpt_cuts`), and 5-s cuts at the song's start and at each excerpt's start; each must be
+danced (tracked, not refused). The table prints the onset steadiness (``z``,
+:func:`gpchoreo.music.tracking.estimate_tempo`), the held-pitch share
+(:func:`gpchoreo.music.tonality.held_pitches`) and the speech sign's gap share and bass level
+(:mod:`gpchoreo.music.speech`) of every signal, so the margin of each test shows, and the confidence line
+of everything danced below :data:`gpchoreo.music.confidence.Z_REFUSE` or with gaps.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from gpchoreo.errors import NoBeatError  # noqa: E402
 from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.confidence import Z_REFUSE  # noqa: E402
+from gpchoreo.music.speech import bass_level, gap_share  # noqa: E402
 from gpchoreo.music.tonality import held_pitches  # noqa: E402
 from gpchoreo.music.tracking import compute_features, estimate_tempo, track_beats  # noqa: E402
 
@@ -72,9 +79,11 @@ def clicks(rng, n):
     return y
 
 
-def speech_like(rng, n):
+def speech_like(rng, n, regular=False):
     """Harmonic glottal pulses (random pitch contour around a speaker's mean), two or three moving
-    formants, syllables at 3-6 per second with a pause every few words, breath noise."""
+    formants, syllables at 3-6 per second with a pause every few words, breath noise. ``regular``:
+    every syllable the same length and every word four syllables (a chant, a recited verse: speech
+    whose onsets are as periodic as a drum's)."""
     from scipy.signal import lfilter
 
     t = np.arange(n) / SR
@@ -83,7 +92,8 @@ def speech_like(rng, n):
     walk = np.cumsum(rng.standard_normal(n // 512 + 2)) * 0.01
     f0 = mean_f0 * np.exp(np.interp(t, np.arange(walk.size) * 512 / SR, walk - walk.mean()))
     syl_rate = rng.uniform(3.0, 6.0)
-    edges = np.cumsum(rng.uniform(0.6, 1.4, size=int(n / SR * syl_rate) + 4) / syl_rate)
+    n_syl = int(n / SR * syl_rate) + 4
+    edges = np.cumsum((np.ones(n_syl) if regular else rng.uniform(0.6, 1.4, size=n_syl)) / syl_rate)
     idx = np.searchsorted(edges, t)
     contour = rng.uniform(-0.15, 0.15, size=edges.size + 1)
     frac = (t - np.concatenate([[0], edges])[idx]) / np.diff(np.concatenate([[0], edges, [edges[-1] + 1]]))[idx]
@@ -93,7 +103,7 @@ def speech_like(rng, n):
     source = lfilter([1.0], [1.0, -0.97], pulses)   # -6 dB/octave glottal roll-off
     # syllable envelope, and pauses (0.2-0.8 s) between words
     env = np.sin(np.pi * np.clip(frac, 0, 1)) ** 2
-    word = np.cumsum(rng.integers(1, 5, size=edges.size + 1))
+    word = np.arange(edges.size + 1) // 4 if regular else np.cumsum(rng.integers(1, 5, size=edges.size + 1))
     pause = np.zeros(edges.size + 1, bool)
     for w in np.unique(word):
         if rng.uniform() < 0.35:
@@ -144,6 +154,41 @@ def espeak(rng, n):
     return np.concatenate(parts)[:n]
 
 
+def _say(exe, text, voice, speed, pitch, path):
+    """One espeak-ng utterance as float64 samples at SR, its leading and trailing silence cut."""
+    subprocess.run([exe, "-v", voice, "-s", str(speed), "-p", str(pitch), "-w", str(path), text], check=True,
+                   capture_output=True)
+    y, _ = load_audio(path, sr=SR)
+    loud = np.flatnonzero(np.abs(y) > 0.01 * max(np.abs(y).max(), 1e-9))
+    return y[loud[0]:loud[-1] + 1].astype(np.float64) if loud.size else y.astype(np.float64)
+
+
+def espeak_on_grid(rng, n):
+    """espeak-ng words spoken one at a time on a steady beat (90-140 BPM, a word every beat, a longer one
+    over two), one voice per signal: speech as regular as a metronome, as in a counted-in rehearsal or a
+    rap without its music. None without espeak-ng."""
+    exe = shutil.which("espeak-ng")
+    if exe is None:
+        return None
+    voice = str(rng.choice(["en", "en+f3", "en+m3", "de", "fr", "es"]))
+    speed, pitch = int(rng.integers(150, 220)), int(rng.integers(20, 80))
+    words = " ".join(ESPEAK_TEXTS).replace(",", "").replace(".", "").split()
+    period = 60.0 / rng.uniform(90.0, 140.0)
+    y = np.zeros(n)
+    cache = {}
+    with tempfile.TemporaryDirectory() as d:
+        t = 0.0
+        while int(t * SR) < n:
+            w = words[int(rng.integers(len(words)))]
+            if w not in cache:
+                cache[w] = _say(exe, w, voice, speed, pitch, Path(d) / "w.wav")
+            a, seg = int(t * SR), cache[w][: int(2 * period * SR)]
+            m = min(seg.size, n - a)
+            y[a:a + m] += seg[:m]
+            t += period * (1 if seg.size < period * SR else 2)
+    return y
+
+
 def hum(rng, n):
     """A constant mains hum (50 or 60 Hz and harmonics) under pink noise: a recording with nothing in it."""
     t = np.arange(n) / SR
@@ -154,31 +199,41 @@ def hum(rng, n):
 
 KINDS = {"white noise": lambda r, n: coloured_noise(r, n, 0.0), "pink noise": lambda r, n: coloured_noise(r, n, 1.0),
          "brown noise": lambda r, n: coloured_noise(r, n, 2.0), "noise bursts": bursts, "clicks": clicks,
-         "speech-like": speech_like, "espeak speech": espeak, "hum + noise": hum,
+         "speech-like": speech_like, "chant-like": lambda r, n: speech_like(r, n, regular=True),
+         "espeak speech": espeak, "espeak on a beat": espeak_on_grid, "hum + noise": hum,
          "dither": lambda r, n: 3e-5 * r.standard_normal(n), "silence": lambda r, n: np.zeros(n)}
 
 
 def measure(y, sr=SR):
-    """(steadiness, (held-pitch share, semitones), None if tracked else the refusal line, confidence line)."""
+    """(steadiness, (held-pitch share, semitones), (gap share, bass dB), None if tracked else the refusal
+    line, confidence line)."""
     y = np.asarray(y, np.float32)
     feat = compute_features(y, sr)
     _, z = estimate_tempo(feat.onset + feat.low, feat.fps)
     held = held_pitches(y, sr)
+    speech = (gap_share(feat.level, feat.fps), bass_level(y, sr))
     try:
         grid = track_beats(y, sr)
     except NoBeatError as exc:
-        return z, held, str(exc), ""
+        return z, held, speech, str(exc), ""
     conf = getattr(grid, "confidence", None)
-    return z, held, None, conf.describe() if conf is not None else ""
+    return z, held, speech, None, conf.describe() if conf is not None else ""
+
+
+def _why(refused):
+    """Which test refused: 'speech', 'onsets' or 'other'."""
+    return "speech" if "sounds like speech" in refused else "onsets" if "periodic than noise" in refused else "other"
 
 
 def synthetic(seeds):
-    print(f"== synthetic non-music: {len(seeds)} seeds x {len(LENGTHS)} lengths {LENGTHS} s per kind (must be refused)")
-    print(f"  {'kind':14s} {'n':>3s} {'refused':>7s} {'z max':>6s} {'held max':>8s} {'held median':>11s} "
-          f"{'notes max':>9s}")
+    print(f"== synthetic non-music: seeds {seeds[0]}-{seeds[-1]} x {len(LENGTHS)} lengths {LENGTHS} s per kind "
+          f"(must be refused)")
+    print(f"  {'kind':16s} {'n':>3s} {'refused':>7s} {'by speech':>9s} {'z max':>6s} {'held max':>8s} "
+          f"{'held median':>11s} {'notes max':>9s} {'gaps min':>8s} {'bass max':>8s}")
     total = accepted = 0
+    by_length = {}
     for kind, make in KINDS.items():
-        zs, hs, ref = [], [], 0
+        zs, hs, ss, ref, by_speech = [], [], [], 0, 0
         for seed in seeds:
             for length in LENGTHS:
                 rng = np.random.default_rng([seed, int(length), len(kind)])
@@ -186,47 +241,56 @@ def synthetic(seeds):
                 if y is None:
                     continue
                 y = 0.2 * y / max(np.abs(y).max(), 1e-9) if np.abs(y).max() > 1e-3 else y
-                z, held, refused, conf = measure(y)
+                z, held, speech, refused, conf = measure(y)
                 zs.append(z)
                 hs.append(held)
+                ss.append(speech)
                 ref += refused is not None
+                by_speech += refused is not None and _why(refused) == "speech"
+                n, a = by_length.get(length, (0, 0))
+                by_length[length] = (n + 1, a + (refused is None))
                 if refused is None:
                     print(f"    ACCEPTED {kind} seed {seed} {length:.0f} s: z {z:.2f}, held {held[0]:.3f} on "
-                          f"{held[1]} semitones, {conf}")
+                          f"{held[1]} semitones, gaps {speech[0]:.3f}, bass {speech[1]:.1f} dB, {conf}")
         if not zs:
-            print(f"  {kind:14s} (not available)")
+            print(f"  {kind:16s} (not available)")
             continue
         total += len(zs)
         accepted += len(zs) - ref
         share = [h[0] for h in hs]
-        print(f"  {kind:14s} {len(zs):3d} {ref:7d} {max(zs):6.2f} {max(share):8.3f} {np.median(share):11.3f} "
-              f"{max(h[1] for h in hs):9d}")
+        print(f"  {kind:16s} {len(zs):3d} {ref:7d} {by_speech:9d} {max(zs):6.2f} {max(share):8.3f} "
+              f"{np.median(share):11.3f} {max(h[1] for h in hs):9d} {min(g for g, _ in ss):8.3f} "
+              f"{max(b for _, b in ss):8.1f}")
+    print("  accepted by length: " + ", ".join(f"{length:.0f} s {a} of {n}" for length, (n, a) in by_length.items()))
     print(f"  non-music accepted: {accepted} of {total}")
 
 
 def real(parts):
     import beats as bench
 
-    print(f"== real music (must be danced): whole songs and excerpts; z < {Z_REFUSE} shown with the confidence")
+    print(f"== real music (must be danced): whole songs, their excerpts, and 5-s cuts (at 0 s and at each "
+          f"excerpt's start); z < {Z_REFUSE} or gaps >= 0.05 shown")
     for part, songs in parts.items():
-        n = refused = low = 0
-        held_min, notes_min = 1.0, 10 ** 6
-        for rel, _genre, _meter in songs:
-            y, sr = load_audio(bench.DATA / rel)
-            cuts = [(0.0, y.size / sr)] + bench.excerpt_cuts(rel, y.size / sr)
-            for start, length in cuts:
-                seg = y[int(round(start * sr)):int(round((start + length) * sr))]
-                z, held, ref, conf = measure(seg, sr)
-                n += 1
-                refused += ref is not None
-                if z < Z_REFUSE:
-                    held_min, notes_min = min(held_min, held[0]), min(notes_min, held[1])
-                if ref is not None or z < Z_REFUSE:
-                    low += 1
-                    print(f"  {part} {rel:40s} {start:6.1f} {length:5.0f} z {z:5.2f} held {held[0]:.3f} on {held[1]}: "
-                          f"{'REFUSED: ' + ref if ref else conf}")
-        print(f"  {part}: {n} songs and excerpts, {refused} refused, {low} below z {Z_REFUSE}"
-              + (f" (their smallest held share {held_min:.3f}, fewest semitones {notes_min})" if low else ""))
+        for label, short in (("songs and excerpts", False), ("5-s cuts", True)):
+            n = refused = 0
+            why = {}
+            for rel, _genre, _meter in songs:
+                y, sr = load_audio(bench.DATA / rel)
+                cuts = [(0.0, y.size / sr)] + bench.excerpt_cuts(rel, y.size / sr)
+                if short:
+                    cuts = [(start, 5.0) for start, _ in cuts]
+                for start, length in cuts:
+                    seg = y[int(round(start * sr)):int(round((start + length) * sr))]
+                    z, held, speech, ref, conf = measure(seg, sr)
+                    n += 1
+                    refused += ref is not None
+                    if ref is not None:
+                        why[_why(ref)] = why.get(_why(ref), 0) + 1
+                    if ref is not None or z < Z_REFUSE or speech[0] >= 0.05:
+                        print(f"  {part} {rel:40s} {start:6.1f} {length:5.0f} z {z:5.2f} held {held[0]:.3f} on "
+                              f"{held[1]:2d} gaps {speech[0]:.3f} bass {speech[1]:6.1f}: "
+                              f"{'REFUSED: ' + ref if ref else conf}")
+            print(f"  {part} {label}: {n}, {refused} refused" + (f" ({why})" if why else ""))
 
 
 def main():
@@ -234,12 +298,13 @@ def main():
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--first-seed", type=int, default=0, help="0: the seeds the speech sign was set on; 4: held out")
     ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
     ap.add_argument("--no-real", action="store_true")
     ap.add_argument("--no-synthetic", action="store_true")
     a = ap.parse_args()
     if not a.no_synthetic:
-        synthetic(list(range(a.seeds)))
+        synthetic(list(range(a.first_seed, a.first_seed + a.seeds)))
     if not a.no_real:
         parts = {"TUNE": bench.TUNE, "REPORT": bench.REPORT}
         if a.part != "all":

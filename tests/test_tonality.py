@@ -103,10 +103,12 @@ def test_held_pitches_tell_notes_from_noise_speech_and_a_hum():
 def test_non_music_is_refused_naming_both_signs():
     """Each is refused in one line that says its onsets are no more periodic than noise and it holds no
     notes, and names --bpm and --beats. (Speech seed 2's syllables happen to be periodic enough to pass the
-    first test, steadiness 4.7, so it is danced: a known false accept of the onset test, which the held
-    pitches do not cause and do not fix; benchmarks/refusal.py counts them.)"""
+    first test, steadiness 4.7: the old tracker danced it; the third sign, :mod:`gpchoreo.music.speech`,
+    refuses it as speech.)"""
     for name, y in _non_music().items():
         if name == "speech 2":
+            with pytest.raises(NoBeatError, match="speech 2: it sounds like speech.*--bpm.*--beats"):
+                track_beats(y, SR, name=name)
             continue
         with pytest.raises(NoBeatError, match=f"no steady beat found in {name}: .*holds no notes.*--bpm.*--beats"):
             track_beats(y, SR, name=name)

@@ -39,6 +39,7 @@ from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
 from .meter import beat_sync, infer_meter_phase, sample_at
 from .spectrum import power_chunks
+from .speech import speech_signs
 from .tonality import MUSIC_NOTES, MUSIC_SHARE, held_pitches, sounds_tonal
 
 HOP = 512
@@ -394,8 +395,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     Raises
     ------
     NoBeatError
-        Silence, noise or speech (no periodicity above that of noise and no held notes), or a clip too short
-        for a tempo.
+        Silence, noise or speech (no periodicity above that of noise and no held notes, or the signs of
+        speech of :mod:`.speech`), or a clip too short for a tempo.
     """
     y = np.asarray(samples, dtype=np.float32).reshape(-1)
     if meter is not None and int(meter) < 1:
@@ -418,6 +419,10 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
             raise _refuse(name, f"its onsets are no more periodic than noise (steadiness {steady:.1f}, music > "
                                 f"{Z_REFUSE}) and it holds no notes (held-pitch share {share:.2f} on {notes} "
                                 f"semitones, music >= {MUSIC_SHARE} on >= {MUSIC_NOTES})")
+    # speech can be as periodic as a drum (a chant, words on a beat): a third sign, at any steadiness
+    speech = speech_signs(y, sr, feat.level, feat.fps)
+    if speech.is_speech:
+        raise _refuse(name, f"it sounds like speech, not music ({speech.describe()})")
     t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
     if t.size < MIN_BEATS:
         raise _refuse(name, f"only {t.size} beats")
