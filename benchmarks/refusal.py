@@ -6,7 +6,8 @@ Non-music (all seeded; lengths 5-120 s): white, pink and brown noise; noise burs
 at random times; speech-like signals (harmonic glottal pulses through moving formants, random pitch
 contours, syllable-rate amplitude modulation, pauses, a little breath noise), and the same with every
 syllable the same length (a chant); real synthesized speech from ``espeak-ng`` where it is installed
-(several voices, speeds, pitches, languages and texts), and espeak-ng words spoken one per beat (speech as
+(several voices, speeds, pitches, languages and texts; with pauses between sentences, and reading on
+without them), and espeak-ng words spoken one per beat (speech as
 periodic as a metronome); silence, near-silence (dither) and a constant hum with noise. Each must be
 refused (:class:`gpchoreo.errors.NoBeatError`). espeak-ng audio is made in a temporary folder at run time
 and never kept. Seeds 0-3 (the default) are the ones the speech sign's constants were set on
@@ -154,6 +155,19 @@ def espeak(rng, n):
     return np.concatenate(parts)[:n]
 
 
+def espeak_fluent(rng, n):
+    """espeak-ng reading all the texts on, without pauses between sentences (one voice and speed per
+    signal; repeated until n samples). None without espeak-ng."""
+    exe = shutil.which("espeak-ng")
+    if exe is None:
+        return None
+    voice = str(rng.choice(["en", "en+f3", "en+m3", "de", "fr", "ja", "es"]))
+    speed, pitch = int(rng.integers(120, 230)), int(rng.integers(20, 80))
+    with tempfile.TemporaryDirectory() as d:
+        y = _say(exe, " ".join(ESPEAK_TEXTS), voice, speed, pitch, Path(d) / "s.wav")
+    return np.tile(y, n // y.size + 1)[:n]
+
+
 def _say(exe, text, voice, speed, pitch, path):
     """One espeak-ng utterance as float64 samples at SR, its leading and trailing silence cut."""
     subprocess.run([exe, "-v", voice, "-s", str(speed), "-p", str(pitch), "-w", str(path), text], check=True,
@@ -200,7 +214,8 @@ def hum(rng, n):
 KINDS = {"white noise": lambda r, n: coloured_noise(r, n, 0.0), "pink noise": lambda r, n: coloured_noise(r, n, 1.0),
          "brown noise": lambda r, n: coloured_noise(r, n, 2.0), "noise bursts": bursts, "clicks": clicks,
          "speech-like": speech_like, "chant-like": lambda r, n: speech_like(r, n, regular=True),
-         "espeak speech": espeak, "espeak on a beat": espeak_on_grid, "hum + noise": hum,
+         "espeak speech": espeak, "espeak, fluent": espeak_fluent, "espeak on a beat": espeak_on_grid,
+         "hum + noise": hum,
          "dither": lambda r, n: 3e-5 * r.standard_normal(n), "silence": lambda r, n: np.zeros(n)}
 
 

@@ -118,6 +118,15 @@ def test_a_drum_loop_with_gaps_is_danced():
         abs(60.0 / np.median(np.diff(grid.times)) / 86.0 - 1) < 0.03
 
 
+def test_a_metronome_is_danced():
+    """A click track (30-ms beeps of 880 Hz, 120 BPM) is all gaps, holds no pitch and has no bass, but it is
+    mostly silence, which speech is not: danced at 120 BPM (the speech sign's first version refused it)."""
+    t = np.arange(20 * SR) / SR
+    y = (0.5 * np.sin(2 * np.pi * 880 * t) * (np.mod(t, 0.5) < 0.03)).astype(np.float32)
+    grid = track_beats(y, SR, name="metronome.wav")
+    assert abs(60.0 / np.median(np.diff(grid.times)) - 120.0) < 1.0
+
+
 def test_speech_signs_measure_what_they_say():
     """gap_share: known gaps in a level track (a lead-in silence is no gap); bass_level: two sines of known
     power; speech_signs skips the costly measures when there are no gaps."""

@@ -7,7 +7,8 @@ questions that music of every kind in ``benchmarks/beats.py``'s TUNE part answer
 
 * **Gaps.** Speech stops between words and on its unvoiced stops: many short stretches (0.1 s or longer)
   far quieter than the speech around them. Music sustains (notes ring, reverb fills, a band rarely stops
-  together), so its quiet frames are few.
+  together), so its quiet frames are few. Yet speech sounds most of the time: audio that is mostly silence
+  (a click track, a metronome) is not taken for it.
 * **Held pitches.** Speech's pitch glides through each syllable, so :func:`.tonality.held_pitches` finds
   few held peaks; most music holds notes.
 * **No steady bass.** A voice puts little energy below 100 Hz; a drum kit's kick and a bass line put a lot.
@@ -31,10 +32,15 @@ BASS_HZ = (30.0, 100.0)
 BASS_TOP_HZ = 8000.0   # the bass share is of the power from BASS_HZ[0] to here
 SOUND_DB = 30.0        # frames within this many dB of the loud level (95th percentile) count for the bass
 
-#: speech: quiet gaps in at least this share of the frames (benchmarks/refusal.py, seeds 0-3: espeak-ng
-#: speech of 12 s or more 0.135 and up, the synthetic speech-like sounds 0.25 and up; the TUNE part's music
-#: with few held notes, whole, in 30-s excerpts and 5-s cuts: 0.088 at most)
-SPEECH_GAPS = 0.11
+#: speech: quiet gaps in at least this share of the frames (espeak-ng reading on without pauses, 7 voices at
+#: 130-220 words a minute: 0.038 and up; with pauses between sentences, 12 s or more: 0.135 and up). Gaps alone
+#: do not tell speech from music (a drum loop, a song's staccato intro have them), so this only asks that
+#: there be some; the TUNE part's music with few held notes and no bass, the two signs below, has none
+SPEECH_GAPS = 0.03
+#: ... but in less than this share: a speaker pauses, yet sounds most of the time (speech of every kind in
+#: benchmarks/refusal.py: gaps in 0.54 of the frames at most; music there: 0.48), while a click track or a
+#: metronome (30-ms beeps, 0.78) is mostly silence
+SPEECH_GAPS_MAX = 0.6
 #: ... and held pitches in less than this share of the sounding frames (espeak-ng speech at most 0.14, the
 #: synthetic speech-like 0.27; the TUNE part's music with gaps of 0.11 or more: 0.44 and up)
 SPEECH_HELD = 0.35
@@ -64,11 +70,12 @@ class SpeechSigns:
     @property
     def is_speech(self) -> bool:
         """All three signs point to speech."""
-        return bool(self.gaps >= SPEECH_GAPS and self.bass_db < SPEECH_BASS_DB and self.held < SPEECH_HELD)
+        return bool(SPEECH_GAPS <= self.gaps < SPEECH_GAPS_MAX and self.bass_db < SPEECH_BASS_DB
+                    and self.held < SPEECH_HELD)
 
     def describe(self) -> str:
         """One clause with the three figures and their limits."""
-        return (f"quiet gaps in {self.gaps:.0%} of it (speech >= {SPEECH_GAPS:.0%}), held-pitch share "
+        return (f"quiet gaps in {self.gaps:.0%} of it (speech {SPEECH_GAPS:.0%}-{SPEECH_GAPS_MAX:.0%}), held-pitch share "
                 f"{self.held:.2f} (speech < {SPEECH_HELD}), bass {self.bass_db:.0f} dB (speech < "
                 f"{SPEECH_BASS_DB:.0f} dB)")
 
@@ -162,7 +169,7 @@ def speech_signs(samples: np.ndarray, sr: int, level: np.ndarray, fps: float) ->
     from .tonality import held_pitches
 
     gaps = gap_share(level, fps)
-    if gaps < SPEECH_GAPS:
+    if not SPEECH_GAPS <= gaps < SPEECH_GAPS_MAX:
         return SpeechSigns(gaps)
     bass = bass_level(samples, sr)
     if bass >= SPEECH_BASS_DB:
