@@ -41,11 +41,13 @@ SPEECH_GAPS = 0.03
 #: benchmarks/refusal.py: gaps in 0.54 of the frames at most; music there: 0.48), while a click track or a
 #: metronome (30-ms beeps, 0.78) is mostly silence
 SPEECH_GAPS_MAX = 0.6
-#: ... and held pitches in less than this share of the sounding frames (espeak-ng speech at most 0.14, the
-#: synthetic speech-like 0.27; the TUNE part's music with gaps of 0.11 or more: 0.44 and up)
+#: ... and held pitches in less than this share of the sounding frames (espeak-ng speech of every kind at most
+#: 0.16, the synthetic speech-like 0.27; the TUNE part's music with bass under -10 dB: 0.21 in one 5-s cut
+#: without gaps, 0.44 in one with gaps, else 0.48 and up)
 SPEECH_HELD = 0.35
-#: ... and the power below 100 Hz at least this far (dB) below the total (espeak-ng speech -17.9 dB and
-#: lower; the TUNE part's music with gaps of 0.05 or more and few held notes: -6.8 dB and higher)
+#: ... and the power below 100 Hz at least this far (dB) below the total (espeak-ng speech of every kind
+#: -16.4 dB and lower; the TUNE part's music with gaps of 0.03 or more holding pitches in < 0.35 of its
+#: frames: -6.8 dB and higher)
 SPEECH_BASS_DB = -12.0
 
 
