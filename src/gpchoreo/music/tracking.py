@@ -17,7 +17,7 @@ involved):
    confidence of 0, so the user is warned.
    A song is cut into tempo windows only when a window's tempo is not a metrical relative of the song's
    (x1/2, 2/3, 3/4, 4/3, 3/2, 2) and explains that window clearly better (a DJ mix, not a steady song).
-3. **Beats**: dynamic-programming beat tracking (librosa) at that tempo, then an off-beat check (beats
+3. **Beats**: dynamic-programming beat tracking (librosa's algorithm, :mod:`.beat_path`) at that tempo, then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
    not capture the tracker), then a local straight-line fit of beat time against beat index, which undoes
    the frame quantisation so tempo is accurate to well under 1 %.
@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .beat_path import beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
@@ -311,12 +312,9 @@ def _smooth_times(t: np.ndarray, half: int = 4) -> np.ndarray:
 
 
 def _track_beat_times(feat: Features, bpm) -> np.ndarray:
-    """Beat times (seconds) at ``bpm`` (scalar, or per frame: librosa >= 0.11 follows a varying tempo)."""
-    import librosa
-
+    """Beat times (seconds) at ``bpm`` (scalar, or per frame: the path follows a varying tempo)."""
     env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
-    _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(feat.fps * HOP)), hop_length=HOP,
-                                        bpm=bpm, tightness=TIGHTNESS, trim=True, units="frames")
+    frames = beat_frames(env, bpm, feat.fps, tightness=TIGHTNESS, trim=True)
     t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t

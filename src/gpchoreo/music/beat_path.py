@@ -1,0 +1,132 @@
+"""The dynamic-programming beat path (Ellis 2007), as librosa 0.11's ``beat.beat_track`` computes it.
+
+Why not call librosa: importing ``librosa.beat`` compiles a numba function that librosa does not cache
+(its local-score convolution), about 1.4 s on this machine on every run, a third of ``gpchoreo beats`` on a
+4-minute song. The path itself is a few array operations per frame, so it is written out here in numpy
+and checked against ``librosa.beat.beat_track`` on real songs (``tests/test_beat_path.py``: the same beat
+frames).
+
+The steps, as in librosa: the onset envelope over its standard deviation is smoothed with a Gaussian of
+1/32 beat; each frame's best predecessor lies 1/2 to 2 beats back, scored by its cumulative score minus
+``tightness`` times the squared log ratio of the interval to the beat period; the path is read back from
+the last local maximum of the cumulative score above half their median; frames at either end whose local
+score is at most half the RMS of the smoothed beat scores are dropped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _local_score(env: np.ndarray, frames_per_beat: np.ndarray) -> np.ndarray:
+    """(n,) the normalised envelope smoothed with a Gaussian of 1/32 beat (same-mode), per frame's tempo."""
+    n = env.size
+    if frames_per_beat.size == 1:
+        fpb = frames_per_beat[0]
+        window = np.exp(-0.5 * (np.arange(-fpb, fpb + 1) * 32.0 / fpb) ** 2)
+        return np.convolve(env, window, mode="full")[window.size // 2: window.size // 2 + n]
+    out = np.zeros(n)
+    for fpb in np.unique(frames_per_beat):
+        window = np.exp(-0.5 * (np.arange(-fpb, fpb + 1) * 32.0 / fpb) ** 2)
+        full = np.convolve(env, window, mode="full")[window.size // 2: window.size // 2 + n]
+        sel = frames_per_beat == fpb
+        out[sel] = full[sel]
+    return out
+
+
+def _cumulative(score: np.ndarray, frames_per_beat: np.ndarray, tightness: float):
+    """Backlinks (n,) int and cumulative scores (n,) of the path."""
+    n = score.size
+    backlink = np.full(n, -1, dtype=np.int64)
+    cum = np.empty(n)
+    thresh = 0.01 * score.max()
+    first = True
+    tv = frames_per_beat.size > 1
+    tight = float(np.float32(tightness))   # librosa passes it as float32
+    for i in range(n):
+        fpb = frames_per_beat[i if tv else 0]
+        hi = i - int(np.round(fpb / 2))
+        lo = max(i - int(2 * fpb), 0)       # candidates hi, hi - 1, ..., lo (nearest first, as librosa)
+        best = -1
+        if hi >= lo and hi >= 0:
+            loc = np.arange(hi, lo - 1, -1)
+            cand = cum[loc] - tight * (np.log(i - loc) - np.log(fpb)) ** 2
+            k = int(np.argmax(cand))          # the first maximum: the nearest of tied predecessors
+            best = int(loc[k])
+            cum[i] = score[i] + cand[k]
+        else:
+            cum[i] = score[i]
+        if first and score[i] < thresh:
+            backlink[i] = -1
+        else:
+            backlink[i] = best
+            first = False
+    return backlink, cum
+
+
+def _local_maxima(x: np.ndarray) -> np.ndarray:
+    """(n,) bool: ``x[i] > x[i - 1]`` and ``x[i] >= x[i + 1]`` (the first frame against itself, the last
+    against nothing after it), as ``librosa.util.localmax``."""
+    prev = np.concatenate([x[:1], x[:-1]])
+    nxt = np.concatenate([x[1:], x[-1:]])
+    return (x > prev) & (x >= nxt)
+
+
+def beat_frames(onset_envelope: np.ndarray, bpm, fps: float, tightness: float = 100.0,
+                trim: bool = True) -> np.ndarray:
+    """Beat frames of the dynamic-programming path through an onset envelope.
+
+    Parameters
+    ----------
+    onset_envelope : ndarray, shape (n_frames,)
+        Onset strength per frame.
+    bpm : float or ndarray, shape (n_frames,)
+        The tempo, one for the song or one per frame (BPM).
+    fps : float
+        Frames per second of the envelope.
+    tightness : float
+        How strongly beat intervals keep to the tempo.
+    trim : bool
+        Drop weak frames at either end (librosa's ``trim``).
+
+    Returns
+    -------
+    ndarray of int, shape (n_beats,)
+        Frame indices, increasing.
+    """
+    env = np.asarray(onset_envelope)
+    if not np.issubdtype(env.dtype, np.floating):
+        env = env.astype(np.float64)
+    if env.size == 0 or not env.any():
+        return np.zeros(0, dtype=np.int64)
+    bpm = np.atleast_1d(np.asarray(bpm, dtype=np.float64))
+    frames_per_beat = np.round(fps * 60.0 / bpm)
+    # normalised in the envelope's own precision, smoothed in float64 (as librosa's gufunc loops are chosen)
+    norm = (env / (env.std(ddof=1) + np.finfo(env.dtype).tiny)).astype(np.float64)
+    # librosa's same-mode loop never reaches the first frame's value; kept so, to give the same path
+    norm[0] = 0.0
+    score = _local_score(norm, frames_per_beat)
+    backlink, cum = _cumulative(score, frames_per_beat, tightness)
+
+    peaks = _local_maxima(cum)
+    threshold = 0.5 * np.median(cum[peaks]) if peaks.any() else 0.0
+    ok = np.flatnonzero(peaks & (cum >= threshold))
+    tail = int(ok[-1]) if ok.size else cum.size - 1
+    beats = np.zeros(env.size, dtype=bool)
+    n = tail
+    while n >= 0:
+        beats[n] = True
+        n = backlink[n]
+
+    w = np.hanning(5)
+    smooth = np.convolve(score[beats], w)[w.size // 2: score.size + w.size // 2]
+    threshold = 0.5 * np.sqrt(np.mean(smooth ** 2)) if trim else 0.0
+    n = 0
+    while n < score.size and score[n] <= threshold:
+        beats[n] = False
+        n += 1
+    n = score.size - 1
+    while n >= 0 and score[n] <= threshold:
+        beats[n] = False
+        n -= 1
+    return np.flatnonzero(beats)

@@ -1,0 +1,59 @@
+"""The numpy beat path (music/beat_path.py) gives librosa's beat frames, and does not import librosa.beat."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gpchoreo.io.audio import load_audio
+from gpchoreo.music import tracking
+from gpchoreo.music.beat_path import beat_frames
+
+
+def _librosa_frames(env, bpm, fps, trim=True):
+    import librosa.beat
+
+    _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(fps * tracking.HOP)), hop_length=tracking.HOP,
+                                        bpm=bpm, tightness=tracking.TIGHTNESS, trim=trim, units="frames")
+    return frames
+
+
+@pytest.mark.parametrize("song, start", [("songs/wavefile_short.mp3", 0.0),
+                                         ("songs_more/ballroom_W_4.mp3", 40.0),
+                                         ("songs_more/vibe_ace.ogg", 21.3)])
+def test_same_frames_as_librosa_on_real_songs(data_dir, song, start):
+    y, sr = load_audio(str(data_dir / song))
+    y = y[int(start * sr): int((start + 30.0) * sr)]
+    feat = tracking.compute_features(y, sr)
+    env = feat.onset + feat.low
+    bpm, _ = tracking.estimate_tempo(env, feat.fps)
+    per_frame = tracking.local_tempo(env, feat.fps, bpm, (60.0, 200.0))
+    # the song's one tempo, a tempo per frame (a slow drift, as local_tempo gives for a DJ mix) and no trim
+    drift = bpm * np.linspace(0.97, 1.03, env.size)
+    for tempo, trim in ((bpm, True), (per_frame, True), (drift, True), (bpm, False)):
+        ours = beat_frames(env, tempo, feat.fps, tracking.TIGHTNESS, trim)
+        assert ours.size > 20
+        np.testing.assert_array_equal(ours, _librosa_frames(env, tempo, feat.fps, trim))
+
+
+def test_click_track_beats_and_edges():
+    fps = 22050 / 512
+    env = np.zeros(int(20 * fps))
+    clicks = np.round(np.arange(1.0, 19.0, 0.5) * fps).astype(int)    # 120 BPM from 1 s
+    env[clicks] = 1.0
+    env += 1e-3
+    ours = beat_frames(env, 120.0, fps)
+    np.testing.assert_array_equal(ours, _librosa_frames(env, 120.0, fps))
+    assert np.all(np.min(np.abs(ours[:, None] - clicks[None, :]), axis=1) <= 1)
+    assert beat_frames(np.zeros(100), 120.0, fps).size == 0
+
+
+def test_tracking_does_not_import_librosa_beat(tmp_path):
+    """The point of the module: ``librosa.beat`` compiles an uncached numba function on import (~1.4 s)."""
+    code = ("import sys, numpy as np; from gpchoreo.music.tracking import track_beats; "
+            "sr = 22050; t = np.arange(12 * sr) / sr; y = (np.sin(2 * np.pi * 220 * t) * (np.mod(t, 0.5) < 0.05))"
+            ".astype(np.float32); track_beats(y, sr); print('librosa.beat' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
