@@ -78,6 +78,17 @@ def test_bad_audio_raises_no_beat():
             track_beats(y, sr, name=name)
 
 
+def test_non_finite_samples_are_a_parameter_error_not_no_beat():
+    """An array with NaN or inf (the Python API; files are screened when decoded) names what is wrong."""
+    from gpchoreo.errors import ParameterError
+
+    y = _audio(CLIPS["country"][0])[0][: 10 * 22050].copy()
+    for bad in (np.nan, np.inf):
+        y[100] = bad
+        with pytest.raises(ParameterError, match="clip: the samples contain NaN or infinite values"):
+            track_beats(y, 22050, name="clip")
+
+
 def test_hi_hats_between_beats_do_not_capture_the_tracker():
     """Kick on the beat, louder hi-hat clicks half-way between: beats must land on the kicks."""
     sr, bpm, dur = 22050, 120.0, 20.0

@@ -411,6 +411,9 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     if meter is not None and int(meter) < 1:
         raise ParameterError(f"meter must be >= 1, got {meter}")
     duration = y.size / float(sr)
+    if not np.all(np.isfinite(y)):
+        # files are screened by io.audio; arrays from the Python API are not
+        raise ParameterError(f"{name}: the samples contain NaN or infinite values")
     if y.size == 0 or not np.any(np.abs(y) > 1e-4):
         raise _refuse(name, "the audio is silent")
     min_dur = 2.0  # shorter clips cannot show a steady beat
