@@ -148,7 +148,8 @@ def bass_level(samples: np.ndarray, sr: int) -> float:
     return float(10.0 * np.log10(max(lo[sound].sum() / max(tot[sound].sum(), 1e-10), 1e-10)))
 
 
-def speech_signs(samples: np.ndarray, sr: int, level: np.ndarray, fps: float) -> SpeechSigns:
+def speech_signs(samples: np.ndarray, sr: int, level: np.ndarray, fps: float,
+                 held: float | None = None) -> SpeechSigns:
     """The three signs of speech, the costly two only where the cheap one (gaps) points to speech.
 
     Parameters
@@ -161,6 +162,9 @@ def speech_signs(samples: np.ndarray, sr: int, level: np.ndarray, fps: float) ->
         Frame power in dB of the same audio (:attr:`.tracking.Features.level`).
     fps : float
         Its frame rate.
+    held : float, optional
+        The held-pitch share of the same audio when the caller already has it
+        (:func:`.tonality.held_pitches`, which takes a long STFT), else computed here if needed.
 
     Returns
     -------
@@ -176,4 +180,6 @@ def speech_signs(samples: np.ndarray, sr: int, level: np.ndarray, fps: float) ->
     bass = bass_level(samples, sr)
     if bass >= SPEECH_BASS_DB:
         return SpeechSigns(gaps, bass_db=bass)
-    return SpeechSigns(gaps, held=held_pitches(samples, sr)[0], bass_db=bass)
+    if held is None:
+        held = held_pitches(samples, sr)[0]
+    return SpeechSigns(gaps, held=held, bass_db=bass)

@@ -424,6 +424,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
     bpm, steady = estimate_tempo(env, feat.fps, bpm_range)
     if not np.isfinite(bpm):
         raise _refuse(name, f"{duration:.1f} s is too short for a tempo")
+    share = None
     if steady < Z_REFUSE:
         # a faint beat: music still holds pitches (notes, chords); noise, clicks and speech do not
         share, notes = held_pitches(y, sr)
@@ -432,7 +433,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200
                                 f"{Z_REFUSE}) and it holds no notes (held-pitch share {share:.2f} on {notes} "
                                 f"semitones, music >= {MUSIC_SHARE} on >= {MUSIC_NOTES})")
     # speech can be as periodic as a drum (a chant, words on a beat): a third sign, at any steadiness
-    speech = speech_signs(y, sr, feat.level, feat.fps)
+    speech = speech_signs(y, sr, feat.level, feat.fps, held=share)
     if speech.is_speech:
         raise _refuse(name, f"it sounds like speech, not music ({speech.describe()})")
     t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
