@@ -129,6 +129,22 @@ def _doubtful_grid():
     return attach_confidence(g, GridConfidence(tempo=0.9, meter=0.9, phase=0.1, unsure=np.zeros(len(g), bool)))
 
 
+def test_a_bar_phase_below_even_odds_is_doubtful_alone():
+    """Tempo and meter sure, overall well above DOUBTFUL_BELOW: a bar phase of 0.4 (above WEAK_PART) still
+    makes the grid doubtful, and the warning names --downbeat-shift first; 0.6 does not."""
+    from gpchoreo.music.confidence import DOUBTFUL_BELOW, PHASE_WEAK, WEAK_PART
+
+    unsure = np.zeros(4, bool)
+    shaky = GridConfidence(tempo=0.95, meter=0.95, phase=0.4, unsure=unsure)
+    assert WEAK_PART < shaky.phase < PHASE_WEAK and shaky.overall > DOUBTFUL_BELOW + 0.1
+    assert shaky.doubtful and shaky.weakest() == "bar phase"
+    assert "try --downbeat-shift" in doubt_warning(shaky, "song.mp3")
+    assert not GridConfidence(tempo=0.95, meter=0.95, phase=0.6, unsure=unsure).doubtful
+    # the tempo and the meter keep the lower bar
+    assert not GridConfidence(tempo=0.3, meter=0.95, phase=0.95, unsure=unsure).doubtful
+    assert GridConfidence(tempo=0.2, meter=0.95, phase=0.95, unsure=unsure).doubtful
+
+
 def test_doubt_warning_names_the_fixes():
     w = doubt_warning(confidence_of(_doubtful_grid()), "song.mp3")
     assert w.startswith("song.mp3: the beat grid is doubtful") and "bar phase" in w

@@ -2,7 +2,9 @@
 
 Three parts, each in [0, 1]: *tempo* (how far the song's beat periodicity stands above that of noise of
 the same length), *meter* (how clearly the accent and harmony cues group by 3 or by 4) and *bar phase*
-(how clearly one beat of the bar carries the most accent). ``overall`` is their geometric mean. Beats in
+(how clearly one beat of the bar carries the most accent). ``overall`` is their geometric mean. A grid is
+*doubtful* (``gpchoreo dance`` warns) when the overall is below :data:`DOUBTFUL_BELOW`, when the tempo or the
+meter is below :data:`WEAK_PART`, or when the bar phase is below :data:`PHASE_WEAK`. Beats in
 stretches where the tracked beats carry no more onset than the music around them are marked *unsure*
 (``gpchoreo beats --plot`` shades them).
 """
@@ -13,9 +15,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: below this overall confidence (or a part below ``WEAK_PART``) the grid is called doubtful
+#: below this overall confidence (or the tempo or meter below ``WEAK_PART``, or the bar phase below
+#: ``PHASE_WEAK``) the grid is called doubtful
 DOUBTFUL_BELOW = 0.5
 WEAK_PART = 0.25
+#: The bar phase is doubtful below even odds, not only below ``WEAK_PART``. It is the part that goes wrong
+#: most often on music unlike the tuning songs, and alone: on the soundtracks of fresh part A
+#: (``benchmarks/fresh.py``), 10 of 24 songs whose beats are madmom's have the bar lines elsewhere, and every
+#: one of them had an overall confidence of 0.6 or more and a bar phase of 0.25 or more, so none was warned.
+#: With a phase below 0.5 (a lead of the best beat-1 candidate under 0.35 z units, ``PHASE_SCALE``), 5 of
+#: those 10 are warned and none of the 14 whose bar lines are madmom's is newly warned; 8 fresh-A songs are
+#: newly warned, every one wrong against madmom (bar lines, beats or tempo). The cost: 2 of the 14 TUNE songs,
+#: right but with a small lead (the cha-cha C_2 0.41, the tango T_5 0.31). Thresholds 0.25 / 0.35 / 0.5 / 0.6
+#: warn on 0 / 3 / 5 / 5 of the 10 and on 1 / 1 / 1 / 2 of the 14 (``benchmarks/phase_study.py``).
+PHASE_WEAK = 0.5
 #: tempo steadiness: z = comb autocorrelation x sqrt(frames); noise of any length gives z of about 1,
 #: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
 Z_REFUSE = 2.5
@@ -83,8 +96,10 @@ class GridConfidence:
 
     @property
     def doubtful(self) -> bool:
-        """True when a dancer should check the grid (overall low, or one part weak)."""
-        return self.overall < DOUBTFUL_BELOW or min(self.tempo, self.meter, self.phase) < WEAK_PART
+        """True when a dancer should check the grid (overall low, the tempo or meter weak, or the bar phase
+        below even odds, :data:`PHASE_WEAK`)."""
+        return (self.overall < DOUBTFUL_BELOW or min(self.tempo, self.meter) < WEAK_PART
+                or self.phase < PHASE_WEAK)
 
     def weakest(self) -> str:
         """Name of the least sure part: 'tempo', 'meter' or 'bar phase'."""
