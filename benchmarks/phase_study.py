@@ -12,7 +12,8 @@ contribution to the phase score there. ``--families`` prints, per case, the phas
 (low, high, loud) and of the harmony family (chord and bass-note changes, bar unity) at each position of
 madmom's bar. ``--madmom`` prints, per fresh song whose beats are madmom's, where madmom's downbeats fall
 among our beats (index mod meter from our beat 1) and how often that moves: whether madmom's bar is one
-phase over the song. ``phase_plot.py`` draws one case; ``phase_tries.py`` scores the rules tried.
+phase over the song. ``--warn`` counts, for a few bar-phase thresholds (the doubt line of
+:data:`gpchoreo.music.confidence.PHASE_WEAK`), how many wrong and right cases fall below. ``phase_plot.py`` draws one case; ``phase_tries.py`` scores the rules tried.
 """
 
 from __future__ import annotations
@@ -100,12 +101,13 @@ def main(argv=None):
     ap.add_argument("--cues", action="store_true")
     ap.add_argument("--families", action="store_true")
     ap.add_argument("--madmom", action="store_true")
+    ap.add_argument("--warn", action="store_true")
     ap.add_argument("--only", nargs="*")
     a = ap.parse_args(argv)
     cases = [load(p) for p in sorted(a.cache.glob("*.npz"))]
     if a.only:
         cases = [c for c in cases if any(o in c["name"] for o in a.only)]
-    tally = {}
+    tally, rows = {}, []
     for c in cases:
         r = evaluate(c)
         kind = ("fresh" if c["name"].startswith("A_") else "tune") + (" excerpts" if c["excerpt"] else " songs")
@@ -114,6 +116,7 @@ def main(argv=None):
         tl["meter"] += r["meter"] == c["ref_meter"]
         line = f"{c['name'][:52]:52s} m {r['meter']}/{c['ref_meter']} bF {r['bf']:.2f}"
         if r["target"] is not None:
+            rows.append((kind, r["off"] == 0, r["conf"]))
             tl["phase_n"] += 1
             tl["phase_ok"] += r["off"] == 0
             tl["wrong_sure"] += r["off"] != 0 and r["conf"] >= 0.5
@@ -132,6 +135,12 @@ def main(argv=None):
     for k, tl in tally.items():
         print(f"{k}: {tl['n']} cases, meter as madmom's {tl['meter']}; bar phase answerable {tl['phase_n']}, "
               f"beat 1 right {tl['phase_ok']}, wrong with confidence >= 0.5: {tl['wrong_sure']}")
+    if a.warn:
+        for thr in (0.25, 0.35, 0.5, 0.6):
+            print(f"bar phase below {thr}: " + " | ".join(
+                f"{k} wrong {sum(not ok and cf < thr for kk, ok, cf in rows if kk == k)}/"
+                f"{sum(not ok for kk, ok, _ in rows if kk == k)}, right {sum(ok and cf < thr for kk, ok, cf in rows if kk == k)}/"
+                f"{sum(ok for kk, ok, _ in rows if kk == k)}" for k in tally))
     return 0
 
 

@@ -27,7 +27,9 @@ WEAK_PART = 0.25
 #: those 10 are warned and none of the 14 whose bar lines are madmom's is newly warned; 8 fresh-A songs are
 #: newly warned, every one wrong against madmom (bar lines, beats or tempo). The cost: 2 of the 14 TUNE songs,
 #: right but with a small lead (the cha-cha C_2 0.41, the tango T_5 0.31). Thresholds 0.25 / 0.35 / 0.5 / 0.6
-#: warn on 0 / 3 / 5 / 5 of the 10 and on 1 / 1 / 1 / 2 of the 14 (``benchmarks/phase_study.py``).
+#: warn on 0 / 3 / 5 / 5 of the 10 and on 1 / 1 / 1 / 2 of the 14 (the 1: chipdisko, phase 0.20); on their
+#: 30-s excerpts on 5 / 7 / 11 / 12 of 26 wrong and 2 / 5 / 6 / 7 of 30 right; on TUNE excerpts 1 / 2 / 3 / 4
+#: of 43, all right (``benchmarks/phase_study.py CACHE --warn``).
 PHASE_WEAK = 0.5
 #: tempo steadiness: z = comb autocorrelation x sqrt(frames); noise of any length gives z of about 1,
 #: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
