@@ -52,6 +52,8 @@ CHUNK_SECONDS = 60.0    # audio per feature chunk
 PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, cha-cha 120-128, pop 70-180)
 PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on the TUNE part of the benchmark
 COMB = 4                # the beat period must show at 1..COMB times itself
+SUBDIVISION = 0.2       # a level is a beat (not the eighth notes) if its half-way points recur this much
+OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natural-log) distance
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 MIN_BEATS = 4
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
@@ -194,6 +196,42 @@ def _prior(bpms: np.ndarray) -> np.ndarray:
     return np.exp(-0.5 * (np.log2(bpms / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
 
 
+def _subdivision(r: np.ndarray, lag: float, span: float) -> float:
+    """Mean autocorrelation ``r`` at the half-way lags ``(k + 1/2) * lag`` (frames) up to ``span``: whether
+    the points half-way between beats of period ``lag`` recur, i.e. whether that level is itself divided."""
+    half = (np.arange(int(span / lag) + 1) + 0.5) * lag
+    half = half[(half <= span * 1.0001) & (half < r.size - 1)]
+    if half.size == 0:
+        return 0.0
+    return float(np.interp(half, np.arange(r.size), r).mean())
+
+
+def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np.ndarray, i: int,
+                    span: float, hi: float) -> int:
+    """Index into ``bpms`` of the beat level: the prior's choice ``i``, or its double when that is a beat.
+
+    The comb cannot tell a beat from its half: at half the tempo it sums only the even multiples of the
+    beat period, which a metrical hierarchy (strong and weak beats) makes the larger, so the level is left
+    to the prior, and a 180-BPM beat becomes 90. What tells them apart is one level further down: a beat
+    is divided (eighth notes, off-beat hi-hats or chords half-way between beats recur at the beat period),
+    while the fastest regular pulse of a song (the eighth notes of a 90-BPM rumba or of a waltz) is not
+    divided again. So the double ``2 * bpms[i]`` (if allowed) is taken when its half-way points recur at
+    least ``SUBDIVISION`` times as strongly as its beats do (:func:`_subdivision` against its comb score).
+    """
+    b2 = 2.0 * bpms[i]
+    if b2 > hi * 1.0001:
+        return i
+    near = np.flatnonzero(np.abs(np.log(bpms / b2)) < OCTAVE_SNAP)
+    if near.size == 0:
+        return i
+    j = int(near[np.argmax(score[near])])
+    if score[j] <= 0 or not 0 < j < len(bpms) - 1 or score[j] < max(score[j - 1], score[j + 1]):
+        return i  # no peak of the comb there: no beat at the double
+    if _subdivision(r, float(lags[j]), span) >= SUBDIVISION * score[j]:
+        return j
+    return i
+
+
 def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tuple[float, float]:
     """Tempo from a comb over the onset envelope's autocorrelation, with a prior on dance tempi.
 
@@ -228,9 +266,14 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
         return float("nan"), 0.0
     bpms, lags = bpms[ok], lags[ok]
     # every candidate's comb spans what the slowest one's 1..COMB multiples span
-    score = _comb(r, lags, span=min(COMB * 60.0 * fps / lo, max_lag - 2))
+    span = min(COMB * 60.0 * fps / lo, max_lag - 2)
+    score = _comb(r, lags, span=span)
     weighted = np.maximum(score, 0) * _prior(bpms)
     i = int(np.argmax(weighted))
+    if span >= COMB * 60.0 * fps / lo - 1e-9:
+        # the level check compares autocorrelations at a dozen lags: only where the envelope holds three
+        # full spans (about 12 s at the default range; a 3-s clip's long lags are noise)
+        i = _metrical_level(r, bpms, lags, score, i, span, hi)
     # parabolic refinement on the (log-spaced) grid
     if 0 < i < len(bpms) - 1:
         s0, s1, s2 = weighted[i - 1], weighted[i], weighted[i + 1]
