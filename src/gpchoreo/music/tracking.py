@@ -10,6 +10,10 @@ involved):
    period ``P`` must show at ``P, 2P, 3P, 4P``, which tells the beat from the 2/3- and 3/4-multiples that
    ternary rhythms produce; every candidate's comb spans the same time, so a two-bar loop does not pull
    the tempo down an octave), weighted by a log-normal prior on dance tempi (around 120 BPM, 0.75 octave).
+   The comb cannot choose between a beat and its half (at half the tempo it sums the even multiples of the
+   period, which strong and weak beats make the larger), so the prior chooses; its choice is doubled when
+   the double's half-way points recur too (that level is itself divided, so it is the beat and not the
+   eighth notes of a slower one: :func:`_metrical_level`).
    Its steadiness, the comb value times the square root of the number of frames (noise of any length
    scores about 1), is the first test against silence, noise and speech; everything above that is danced.
    Audio below it is refused only when it also holds no notes (:mod:`.tonality`: spectral peaks that keep
@@ -52,7 +56,7 @@ CHUNK_SECONDS = 60.0    # audio per feature chunk
 PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, cha-cha 120-128, pop 70-180)
 PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on the TUNE part of the benchmark
 COMB = 4                # the beat period must show at 1..COMB times itself
-SUBDIVISION = 0.2       # a level is a beat (not the eighth notes) if its half-way points recur this much
+SUBDIVISION = 0.5       # a level is a beat (not the eighth notes) if its half-way points recur half as much as it
 OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natural-log) distance
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 MIN_BEATS = 4
@@ -217,6 +221,23 @@ def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np
     while the fastest regular pulse of a song (the eighth notes of a 90-BPM rumba or of a waltz) is not
     divided again. So the double ``2 * bpms[i]`` (if allowed) is taken when its half-way points recur at
     least ``SUBDIVISION`` times as strongly as its beats do (:func:`_subdivision` against its comb score).
+    The half is never taken (the prior already prefers ~120 BPM to ~60, and a level below the prior's
+    choice shows no sign of its own on the fresh set). Where a song has both a divided 170-BPM pulse and an
+    85-BPM one, either is a beat a listener may tap; this picks the faster, as madmom does on most such
+    game tracks (not on all: ``docs/beats.md``).
+
+    Parameters
+    ----------
+    r : ndarray (max_lag + 1,)
+        Normalised autocorrelation of the onset envelope.
+    bpms, lags, score : ndarray (n,)
+        The candidate tempi (BPM), their periods (frames) and comb scores.
+    i : int
+        The prior's choice.
+    span : float
+        Frames every comb spans.
+    hi : float
+        Fastest allowed tempo (BPM).
     """
     b2 = 2.0 * bpms[i]
     if b2 > hi * 1.0001:
@@ -233,7 +254,8 @@ def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np
 
 
 def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tuple[float, float]:
-    """Tempo from a comb over the onset envelope's autocorrelation, with a prior on dance tempi.
+    """Tempo from a comb over the onset envelope's autocorrelation, with a prior on dance tempi and a check
+    of the metrical level (:func:`_metrical_level`).
 
     Parameters
     ----------
@@ -247,8 +269,8 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
     -------
     bpm : float
     steadiness : float
-        Comb autocorrelation at the tempo times ``sqrt(n_frames)``: about 1 for noise of any length,
-        above 5 for music with a beat (see :data:`.confidence.Z_REFUSE`).
+        Comb autocorrelation at the prior's tempo (before :func:`_metrical_level`) times ``sqrt(n_frames)``:
+        about 1 for noise of any length, above 5 for music with a beat (see :data:`.confidence.Z_REFUSE`).
     """
     lo, hi = float(bpm_range[0]), float(bpm_range[1])
     if not 0 < lo < hi:
@@ -269,7 +291,7 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
     span = min(COMB * 60.0 * fps / lo, max_lag - 2)
     score = _comb(r, lags, span=span)
     weighted = np.maximum(score, 0) * _prior(bpms)
-    i = int(np.argmax(weighted))
+    i = i_prior = int(np.argmax(weighted))
     if span >= COMB * 60.0 * fps / lo - 1e-9:
         # the level check compares autocorrelations at a dozen lags: only where the envelope holds three
         # full spans (about 12 s at the default range; a 3-s clip's long lags are noise)
@@ -282,7 +304,9 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tu
         bpm = float(np.exp(np.log(bpms[i]) + d * (np.log(bpms[1]) - np.log(bpms[0]))))
     else:
         bpm = float(bpms[i])
-    return bpm, float(max(score[i], 0.0) * np.sqrt(onset.size))
+    # steadiness from the prior's level: naming the double the beat does not make the onsets less periodic
+    # (so the level check never moves a song across the refusal line)
+    return bpm, float(max(score[i_prior], 0.0) * np.sqrt(onset.size))
 
 
 LOCAL_WINDOW = 60.0     # seconds of onset envelope per local tempo estimate
