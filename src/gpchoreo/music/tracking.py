@@ -221,8 +221,9 @@ def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np
     while the fastest regular pulse of a song (the eighth notes of a 90-BPM rumba or of a waltz) is not
     divided again. So the double ``2 * bpms[i]`` (if allowed) is taken when its half-way points recur at
     least ``SUBDIVISION`` times as strongly as its beats do (:func:`_subdivision` against its comb score).
-    The half is never taken (the prior already prefers ~120 BPM to ~60, and a level below the prior's
-    choice shows no sign of its own on the fresh set). Where a song has both a divided 170-BPM pulse and an
+    The half is never taken: the prior already prefers ~120 BPM to ~60, and the same measure does not tell
+    the two fresh-set tracks where madmom's beat is half ours (the prior's choice divided 0.21 times as
+    strongly as its beats) from right ones (0.24-0.25: a tango, a game track). Where a song has both a divided 170-BPM pulse and an
     85-BPM one, either is a beat a listener may tap; this picks the faster, as madmom does on most such
     game tracks (not on all: ``docs/beats.md``).
 
