@@ -94,24 +94,87 @@ def beat_frames(onset_envelope: np.ndarray, bpm, fps: float, tightness: float = 
     ndarray of int, shape (n_beats,)
         Frame indices, increasing.
     """
+    bpm = np.atleast_1d(np.asarray(bpm, dtype=np.float64))
+    frames_per_beat = np.round(fps * 60.0 / bpm)
+    return _path(onset_envelope, frames_per_beat, frames_per_beat, tightness, trim)
+
+
+def steady_beat_frames(onset_envelope: np.ndarray, beats: np.ndarray, tightness: float, window: int,
+                       trim: bool = True) -> np.ndarray:
+    """A second, steadier path that keeps the phase of ``beats`` (a first path) through syncopated stretches.
+
+    Not part of librosa's algorithm: a separate step after :func:`beat_frames`. That path scores each beat
+    interval against one period (per frame at most), so a slip of half a beat spread over a few intervals a
+    little short costs almost nothing at tightness 100 (five intervals at 0.9 of the period: 100 * 5 *
+    log(0.9)^2 = 5.6, less than one strong onset), and a syncopated stretch, whose off-beats carry more
+    onset than its beats, pulls the path onto the off-beats and back. A higher tightness stops the slips but
+    cannot follow a song's tempo drift (rubato, a ritardando, a live band) against a fixed period. Here the
+    period is the first path's own, measured per beat over ``window`` beats (a straight slope from beat
+    ``k - window/2`` to ``k + window/2``: a half-beat slip inside the window changes it by ``0.5 / window``),
+    kept unrounded (a period of 21.5 frames rounded to 22 would make a tight path drift by half a frame per
+    beat), and the path is read back from the frame of best cumulative score within a quarter period of the
+    first path's last beat, so it ends on the same beat and can only differ in between.
+
+    Parameters
+    ----------
+    onset_envelope : ndarray, shape (n_frames,)
+        Onset strength per frame (the envelope the first path followed).
+    beats : ndarray of int, shape (n_beats,)
+        The first path's beat frames (increasing, at least 2).
+    tightness : float
+        How strongly beat intervals keep to the local period.
+    window : int
+        Beats over which the local period is measured (even).
+    trim : bool
+        Drop weak frames at either end, as :func:`beat_frames`.
+
+    Returns
+    -------
+    ndarray of int, shape (n_beats2,)
+        Frame indices, increasing; ``beats`` itself when it has fewer than 2 beats.
+    """
+    beats = np.asarray(beats, dtype=np.int64)
+    env = np.asarray(onset_envelope)
+    if beats.size < 2 or env.size == 0 or not env.any():
+        return beats
+    k = np.arange(beats.size)
+    half = max(1, window // 2)
+    a = np.clip(k - half, 0, beats.size - 1)
+    b = np.clip(k + half, 0, beats.size - 1)
+    period = (beats[b] - beats[a]) / np.maximum(b - a, 1).astype(np.float64)   # (n_beats,) frames
+    period = np.interp(np.arange(env.size), beats, period)                      # (n_frames,)
+    # the Gaussian smoothing (1/32 beat wide) does not need the exact period; rounding keeps its loop short
+    return _path(env, np.round(period), period, tightness, trim, end_near=int(beats[-1]))
+
+
+def _path(onset_envelope: np.ndarray, fpb_smooth: np.ndarray, fpb: np.ndarray, tightness: float,
+          trim: bool, end_near: int | None = None) -> np.ndarray:
+    """The path through ``onset_envelope`` with frames per beat ``fpb_smooth`` for the local score's
+    smoothing and ``fpb`` for the interval penalty (each (1,) or (n_frames,)); read back from librosa's
+    tail (the last local maximum of the cumulative score above half their median) or, given
+    ``end_near``, from the best cumulative score within a quarter beat of that frame."""
     env = np.asarray(onset_envelope)
     if not np.issubdtype(env.dtype, np.floating):
         env = env.astype(np.float64)
     if env.size == 0 or not env.any():
         return np.zeros(0, dtype=np.int64)
-    bpm = np.atleast_1d(np.asarray(bpm, dtype=np.float64))
-    frames_per_beat = np.round(fps * 60.0 / bpm)
     # normalised in the envelope's own precision, smoothed in float64 (as librosa's gufunc loops are chosen)
     norm = (env / (env.std(ddof=1) + np.finfo(env.dtype).tiny)).astype(np.float64)
     # librosa's same-mode loop never reaches the first frame's value; kept so, to give the same path
     norm[0] = 0.0
-    score = _local_score(norm, frames_per_beat)
-    backlink, cum = _cumulative(score, frames_per_beat, tightness)
+    score = _local_score(norm, fpb_smooth)
+    backlink, cum = _cumulative(score, fpb, tightness)
 
-    peaks = _local_maxima(cum)
-    threshold = 0.5 * np.median(cum[peaks]) if peaks.any() else 0.0
-    ok = np.flatnonzero(peaks & (cum >= threshold))
-    tail = int(ok[-1]) if ok.size else cum.size - 1
+    if end_near is None:
+        peaks = _local_maxima(cum)
+        threshold = 0.5 * np.median(cum[peaks]) if peaks.any() else 0.0
+        ok = np.flatnonzero(peaks & (cum >= threshold))
+        tail = int(ok[-1]) if ok.size else cum.size - 1
+    else:
+        end_near = int(np.clip(end_near, 0, cum.size - 1))
+        q = int(round(float(fpb[end_near if fpb.size > 1 else 0]) / 4))
+        lo, hi = max(0, end_near - q), min(cum.size, end_near + q + 1)
+        tail = lo + int(np.argmax(cum[lo:hi]))
     beats = np.zeros(env.size, dtype=bool)
     n = tail
     while n >= 0:

@@ -17,7 +17,9 @@ involved):
    confidence of 0, so the user is warned.
    A song is cut into tempo windows only when a window's tempo is not a metrical relative of the song's
    (x1/2, 2/3, 3/4, 4/3, 3/2, 2) and explains that window clearly better (a DJ mix, not a steady song).
-3. **Beats**: dynamic-programming beat tracking (librosa's algorithm, :mod:`.beat_path`) at that tempo, then an off-beat check (beats
+3. **Beats**: dynamic-programming beat tracking (librosa's algorithm, :mod:`.beat_path`) at that tempo, then a
+   second, tighter path against the first one's own local period (measured over 32 beats, so it follows
+   tempo drift but not a half-beat slip through a syncopated stretch), then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
    not capture the tracker), then a local straight-line fit of beat time against beat index, which undoes
    the frame quantisation so tempo is accurate to well under 1 %.
@@ -35,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beat_path import beat_frames
+from .beat_path import beat_frames, steady_beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
@@ -53,6 +55,8 @@ PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, c
 PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on the TUNE part of the benchmark
 COMB = 4                # the beat period must show at 1..COMB times itself
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
+STEADY_TIGHTNESS = 400  # the second path's, against the first path's own local period (beat_path.steady_beat_frames)
+STEADY_WINDOW = 32      # beats (8 bars of 4/4) over which that local period is measured
 MIN_BEATS = 4
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
@@ -315,6 +319,11 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
     """Beat times (seconds) at ``bpm`` (scalar, or per frame: the path follows a varying tempo)."""
     env = feat.onset + feat.low  # kick/bass count twice: beats sit on them more than on hi-hats
     frames = beat_frames(env, bpm, feat.fps, tightness=TIGHTNESS, trim=True)
+    # the first path slips half a beat through syncopated stretches (a few intervals a little short cost
+    # little at TIGHTNESS); a second, tighter path against the first one's local period keeps the phase
+    steady = steady_beat_frames(env, frames, STEADY_TIGHTNESS, STEADY_WINDOW, trim=True)
+    if steady.size >= 2:
+        frames = steady
     t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t
