@@ -57,3 +57,55 @@ def test_tracking_does_not_import_librosa_beat(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "False"
+
+
+FPS = 22050 / 512
+
+
+def _off(frames, clicks, tol=2):
+    """How many of ``frames`` are more than ``tol`` frames from every click."""
+    return int(np.sum(np.min(np.abs(frames[:, None] - clicks[None, :]), axis=1) > tol))
+
+
+def test_steady_path_keeps_the_phase_through_a_syncopated_stretch():
+    """Beats loud and half-way points soft, except 12 beats where the half-way points are loud: librosa's
+    path slips onto them and back; the steady path, at the first path's own period, does not."""
+    from gpchoreo.music.beat_path import steady_beat_frames
+
+    env = np.full(int(60 * FPS), 1e-3)
+    beats = np.arange(1.0, 59.0, 0.5)
+    on = np.round(beats * FPS).astype(int)
+    off = np.round((beats + 0.25) * FPS).astype(int)
+    env[on], env[off] = 1.0, 0.3
+    stretch = (beats > 25) & (beats < 31)
+    env[on[stretch]], env[off[stretch]] = 0.2, 1.0
+    first = beat_frames(env, 120.0, FPS, tracking.TIGHTNESS)
+    assert _off(first, on) >= 6          # the slip this step is for (if librosa's path changes, revisit)
+    steady = steady_beat_frames(env, first, tracking.STEADY_TIGHTNESS, tracking.STEADY_WINDOW)
+    assert _off(steady, on) == 0
+    assert abs(steady.size - first.size) <= 1
+    assert steady[-1] == first[-1]       # it ends on the first path's last beat
+
+
+def test_steady_path_follows_a_tempo_ramp():
+    """100 -> 145 BPM over a minute: the first path follows it, so does the steady path (its period is the
+    first path's, measured locally); the same tightness against one song tempo does not."""
+    from gpchoreo.music.beat_path import steady_beat_frames
+
+    period = 60.0 / np.linspace(100.0, 145.0, 200)
+    t = 1.0 + np.concatenate([[0.0], np.cumsum(period)])
+    clicks = np.round(t[t < 58.0] * FPS).astype(int)
+    env = np.full(int(60 * FPS), 1e-3)
+    env[clicks] = 1.0
+    first = beat_frames(env, 120.0, FPS, tracking.TIGHTNESS)
+    steady = steady_beat_frames(env, first, tracking.STEADY_TIGHTNESS, tracking.STEADY_WINDOW)
+    assert _off(first, clicks) == 0 and _off(steady, clicks) == 0
+    assert steady.size >= clicks.size - 1
+    assert _off(beat_frames(env, 120.0, FPS, tracking.STEADY_TIGHTNESS), clicks) > 10
+
+
+def test_steady_path_edge_cases():
+    from gpchoreo.music.beat_path import steady_beat_frames
+
+    np.testing.assert_array_equal(steady_beat_frames(np.ones(50), np.array([10]), 400, 32), [10])
+    assert steady_beat_frames(np.zeros(100), np.array([10, 30]), 400, 32).size == 2
