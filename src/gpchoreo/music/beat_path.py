@@ -101,37 +101,42 @@ def beat_frames(onset_envelope: np.ndarray, bpm, fps: float, tightness: float = 
 
 def steady_beat_frames(onset_envelope: np.ndarray, beats: np.ndarray, tightness: float, window: int,
                        trim: bool = True) -> np.ndarray:
-    """A second, steadier path that keeps the phase of ``beats`` (a first path) through syncopated stretches.
+    """The first path ``beats`` with its half-beat slips undone by a second, steadier path.
 
     Not part of librosa's algorithm: a separate step after :func:`beat_frames`. That path scores each beat
     interval against one period (per frame at most), so a slip of half a beat spread over a few intervals a
     little short costs almost nothing at tightness 100 (five intervals at 0.9 of the period: 100 * 5 *
     log(0.9)^2 = 5.6, less than one strong onset), and a syncopated stretch, whose off-beats carry more
     onset than its beats, pulls the path onto the off-beats and back. A higher tightness stops the slips but
-    cannot follow a song's tempo drift (rubato, a ritardando, a live band) against a fixed period. Here the
-    period is the first path's own, measured per beat over ``window`` beats (a straight slope from beat
-    ``k - window/2`` to ``k + window/2``: a half-beat slip inside the window changes it by ``0.5 / window``),
-    kept unrounded (a period of 21.5 frames rounded to 22 would make a tight path drift by half a frame per
-    beat), and the path is read back from the frame of best cumulative score within a quarter period of the
-    first path's last beat, so it ends on the same beat and can only differ in between.
+    cannot follow a song's tempo drift (rubato, a ritardando, a live band) against a fixed period.
+
+    Here a second path is run against the first path's own period, measured per beat over ``window`` beats
+    (a straight slope from beat ``k - window/2`` to ``k + window/2``: a half-beat slip inside the window
+    changes it by ``0.5 / window``), kept unrounded (a period of 21.5 frames rounded to 22 would make a tight
+    path drift by half a frame per beat), and read back from the frame of best cumulative score within a
+    quarter period of the first path's last beat, so both end on the same beat. The second path replaces
+    the first only on stretches where (a) the two agreed before and after (before the first agreement the
+    first path is kept: an intro may be rubato, and there is no earlier phase to keep) and (b) the first
+    path sat on the other half-beat lane (median distance to the second path's beats over 0.35 of a beat),
+    not merely moved over to a new phase a beat or two sooner than the stiffer path could.
 
     Parameters
     ----------
     onset_envelope : ndarray, shape (n_frames,)
         Onset strength per frame (the envelope the first path followed).
     beats : ndarray of int, shape (n_beats,)
-        The first path's beat frames (increasing, at least 2).
+        The first path's beat frames (increasing).
     tightness : float
-        How strongly beat intervals keep to the local period.
+        How strongly the second path's intervals keep to the local period.
     window : int
         Beats over which the local period is measured (even).
     trim : bool
-        Drop weak frames at either end, as :func:`beat_frames`.
+        Drop weak frames at either end of the second path, as :func:`beat_frames`.
 
     Returns
     -------
     ndarray of int, shape (n_beats2,)
-        Frame indices, increasing; ``beats`` itself when it has fewer than 2 beats.
+        Frame indices, increasing; ``beats`` itself when it has fewer than 2 beats or nothing is replaced.
     """
     beats = np.asarray(beats, dtype=np.int64)
     env = np.asarray(onset_envelope)
@@ -144,7 +149,58 @@ def steady_beat_frames(onset_envelope: np.ndarray, beats: np.ndarray, tightness:
     period = (beats[b] - beats[a]) / np.maximum(b - a, 1).astype(np.float64)   # (n_beats,) frames
     period = np.interp(np.arange(env.size), beats, period)                      # (n_frames,)
     # the Gaussian smoothing (1/32 beat wide) does not need the exact period; rounding keeps its loop short
-    return _path(env, np.round(period), period, tightness, trim, end_near=int(beats[-1]))
+    second = _path(env, np.round(period), period, tightness, trim, end_near=int(beats[-1]))
+    return _undo_slips(beats, second)
+
+
+AGREE = 0.125      # beats of the two paths this close (in periods) are the same beat
+OTHER_LANE = 0.35  # a stretch whose beats are this far apart (median, in periods) is on the other lane
+
+
+def _undo_slips(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """``first`` (n1,) with the stretches where it sat on the other half-beat lane taken from ``second``
+    (n2,): inner stretches between beats the two share, whose median distance is over ``OTHER_LANE``."""
+    if second.size < 2:
+        return first
+    period = float(np.median(np.diff(first)))
+    j = np.clip(np.searchsorted(first, second), 1, first.size - 1)
+    nearest = np.where(second - first[j - 1] < first[j] - second, first[j - 1], first[j])
+    apart = np.abs(second - nearest) / period                 # (n2,) 0 = the same beat, 0.5 = the other lane
+    agree = apart <= AGREE
+    shared = np.flatnonzero(agree)
+    if shared.size < 2:
+        return first
+    take = np.zeros(second.size, dtype=bool)
+    k = shared[0]
+    while k < shared[-1]:
+        e = k
+        while not agree[e]:
+            e += 1
+        if e > k and np.median(apart[k:e]) > OTHER_LANE:
+            take[k - 1:e + 1] = True                           # the stretch with its two shared beats
+        k = e + 1
+    if not take.any():
+        return first
+    drop = np.zeros(first.size, dtype=bool)
+    for lo, hi in _runs(take, second):
+        drop |= (first > lo - AGREE * period) & (first < hi + AGREE * period)
+    out = np.sort(np.concatenate([first[~drop], second[take]]))
+    return out[np.concatenate([[True], np.diff(out) > 0.25 * period])]
+
+
+def _runs(mask: np.ndarray, x: np.ndarray) -> list[tuple[float, float]]:
+    """(first, last) value of ``x`` over each run of True in ``mask``."""
+    out, k = [], 0
+    while k < mask.size:
+        if not mask[k]:
+            k += 1
+            continue
+        e = k
+        while e < mask.size and mask[e]:
+            e += 1
+        out.append((x[k], x[e - 1]))
+        k = e
+    return out
 
 
 def _path(onset_envelope: np.ndarray, fpb_smooth: np.ndarray, fpb: np.ndarray, tightness: float,
