@@ -109,3 +109,21 @@ def test_steady_path_edge_cases():
 
     np.testing.assert_array_equal(steady_beat_frames(np.ones(50), np.array([10]), 400, 32), [10])
     assert steady_beat_frames(np.zeros(100), np.array([10, 30]), 400, 32).size == 2
+
+
+def test_undo_slips_takes_only_inner_other_lane_stretches():
+    from gpchoreo.music.beat_path import _undo_slips
+
+    p = 20
+    lane = np.arange(50) * p + 100
+    slipped = lane.copy()
+    slipped[20:30] += p // 2                                    # 10 beats on the other lane, then back
+    np.testing.assert_array_equal(_undo_slips(slipped, lane), lane)
+    intro = lane.copy()
+    intro[:10] -= p // 2                                        # an intro on the other lane: no phase before it
+    np.testing.assert_array_equal(_undo_slips(intro, lane), intro)
+    moved = lane.copy()
+    moved[25:] += p // 2                                        # the first path moves over to a new phase for good;
+    stiff = moved.copy()                                        # the stiffer path follows a few beats later
+    stiff[25:29] = lane[25:29] + np.array([2, 4, 6, 8])
+    np.testing.assert_array_equal(_undo_slips(moved, stiff), moved)

@@ -11,6 +11,10 @@ The steps, as in librosa: the onset envelope over its standard deviation is smoo
 ``tightness`` times the squared log ratio of the interval to the beat period; the path is read back from
 the last local maximum of the cumulative score above half their median; frames at either end whose local
 score is at most half the RMS of the smoothed beat scores are dropped.
+
+:func:`steady_beat_frames` is not librosa's: a second pass after that path, against the path's own local
+period with a higher tightness, which undoes the path's half-beat slips through syncopated stretches (see
+its docstring). :func:`beat_frames` itself is unchanged by it and still gives librosa's frames.
 """
 
 from __future__ import annotations
