@@ -1,4 +1,4 @@
-"""A second, fresh set of real music for the beat tracker: the soundtracks of four Debian game packages.
+"""A second, fresh set of real music for the beat tracker: game soundtracks and rock songs from Debian packages.
 
 Issue 9's REPORT part has been looked at after every round, so it is weak evidence now. This set was never
 used for any constant when it was first scored (issue 9, session 5): about 110 real tracks (pop, rock,
@@ -13,17 +13,27 @@ extremetuxracer-data) may be tuned on; **B** (supertuxkart-data, hedgewars-data,
 reported. madmom is a reference, not truth: no grid here was checked by ear, and game music has more
 tempo changes, rubato and beatless stretches than dance music, so expect some of its grids to be wrong.
 
+Part **C** (session 6, reported only) is eight rock and metal songs of the Frets on Fire song packs
+(fretsonfire-songs-muldjord, fretsonfire-songs-sectoid), each shipped as stems (backing, guitar) that are
+mixed here, with the game's chart ``notes.mid``. The chart's tempo map and time signature were written by
+the charter (here the composers themselves) so that its notes fall on the song's beats: its beat grid is a
+human-made reference, independent of madmom. It is not perfect either (a chart can sit a constant offset
+from the audio or count bars from a pickup), so part C prints both trackers against it and against each
+other, and counts a song right against the chart.
+
 Build (once; about 20 minutes on 2 cores)::
 
     mkdir -p /work/fresh && cd /work/fresh
     apt-get download supertuxkart-data supertux-data hedgewars-data frozen-bubble-data extremetuxracer-data
     for d in *.deb; do n=${d%%_*}; mkdir -p x/$n; dpkg-deb --fsys-tarfile $d | tar -x -C x/$n --wildcards '*.ogg'; done
-    python3 -m venv mvenv && mvenv/bin/pip install -e 'REPO[madmom]'
+    apt-get download fretsonfire-songs-muldjord fretsonfire-songs-sectoid      # part C
+    for d in fretsonfire*.deb; do n=${d%%_*}; mkdir -p x/$n; dpkg-deb --fsys-tarfile $d | tar -x -C x/$n; done
+    python3 -m venv mvenv && mvenv/bin/pip install -e 'REPO[madmom]' mido
     mvenv/bin/python REPO/benchmarks/fresh.py --root /work/fresh --grids-only
 
 Score (in the project's venv)::
 
-    python benchmarks/fresh.py --root /work/fresh [--part a|b|all] [--excerpts]
+    python benchmarks/fresh.py --root /work/fresh [--part a|b|c|all] [--excerpts]
 """
 
 from __future__ import annotations
@@ -39,7 +49,8 @@ import numpy as np
 
 #: the packages of each part (the folder each was unpacked to under ROOT/x/)
 PARTS = {"A": ("supertux-data", "extremetuxracer-data"),
-         "B": ("supertuxkart-data", "hedgewars-data", "frozen-bubble-data")}
+         "B": ("supertuxkart-data", "hedgewars-data", "frozen-bubble-data"),
+         "C": ("fretsonfire-songs-muldjord", "fretsonfire-songs-sectoid")}
 MIN_SECONDS = 30.0   # shorter tracks are jingles
 #: where each package keeps its music (frozen-bubble mixes music and sound effects in one folder)
 MUSIC = re.compile(r"/music/|/Music/|mainzik|introzik")
@@ -50,9 +61,12 @@ EXCERPT_SECONDS = 30.0
 
 
 def tracks(root: Path, part: str) -> list[Path]:
-    """The part's music tracks under ``root/x`` (sorted), at least ``MIN_SECONDS`` long."""
+    """The part's music tracks under ``root/x`` (sorted), at least ``MIN_SECONDS`` long; for part C the
+    stem mixes under ``root/mix`` (made by :func:`make_grids`)."""
     import soundfile as sf
 
+    if part == "C":
+        return sorted((root / "mix").glob("*.flac"))
     out = []
     for pkg in PARTS[part]:
         for p in sorted((root / "x" / pkg).rglob("*.ogg")):
@@ -62,7 +76,77 @@ def tracks(root: Path, part: str) -> list[Path]:
 
 
 def grid_path(root: Path, track: Path) -> Path:
-    return root / "grids" / (str(track.relative_to(root / "x")).replace("/", "__").rsplit(".", 1)[0] + ".beats")
+    """Where madmom's grid of ``track`` is kept."""
+    base = root / "mix" if track.parent == root / "mix" else root / "x"
+    return root / "grids" / (str(track.relative_to(base)).replace("/", "__").rsplit(".", 1)[0] + ".beats")
+
+
+def chart_path(root: Path, track: Path) -> Path:
+    """Where the chart's beat grid of a part-C mix is kept."""
+    return root / "charts" / (track.stem + ".beats")
+
+
+def chart_grid(mid: Path, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Beat times (s) and beat numbers (1 = bar line) of a Frets on Fire chart's tempo map, up to ``duration``.
+
+    The beat is the time signature's denominator note; bars count from tick 0 and restart at every
+    time-signature event. Needs ``mido`` (the scratch venv only).
+    """
+    import mido
+
+    midi = mido.MidiFile(str(mid))
+    tpb = midi.ticks_per_beat
+    events, tick = [], 0
+    for msg in midi.tracks[0]:  # tempo and time signatures live in the first track
+        tick += msg.time
+        if msg.is_meta and msg.type in ("set_tempo", "time_signature"):
+            events.append((tick, msg))
+    tempo, num, den, bar_tick = 500000, 4, 4, 0   # MIDI's defaults: 120 BPM, 4/4
+    t_sec, t_tick, beat_tick, i = 0.0, 0, 0, 0
+    times, numbers = [], []
+    while True:
+        while i < len(events) and events[i][0] <= beat_tick:
+            tk, msg = events[i]
+            t_sec += (tk - t_tick) * tempo / 1e6 / tpb
+            t_tick = tk
+            if msg.type == "set_tempo":
+                tempo = msg.tempo
+            else:
+                num, den, bar_tick = msg.numerator, msg.denominator, tk
+            i += 1
+        t = t_sec + (beat_tick - t_tick) * tempo / 1e6 / tpb
+        if t > duration:
+            break
+        step = tpb * 4 // den
+        times.append(t)
+        numbers.append((beat_tick - bar_tick) // step % num + 1)
+        beat_tick += step
+    return np.asarray(times), np.asarray(numbers, dtype=int)
+
+
+def make_mixes(root: Path) -> None:
+    """Part C: mix each Frets on Fire song's stems into ``root/mix/NAME.flac`` and write its chart grid."""
+    import soundfile as sf
+
+    (root / "mix").mkdir(exist_ok=True)
+    (root / "charts").mkdir(exist_ok=True)
+    for pkg in PARTS["C"]:
+        for mid in sorted((root / "x" / pkg).rglob("notes.mid")):
+            song = mid.parent
+            out = root / "mix" / (song.name.replace(" ", "_") + ".flac")
+            if not out.exists():
+                stems = [sf.read(str(p), always_2d=True) for p in sorted(song.glob("*.ogg"))]
+                rate = stems[0][1]
+                mix = np.zeros((max(a.shape[0] for a, _ in stems), 2))
+                for a, r in stems:
+                    if r != rate:
+                        raise SystemExit(f"{song}: stems at different sample rates")
+                    mix[:a.shape[0]] += a if a.shape[1] == 2 else np.repeat(a, 2, axis=1)
+                mix /= max(1.0, float(np.abs(mix).max()))
+                sf.write(str(out), mix.astype(np.float32), rate)
+            times, numbers = chart_grid(mid, sf.info(str(out)).duration)
+            np.savetxt(chart_path(root, out), np.column_stack([times, numbers]), fmt=["%.4f", "%d"], delimiter="\t")
+            print(f"{out.name}: {times.size} chart beats, {60 / np.median(np.diff(times)):.1f} BPM", flush=True)
 
 
 def make_grids(root: Path) -> None:
@@ -72,6 +156,7 @@ def make_grids(root: Path) -> None:
     from gpchoreo.music.tracking import track_beats_madmom
 
     (root / "grids").mkdir(exist_ok=True)
+    make_mixes(root)
     for part in PARTS:
         for p in tracks(root, part):
             out = grid_path(root, p)
@@ -111,16 +196,35 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
     from gpchoreo.music.beatgrid import read_grid
     from gpchoreo.music.tracking import track_beats
 
+    from gpchoreo.music.beatgrid import BeatGrid
+    from gpchoreo.music.tracking import compute_features, sound_span
+
+    def f_pair(ref, times, downbeats, start, length):
+        """Beat F and downbeat F of ``times`` / ``downbeats`` (s, in the cut) against ``ref`` cut the same way."""
+        edge = 0.3 if start > 0 else 0.0
+        keep = (ref.times - start >= edge) & (ref.times - start <= length - edge)
+        rt = ref.times[keep] - start
+        rd = rt[ref.beat_numbers[keep] == 1]
+        inside = lambda t: t[(t >= edge) & (t <= length - edge)]  # noqa: E731
+        return mir_eval.beat.f_measure(rt, inside(times)), mir_eval.beat.f_measure(rd, inside(downbeats))
+
     for part in parts:
         rows = []
-        print(f"== part {part} ({', '.join(PARTS[part])}): F against madmom's grid")
+        against = "the chart's grid (madmom's F against it in brackets)" if part == "C" else "madmom's grid"
+        print(f"== part {part} ({', '.join(PARTS[part])}): F against {against}")
         for p in tracks(root, part):
             gp = grid_path(root, p)
             if not gp.exists():
                 print(f"  {p.name:40s} no madmom grid")
                 continue
-            ref = read_grid(gp)
+            ref = mm = read_grid(gp)
             y, sr = load_audio(p)
+            if part == "C":
+                # the chart's grid, from the first to the last audible beat (a chart counts through silence)
+                chart = np.loadtxt(chart_path(root, p), ndmin=2)
+                first, last = sound_span(compute_features(y, sr))
+                keep = (chart[:, 0] >= first - 0.05) & (chart[:, 0] <= last)
+                ref = BeatGrid(chart[keep, 0], chart[keep, 1].astype(int))
             cases = [(0.0, y.size / sr)] + (cuts(p, y.size / sr, ref) if excerpts else [])
             for start, length in cases:
                 label = p.name if start == 0.0 and length == y.size / sr else f"{p.name}@{start:.0f}"
@@ -133,22 +237,22 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
                     rows.append({"name": label, "refused": True, "right": False, "whole": start == 0.0})
                     continue
                 dt = time.perf_counter() - t0
-                edge = 0.3 if start > 0 else 0.0
-                keep = (ref.times - start >= edge) & (ref.times - start <= length - edge)
-                rt = ref.times[keep] - start
-                rd = rt[ref.beat_numbers[keep] == 1]
-                et = est.times[(est.times >= edge) & (est.times <= length - edge)]
-                ed = est.downbeats[(est.downbeats >= edge) & (est.downbeats <= length - edge)]
-                fb = mir_eval.beat.f_measure(rt, et)
-                fd = mir_eval.beat.f_measure(rd, ed)
+                fb, fd = f_pair(ref, est.times, est.downbeats, start, length)
                 right = fb >= 0.9 and fd >= 0.8
+                row = {"name": label, "refused": False, "right": right, "fb": fb, "fd": fd,
+                       "ratio": est.tempo / ref.tempo, "meter_ok": est.meter == ref.meter, "whole": start == 0.0}
+                extra = ""
+                if part == "C":
+                    mt = mm.times[(mm.times >= start) & (mm.times <= start + length)] - start
+                    md = mm.downbeats[(mm.downbeats >= start) & (mm.downbeats <= start + length)] - start
+                    row["mm_fb"], row["mm_fd"] = f_pair(ref, mt, md, start, length)
+                    row["mm_right"] = row["mm_fb"] >= 0.9 and row["mm_fd"] >= 0.8
+                    extra = f"  [madmom {row['mm_fb']:.3f} {row['mm_fd']:.3f} {mm.tempo:6.1f}]"
                 conf = est.confidence.overall if getattr(est, "confidence", None) is not None else float("nan")
                 print(f"  {label:40s} {fb:6.3f} {fd:6.3f} {est.tempo:6.1f} {est.tempo / ref.tempo:6.3f} "
-                      f"{est.meter}/mm{ref.meter} conf {conf:4.2f} {dt:4.1f} s  {'right' if right else 'WRONG'}",
-                      flush=True)
-                rows.append({"name": label, "refused": False, "right": right, "fb": fb, "fd": fd,
-                             "ratio": est.tempo / ref.tempo, "meter_ok": est.meter == ref.meter,
-                             "conf": conf, "whole": start == 0.0})
+                      f"{est.meter}/{'ch' if part == 'C' else 'mm'}{ref.meter} conf {conf:4.2f} {dt:4.1f} s  "
+                      f"{'right' if right else 'WRONG'}{extra}", flush=True)
+                rows.append(row)
         for kind, sel in (("songs", [r for r in rows if r["whole"]]), ("excerpts", [r for r in rows if not r["whole"]])):
             if not sel:
                 continue
@@ -156,8 +260,11 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
             n_right = sum(r["right"] for r in sel)
             med = lambda k: float(np.median([r[k] for r in ok])) if ok else float("nan")  # noqa: E731
             print(f"  part {part} {kind}: right {n_right}/{len(sel)} ({100 * n_right / len(sel):.0f} %), "
-                  f"refused {sum(r['refused'] for r in sel)}, meter as madmom's {sum(r['meter_ok'] for r in ok)}/{len(ok)}; "
+                  f"refused {sum(r['refused'] for r in sel)}, meter as {'the chart' if part == 'C' else 'madmom'}'s {sum(r['meter_ok'] for r in ok)}/{len(ok)}; "
                   f"medians beat F {med('fb'):.3f}, downbeat F {med('fd'):.3f}, tempo ratio {med('ratio'):.3f}")
+            if part == "C":
+                print(f"  part C {kind}: madmom right against the chart {sum(r['mm_right'] for r in ok)}/{len(sel)}; "
+                      f"medians beat F {med('mm_fb'):.3f}, downbeat F {med('mm_fd'):.3f}")
             wrong = [r for r in ok if not r["right"]]
             if wrong:
                 kinds = {"tempo x2/x0.5": sum(abs(np.log2(r["ratio"])) > 0.4 for r in wrong),
@@ -169,7 +276,7 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--root", type=Path, default=Path("/work/fresh"))
-    ap.add_argument("--part", choices=("a", "b", "all"), default="all")
+    ap.add_argument("--part", choices=("a", "b", "c", "all"), default="all")
     ap.add_argument("--grids-only", action="store_true", help="make madmom's grids (needs the madmom extra)")
     ap.add_argument("--excerpts", action="store_true", help=f"also {EXCERPTS} seeded 30-s excerpts per track")
     a = ap.parse_args(argv)
@@ -178,7 +285,7 @@ def main(argv=None) -> int:
     if a.grids_only:
         make_grids(a.root)
         return 0
-    run(a.root, ["A", "B"] if a.part == "all" else [a.part.upper()], a.excerpts)
+    run(a.root, ["A", "B", "C"] if a.part == "all" else [a.part.upper()], a.excerpts)
     return 0
 
 
