@@ -18,8 +18,9 @@ Part **C** (session 6, reported only) is eight rock and metal songs of the Frets
 mixed here, with the game's chart ``notes.mid``. The chart's tempo map and time signature were written by
 the charter (here the composers themselves) so that its notes fall on the song's beats: its beat grid is a
 human-made reference, independent of madmom. It is not perfect either (a chart can sit a constant offset
-from the audio or count bars from a pickup), so part C prints both trackers against it and against each
-other, and counts a song right against the chart.
+from the audio or count bars from a pickup), so part C prints both trackers against it, and counts a song
+right against the chart; the two charts found in doubt on the first run are listed in ``CHART_DOUBT``
+and counted apart.
 
 Build (once; about 20 minutes on 2 cores)::
 
@@ -56,6 +57,12 @@ MIN_SECONDS = 30.0   # shorter tracks are jingles
 MUSIC = re.compile(r"/music/|/Music/|mainzik|introzik")
 #: supertuxkart ships a faster copy of some tracks for the last lap: the same music, left out
 COPY = re.compile(r"_fast\.ogg$|farm_f\.ogg$")
+#: part-C charts in doubt, found on the first run (session 6) where madmom and our tracker agree with each
+#: other and not with the chart: Metal madness (150 BPM in the chart, both trackers 150 too, but their beats
+#: sit -0.16 s or +0.03 s from the chart's by stretch: the recording is not on the chart's steady grid) and
+#: Mutilated Mime (both trackers' bar lines on every chart beat 2: the chart counts its bars from a pickup)
+CHART_DOUBT = {"Metal_madness.flac": "the recording drifts off the chart's steady 150-BPM grid",
+               "mutilated_mime.flac": "the chart's bars start one beat before both trackers' (a pickup)"}
 EXCERPTS = 2
 EXCERPT_SECONDS = 30.0
 
@@ -265,6 +272,9 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
             if part == "C":
                 print(f"  part C {kind}: madmom right against the chart {sum(r['mm_right'] for r in ok)}/{len(sel)}; "
                       f"medians beat F {med('mm_fb'):.3f}, downbeat F {med('mm_fd'):.3f}")
+                sure = [r for r in sel if r["name"].split("@")[0] not in CHART_DOUBT]
+                print(f"  part C {kind} whose chart is not in doubt (CHART_DOUBT): ours right {sum(r['right'] for r in sure)}"
+                      f"/{len(sure)}, madmom {sum(r.get('mm_right', False) for r in sure)}/{len(sure)}")
             wrong = [r for r in ok if not r["right"]]
             if wrong:
                 kinds = {"tempo x2/x0.5": sum(abs(np.log2(r["ratio"])) > 0.4 for r in wrong),
