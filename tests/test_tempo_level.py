@@ -57,3 +57,10 @@ def test_short_clip_keeps_the_prior_choice():
 def test_double_outside_the_range_is_not_taken():
     env = _envelope(180.0, [1.0, 0.35, 0.6, 0.35])
     assert estimate_tempo(env, FPS, bpm_range=(60.0, 150.0))[0] == pytest.approx(90.0, rel=0.02)
+
+
+def test_a_divided_beat_above_200_bpm_is_reached():
+    # the default range reaches madmom's top (215): a divided 208-BPM beat is not left at 104
+    env = _envelope(208.0, [1.0, 0.35, 0.6, 0.35])
+    assert tracking.BPM_RANGE[1] >= 208.0
+    assert estimate_tempo(env, FPS)[0] == pytest.approx(208.0, rel=0.02)

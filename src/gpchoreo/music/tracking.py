@@ -58,6 +58,10 @@ CHUNK_SECONDS = 60.0    # audio per feature chunk
 PRIOR_BPM = 120.0       # centre of the tempo prior (dance music: waltz 84-90, cha-cha 120-128, pop 70-180)
 PRIOR_OCTAVES = 0.75    # its width (standard deviation in octaves); chosen on the TUNE part of the benchmark
 COMB = 4                # the beat period must show at 1..COMB times itself
+#: Tempi the tracker considers (BPM). The top is madmom's (its DBN's default range is 55-215): fast songs
+#: (Vocaloid, chiptune, metal) have beats at 200-215 that the level check (:func:`_metrical_level`) can only
+#: reach if the range does; with 200 a 200-BPM game track stayed at 100 (fresh part A: jewels).
+BPM_RANGE = (60.0, 215.0)
 SUBDIVISION = 0.5       # a level is a beat (not the eighth notes) if its half-way points recur half as much as it
 OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natural-log) distance
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
@@ -258,7 +262,7 @@ def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np
     return i
 
 
-def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=(60.0, 200.0)) -> tuple[float, float]:
+def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[float, float]:
     """Tempo from a comb over the onset envelope's autocorrelation, with a prior on dance tempi and a check
     of the metrical level (:func:`_metrical_level`).
 
@@ -325,7 +329,7 @@ def _metrical_relative(ratio: float, tol: float = 0.03) -> bool:
     return any(abs(ratio / m - 1.0) < tol for m in METRICAL_RATIOS)
 
 
-def local_tempo(onset: np.ndarray, fps: float, bpm: float, bpm_range=(60.0, 200.0)):
+def local_tempo(onset: np.ndarray, fps: float, bpm: float, bpm_range=BPM_RANGE):
     """Per-frame tempo for songs (or mixes) whose tempo changes, or the scalar ``bpm`` if it does not.
 
     The onset envelope is cut into windows of ``LOCAL_WINDOW`` s (half overlapping). A window keeps the
@@ -453,7 +457,7 @@ def _refuse(name: str, why: str) -> NoBeatError:
                        f"(and --offset) or its beats with --beats")
 
 
-def track_beats(samples, sr: int, meter: int | None = None, bpm_range=(60.0, 200.0), name: str = "<audio>",
+def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE, name: str = "<audio>",
                 return_info: bool = False):
     """Beats, downbeats and meter of a song, with the tracker's confidence.
 
