@@ -127,3 +127,65 @@ def test_undo_slips_takes_only_inner_other_lane_stretches():
     stiff = moved.copy()                                        # the stiffer path follows a few beats later
     stiff[25:29] = lane[25:29] + np.array([2, 4, 6, 8])
     np.testing.assert_array_equal(_undo_slips(moved, stiff), moved)
+
+
+def test_mean_shifts_finds_a_shift_and_not_noise():
+    from gpchoreo.music.beat_path import mean_shifts
+
+    rng = np.random.default_rng(3)
+    noise = rng.normal(0.0, 1.0, 400)
+    assert mean_shifts(noise, 16) == []
+    step = noise.copy()
+    step[160:280] += 1.5                 # a stretch of 120 beats with another mean
+    cuts = mean_shifts(step, 16)
+    assert len(cuts) == 2
+    assert abs(cuts[0] - 160) <= 8 and abs(cuts[1] - 280) <= 8
+    assert all(c % 4 == 0 for c in cuts)
+    # too short for two parts of min_len; a constant series has no noise to test against
+    assert mean_shifts(step[:20], 16) == [] and mean_shifts(np.ones(100), 16) == []
+
+
+def test_lane_move_sees_a_half_beat_slip_not_drift():
+    from gpchoreo.music.beat_path import lane_move
+
+    k = np.arange(80, dtype=np.float64)
+    steady = 0.5 * k
+    assert abs(lane_move(steady, 40)) < 0.01
+    drift = np.cumsum(np.linspace(0.5, 0.56, 80))       # a 12 % accelerando
+    assert abs(lane_move(drift, 40)) < 0.1
+    slipped = steady.copy()
+    slipped[40:] -= 0.25                                 # half a beat early from beat 40 on
+    slipped[38:42] -= np.array([0.05, 0.1, 0.0, 0.0])    # spread over a few intervals
+    assert abs(abs(lane_move(slipped, 40)) - 0.5) < 0.05
+    assert lane_move(steady, 2) is None
+
+
+def _pulse_features(beat_times, off_times, fps=50.0, dur=None):
+    n = int((dur or beat_times[-1] + 1.0) * fps)
+    low = np.random.default_rng(0).uniform(0.0, 0.3, n)   # other notes, anywhere
+    for t, a in [(b, 1.0) for b in beat_times] + [(o, 0.2) for o in off_times]:
+        i = int(round(t * fps))
+        if i < n:
+            low[i] += a
+    z = np.zeros(n)
+    return tracking.Features(onset=low.copy(), low=low, high=z, chroma=None, bass=None, rms=z, level=z,
+                             fps=fps, duration=n / fps)
+
+
+def test_offbeat_check_mends_a_slipped_stretch_only():
+    true = 0.5 * np.arange(160) + 0.5                     # kick on every beat, a weak note between
+    feat = _pulse_features(true, true + 0.25)
+    # a path that slipped onto the off-beats for beats 60..119 and came back
+    path = true.copy()
+    path[60:120] += 0.25
+    path = np.sort(path[np.concatenate([[True], np.diff(path) > 0.1])])
+    out = tracking._offbeat_check(feat, path)
+    hit = np.min(np.abs(out[:, None] - true[None, :]), axis=1) < 0.03
+    assert hit.mean() > 0.97 and out.size >= 155
+    # a steady path on the beats, through a section whose bass is on the off-beats: left alone
+    loud_off = np.concatenate([true[:60], true[120:]])
+    feat2 = _pulse_features(loud_off, np.concatenate([true[:60] + 0.25, true[60:120] + 0.25 * 1.0]),
+                            dur=true[-1] + 1.0)
+    feat2.low[[int(round((t + 0.25) * 50)) for t in true[60:120]]] = 1.5
+    steady = tracking._offbeat_check(feat2, true)
+    np.testing.assert_array_equal(steady, true)

@@ -253,3 +253,100 @@ def _path(onset_envelope: np.ndarray, fpb_smooth: np.ndarray, fpb: np.ndarray, t
         beats[n] = False
         n -= 1
     return np.flatnonzero(beats)
+
+
+#: the 1 % critical value of the supremum of a Brownian bridge (Kolmogorov's distribution): a CUSUM of a
+#: series without a shift in its mean exceeds it by chance once in a hundred tests
+SHIFT_CRITICAL = 1.628
+
+
+def mean_shifts(x: np.ndarray, min_len: int, block: int = 4, critical: float = SHIFT_CRITICAL) -> list[int]:
+    """Where the mean of a per-beat series shifts: binary segmentation with a CUSUM test.
+
+    The series is averaged over blocks of ``block`` beats (a bar of 4/4: within a bar the beats differ by
+    their place in it, which is not a change), then split recursively at the block where the CUSUM
+    ``|S_j - j/J S_J| / (sigma sqrt(J))`` peaks, as long as that peak exceeds ``critical`` (the test's
+    significance, not a run length) and both sides keep ``min_len`` beats. ``sigma`` is the blocks' noise,
+    estimated robustly from the median absolute difference of neighbouring blocks, which a few shifts do not
+    inflate.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        One value per beat.
+    min_len : int
+        Beats each part must keep (at least ``block``).
+    block : int
+        Beats per block.
+    critical : float
+        Critical value of the normalised CUSUM (1.358 / 1.628 / 1.949 for 5 / 1 / 0.1 %).
+
+    Returns
+    -------
+    list of int
+        Beat indices (increasing, multiples of ``block``, inside (0, n)) where a new part starts.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    n_blocks = x.size // block
+    m = max(1, min_len // block)
+    if n_blocks < 2 * m:
+        return []
+    y = x[:n_blocks * block].reshape(n_blocks, block).mean(axis=1)
+    d = np.diff(y)
+    sigma = 1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2.0)
+    if not sigma > 0:
+        return []
+    cuts: list[int] = []
+    todo = [(0, n_blocks)]
+    while todo:
+        a, b = todo.pop()
+        J = b - a
+        if J < 2 * m:
+            continue
+        s = np.cumsum(y[a:b])
+        j = np.arange(1, J + 1)
+        stat = np.abs(s - j / J * s[-1]) / (sigma * np.sqrt(J))
+        stat[:m - 1] = 0.0        # a split after block m - 1 leaves m blocks on the left
+        stat[J - m:] = 0.0
+        k = int(np.argmax(stat))
+        if stat[k] <= critical:
+            continue
+        c = a + k + 1
+        cuts.append(c)
+        todo += [(a, c), (c, b)]
+    return sorted(c * block for c in cuts)
+
+
+def lane_move(t: np.ndarray, c: int, gap: int = 4, fit: int = 16) -> float | None:
+    """How far (in beats, wrapped to [-0.5, 0.5)) the beats ``t`` move off their lattice at beat ``c``.
+
+    A straight line through the ``fit`` beats before ``c - gap`` and one through the ``fit`` beats after
+    ``c + gap`` (the ``gap`` leaves out the few intervals over which a path slips), both read at index
+    ``c``; their difference over the mean period. About 0 where the path keeps its phase (any tempo drift
+    over ``2 gap`` beats is small), about +-0.5 where it moved to the other half-beat lane.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Beat times, increasing (any unit).
+    c : int
+        Beat index.
+    gap, fit : int
+        Beats left out on either side of ``c``, and beats per line.
+
+    Returns
+    -------
+    float or None
+        None when either side has fewer than 4 beats.
+    """
+    a0, a1 = max(0, c - gap - fit), max(0, c - gap)
+    b0, b1 = min(t.size, c + gap), min(t.size, c + gap + fit)
+    if a1 - a0 < 4 or b1 - b0 < 4:
+        return None
+    p1 = np.polyfit(np.arange(a0, a1), t[a0:a1], 1)
+    p2 = np.polyfit(np.arange(b0, b1), t[b0:b1], 1)
+    period = 0.5 * (p1[0] + p2[0])
+    if not period > 0:
+        return None
+    move = (np.polyval(p2, c) - np.polyval(p1, c)) / period
+    return float((move + 0.5) % 1.0 - 0.5)

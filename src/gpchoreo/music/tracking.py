@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beat_path import beat_frames, steady_beat_frames
+from .beat_path import beat_frames, lane_move, mean_shifts, steady_beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
@@ -67,6 +67,9 @@ OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natur
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 STEADY_TIGHTNESS = 400  # the second path's, against the first path's own local period (beat_path.steady_beat_frames)
 STEADY_WINDOW = 32      # beats (8 bars of 4/4) over which that local period is measured
+OFFBEAT_RATIO = 1.15    # the half-way points carry this much more low-band onset than the beats: on the off-beats
+STRETCH_MIN = 16        # beats (4 bars of 4/4) a stretch needs for its own off-beat check
+LANE = 0.25             # a stretch's ends must move the path this far off its lattice (beats; 0.5 = the other lane)
 MIN_BEATS = 4
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
@@ -399,14 +402,62 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
     t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t
-    # off-beat check: the half-way points must not carry more low-band onset than the beats
-    mids = 0.5 * (t[:-1] + t[1:])
-    on_beats = sample_at(feat.low, t, feat.fps).mean() + 0.5 * sample_at(feat.onset, t, feat.fps).mean()
-    on_mids = sample_at(feat.low, mids, feat.fps).mean() + 0.5 * sample_at(feat.onset, mids, feat.fps).mean()
-    if on_mids > 1.15 * on_beats:
-        t = mids
+    t = _offbeat_check(feat, t)
     # a centred frame's flux rises as the onset enters the window, a little before the onset itself
     return _smooth_times(t, half=2) + 0.5 / feat.fps
+
+
+def _beat_cue(feat: Features, t: np.ndarray) -> np.ndarray:
+    """(n,) low band plus half the full-band onset at times ``t`` (s): what a beat carries more of than an
+    off-beat (kick and bass sit on the beat more than hats and off-beat chords do)."""
+    return sample_at(feat.low, t, feat.fps) + 0.5 * sample_at(feat.onset, t, feat.fps)
+
+
+def _offbeat_check(feat: Features, t: np.ndarray) -> np.ndarray:
+    """The beats ``t`` (s, increasing, n >= 2), moved to their half-way points where those carry more beat cue.
+
+    First for the whole song: if the half-way points carry ``OFFBEAT_RATIO`` times the beats' cue, the whole
+    path is on the off-beats. Otherwise per stretch, for a path that slipped onto the off-beats for a while
+    and came back (or did not): the song is cut where the per-beat difference of cue (half-way point minus
+    beat) shifts its mean (:func:`.beat_path.mean_shifts`, a CUSUM test at 1 %, so the cuts come from a
+    significance level rather than a run length), and a run of stretches of at least ``STRETCH_MIN`` beats
+    whose half-way points win by the same ratio is moved, but only if at each of its inner ends the path
+    itself moved about half a beat off its lattice (:func:`.beat_path.lane_move` over ``LANE``). That second
+    condition is what keeps a section whose bass or chords sit on the off-beats while the path stays put
+    from being shifted: moving it would put a half-beat jump into a steady grid, while moving a stretch the
+    path slipped into takes one out.
+    """
+    mids = 0.5 * (t[:-1] + t[1:])
+    on_beats, on_mids = _beat_cue(feat, t), _beat_cue(feat, mids)
+    if on_mids.mean() > OFFBEAT_RATIO * on_beats.mean():
+        return mids
+    if t.size <= 2 * STRETCH_MIN:
+        return t
+    cuts = [0] + mean_shifts(on_mids - on_beats[:-1], STRETCH_MIN) + [t.size]
+    if len(cuts) == 2:
+        return t
+    off = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        e = min(b, t.size - 1)
+        off.append(e - a >= STRETCH_MIN and on_mids[a:e].mean() > OFFBEAT_RATIO * on_beats[a:e].mean())
+    out, moved, i = [], False, 0
+    while i < len(off):
+        j = i
+        while j + 1 < len(off) and off[j + 1] == off[i]:
+            j += 1
+        a, b = cuts[i], cuts[j + 1]
+        move = off[i]
+        for c in ([a] if a > 0 else []) + ([b] if b < t.size else []):
+            if move:
+                lm = lane_move(t, c)
+                move = lm is not None and abs(lm) >= LANE
+        out.append(mids[a:min(b, t.size - 1)] if move else t[a:b])
+        moved |= move
+        i = j + 1
+    if not moved:
+        return t
+    t = np.sort(np.concatenate(out))
+    return t[np.concatenate([[True], np.diff(t) > 0.25 * np.median(np.diff(t))])]
 
 
 SOUND_DB = 30.0  # "still sound": within this many dB of the song's loud level (95th percentile)
