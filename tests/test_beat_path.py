@@ -160,7 +160,7 @@ def test_lane_move_sees_a_half_beat_slip_not_drift():
     assert lane_move(steady, 2) is None
 
 
-def _pulse_features(beat_times, off_times, fps=50.0, dur=None):
+def _pulse_features(beat_times, off_times, fps=40.0, dur=None):
     n = int((dur or beat_times[-1] + 1.0) * fps)
     low = np.random.default_rng(0).uniform(0.0, 0.3, n)   # other notes, anywhere
     for t, a in [(b, 1.0) for b in beat_times] + [(o, 0.2) for o in off_times]:
@@ -172,20 +172,22 @@ def _pulse_features(beat_times, off_times, fps=50.0, dur=None):
                              fps=fps, duration=n / fps)
 
 
-def test_offbeat_check_mends_a_slipped_stretch_only():
+@pytest.mark.parametrize("start,shift", [(20, 0.25), (62, 0.25), (63, -0.25), (100, -0.25)])
+def test_offbeat_check_mends_a_slipped_stretch_only(start, shift):
     true = 0.5 * np.arange(160) + 0.5                     # kick on every beat, a weak note between
     feat = _pulse_features(true, true + 0.25)
-    # a path that slipped onto the off-beats for beats 60..119 and came back
+    # a path that slipped onto the off-beats for 60 beats and came back (the cuts fall inside blocks of
+    # the shift test: they must move to the path's own moves)
     path = true.copy()
-    path[60:120] += 0.25
+    path[start:start + 60] += shift
     path = np.sort(path[np.concatenate([[True], np.diff(path) > 0.1])])
     out = tracking._offbeat_check(feat, path)
-    hit = np.min(np.abs(out[:, None] - true[None, :]), axis=1) < 0.03
-    assert hit.mean() > 0.97 and out.size >= 155
+    assert np.all(np.diff(out) > 0) and out.size >= 159
+    assert np.all(np.min(np.abs(out[:, None] - true[None, :]), axis=1) < 0.03)
     # a steady path on the beats, through a section whose bass is on the off-beats: left alone
     loud_off = np.concatenate([true[:60], true[120:]])
     feat2 = _pulse_features(loud_off, np.concatenate([true[:60] + 0.25, true[60:120] + 0.25 * 1.0]),
                             dur=true[-1] + 1.0)
-    feat2.low[[int(round((t + 0.25) * 50)) for t in true[60:120]]] = 1.5
+    feat2.low[[int(round((t + 0.25) * 40)) for t in true[60:120]]] = 1.5
     steady = tracking._offbeat_check(feat2, true)
     np.testing.assert_array_equal(steady, true)

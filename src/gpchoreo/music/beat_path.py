@@ -317,7 +317,7 @@ def mean_shifts(x: np.ndarray, min_len: int, block: int = 4, critical: float = S
     return sorted(c * block for c in cuts)
 
 
-def lane_move(t: np.ndarray, c: int, gap: int = 4, fit: int = 16) -> float | None:
+def lane_move(t: np.ndarray, c: int, gap: int = 4, fit: int = 16, lo: int = 0, hi: int | None = None) -> float | None:
     """How far (in beats, wrapped to [-0.5, 0.5)) the beats ``t`` move off their lattice at beat ``c``.
 
     A straight line through the ``fit`` beats before ``c - gap`` and one through the ``fit`` beats after
@@ -333,20 +333,45 @@ def lane_move(t: np.ndarray, c: int, gap: int = 4, fit: int = 16) -> float | Non
         Beat index.
     gap, fit : int
         Beats left out on either side of ``c``, and beats per line.
+    lo, hi : int
+        The lines use beats ``lo .. hi - 1`` only (the stretches on either side of ``c``: a line through
+        another move would read part of it).
 
     Returns
     -------
     float or None
         None when either side has fewer than 4 beats.
     """
-    a0, a1 = max(0, c - gap - fit), max(0, c - gap)
-    b0, b1 = min(t.size, c + gap), min(t.size, c + gap + fit)
-    if a1 - a0 < 4 or b1 - b0 < 4:
+    lines = _lines(t, c, gap, fit, lo, hi)
+    if lines is None:
         return None
-    p1 = np.polyfit(np.arange(a0, a1), t[a0:a1], 1)
-    p2 = np.polyfit(np.arange(b0, b1), t[b0:b1], 1)
+    p1, p2 = lines
     period = 0.5 * (p1[0] + p2[0])
     if not period > 0:
         return None
     move = (np.polyval(p2, c) - np.polyval(p1, c)) / period
     return float((move + 0.5) % 1.0 - 0.5)
+
+
+def lane_split(t: np.ndarray, c: int, gap: int = 4, fit: int = 16, lo: int = 0, hi: int | None = None) -> int:
+    """The first beat within ``gap`` of ``c`` that lies nearer the line after ``c`` than the line before it
+    (the lines of :func:`lane_move`): where a move of the path happened, to the beat; ``c`` if none."""
+    lines = _lines(t, c, gap, fit, lo, hi)
+    if lines is None:
+        return c
+    p1, p2 = lines
+    for k in range(max(0, c - gap), min(t.size, c + gap + 1)):
+        if abs(t[k] - np.polyval(p2, k)) < abs(t[k] - np.polyval(p1, k)):
+            return k
+    return c
+
+
+def _lines(t: np.ndarray, c: int, gap: int, fit: int, lo: int = 0, hi: int | None = None):
+    """(slope, intercept) of beat time against index through the ``fit`` beats before ``c - gap`` and the
+    ``fit`` beats from ``c + gap``, within ``lo .. hi - 1``; None when either side has fewer than 4 beats."""
+    hi = t.size if hi is None else min(hi, t.size)
+    a0, a1 = max(lo, c - gap - fit), max(lo, c - gap)
+    b0, b1 = min(hi, c + gap), min(hi, c + gap + fit)
+    if a1 - a0 < 4 or b1 - b0 < 4:
+        return None
+    return np.polyfit(np.arange(a0, a1), t[a0:a1], 1), np.polyfit(np.arange(b0, b1), t[b0:b1], 1)
