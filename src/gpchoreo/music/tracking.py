@@ -25,7 +25,8 @@ involved):
    second, tighter path against the first one's own local period (measured over 32 beats, so it follows
    tempo drift but not a half-beat slip through a syncopated stretch), then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
-   not capture the tracker), then a local straight-line fit of beat time against beat index, which undoes
+   not capture the tracker; for the whole song, then per stretch where the path itself moved half a beat:
+   :func:`_offbeat_check`), then a local straight-line fit of beat time against beat index, which undoes
    the frame quantisation so tempo is accurate to well under 1 %.
 4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`).
 5. **Confidence** of tempo, meter and bar phase (:mod:`.confidence`), on the returned grid as
