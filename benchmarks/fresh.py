@@ -256,9 +256,10 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
                     row["mm_right"] = row["mm_fb"] >= 0.9 and row["mm_fd"] >= 0.8
                     extra = f"  [madmom {row['mm_fb']:.3f} {row['mm_fd']:.3f} {mm.tempo:6.1f}]"
                 conf = est.confidence.overall if getattr(est, "confidence", None) is not None else float("nan")
+                row["warned"] = bool(getattr(est, "confidence", None) is not None and est.confidence.doubtful)
                 print(f"  {label:40s} {fb:6.3f} {fd:6.3f} {est.tempo:6.1f} {est.tempo / ref.tempo:6.3f} "
                       f"{est.meter}/{'ch' if part == 'C' else 'mm'}{ref.meter} conf {conf:4.2f} {dt:4.1f} s  "
-                      f"{'right' if right else 'WRONG'}{extra}", flush=True)
+                      f"{'right' if right else 'WRONG'}{' (warned)' if row['warned'] else ''}{extra}", flush=True)
                 rows.append(row)
         for kind, sel in (("songs", [r for r in rows if r["whole"]]), ("excerpts", [r for r in rows if not r["whole"]])):
             if not sel:
@@ -276,6 +277,8 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
                 print(f"  part C {kind} whose chart is not in doubt (CHART_DOUBT): ours right {sum(r['right'] for r in sure)}"
                       f"/{len(sure)}, madmom {sum(r.get('mm_right', False) for r in sure)}/{len(sure)}")
             wrong = [r for r in ok if not r["right"]]
+            print(f"  part {part} {kind}: `dance` warns (doubtful grid) on {sum(r['warned'] for r in wrong)}/{len(wrong)} "
+                  f"wrong and {sum(r['warned'] for r in ok if r['right'])}/{n_right} right")
             if wrong:
                 kinds = {"tempo x2/x0.5": sum(abs(np.log2(r["ratio"])) > 0.4 for r in wrong),
                          "beats off (F<0.9, tempo right)": sum(abs(np.log2(r["ratio"])) <= 0.4 and r["fb"] < 0.9 for r in wrong),
