@@ -9,6 +9,7 @@ import pytest
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music import tracking
 from gpchoreo.music.beat_path import beat_frames
+from gpchoreo.music.offbeat import offbeat_check
 
 
 def _librosa_frames(env, bpm, fps, trim=True):
@@ -130,7 +131,7 @@ def test_undo_slips_takes_only_inner_other_lane_stretches():
 
 
 def test_mean_shifts_finds_a_shift_and_not_noise():
-    from gpchoreo.music.beat_path import mean_shifts
+    from gpchoreo.music.offbeat import mean_shifts
 
     rng = np.random.default_rng(3)
     noise = rng.normal(0.0, 1.0, 400)
@@ -146,7 +147,7 @@ def test_mean_shifts_finds_a_shift_and_not_noise():
 
 
 def test_lane_move_sees_a_half_beat_slip_not_drift():
-    from gpchoreo.music.beat_path import lane_move
+    from gpchoreo.music.offbeat import lane_move
 
     k = np.arange(80, dtype=np.float64)
     steady = 0.5 * k
@@ -181,7 +182,7 @@ def test_offbeat_check_mends_a_slipped_stretch_only(start, shift):
     path = true.copy()
     path[start:start + 60] += shift
     path = np.sort(path[np.concatenate([[True], np.diff(path) > 0.1])])
-    out = tracking._offbeat_check(feat, path)
+    out = offbeat_check(feat, path)
     assert np.all(np.diff(out) > 0) and out.size >= 159
     assert np.all(np.min(np.abs(out[:, None] - true[None, :]), axis=1) < 0.03)
     # a steady path on the beats, through a section whose bass is on the off-beats: left alone
@@ -189,5 +190,5 @@ def test_offbeat_check_mends_a_slipped_stretch_only(start, shift):
     feat2 = _pulse_features(loud_off, np.concatenate([true[:60] + 0.25, true[60:120] + 0.25 * 1.0]),
                             dur=true[-1] + 1.0)
     feat2.low[[int(round((t + 0.25) * 40)) for t in true[60:120]]] = 1.5
-    steady = tracking._offbeat_check(feat2, true)
+    steady = offbeat_check(feat2, true)
     np.testing.assert_array_equal(steady, true)

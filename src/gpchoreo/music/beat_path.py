@@ -186,25 +186,11 @@ def _undo_slips(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     if not take.any():
         return first
     drop = np.zeros(first.size, dtype=bool)
-    for lo, hi in _runs(take, second):
-        drop |= (first > lo - AGREE * period) & (first < hi + AGREE * period)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], take.astype(np.int8), [0]])))
+    for a, e in zip(edges[0::2], edges[1::2]):                   # each run [a, e) of taken beats
+        drop |= (first > second[a] - AGREE * period) & (first < second[e - 1] + AGREE * period)
     out = np.sort(np.concatenate([first[~drop], second[take]]))
     return out[np.concatenate([[True], np.diff(out) > 0.25 * period])]
-
-
-def _runs(mask: np.ndarray, x: np.ndarray) -> list[tuple[float, float]]:
-    """(first, last) value of ``x`` over each run of True in ``mask``."""
-    out, k = [], 0
-    while k < mask.size:
-        if not mask[k]:
-            k += 1
-            continue
-        e = k
-        while e < mask.size and mask[e]:
-            e += 1
-        out.append((x[k], x[e - 1]))
-        k = e
-    return out
 
 
 def _path(onset_envelope: np.ndarray, fpb_smooth: np.ndarray, fpb: np.ndarray, tightness: float,
@@ -253,125 +239,3 @@ def _path(onset_envelope: np.ndarray, fpb_smooth: np.ndarray, fpb: np.ndarray, t
         beats[n] = False
         n -= 1
     return np.flatnonzero(beats)
-
-
-#: the 1 % critical value of the supremum of a Brownian bridge (Kolmogorov's distribution): a CUSUM of a
-#: series without a shift in its mean exceeds it by chance once in a hundred tests
-SHIFT_CRITICAL = 1.628
-
-
-def mean_shifts(x: np.ndarray, min_len: int, block: int = 4, critical: float = SHIFT_CRITICAL) -> list[int]:
-    """Where the mean of a per-beat series shifts: binary segmentation with a CUSUM test.
-
-    The series is averaged over blocks of ``block`` beats (a bar of 4/4: within a bar the beats differ by
-    their place in it, which is not a change), then split recursively at the block where the CUSUM
-    ``|S_j - j/J S_J| / (sigma sqrt(J))`` peaks, as long as that peak exceeds ``critical`` (the test's
-    significance, not a run length) and both sides keep ``min_len`` beats. ``sigma`` is the blocks' noise,
-    estimated robustly from the median absolute difference of neighbouring blocks, which a few shifts do not
-    inflate.
-
-    Parameters
-    ----------
-    x : ndarray, shape (n,)
-        One value per beat.
-    min_len : int
-        Beats each part must keep (at least ``block``).
-    block : int
-        Beats per block.
-    critical : float
-        Critical value of the normalised CUSUM (1.358 / 1.628 / 1.949 for 5 / 1 / 0.1 %).
-
-    Returns
-    -------
-    list of int
-        Beat indices (increasing, multiples of ``block``, inside (0, n)) where a new part starts.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    n_blocks = x.size // block
-    m = max(1, min_len // block)
-    if n_blocks < 2 * m:
-        return []
-    y = x[:n_blocks * block].reshape(n_blocks, block).mean(axis=1)
-    d = np.diff(y)
-    sigma = 1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(2.0)
-    if not sigma > 0:
-        return []
-    cuts: list[int] = []
-    todo = [(0, n_blocks)]
-    while todo:
-        a, b = todo.pop()
-        J = b - a
-        if J < 2 * m:
-            continue
-        s = np.cumsum(y[a:b])
-        j = np.arange(1, J + 1)
-        stat = np.abs(s - j / J * s[-1]) / (sigma * np.sqrt(J))
-        stat[:m - 1] = 0.0        # a split after block m - 1 leaves m blocks on the left
-        stat[J - m:] = 0.0
-        k = int(np.argmax(stat))
-        if stat[k] <= critical:
-            continue
-        c = a + k + 1
-        cuts.append(c)
-        todo += [(a, c), (c, b)]
-    return sorted(c * block for c in cuts)
-
-
-def lane_move(t: np.ndarray, c: int, gap: int = 4, fit: int = 16, lo: int = 0, hi: int | None = None) -> float | None:
-    """How far (in beats, wrapped to [-0.5, 0.5)) the beats ``t`` move off their lattice at beat ``c``.
-
-    A straight line through the ``fit`` beats before ``c - gap`` and one through the ``fit`` beats after
-    ``c + gap`` (the ``gap`` leaves out the few intervals over which a path slips), both read at index
-    ``c``; their difference over the mean period. About 0 where the path keeps its phase (any tempo drift
-    over ``2 gap`` beats is small), about +-0.5 where it moved to the other half-beat lane.
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Beat times, increasing (any unit).
-    c : int
-        Beat index.
-    gap, fit : int
-        Beats left out on either side of ``c``, and beats per line.
-    lo, hi : int
-        The lines use beats ``lo .. hi - 1`` only (the stretches on either side of ``c``: a line through
-        another move would read part of it).
-
-    Returns
-    -------
-    float or None
-        None when either side has fewer than 4 beats.
-    """
-    lines = _lines(t, c, gap, fit, lo, hi)
-    if lines is None:
-        return None
-    p1, p2 = lines
-    period = 0.5 * (p1[0] + p2[0])
-    if not period > 0:
-        return None
-    move = (np.polyval(p2, c) - np.polyval(p1, c)) / period
-    return float((move + 0.5) % 1.0 - 0.5)
-
-
-def lane_split(t: np.ndarray, c: int, gap: int = 4, fit: int = 16, lo: int = 0, hi: int | None = None) -> int:
-    """The first beat within ``gap`` of ``c`` that lies nearer the line after ``c`` than the line before it
-    (the lines of :func:`lane_move`): where a move of the path happened, to the beat; ``c`` if none."""
-    lines = _lines(t, c, gap, fit, lo, hi)
-    if lines is None:
-        return c
-    p1, p2 = lines
-    for k in range(max(0, c - gap), min(t.size, c + gap + 1)):
-        if abs(t[k] - np.polyval(p2, k)) < abs(t[k] - np.polyval(p1, k)):
-            return k
-    return c
-
-
-def _lines(t: np.ndarray, c: int, gap: int, fit: int, lo: int = 0, hi: int | None = None):
-    """(slope, intercept) of beat time against index through the ``fit`` beats before ``c - gap`` and the
-    ``fit`` beats from ``c + gap``, within ``lo .. hi - 1``; None when either side has fewer than 4 beats."""
-    hi = t.size if hi is None else min(hi, t.size)
-    a0, a1 = max(lo, c - gap - fit), max(lo, c - gap)
-    b0, b1 = min(hi, c + gap), min(hi, c + gap + fit)
-    if a1 - a0 < 4 or b1 - b0 < 4:
-        return None
-    return np.polyfit(np.arange(a0, a1), t[a0:a1], 1), np.polyfit(np.arange(b0, b1), t[b0:b1], 1)

@@ -26,7 +26,7 @@ involved):
    tempo drift but not a half-beat slip through a syncopated stretch), then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
    not capture the tracker; for the whole song, then per stretch where the path itself moved half a beat:
-   :func:`_offbeat_check`), then a local straight-line fit of beat time against beat index, which undoes
+   :func:`.offbeat.offbeat_check`), then a local straight-line fit of beat time against beat index, which undoes
    the frame quantisation so tempo is accurate to well under 1 %.
 4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`).
 5. **Confidence** of tempo, meter and bar phase (:mod:`.confidence`), on the returned grid as
@@ -42,11 +42,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .beat_path import SHIFT_CRITICAL, beat_frames, lane_move, lane_split, mean_shifts, steady_beat_frames
+from .beat_path import beat_frames, steady_beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
-from .meter import beat_sync, infer_meter_phase, sample_at
+from .meter import beat_sync, infer_meter_phase
+from .offbeat import offbeat_check
 from .spectrum import power_chunks
 from .speech import speech_signs
 from .tonality import MUSIC_NOTES, MUSIC_SHARE, held_pitches, sounds_tonal
@@ -68,12 +69,6 @@ OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natur
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 STEADY_TIGHTNESS = 400  # the second path's, against the first path's own local period (beat_path.steady_beat_frames)
 STEADY_WINDOW = 32      # beats (8 bars of 4/4) over which that local period is measured
-OFFBEAT_RATIO = 1.15    # the half-way points carry this much more low-band onset than the beats: on the off-beats
-STRETCH_MIN = 16        # beats (4 bars of 4/4) a stretch needs for its own off-beat check
-STRETCH_BLOCK = 4       # beats per block of the shift test (a bar of 4/4); its cuts are known to within a block
-STRETCH_CRITICAL = SHIFT_CRITICAL  # the shift test's critical value (1 %)
-LANE = 0.25             # a stretch's ends must move the path this far off its lattice (beats; 0.5 = the other lane)
-LANE_FIT = 16           # beats per straight line on either side of a stretch's end (beat_path.lane_move)
 MIN_BEATS = 4
 MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
@@ -406,72 +401,10 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
     t = frames.astype(np.float64) / feat.fps
     if t.size < 2:
         return t
-    t = _offbeat_check(feat, t)
+    t = offbeat_check(feat, t)
     # a centred frame's flux rises as the onset enters the window, a little before the onset itself
     return _smooth_times(t, half=2) + 0.5 / feat.fps
 
-
-def _beat_cue(feat: Features, t: np.ndarray) -> np.ndarray:
-    """(n,) low band plus half the full-band onset at times ``t`` (s): what a beat carries more of than an
-    off-beat (kick and bass sit on the beat more than hats and off-beat chords do)."""
-    return sample_at(feat.low, t, feat.fps) + 0.5 * sample_at(feat.onset, t, feat.fps)
-
-
-def _offbeat_check(feat: Features, t: np.ndarray) -> np.ndarray:
-    """The beats ``t`` (s, increasing, n >= 2), moved to their half-way points where those carry more beat cue.
-
-    First for the whole song: if the half-way points carry ``OFFBEAT_RATIO`` times the beats' cue, the whole
-    path is on the off-beats. Otherwise per stretch, for a path that slipped onto the off-beats for a while
-    and came back (or did not): the song is cut where the per-beat difference of cue (half-way point minus
-    beat) shifts its mean (:func:`.beat_path.mean_shifts`, a CUSUM test at 1 %, so the cuts come from a
-    significance level rather than a run length), but a cut is kept only where the path itself moved about
-    half a beat off its lattice near it (:func:`.beat_path.lane_move` at least ``LANE``), and it is put on
-    the beat where the path moved (:func:`.beat_path.lane_split`). A stretch between kept cuts of at least
-    ``STRETCH_MIN`` beats whose half-way points win by the same ratio is moved to them. The second condition
-    keeps a section whose bass or chords sit on the off-beats while the path stays put from being shifted:
-    moving it would put a half-beat jump into a steady grid, while moving a stretch the path slipped into
-    takes one out.
-    """
-    mids = 0.5 * (t[:-1] + t[1:])
-    on_beats, on_mids = _beat_cue(feat, t), _beat_cue(feat, mids)
-    if on_mids.mean() > OFFBEAT_RATIO * on_beats.mean():
-        return mids
-    if t.size <= 2 * STRETCH_MIN:
-        return t
-    shifts = mean_shifts(on_mids - on_beats[:-1], STRETCH_MIN, STRETCH_BLOCK, STRETCH_CRITICAL)
-    if not shifts:
-        return t
-    # the test places a cut to within a block: look for the path's own lane move (a line through the
-    # stretch before and one through the stretch after, so another move does not bend them) near it, and
-    # keep the cut, at the beat where the path moved, only if it did: where the cue shifts but the path
-    # kept its phase, moving one side would put a half-beat jump into a steady grid
-    cuts = [0]
-    for i, c in enumerate(shifts):
-        lo, hi = cuts[-1], shifts[i + 1] if i + 1 < len(shifts) else t.size
-        near = [(abs(m), k) for k in range(c - STRETCH_BLOCK, c + STRETCH_BLOCK + 1)
-                if (m := lane_move(t, k, STRETCH_BLOCK, LANE_FIT, lo, hi)) is not None]
-        move, k = max(near) if near else (0.0, c)
-        if move >= LANE:
-            k = lane_split(t, k, STRETCH_BLOCK, LANE_FIT, lo, hi)
-            if cuts[-1] < k < t.size:
-                cuts.append(k)
-    cuts.append(t.size)
-    period = float(np.median(np.diff(t)))
-    out, flipped = [], []
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        # the half-way points of beats a .. b - 1 (the last beat's own half-way point lies between this
-        # stretch and the next, which is on the other lane: a quarter of a beat off both)
-        move = b - 1 - a >= STRETCH_MIN and on_mids[a:b - 1].mean() > OFFBEAT_RATIO * on_beats[a:b - 1].mean()
-        seg = mids[a:b - 1] if move else t[a:b]
-        if out and (move or flipped[-1]) and seg.size and seg[0] - out[-1][-1] > 1.5 * period:
-            # a slip by half a beat left an interval of about two beats at this end: its middle is a beat
-            seg = np.concatenate([[0.5 * (out[-1][-1] + seg[0])], seg])
-        out.append(seg)
-        flipped.append(move)
-    if not any(flipped):
-        return t
-    t = np.concatenate(out)
-    return t[np.concatenate([[True], np.diff(t) > 0.25 * period])]
 
 SOUND_DB = 30.0  # "still sound": within this many dB of the song's loud level (95th percentile)
 
