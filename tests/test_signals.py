@@ -87,3 +87,56 @@ def test_an_interrupt_no_caller_can_see_prints_no_traceback(monkeypatch):
     obj = _RaisesOnDelete(interrupts.Interrupted(signal.SIGINT))
     del obj
     assert seen == ["ValueError", "Interrupted"]   # outside the block, reported as usual
+
+
+def test_after_a_signal_the_fallout_of_half_built_objects_is_quiet(monkeypatch):
+    """An interrupt can leave a library object half-built (llvmlite's PassBuilder without its handle);
+    its __del__ then fails with an AttributeError when it is collected. Once a signal came in, such
+    errors are not shown, including for objects in a reference cycle, which are collected before the
+    block ends; before any signal and after the block, unraisable errors are reported as usual."""
+    seen = []
+    monkeypatch.setattr("sys.unraisablehook", lambda u: seen.append(type(u.exc_value).__name__))
+    with pytest.raises(interrupts.Interrupted):
+        with interrupts.handle_signals():
+            obj = _RaisesOnDelete(ValueError("before any signal"))
+            del obj
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:
+                pass
+            cycle = _RaisesOnDelete(AttributeError("no _as_parameter_"))
+            cycle.me = cycle   # only the cyclic collector can free it
+            del cycle
+            obj = _RaisesOnDelete(AttributeError("no _as_parameter_"))
+            del obj
+            interrupts.raise_if_interrupted()
+    assert seen == ["ValueError"]
+    obj = _RaisesOnDelete(ValueError("after the block"))
+    del obj
+    assert seen == ["ValueError", "ValueError"]
+
+
+_TEARDOWN_SCRIPT = """
+import sys
+from gpchoreo import cli
+
+class HalfBuilt:
+    def __del__(self):
+        raise AttributeError("'PassBuilder' object has no attribute '_as_parameter_'")
+
+kept = HalfBuilt()
+kept.me = kept          # still referenced when the interpreter tears down
+cli.main = lambda argv=None: int(sys.argv[1])
+sys.exit(cli.entry())
+"""
+
+
+@pytest.mark.parametrize("rc, quiet", [(130, True), (143, True), (0, False), (2, False)])
+def test_the_console_script_exits_quietly_after_an_interrupt_only(tmp_path, rc, quiet):
+    """An object an interrupt left half-built can fail in __del__ at interpreter exit: after
+    "gpchoreo: interrupted" nothing more is printed; after a normal exit such errors are still shown."""
+    script = tmp_path / "teardown.py"
+    script.write_text(_TEARDOWN_SCRIPT)
+    done = subprocess.run([sys.executable, str(script), str(rc)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == rc
+    assert ("_as_parameter_" not in done.stderr) == quiet, done.stderr

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import signal
 import sys
 
 from . import __version__
@@ -64,6 +65,20 @@ def main(argv=None) -> int:
         progress.QUIET = was_quiet   # main() may be called again in one process (tests, notebooks)
 
 
+def entry() -> int:
+    """The console script: :func:`main`, and after an interrupt a quiet interpreter exit.
+
+    An interrupt can leave a library object half-built (llvmlite's PassBuilder without its handle) and
+    still referenced; it fails in its ``__del__`` when the interpreter tears down, and Python would print
+    "Exception ignored ... Traceback" after our "gpchoreo: interrupted". The process is stopping at the
+    user's request, so such errors are dropped from then on (inside :func:`main` they already are).
+    """
+    rc = main()
+    if rc in (128 + signal.SIGINT, 128 + signal.SIGTERM):
+        sys.unraisablehook = lambda unraisable: None
+    return rc
+
+
 def _run(args) -> int:
     """Run the chosen command; user mistakes become one line on stderr and exit code 2."""
     try:
@@ -85,4 +100,4 @@ def _run(args) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(entry())

@@ -9,6 +9,7 @@ only after :func:`raise_if_interrupted`, so a swallowed interrupt still leaves n
 from __future__ import annotations
 
 import contextlib
+import gc
 import signal
 import sys
 import threading
@@ -70,14 +71,20 @@ def handle_signals():
     def quiet_interrupts(unraisable):
         # An interrupt raised inside a callback that cannot pass it on (numba/llvmlite's ctypes callback
         # while it compiles) is already recorded; Python's "Exception ignored ... Traceback" would only
-        # put a traceback on the user's screen.
-        if not isinstance(unraisable.exc_value, Interrupted):
+        # put a traceback on the user's screen. After a signal, any other unraisable error is its fallout:
+        # an object the interrupt left half-built (llvmlite's PassBuilder without its handle) fails in
+        # its __del__ when it is collected. The command is stopping anyway; keep those quiet too.
+        if not isinstance(unraisable.exc_value, Interrupted) and _received is None:
             hook(unraisable)
 
     sys.unraisablehook = quiet_interrupts
     try:
         yield
     finally:
+        if _received is not None:
+            # Collect the interrupt's half-built objects now, while their errors are still kept quiet,
+            # rather than at interpreter exit under the previous hook.
+            gc.collect()
         sys.unraisablehook = hook
         for s, h in previous.items():
             signal.signal(s, h)
