@@ -140,3 +140,15 @@ def test_the_console_script_exits_quietly_after_an_interrupt_only(tmp_path, rc, 
     done = subprocess.run([sys.executable, str(script), str(rc)], capture_output=True, text=True, timeout=60)
     assert done.returncode == rc
     assert ("_as_parameter_" not in done.stderr) == quiet, done.stderr
+
+
+def test_a_ctrl_c_while_the_modules_import_is_no_traceback(monkeypatch, capsys):
+    """Ctrl-C in the first second, before main() handles signals, ends like any other interrupt."""
+    from gpchoreo import cli
+
+    def importing(argv=None):
+        raise KeyboardInterrupt   # as from inside an import of numpy
+    monkeypatch.setattr(cli, "main", importing)
+    monkeypatch.setattr("sys.unraisablehook", sys.unraisablehook)   # entry() quietens it; undo after the test
+    assert cli.entry() == 130
+    assert capsys.readouterr().err == "gpchoreo: interrupted\n"

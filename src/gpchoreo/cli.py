@@ -71,9 +71,16 @@ def entry() -> int:
     An interrupt can leave a library object half-built (llvmlite's PassBuilder without its handle) and
     still referenced; it fails in its ``__del__`` when the interpreter tears down, and Python would print
     "Exception ignored ... Traceback" after our "gpchoreo: interrupted". The process is stopping at the
-    user's request, so such errors are dropped from then on (inside :func:`main` they already are).
+    user's request, so such errors are dropped from then on (inside :func:`main` they already are). A
+    Ctrl-C that comes before :func:`main` handles signals (while the commands' modules import) ends the
+    same way, without a traceback.
     """
-    rc = main()
+    try:
+        rc = main()
+    except KeyboardInterrupt:
+        # Ctrl-C before main() handles signals: while the commands' modules (numpy, librosa) import
+        print("gpchoreo: interrupted", file=sys.stderr)
+        rc = 128 + signal.SIGINT
     if rc in (128 + signal.SIGINT, 128 + signal.SIGTERM):
         sys.unraisablehook = lambda unraisable: None
     return rc
