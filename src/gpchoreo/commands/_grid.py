@@ -6,13 +6,16 @@ from ..music.grid_options import TRACKERS, GridOptions
 
 
 def add_grid_arguments(parser) -> None:
-    """Add --beats, --bpm, --offset, --meter, --downbeat-shift and --tracker to an argparse parser."""
+    """Add --beats, --bpm, --offset, --bpm-hint, --meter, --downbeat-shift and --tracker to an argparse parser."""
     g = parser.add_argument_group("beat grid (default: track the song's beats)")
     g.add_argument("--beats", metavar="FILE", help="beat file (time<TAB>beat_number, or Audacity / Sonic "
                    "Visualiser labels) instead of tracking")
     g.add_argument("--bpm", type=float, help="a fixed-tempo grid at this tempo instead of tracking")
     g.add_argument("--offset", type=float, default=None, metavar="SECONDS",
                    help="time of the first downbeat for --bpm (default 0)")
+    g.add_argument("--bpm-hint", type=float, default=None, metavar="BPM",
+                   help="track the beats near this tempo (within a third of an octave): for a song the "
+                        "tracker counts at half or double speed")
     g.add_argument("--meter", type=int, default=None, help="beats per bar (default: inferred; 4 for --bpm)")
     g.add_argument("--downbeat-shift", type=int, default=0, metavar="K",
                    help="move the bar lines K beats later (negative: earlier)")
@@ -23,5 +26,5 @@ def add_grid_arguments(parser) -> None:
 
 def grid_options(args) -> GridOptions:
     """The :class:`GridOptions` of parsed arguments (checked: ParameterError naming the option)."""
-    return GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, meter=args.meter,
+    return GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, bpm_hint=args.bpm_hint, meter=args.meter,
                        downbeat_shift=args.downbeat_shift, tracker=args.tracker)

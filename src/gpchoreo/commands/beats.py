@@ -24,7 +24,8 @@ def register(subparsers) -> None:
 
 
 def _grid_from_vmd(path: str, args):
-    """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion."""
+    """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion (near
+    --bpm-hint if given)."""
     from ..music import motion_beats  # helper module for motion tempo; imported only for .vmd input
     from ..music.beatgrid import BeatGrid
     from ..music.beatgrid import read_grid
@@ -36,6 +37,9 @@ def _grid_from_vmd(path: str, args):
         grid = read_grid(args.beats, meter=args.meter or 4)
     elif args.bpm is not None:
         grid = BeatGrid.from_bpm(args.bpm, args.offset or 0.0, args.meter or 4, duration)
+    elif args.bpm_hint is not None:
+        from ..music.grid_options import HINT_SPAN
+        grid = motion_beats.grid_from_motion(motion, bpm_range=(args.bpm_hint / HINT_SPAN, args.bpm_hint * HINT_SPAN))
     else:
         grid = motion_beats.grid_from_motion(motion)
     if args.downbeat_shift:

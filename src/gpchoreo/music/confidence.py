@@ -2,9 +2,13 @@
 
 Three parts, each in [0, 1]: *tempo* (how far the song's beat periodicity stands above that of noise of
 the same length), *meter* (how clearly the accent and harmony cues group by 3 or by 4) and *bar phase*
-(how clearly one beat of the bar carries the most accent). ``overall`` is their geometric mean. A grid is
-*doubtful* (``gpchoreo dance`` warns) when the overall is below :data:`DOUBTFUL_BELOW`, when the tempo or the
-meter is below :data:`WEAK_PART`, or when the bar phase is below :data:`PHASE_WEAK`. Beats in
+(how clearly one beat of the bar carries the most accent). ``overall`` is their geometric mean. A fourth,
+*level* (whether the beat is counted at the right metrical level, not at half or double speed), is kept
+apart from it. A grid is *doubtful* (``gpchoreo dance`` warns) when the overall is below
+:data:`DOUBTFUL_BELOW`, when the tempo or the meter is below :data:`WEAK_PART`, when the bar phase is below
+:data:`PHASE_WEAK`, or when the level is below :data:`LEVEL_WEAK`; the warning names the fix with its
+numbers where the tracker has them (the other level's tempo for ``--bpm-hint``, the runner-up bar line for
+``--downbeat-shift``). Beats in
 stretches where the tracked beats carry no more onset than the music around them are marked *unsure*
 (``gpchoreo beats --plot`` shades them).
 """
@@ -35,6 +39,11 @@ PHASE_WEAK = 0.5
 #: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
 Z_REFUSE = 2.5
 Z_SURE = 8.0
+#: the metrical level: how far the level check's ratio (``tracking._metrical_level``) lies from its
+#: threshold (``tracking.SUBDIVISION``), in ratio units, for 63 % level confidence; below ``LEVEL_WEAK``
+#: the grid is doubtful and the warning names the other level's tempo
+LEVEL_SCALE = 0.15
+LEVEL_WEAK = 0.25
 METER_SCALE = 2.0   # |sum of weighted log F ratios| giving 63 % meter confidence
 PHASE_SCALE = 0.5   # z units of phase-score lead giving 63 % phase confidence
 UNSURE_WINDOW = 8   # beats per local check
@@ -44,6 +53,14 @@ UNSURE_RATIO = 1.15  # a window whose beats carry less than this times the mean 
 def tempo_confidence(z: float) -> float:
     """Steadiness ``z`` of the tempo (see :data:`Z_REFUSE`) mapped to [0, 1]."""
     return float(np.clip((z - Z_REFUSE) / (Z_SURE - Z_REFUSE), 0.0, 1.0))
+
+
+def level_confidence(divided: float | None, threshold: float) -> float:
+    """Confidence in [0, 1] of the metrical level from the level check's ratio ``divided`` (None: no other
+    level was weighed, 1) and the ``threshold`` it was compared with."""
+    if divided is None or not np.isfinite(divided):
+        return 1.0
+    return float(1.0 - np.exp(-abs(divided - threshold) / LEVEL_SCALE))
 
 
 def unsure_beats(env: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
@@ -84,12 +101,23 @@ class GridConfidence:
         Confidence in [0, 1] of the tempo, the meter and the bar phase (1 where the user fixed it).
     unsure : ndarray of bool, shape (n_beats,)
         Beats where the music does not show the beat (aligned with the grid's beats).
+    level : float
+        Confidence in [0, 1] that the beat is at the right metrical level (not at half or double the
+        tempo a dancer would count); 1 where no other level was weighed. Not part of ``overall``.
+    other_bpm : float or None
+        The other level's tempo (BPM) the tracker weighed, named by the warning.
+    runner_up_shift : int or None
+        The ``--downbeat-shift`` that puts the bar lines on the runner-up beat (in ``-meter/2 ..
+        meter/2``), named by the warning.
     """
 
     tempo: float
     meter: float
     phase: float
     unsure: np.ndarray
+    level: float = 1.0
+    other_bpm: float | None = None
+    runner_up_shift: int | None = None
 
     @property
     def overall(self) -> float:
@@ -101,17 +129,22 @@ class GridConfidence:
         """True when a dancer should check the grid (overall low, the tempo or meter weak, or the bar phase
         below even odds, :data:`PHASE_WEAK`)."""
         return (self.overall < DOUBTFUL_BELOW or min(self.tempo, self.meter) < WEAK_PART
-                or self.phase < PHASE_WEAK)
+                or self.phase < PHASE_WEAK or self.level < LEVEL_WEAK)
 
     def weakest(self) -> str:
-        """Name of the least sure part: 'tempo', 'meter' or 'bar phase'."""
+        """Name of the least sure part: 'tempo', 'meter', 'bar phase' or 'tempo level'. The level counts
+        only below ``LEVEL_WEAK`` (above it the other parts say more about what to fix)."""
         parts = {"tempo": self.tempo, "meter": self.meter, "bar phase": self.phase}
+        if self.level < LEVEL_WEAK:
+            parts["tempo level"] = self.level
         return min(parts, key=parts.get)
 
     def describe(self) -> str:
-        """One line, e.g. ``confidence 0.82 (tempo 0.95, meter 0.90, bar phase 0.64)``."""
+        """One line, e.g. ``confidence 0.82 (tempo 0.95, meter 0.90, bar phase 0.64)``, with the tempo
+        level after the bar phase where it is below 1 (``..., tempo level 0.40``)."""
+        level = f", tempo level {self.level:.2f}" if self.level < 1.0 else ""
         return (f"confidence {self.overall:.2f} (tempo {self.tempo:.2f}, meter {self.meter:.2f}, "
-                f"bar phase {self.phase:.2f})")
+                f"bar phase {self.phase:.2f}{level})")
 
 
 def unsure_spans(times: np.ndarray, unsure: np.ndarray) -> list[tuple[float, float]]:
@@ -137,9 +170,16 @@ def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     then the others; None when the grid is not doubtful (or has no tracker confidence)."""
     if conf is None or not conf.doubtful:
         return None
-    fixes = {"bar phase": "--downbeat-shift K (bar lines K beats later)", "meter": "--meter 3|4",
+    shift = conf.runner_up_shift
+    fixes = {"bar phase": (f"--downbeat-shift {shift} (bar lines on the runner-up beat)" if shift else
+                           "--downbeat-shift K (bar lines K beats later)"),
+             "meter": "--meter 3|4",
+             "tempo level": (f"--bpm-hint {conf.other_bpm:.0f} (the other level it weighed)" if conf.other_bpm
+                             else "--bpm-hint BPM (the tempo you count)"),
              "tempo": "--bpm BPM --offset SECONDS"}
     weakest = conf.weakest()
+    if weakest != "tempo level":
+        fixes.pop("tempo level")
     others = [v for k, v in fixes.items() if k != weakest] + ["--beats FILE (every beat)"]
     return (f"{song}: the beat grid is doubtful, {conf.describe()}; the {weakest} is the least sure: "
             f"try {fixes[weakest]}, else {', '.join(others[:-1])} or {others[-1]}; check with "

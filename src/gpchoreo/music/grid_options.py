@@ -24,6 +24,10 @@ TRACKERS = ("default", "madmom")
 # day of music holds, is a typing mistake; beyond these the arithmetic would also overflow.
 MAX_OFFSET_S = 86400.0
 MAX_DOWNBEAT_SHIFT = 10_000
+#: ``--bpm-hint B`` lets the tracker look from B / HINT_SPAN to B * HINT_SPAN: a third of an octave either
+#: side, so the hint fixes the metrical level (its half and double, and the 2/3 and 3/2 of ternary rhythms,
+#: are outside) but not the exact tempo, and the beats are still tracked (drift, phase, bar lines)
+HINT_SPAN = 2.0 ** (1.0 / 3.0)
 
 
 @dataclass(frozen=True)
@@ -39,6 +43,9 @@ class GridOptions:
         A fixed-tempo grid at this tempo (beats per minute) instead of tracking.
     offset : float, optional
         Time of the first downbeat of a ``bpm`` grid, in seconds (default 0).
+    bpm_hint : float, optional
+        Track the beats, but only at tempi within a third of an octave of this one (``HINT_SPAN``): for a
+        song the tracker counts at half or double its beat. Not with ``beats`` or ``bpm``.
     meter : int, optional
         Beats per bar (default: inferred by the tracker; 4 for ``bpm`` and for a beat file of times only).
     downbeat_shift : int
@@ -55,6 +62,7 @@ class GridOptions:
     beats: str | os.PathLike | None = None
     bpm: float | None = None
     offset: float | None = None
+    bpm_hint: float | None = None
     meter: int | None = None
     downbeat_shift: int = 0
     tracker: str = "default"
@@ -68,6 +76,12 @@ class GridOptions:
         if self.bpm is not None and not (math.isfinite(self.bpm) and BPM_RANGE[0] <= self.bpm <= BPM_RANGE[1]):
             raise ParameterError(f"--bpm must be a tempo of {BPM_RANGE[0]:g}..{BPM_RANGE[1]:g} beats per "
                                  f"minute, got {self.bpm}")
+        if self.bpm_hint is not None:
+            if self.beats is not None or self.bpm is not None:
+                raise ParameterError("--bpm-hint is a hint to the tracker: give it without --beats and --bpm")
+            if not (math.isfinite(self.bpm_hint) and BPM_RANGE[0] <= self.bpm_hint <= BPM_RANGE[1]):
+                raise ParameterError(f"--bpm-hint must be a tempo of {BPM_RANGE[0]:g}..{BPM_RANGE[1]:g} beats "
+                                     f"per minute, got {self.bpm_hint}")
         if self.offset is not None and self.bpm is None:
             raise ParameterError("--offset needs --bpm")
         if self.offset is not None and not (math.isfinite(self.offset) and abs(self.offset) <= MAX_OFFSET_S):
@@ -78,6 +92,13 @@ class GridOptions:
                                  f"got {self.downbeat_shift}")
         if self.tracker not in TRACKERS:
             raise ParameterError(f"--tracker must be one of {', '.join(TRACKERS)}, got {self.tracker!r}")
+
+    @property
+    def bpm_range(self) -> tuple[float, float] | None:
+        """The tempi (low, high) the tracker may choose from under ``bpm_hint``; None without a hint."""
+        if self.bpm_hint is None:
+            return None
+        return float(self.bpm_hint) / HINT_SPAN, float(self.bpm_hint) * HINT_SPAN
 
     def fixed_grid(self, duration: float) -> BeatGrid:
         """The ``bpm`` grid over ``duration`` seconds, after ``downbeat_shift``."""
@@ -142,7 +163,9 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
 
         samples, sr = load_audio(song)
     if opt.tracker == "madmom":
-        grid = tracking.track_beats_madmom(samples, sr, meter=opt.meter, name=name)
+        grid = tracking.track_beats_madmom(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
+    elif opt.bpm_range is not None:
+        grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
     else:
         grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name)
     return opt.shifted(grid)

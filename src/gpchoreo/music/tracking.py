@@ -30,7 +30,8 @@ involved):
    the frame quantisation so tempo is accurate to well under 1 %.
 4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`).
 5. **Confidence** of tempo, meter and bar phase (:mod:`.confidence`), on the returned grid as
-   ``grid.confidence``.
+   ``grid.confidence``, with the tempo level (how close the level check came to the other level: its
+   tempo is kept for the warning, as is the runner-up bar line).
 
 Which grid a song gets (a beat file, a fixed tempo, this tracker or madmom's) is chosen in
 :mod:`.grid_options`.
@@ -45,7 +46,8 @@ import numpy as np
 from .beat_path import beat_frames, steady_beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
-from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
+from .confidence import (METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, level_confidence, tempo_confidence,
+                         unsure_beats)
 from .meter import beat_sync, infer_meter_phase
 from .offbeat import offbeat_check
 from .spectrum import power_chunks
@@ -221,7 +223,7 @@ def _subdivision(r: np.ndarray, lag: float, span: float) -> float:
 
 
 def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np.ndarray, i: int,
-                    span: float, hi: float) -> int:
+                    span: float, hi: float) -> tuple[int, float | None, int | None]:
     """Index into ``bpms`` of the beat level: the prior's choice ``i``, or its double when that is a beat.
 
     The comb cannot tell a beat from its half: at half the tempo it sums only the even multiples of the
@@ -249,19 +251,52 @@ def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np
         Frames every comb spans.
     hi : float
         Fastest allowed tempo (BPM).
+
+    Returns
+    -------
+    index : int
+        ``i`` or the double's index.
+    divided : float or None
+        How strongly the double's half-way points recur against its beats (the ratio compared with
+        ``SUBDIVISION``); None where there is no double to weigh (out of range, or no comb peak there).
+    double : int or None
+        The double's index into ``bpms`` (None with ``divided``).
     """
     b2 = 2.0 * bpms[i]
     if b2 > hi * 1.0001:
-        return i
+        return i, None, None
     near = np.flatnonzero(np.abs(np.log(bpms / b2)) < OCTAVE_SNAP)
     if near.size == 0:
-        return i
+        return i, None, None
     j = int(near[np.argmax(score[near])])
     if score[j] <= 0 or not 0 < j < len(bpms) - 1 or score[j] < max(score[j - 1], score[j + 1]):
-        return i  # no peak of the comb there: no beat at the double
-    if _subdivision(r, float(lags[j]), span) >= SUBDIVISION * score[j]:
-        return j
-    return i
+        return i, None, None  # no peak of the comb there: no beat at the double
+    divided = _subdivision(r, float(lags[j]), span) / score[j]
+    return (j if divided >= SUBDIVISION else i), float(divided), j
+
+
+@dataclass(frozen=True)
+class TempoEstimate:
+    """The song's tempo and how it was chosen.
+
+    Attributes
+    ----------
+    bpm : float
+        Beats per minute (NaN when the envelope is too short).
+    steadiness : float
+        See :func:`estimate_tempo`.
+    divided : float or None
+        The metrical-level check's ratio (:func:`_metrical_level`): at least ``SUBDIVISION`` means the
+        double of the prior's tempo was taken. None where no double was weighed.
+    other_bpm : float or None
+        The other metrical level the check weighed: the prior's tempo where the double was taken, the
+        double where it was not; None where no double was weighed.
+    """
+
+    bpm: float
+    steadiness: float
+    divided: float | None = None
+    other_bpm: float | None = None
 
 
 def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[float, float]:
@@ -283,6 +318,12 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[
         Comb autocorrelation at the prior's tempo (before :func:`_metrical_level`) times ``sqrt(n_frames)``:
         about 1 for noise of any length, above 5 for music with a beat (see :data:`.confidence.Z_REFUSE`).
     """
+    est = tempo_estimate(onset, fps, bpm_range)
+    return est.bpm, est.steadiness
+
+
+def tempo_estimate(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> TempoEstimate:
+    """:func:`estimate_tempo` with what its metrical-level check weighed (:class:`TempoEstimate`)."""
     lo, hi = float(bpm_range[0]), float(bpm_range[1])
     if not 0 < lo < hi:
         raise ParameterError(f"bpm_range must be (low, high) with 0 < low < high, got {bpm_range}")
@@ -290,23 +331,26 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[
     # autocorrelation at long lags rests on a few overlapping beats and is noise)
     max_lag = min(int(np.ceil(60.0 * fps / lo * COMB)) + 2, onset.size // 3)
     if max_lag < 4:
-        return float("nan"), 0.0
+        return TempoEstimate(float("nan"), 0.0)
     r = _acf(onset, max_lag)
     bpms = np.exp(np.linspace(np.log(lo), np.log(hi), 800))
     lags = 60.0 * fps / bpms
     ok = lags < max_lag - 1
     if not np.any(ok):
-        return float("nan"), 0.0
+        return TempoEstimate(float("nan"), 0.0)
     bpms, lags = bpms[ok], lags[ok]
     # every candidate's comb spans what the slowest one's 1..COMB multiples span
     span = min(COMB * 60.0 * fps / lo, max_lag - 2)
     score = _comb(r, lags, span=span)
     weighted = np.maximum(score, 0) * _prior(bpms)
     i = i_prior = int(np.argmax(weighted))
+    divided = other = None
     if span >= COMB * 60.0 * fps / lo - 1e-9:
         # the level check compares autocorrelations at a dozen lags: only where the envelope holds three
         # full spans (about 12 s at the default range; a 3-s clip's long lags are noise)
-        i = _metrical_level(r, bpms, lags, score, i, span, hi)
+        i, divided, j = _metrical_level(r, bpms, lags, score, i, span, hi)
+        if j is not None:
+            other = float(bpms[i_prior] if i == j else bpms[j])
     # parabolic refinement on the (log-spaced) grid
     if 0 < i < len(bpms) - 1:
         s0, s1, s2 = weighted[i - 1], weighted[i], weighted[i + 1]
@@ -317,7 +361,7 @@ def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[
         bpm = float(bpms[i])
     # steadiness from the prior's level: naming the double the beat does not make the onsets less periodic
     # (so the level check never moves a song across the refusal line)
-    return bpm, float(max(score[i_prior], 0.0) * np.sqrt(onset.size))
+    return TempoEstimate(bpm, float(max(score[i_prior], 0.0) * np.sqrt(onset.size)), divided, other)
 
 
 LOCAL_WINDOW = 60.0     # seconds of onset envelope per local tempo estimate
@@ -499,7 +543,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         raise _refuse(name, f"{duration:.1f} s is too short (at least {min_dur:.0f} s needed)")
     feat = compute_features(y, sr)
     env = feat.onset + feat.low
-    bpm, steady = estimate_tempo(env, feat.fps, bpm_range)
+    tempo = tempo_estimate(env, feat.fps, bpm_range)
+    bpm, steady = tempo.bpm, tempo.steadiness
     if not np.isfinite(bpm):
         raise _refuse(name, f"{duration:.1f} s is too short for a tempo")
     share = None
@@ -534,12 +579,25 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         meter_sure = 1.0 if meter is not None else float(1.0 - np.exp(-abs(choice.meter_margin) / METER_SCALE))
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
                           phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
-                          unsure=unsure_beats(env, feat.fps, t_all))
+                          unsure=unsure_beats(env, feat.fps, t_all),
+                          level=level_confidence(tempo.divided, SUBDIVISION), other_bpm=tempo.other_bpm,
+                          runner_up_shift=_runner_up_shift(choice))
     attach_confidence(grid, conf)
     if return_info:
-        return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "meter": choice, "sync": sync,
+        return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "tempo": tempo, "meter": choice, "sync": sync,
                       "confidence": conf, "beats": t}
     return grid
+
+
+def _runner_up_shift(choice) -> int | None:
+    """The ``--downbeat-shift`` (bar lines that many beats later; within ``-meter/2 .. meter/2``) that puts
+    beat 1 on the runner-up of the bar-phase scores, or None for a meter of 1."""
+    sc = np.asarray(choice.phase_scores)
+    if sc.size < 2:
+        return None
+    second = int(np.argsort(-sc, kind="stable")[1])
+    k = (second - choice.phase) % choice.meter
+    return int(k - choice.meter if k > choice.meter / 2 else k)
 
 
 def attach_confidence(grid: BeatGrid, conf) -> BeatGrid:
@@ -588,7 +646,8 @@ MADMOM_SR = 44100   # the rate madmom's networks were trained at
 MADMOM_FPS = 100    # their activation frame rate
 
 
-def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "<audio>") -> BeatGrid:
+def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "<audio>",
+                       bpm_range=None) -> BeatGrid:
     """Beats and downbeats from madmom's RNN downbeat activations and its bar-pointer DBN.
 
     Optional (``pip install gpchoreo[madmom]``); madmom's trained models are licensed CC BY-NC-SA
@@ -604,6 +663,8 @@ def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "
         Beats per bar; chosen from 3 and 4 by the DBN when None.
     name : str
         The song's name for error messages.
+    bpm_range : (float, float), optional
+        Tempi the DBN may choose from (default: madmom's 55-215 BPM).
 
     Raises
     ------
@@ -624,7 +685,9 @@ def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "
     if sr != MADMOM_SR:
         y = soxr.resample(y, sr, MADMOM_SR).astype(np.float32)
     act = RNNDownBeatProcessor()(Signal(y, sample_rate=MADMOM_SR, num_channels=1))
-    beats = DBNDownBeatTrackingProcessor(beats_per_bar=[int(meter)] if meter else [3, 4], fps=MADMOM_FPS)(act)
+    tempi = {} if bpm_range is None else {"min_bpm": float(bpm_range[0]), "max_bpm": float(bpm_range[1])}
+    beats = DBNDownBeatTrackingProcessor(beats_per_bar=[int(meter)] if meter else [3, 4], fps=MADMOM_FPS,
+                                         **tempi)(act)
     if beats.shape[0] < MIN_BEATS:
         raise NoBeatError(f"no steady beat found in {name}: madmom found {beats.shape[0]} beats")
     return BeatGrid(beats[:, 0].astype(np.float64), beats[:, 1].astype(int))

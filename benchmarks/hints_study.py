@@ -1,0 +1,119 @@
+"""Do the grid warnings name the fix? A study of the tempo-level and bar-phase hints, per song.
+
+For every song of a set this prints what the tracker weighed and what would have made the grid right:
+
+- the tempo ratio ours / reference, the metrical-level check's ratio (``divided``: the double of the prior's
+  tempo is taken at ``SUBDIVISION`` and above) and the other level it weighed (``other``, as a ratio to the
+  reference tempo: 1.00 means the other level was the reference's);
+- whether ``--bpm-hint`` at the reference's tempo makes the grid right (``hint right``): what a user who
+  knows the song's tempo gets;
+- for songs whose beats are right (beat F >= 0.9) and bar lines wrong: the bar-line shift that fixes them
+  (best downbeat F over ``K``) and the runner-up shift the tracker names (``runner_up_shift``).
+
+Sets: ``tune`` (``benchmarks/beats.py``'s TUNE songs, against madmom's grids) or a fresh part
+(``benchmarks/fresh.py``: ``a``, ``b``, ``d``; part ``c`` is scored against madmom here, not the charts).
+
+Run: python benchmarks/hints_study.py tune|a|b|d [--root /work/fresh]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import mir_eval
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import beats as bench  # noqa: E402  (benchmarks/beats.py: the TUNE list and madmom's grids)
+import fresh  # noqa: E402
+
+from gpchoreo.errors import GpchoreoError  # noqa: E402
+from gpchoreo.io.audio import load_audio  # noqa: E402
+from gpchoreo.music.beatgrid import read_grid  # noqa: E402
+from gpchoreo.music.grid_options import HINT_SPAN  # noqa: E402
+from gpchoreo.music.tracking import track_beats  # noqa: E402
+
+
+def songs(which: str, root: Path):
+    """(name, audio path, reference grid) of the set."""
+    if which == "tune":
+        for rel, _, _ in bench.TUNE:
+            if rel not in bench.DOUBT:
+                yield rel, bench.DATA / rel, bench.reference_of(rel)
+        return
+    for p in fresh.tracks(root, which.upper()):
+        g = fresh.grid_path(root, p)
+        if g.exists():
+            yield p.name, p, read_grid(g)
+
+
+def fs(ref, est):
+    return (mir_eval.beat.f_measure(ref.times, est.times), mir_eval.beat.f_measure(ref.downbeats, est.downbeats))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("set", choices=("tune", "a", "b", "c", "d"))
+    ap.add_argument("--root", type=Path, default=Path("/work/fresh"))
+    a = ap.parse_args(argv)
+    rows = []
+    print(f"  {'song':44s} {'beatF':>6s} {'downF':>6s} {'ratio':>6s} {'divided':>7s} {'other':>6s} "
+          f"{'level':>5s} {'hintF':>11s} {'fixK':>4s} {'hintK':>5s}")
+    for name, path, ref in songs(a.set, a.root):
+        y, sr = load_audio(path)
+        try:
+            est, info = track_beats(y, sr, name=name, return_info=True)
+        except GpchoreoError as exc:
+            print(f"  {name:44s} REFUSED {exc}")
+            continue
+        fb, fd = fs(ref, est)
+        tempo = info["tempo"]
+        ratio = est.tempo / ref.tempo
+        other = tempo.other_bpm / ref.tempo if tempo.other_bpm else float("nan")
+        conf = est.confidence
+        row = {"name": name, "fb": fb, "fd": fd, "right": fb >= 0.9 and fd >= 0.8, "ratio": ratio,
+               "divided": tempo.divided, "other": other, "level": conf.level, "warned": conf.doubtful,
+               "weakest": conf.weakest(), "meter": est.meter}
+        hint = ""
+        if abs(np.log2(ratio)) > 0.4:
+            try:
+                h = track_beats(y, sr, name=name, bpm_range=(ref.tempo / HINT_SPAN, ref.tempo * HINT_SPAN))
+                hb, hd = fs(ref, h)
+                row["hint_right"] = hb >= 0.9 and hd >= 0.8
+                hint = f"{hb:.2f}/{hd:.2f}"
+            except GpchoreoError:
+                row["hint_right"] = False
+                hint = "refused"
+        fix_k = hint_k = ""
+        if fb >= 0.9 and fd < 0.8:
+            by_k = [mir_eval.beat.f_measure(ref.downbeats, est.shift_downbeat(k).downbeats) for k in range(est.meter)]
+            row["fix_k"] = int(np.argmax(by_k))
+            row["hint_k"] = conf.runner_up_shift
+            fix_k, hint_k = str(row["fix_k"]), str(conf.runner_up_shift)
+        div = f"{tempo.divided:7.2f}" if tempo.divided is not None else "      -"
+        print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
+              f"{fix_k:>4s} {hint_k:>5s}  {'right' if row['right'] else 'WRONG'}"
+              f"{' warned (' + conf.weakest() + ')' if conf.doubtful else ''}", flush=True)
+        rows.append(row)
+    right = [r for r in rows if r["right"]]
+    wrong = [r for r in rows if not r["right"]]
+    level = [r for r in wrong if abs(np.log2(r["ratio"])) > 0.4]
+    phase = [r for r in wrong if "fix_k" in r]
+    print(f"== {a.set}: {len(right)} right, {len(wrong)} wrong; warned: {sum(r['warned'] for r in wrong)} wrong, "
+          f"{sum(r['warned'] for r in right)} right")
+    print(f"   tempo level wrong: {len(level)}; the other level weighed was the reference's on "
+          f"{sum(abs(r['other'] - 1) < 0.04 for r in level)}; warned on {sum(r['warned'] for r in level)} "
+          f"({sum(r['warned'] and r['weakest'] == 'tempo level' for r in level)} naming the tempo level); "
+          f"--bpm-hint at the reference tempo makes {sum(r.get('hint_right', False) for r in level)} right")
+    print(f"   level confidence: wrong-level songs {sorted(round(r['level'], 2) for r in level)}")
+    print(f"   level confidence: right songs below 0.5: {sum(r['level'] < 0.5 for r in right)} of {len(right)}")
+    print(f"   bar lines only wrong: {len(phase)}; the runner-up shift named fixes "
+          f"{sum(r['hint_k'] is not None and r['fix_k'] == r['hint_k'] % r['meter'] for r in phase)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,151 @@
+"""Warnings that name the fix with its numbers, and --bpm-hint that applies it (issue 9, session 7).
+
+The tracker weighs two metrical levels of the tempo and ranks the bar-line candidates; where it is unsure,
+the warning names the other level's tempo (for ``--bpm-hint``) and the runner-up bar line (for
+``--downbeat-shift``), and ``--bpm-hint`` tracks the beats at the level the user counts.
+"""
+
+import subprocess
+import sys
+
+import mir_eval
+import numpy as np
+import pytest
+
+from gpchoreo.errors import ParameterError
+from gpchoreo.io.audio import load_audio
+from gpchoreo.music import tracking
+from gpchoreo.music.confidence import LEVEL_WEAK, GridConfidence, doubt_warning, level_confidence
+from gpchoreo.music.grid_options import HINT_SPAN, GridOptions, grid_for_song
+from gpchoreo.music.meter import MeterChoice
+
+from test_tempo_level import FPS, _envelope
+
+
+@pytest.fixture(scope="module")
+def song(data_dir):
+    path = data_dir / "songs/wavefile_short.mp3"   # 134.6 BPM, 4/4
+    y, sr = load_audio(path)
+    return path, y, sr, grid_for_song(path, GridOptions(), samples=y, sr=sr)
+
+
+@pytest.mark.parametrize("factor", [0.5, 2.0])
+def test_bpm_hint_tracks_the_other_level_on_the_same_beats(song, factor):
+    """A hint at half (double) the tracked tempo gives that tempo, and its beats are every other beat of
+    the default grid (the default's beats with one between each pair), not a metronome from 0 s."""
+    path, y, sr, default = song
+    hinted = grid_for_song(path, GridOptions(bpm_hint=default.tempo * factor), samples=y, sr=sr)
+    assert hinted.tempo == pytest.approx(default.tempo * factor, rel=0.02)
+    slow, fast = (hinted, default) if factor < 1 else (default, hinted)
+    inner = (slow.times > fast.times[0] + 1.0) & (slow.times < fast.times[-1] - 1.0)
+    # every beat of the slower grid is a beat of the faster one (within 100 ms: the path at 67 BPM is
+    # looser than at 135, its intervals vary by +-40 ms where the 135-BPM path's do not) ...
+    s = slow.times[inner]
+    gap = np.abs(s[:, None] - fast.times[None, :]).min(axis=1)
+    assert np.mean(gap < 0.1) > 0.9
+    # ... with one beat of the faster grid between each two of them
+    between = [np.sum((fast.times > a + 0.07) & (fast.times < b - 0.07)) for a, b in zip(s[:-1], s[1:])]
+    assert np.mean(np.array(between) == 1) > 0.9
+
+
+def test_bpm_hint_near_the_tracked_tempo_changes_nothing(song):
+    path, y, sr, default = song
+    hinted = grid_for_song(path, GridOptions(bpm_hint=default.tempo * 1.1), samples=y, sr=sr)
+    assert mir_eval.beat.f_measure(default.times, hinted.times) > 0.97
+    assert tracking.confidence_of(hinted).level == 1.0   # with the level fixed, none was weighed
+
+
+@pytest.mark.parametrize("bad, says", [({"bpm_hint": 90, "bpm": 90}, "without --beats and --bpm"),
+                                       ({"bpm_hint": 90, "beats": "x.beats"}, "without --beats and --bpm"),
+                                       ({"bpm_hint": float("nan")}, "--bpm-hint must be a tempo"),
+                                       ({"bpm_hint": 0.5}, "--bpm-hint must be a tempo")])
+def test_bpm_hint_checks(bad, says):
+    with pytest.raises(ParameterError, match=says):
+        GridOptions(**bad)
+
+
+def test_bpm_hint_range_is_a_third_of_an_octave():
+    lo, hi = GridOptions(bpm_hint=120).bpm_range
+    assert lo == pytest.approx(120 / HINT_SPAN) and hi == pytest.approx(120 * HINT_SPAN)
+    # the double and half, 3/2 and 2/3, 4/3 and 3/4 of the hinted tempo are outside: the hint fixes the level
+    assert 120 * 4 / 3 > hi and 120 * 3 / 4 < lo
+    assert GridOptions().bpm_range is None
+
+
+def test_bpm_hint_with_bpm_on_the_command_line_is_one_line_and_exit_2(tmp_path, data_dir):
+    out = tmp_path / "d.vmd"
+    done = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "dance", str(data_dir / "songs/wavefile_short.mp3"),
+                           "-o", str(out), "--bpm", "120", "--bpm-hint", "60"], capture_output=True, text=True)
+    assert done.returncode == 2 and not out.exists()
+    assert done.stderr.strip().splitlines() == ["gpchoreo: error: --bpm-hint is a hint to the tracker: give it "
+                                                "without --beats and --bpm"]
+
+
+@pytest.mark.parametrize("bpm, pattern, other", [(180.0, [1.0, 0.35, 0.6, 0.35], 90.0),
+                                                 (90.0, [1.0, 0.6, 0.8, 0.6], 180.0)])
+def test_the_tempo_estimate_names_the_other_level_it_weighed(bpm, pattern, other):
+    est = tracking.tempo_estimate(_envelope(bpm, pattern), FPS)
+    assert est.bpm == pytest.approx(bpm, rel=0.02)
+    assert est.other_bpm == pytest.approx(other, rel=0.03)
+    assert (est.divided >= tracking.SUBDIVISION) == (bpm > other)
+    assert tracking.estimate_tempo(_envelope(bpm, pattern), FPS) == (est.bpm, est.steadiness)
+
+
+def test_no_other_level_when_the_double_is_out_of_range():
+    est = tracking.tempo_estimate(_envelope(180.0, [1.0, 0.35, 0.6, 0.35]), FPS, bpm_range=(60.0, 150.0))
+    assert est.other_bpm is None and est.divided is None
+    assert level_confidence(est.divided, tracking.SUBDIVISION) == 1.0
+
+
+def test_level_confidence_grows_with_the_distance_from_the_threshold():
+    values = [level_confidence(d, 0.5) for d in (0.5, 0.55, 0.65, 0.2, -0.4)]
+    assert values[0] == 0.0 and values[0] < values[1] < values[2] < values[3] < values[4] < 1.0
+    assert level_confidence(0.45, 0.5) == pytest.approx(level_confidence(0.55, 0.5))
+
+
+def _conf(**kw):
+    base = {"tempo": 0.95, "meter": 0.95, "phase": 0.95, "unsure": np.zeros(4, bool)}
+    return GridConfidence(**{**base, **kw})
+
+
+def test_a_weak_level_is_doubtful_and_the_warning_names_the_other_tempo():
+    shaky = _conf(level=LEVEL_WEAK / 2, other_bpm=176.4)
+    assert shaky.doubtful and shaky.weakest() == "tempo level"
+    w = doubt_warning(shaky, "song.mp3")
+    assert "the tempo level is the least sure: try --bpm-hint 176 (the other level it weighed)" in w
+    assert "tempo level 0.12" in shaky.describe()
+    # a level just above the bar is not doubtful, and does not crowd the other parts' fixes
+    calm = _conf(level=LEVEL_WEAK + 0.05, other_bpm=176.4, phase=0.3)
+    assert calm.weakest() == "bar phase" and "--bpm-hint" not in doubt_warning(calm, "song.mp3")
+    assert "tempo level" not in _conf().describe()
+
+
+def test_the_bar_phase_warning_names_the_runner_up_shift():
+    w = doubt_warning(_conf(phase=0.3, runner_up_shift=-1), "song.mp3")
+    assert "try --downbeat-shift -1 (bar lines on the runner-up beat)" in w
+    assert "--downbeat-shift K" in doubt_warning(_conf(phase=0.3), "song.mp3")   # no runner-up known
+
+
+@pytest.mark.parametrize("scores, phase, meter, shift", [([0.1, 0.9, 0.5, 0.2], 1, 4, 1),
+                                                        ([0.1, 0.9, 0.2, 0.5], 1, 4, 2),
+                                                        ([0.5, 0.9, 0.2, 0.1], 1, 4, -1),
+                                                        ([0.8, 0.7, 0.1], 0, 3, 1),
+                                                        ([0.8, 0.1, 0.7], 0, 3, -1)])
+def test_runner_up_shift_moves_beat_one_onto_the_runner_up(scores, phase, meter, shift):
+    choice = MeterChoice(meter=meter, phase=phase, meter_margin=0.0, phase_margin=0.1,
+                         phase_scores=np.array(scores))
+    k = tracking._runner_up_shift(choice)
+    assert k == shift
+    # checked against the grid: after shift_downbeat(k) beat 1 falls on the runner-up position
+    from gpchoreo.music.beatgrid import BeatGrid
+
+    numbers = ((np.arange(12) - phase) % meter) + 1
+    g = BeatGrid(np.arange(12) * 0.5, numbers).shift_downbeat(k)
+    runner_up = int(np.argsort(-np.array(scores), kind="stable")[1])
+    assert g.beat_numbers[runner_up] == 1
+
+
+def test_a_real_grid_carries_the_numbers_its_warning_would_name(song):
+    conf = tracking.confidence_of(song[3])
+    assert conf.runner_up_shift in (-1, 1, 2)
+    assert 0.0 <= conf.level <= 1.0
