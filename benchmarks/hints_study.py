@@ -8,7 +8,8 @@ For every song of a set this prints what the tracker weighed and what would have
 - whether ``--bpm-hint`` at the reference's tempo makes the grid right (``hint right``): what a user who
   knows the song's tempo gets;
 - for songs whose beats are right (beat F >= 0.9) and bar lines wrong: the bar-line shift that fixes them
-  (best downbeat F over ``K``) and the runner-up shift the tracker names (``runner_up_shift``).
+  (best downbeat F over ``K``) and where it comes in the shifts the warning names, best first
+  (``downbeat_shifts``: 1 = the runner-up).
 
 Sets: ``tune`` (``benchmarks/beats.py``'s TUNE songs, against madmom's grids) or a fresh part
 (``benchmarks/fresh.py``: ``a``, ``b``, ``d``; part ``c`` is scored against madmom here, not the charts).
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     rows = []
     print(f"  {'song':44s} {'beatF':>6s} {'downF':>6s} {'ratio':>6s} {'divided':>7s} {'other':>6s} "
-          f"{'level':>5s} {'hintF':>11s} {'fixK':>4s} {'hintK':>5s}")
+          f"{'level':>5s} {'hintF':>11s} {'fixK':>4s} {'rank':>5s}")
     for name, path, ref in songs(a.set, a.root):
         y, sr = load_audio(path)
         try:
@@ -91,8 +92,9 @@ def main(argv=None) -> int:
         if fb >= 0.9 and fd < 0.8:
             by_k = [mir_eval.beat.f_measure(ref.downbeats, est.shift_downbeat(k).downbeats) for k in range(est.meter)]
             row["fix_k"] = int(np.argmax(by_k))
-            row["hint_k"] = conf.runner_up_shift
-            fix_k, hint_k = str(row["fix_k"]), str(conf.runner_up_shift)
+            ranked = [k % est.meter for k in conf.downbeat_shifts]
+            row["rank"] = ranked.index(row["fix_k"]) + 1 if row["fix_k"] in ranked else None
+            fix_k, hint_k = str(row["fix_k"]), str(row["rank"])
         div = f"{tempo.divided:7.2f}" if tempo.divided is not None else "      -"
         print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
               f"{fix_k:>4s} {hint_k:>5s}  {'right' if row['right'] else 'WRONG'}"
@@ -110,8 +112,9 @@ def main(argv=None) -> int:
           f"--bpm-hint at the reference tempo makes {sum(r.get('hint_right', False) for r in level)} right")
     print(f"   level confidence: wrong-level songs {sorted(round(r['level'], 2) for r in level)}")
     print(f"   level confidence: right songs below 0.5: {sum(r['level'] < 0.5 for r in right)} of {len(right)}")
-    print(f"   bar lines only wrong: {len(phase)}; the runner-up shift named fixes "
-          f"{sum(r['hint_k'] is not None and r['fix_k'] == r['hint_k'] % r['meter'] for r in phase)}")
+    ranks = [r["rank"] for r in phase]
+    print(f"   bar lines only wrong: {len(phase)}; the fix is named first (the runner-up) on {ranks.count(1)}, "
+          f"second on {ranks.count(2)}, third on {ranks.count(3)}")
     return 0
 
 

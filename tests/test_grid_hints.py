@@ -1,7 +1,7 @@
 """Warnings that name the fix with its numbers, and --bpm-hint that applies it (issue 9, session 7).
 
 The tracker weighs two metrical levels of the tempo and ranks the bar-line candidates; where it is unsure,
-the warning names the other level's tempo (for ``--bpm-hint``) and the runner-up bar line (for
+the warning names the other level's tempo (for ``--bpm-hint``) and the other bar lines, best first (for
 ``--downbeat-shift``), and ``--bpm-hint`` tracks the beats at the level the user counts.
 """
 
@@ -98,9 +98,12 @@ def test_no_other_level_when_the_double_is_out_of_range():
 
 
 def test_level_confidence_grows_with_the_distance_from_the_threshold():
-    values = [level_confidence(d, 0.5) for d in (0.5, 0.55, 0.65, 0.2, -0.4)]
-    assert values[0] == 0.0 and values[0] < values[1] < values[2] < values[3] < values[4] < 1.0
+    from gpchoreo.music.confidence import LEVEL_BAND
+
+    values = [level_confidence(d, 0.5) for d in (0.5, 0.55, 0.65, 0.75)]
+    assert values[0] == 0.0 and values[0] < values[1] < values[2] < values[3] < 1.0
     assert level_confidence(0.45, 0.5) == pytest.approx(level_confidence(0.55, 0.5))
+    assert level_confidence(0.5 + LEVEL_BAND, 0.5) == 1.0 == level_confidence(-0.4, 0.5)
 
 
 def _conf(**kw):
@@ -113,39 +116,43 @@ def test_a_weak_level_is_doubtful_and_the_warning_names_the_other_tempo():
     assert shaky.doubtful and shaky.weakest() == "tempo level"
     w = doubt_warning(shaky, "song.mp3")
     assert "the tempo level is the least sure: try --bpm-hint 176 (the other level it weighed)" in w
-    assert "tempo level 0.12" in shaky.describe()
+    assert f"tempo level {LEVEL_WEAK / 2:.2f}" in shaky.describe()
     # a level just above the bar is not doubtful, and does not crowd the other parts' fixes
     calm = _conf(level=LEVEL_WEAK + 0.05, other_bpm=176.4, phase=0.3)
-    assert calm.weakest() == "bar phase" and "--bpm-hint" not in doubt_warning(calm, "song.mp3")
+    assert calm.weakest() == "bar phase"
+    assert "--bpm-hint 176" not in doubt_warning(calm, "song.mp3")   # only named where the level is weak
+    assert "--bpm-hint BPM (the tempo you count)" in doubt_warning(calm, "song.mp3")
     assert "tempo level" not in _conf().describe()
 
 
-def test_the_bar_phase_warning_names_the_runner_up_shift():
-    w = doubt_warning(_conf(phase=0.3, runner_up_shift=-1), "song.mp3")
-    assert "try --downbeat-shift -1 (bar lines on the runner-up beat)" in w
-    assert "--downbeat-shift K" in doubt_warning(_conf(phase=0.3), "song.mp3")   # no runner-up known
+def test_the_bar_phase_warning_names_the_other_bar_lines_best_first():
+    w = doubt_warning(_conf(phase=0.3, downbeat_shifts=(-1, 2, 1)), "song.mp3")
+    assert "try --downbeat-shift -1 (the runner-up bar line; else 2 or 1)" in w
+    w3 = doubt_warning(_conf(phase=0.3, downbeat_shifts=(1, -1)), "song.mp3")
+    assert "try --downbeat-shift 1 (the runner-up bar line; else -1)" in w3
+    assert "--downbeat-shift K" in doubt_warning(_conf(phase=0.3), "song.mp3")   # none known
 
 
-@pytest.mark.parametrize("scores, phase, meter, shift", [([0.1, 0.9, 0.5, 0.2], 1, 4, 1),
-                                                        ([0.1, 0.9, 0.2, 0.5], 1, 4, 2),
-                                                        ([0.5, 0.9, 0.2, 0.1], 1, 4, -1),
-                                                        ([0.8, 0.7, 0.1], 0, 3, 1),
-                                                        ([0.8, 0.1, 0.7], 0, 3, -1)])
-def test_runner_up_shift_moves_beat_one_onto_the_runner_up(scores, phase, meter, shift):
+@pytest.mark.parametrize("scores, phase, meter, shifts", [([0.1, 0.9, 0.5, 0.2], 1, 4, (1, 2, -1)),
+                                                         ([0.1, 0.9, 0.2, 0.5], 1, 4, (2, 1, -1)),
+                                                         ([0.5, 0.9, 0.2, 0.1], 1, 4, (-1, 1, 2)),
+                                                         ([0.8, 0.7, 0.1], 0, 3, (1, -1)),
+                                                         ([0.8, 0.1, 0.7], 0, 3, (-1, 1))])
+def test_downbeat_shifts_move_beat_one_onto_each_other_position_best_first(scores, phase, meter, shifts):
     choice = MeterChoice(meter=meter, phase=phase, meter_margin=0.0, phase_margin=0.1,
                          phase_scores=np.array(scores))
-    k = tracking._runner_up_shift(choice)
-    assert k == shift
-    # checked against the grid: after shift_downbeat(k) beat 1 falls on the runner-up position
+    got = tracking._downbeat_shifts(choice)
+    assert got == shifts
+    # checked against the grid: after shift_downbeat(k) beat 1 falls on the position ranked so
     from gpchoreo.music.beatgrid import BeatGrid
 
     numbers = ((np.arange(12) - phase) % meter) + 1
-    g = BeatGrid(np.arange(12) * 0.5, numbers).shift_downbeat(k)
-    runner_up = int(np.argsort(-np.array(scores), kind="stable")[1])
-    assert g.beat_numbers[runner_up] == 1
+    ranked = np.argsort(-np.array(scores), kind="stable")[1:]
+    for k, position in zip(got, ranked):
+        assert BeatGrid(np.arange(12) * 0.5, numbers).shift_downbeat(k).beat_numbers[position] == 1
 
 
 def test_a_real_grid_carries_the_numbers_its_warning_would_name(song):
     conf = tracking.confidence_of(song[3])
-    assert conf.runner_up_shift in (-1, 1, 2)
+    assert sorted(k % 4 for k in conf.downbeat_shifts) == [1, 2, 3]
     assert 0.0 <= conf.level <= 1.0

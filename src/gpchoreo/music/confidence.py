@@ -7,8 +7,8 @@ the same length), *meter* (how clearly the accent and harmony cues group by 3 or
 apart from it. A grid is *doubtful* (``gpchoreo dance`` warns) when the overall is below
 :data:`DOUBTFUL_BELOW`, when the tempo or the meter is below :data:`WEAK_PART`, when the bar phase is below
 :data:`PHASE_WEAK`, or when the level is below :data:`LEVEL_WEAK`; the warning names the fix with its
-numbers where the tracker has them (the other level's tempo for ``--bpm-hint``, the runner-up bar line for
-``--downbeat-shift``). Beats in
+numbers where the tracker has them (the other level's tempo for ``--bpm-hint``, the other bar lines, best
+first, for ``--downbeat-shift``). Beats in
 stretches where the tracked beats carry no more onset than the music around them are marked *unsure*
 (``gpchoreo beats --plot`` shades them).
 """
@@ -39,11 +39,16 @@ PHASE_WEAK = 0.5
 #: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
 Z_REFUSE = 2.5
 Z_SURE = 8.0
-#: the metrical level: how far the level check's ratio (``tracking._metrical_level``) lies from its
-#: threshold (``tracking.SUBDIVISION``), in ratio units, for 63 % level confidence; below ``LEVEL_WEAK``
-#: the grid is doubtful and the warning names the other level's tempo
-LEVEL_SCALE = 0.15
-LEVEL_WEAK = 0.25
+#: The metrical level: confidence grows linearly with the distance of the level check's ratio
+#: (``tracking._metrical_level``) from its threshold (``tracking.SUBDIVISION``), full at ``LEVEL_BAND``.
+#: Below ``LEVEL_WEAK`` (the ratio within 0.15 of the threshold) the grid is doubtful and the warning names
+#: the other level's tempo. Chosen on fresh part A (``benchmarks/hints_study.py a``): of its 10 songs at
+#: another level than madmom's, 5 have no other level weighed at all and 3 are far from the threshold; the
+#: band warns 2 of them (airship_2, voc-night, both naming madmom's tempo), 2 songs wrong otherwise, and
+#: 1 right song (jewels, whose ratio sits on the threshold: a coin flip, honestly reported). TUNE's songs
+#: are all 0.47 or more away (confidence 1).
+LEVEL_BAND = 0.3
+LEVEL_WEAK = 0.5
 METER_SCALE = 2.0   # |sum of weighted log F ratios| giving 63 % meter confidence
 PHASE_SCALE = 0.5   # z units of phase-score lead giving 63 % phase confidence
 UNSURE_WINDOW = 8   # beats per local check
@@ -60,7 +65,7 @@ def level_confidence(divided: float | None, threshold: float) -> float:
     level was weighed, 1) and the ``threshold`` it was compared with."""
     if divided is None or not np.isfinite(divided):
         return 1.0
-    return float(1.0 - np.exp(-abs(divided - threshold) / LEVEL_SCALE))
+    return float(min(1.0, abs(divided - threshold) / LEVEL_BAND))
 
 
 def unsure_beats(env: np.ndarray, fps: float, times: np.ndarray) -> np.ndarray:
@@ -106,9 +111,9 @@ class GridConfidence:
         tempo a dancer would count); 1 where no other level was weighed. Not part of ``overall``.
     other_bpm : float or None
         The other level's tempo (BPM) the tracker weighed, named by the warning.
-    runner_up_shift : int or None
-        The ``--downbeat-shift`` that puts the bar lines on the runner-up beat (in ``-meter/2 ..
-        meter/2``), named by the warning.
+    downbeat_shifts : tuple of int
+        The ``--downbeat-shift`` values that put the bar lines on the other beats of the bar, best-scored
+        first (each in ``-meter/2 .. meter/2``), named by the warning; empty when unknown.
     """
 
     tempo: float
@@ -117,7 +122,7 @@ class GridConfidence:
     unsure: np.ndarray
     level: float = 1.0
     other_bpm: float | None = None
-    runner_up_shift: int | None = None
+    downbeat_shifts: tuple = ()
 
     @property
     def overall(self) -> float:
@@ -170,16 +175,16 @@ def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     then the others; None when the grid is not doubtful (or has no tracker confidence)."""
     if conf is None or not conf.doubtful:
         return None
-    shift = conf.runner_up_shift
-    fixes = {"bar phase": (f"--downbeat-shift {shift} (bar lines on the runner-up beat)" if shift else
-                           "--downbeat-shift K (bar lines K beats later)"),
+    shifts = [str(k) for k in conf.downbeat_shifts]
+    rest = ", ".join(shifts[1:-1]) + " or " + shifts[-1] if len(shifts) > 2 else "".join(shifts[1:])
+    fixes = {"bar phase": (f"--downbeat-shift {shifts[0]} (the runner-up bar line" + (f"; else {rest})" if rest else ")")
+                           if shifts else "--downbeat-shift K (bar lines K beats later)"),
              "meter": "--meter 3|4",
-             "tempo level": (f"--bpm-hint {conf.other_bpm:.0f} (the other level it weighed)" if conf.other_bpm
-                             else "--bpm-hint BPM (the tempo you count)"),
+             "tempo level": "--bpm-hint BPM (the tempo you count)",
              "tempo": "--bpm BPM --offset SECONDS"}
     weakest = conf.weakest()
-    if weakest != "tempo level":
-        fixes.pop("tempo level")
+    if weakest == "tempo level" and conf.other_bpm:
+        fixes[weakest] = f"--bpm-hint {conf.other_bpm:.0f} (the other level it weighed)"
     others = [v for k, v in fixes.items() if k != weakest] + ["--beats FILE (every beat)"]
     return (f"{song}: the beat grid is doubtful, {conf.describe()}; the {weakest} is the least sure: "
             f"try {fixes[weakest]}, else {', '.join(others[:-1])} or {others[-1]}; check with "

@@ -31,7 +31,7 @@ involved):
 4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`).
 5. **Confidence** of tempo, meter and bar phase (:mod:`.confidence`), on the returned grid as
    ``grid.confidence``, with the tempo level (how close the level check came to the other level: its
-   tempo is kept for the warning, as is the runner-up bar line).
+   tempo is kept for the warning, as are the other bar lines, best first).
 
 Which grid a song gets (a beat file, a fixed tempo, this tracker or madmom's) is chosen in
 :mod:`.grid_options`.
@@ -581,7 +581,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
                           phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
                           unsure=unsure_beats(env, feat.fps, t_all),
                           level=level_confidence(tempo.divided, SUBDIVISION), other_bpm=tempo.other_bpm,
-                          runner_up_shift=_runner_up_shift(choice))
+                          downbeat_shifts=_downbeat_shifts(choice))
     attach_confidence(grid, conf)
     if return_info:
         return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "tempo": tempo, "meter": choice, "sync": sync,
@@ -589,15 +589,15 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     return grid
 
 
-def _runner_up_shift(choice) -> int | None:
-    """The ``--downbeat-shift`` (bar lines that many beats later; within ``-meter/2 .. meter/2``) that puts
-    beat 1 on the runner-up of the bar-phase scores, or None for a meter of 1."""
+def _downbeat_shifts(choice) -> tuple:
+    """The ``--downbeat-shift`` values (bar lines that many beats later, each within ``-meter/2 ..
+    meter/2``) that put beat 1 on each other position of the bar, best phase score first."""
     sc = np.asarray(choice.phase_scores)
-    if sc.size < 2:
-        return None
-    second = int(np.argsort(-sc, kind="stable")[1])
-    k = (second - choice.phase) % choice.meter
-    return int(k - choice.meter if k > choice.meter / 2 else k)
+    out = []
+    for position in np.argsort(-sc, kind="stable")[1:]:
+        k = (int(position) - choice.phase) % choice.meter
+        out.append(int(k - choice.meter if k > choice.meter / 2 else k))
+    return tuple(out)
 
 
 def attach_confidence(grid: BeatGrid, conf) -> BeatGrid:
