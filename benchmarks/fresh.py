@@ -22,19 +22,31 @@ from the audio or count bars from a pickup), so part C prints both trackers agai
 right against the chart; the two charts found in doubt on the first run are listed in ``CHART_DOUBT``
 and counted apart.
 
-Build (once; about 20 minutes on 2 cores)::
+Part **D** (session 7, reported only, never tuned on) is beat-driven game music, the kind closest to what
+MikuMikuDance users dance to: 43 tracks (2.5 hours), mostly electronic (techno, drum and bass, chiptune), of
+nexuiz-music, xmoto-data, freedroidrpg-data and powermanga-data: each package's whole music folder but one
+sound effect (``NOT_MUSIC``); ``PART_D_NOTES`` says why the other candidate packages are left out. Like A
+and B it is scored against madmom's grid.
+
+Build (once; about an hour on 2 cores: madmom takes some 85 minutes of one core for the 159 tracks, so run
+two ``--grids-only`` processes, one per part)::
 
     mkdir -p /work/fresh && cd /work/fresh
     apt-get download supertuxkart-data supertux-data hedgewars-data frozen-bubble-data extremetuxracer-data
     for d in *.deb; do n=${d%%_*}; mkdir -p x/$n; dpkg-deb --fsys-tarfile $d | tar -x -C x/$n --wildcards '*.ogg'; done
     apt-get download fretsonfire-songs-muldjord fretsonfire-songs-sectoid      # part C
     for d in fretsonfire*.deb; do n=${d%%_*}; mkdir -p x/$n; dpkg-deb --fsys-tarfile $d | tar -x -C x/$n; done
+    apt-get download nexuiz-music xmoto-data freedroidrpg-data powermanga-data              # part D
+    for n in xmoto-data freedroidrpg-data powermanga-data; do
+        mkdir -p x/$n; dpkg-deb --fsys-tarfile ${n}_*.deb | tar -x -C x/$n --wildcards '*.ogg'; done
+    dpkg-deb --fsys-tarfile nexuiz-music_*.deb | tar -xO --wildcards '*/music.pk3' > music.pk3   # a pk3 is a zip
+    mkdir -p x/nexuiz-music && unzip -q music.pk3 'sound/cdtracks/*' -d x/nexuiz-music && rm music.pk3
     python3 -m venv mvenv && mvenv/bin/pip install -e 'REPO[madmom]' mido
-    mvenv/bin/python REPO/benchmarks/fresh.py --root /work/fresh --grids-only
+    mvenv/bin/python REPO/benchmarks/fresh.py --root /work/fresh --grids-only [--part a|b|c|d|all]
 
 Score (in the project's venv)::
 
-    python benchmarks/fresh.py --root /work/fresh [--part a|b|c|all] [--excerpts]
+    python benchmarks/fresh.py --root /work/fresh [--part a|b|c|d|all] [--excerpts]
 """
 
 from __future__ import annotations
@@ -51,12 +63,27 @@ import numpy as np
 #: the packages of each part (the folder each was unpacked to under ROOT/x/)
 PARTS = {"A": ("supertux-data", "extremetuxracer-data"),
          "B": ("supertuxkart-data", "hedgewars-data", "frozen-bubble-data"),
-         "C": ("fretsonfire-songs-muldjord", "fretsonfire-songs-sectoid")}
+         "C": ("fretsonfire-songs-muldjord", "fretsonfire-songs-sectoid"),
+         "D": ("nexuiz-music", "xmoto-data", "freedroidrpg-data", "powermanga-data")}
+#: the other packages looked at for part D (session 7) and why they are not in it
+PART_D_NOTES = {
+    "warzone2100-music": "30 Opus tracks of 3 to 14 minutes (4 hours; the other four packages, 2.5), 27 of them "
+                         "by one composer (LupusMechanicus), who would have made most of part D",
+    "lincity-ng-data": "3 tracks, 2 of them calm (City Blues, Architectural Contemplations): not mostly beat-driven",
+    "openarena-data": "no music in its pk3s (sound effects and voices only)",
+    "trigger-rally-data": "no music in its data.zip (co-driver calls and sound effects only)",
+    "neverball-data": "no audio at all (maps and pictures)",
+    "pingus-data": "its music is Impulse Tracker and Scream Tracker modules (.it, .s3m), which soundfile cannot read",
+}
 MIN_SECONDS = 30.0   # shorter tracks are jingles
-#: where each package keeps its music (frozen-bubble mixes music and sound effects in one folder)
-MUSIC = re.compile(r"/music/|/Music/|mainzik|introzik")
+#: where each package keeps its music (frozen-bubble mixes music and sound effects in one folder; nexuiz keeps
+#: its music in sound/cdtracks, xmoto in Textures/Musics, powermanga its Ogg renderings as sound/*/music_*.ogg;
+#: freedroidrpg's titles/ are voice acting, left out)
+MUSIC = re.compile(r"/music/|/Music/|mainzik|introzik|/cdtracks/|/Musics/|/music_[a-z]+\.ogg$")
 #: supertuxkart ships a faster copy of some tracks for the last lap: the same music, left out
 COPY = re.compile(r"_fast\.ogg$|farm_f\.ogg$")
+#: in a music folder but no music: nexuiz's cdtracks/thunder.ogg is four thunderclaps (48 s, not one held pitch)
+NOT_MUSIC = re.compile(r"/cdtracks/thunder\.ogg$")
 #: part-C charts in doubt, found on the first run (session 6) where madmom and our tracker agree with each
 #: other and not with the chart: Metal madness (150 BPM in the chart, both trackers 150 too, but their beats
 #: sit -0.16 s or +0.03 s from the chart's by stretch: the recording is not on the chart's steady grid) and
@@ -77,7 +104,8 @@ def tracks(root: Path, part: str) -> list[Path]:
     out = []
     for pkg in PARTS[part]:
         for p in sorted((root / "x" / pkg).rglob("*.ogg")):
-            if MUSIC.search(str(p)) and not COPY.search(p.name) and sf.info(str(p)).duration >= MIN_SECONDS:
+            if (MUSIC.search(str(p)) and not COPY.search(p.name) and not NOT_MUSIC.search(str(p))
+                    and sf.info(str(p)).duration >= MIN_SECONDS):
                 out.append(p)
     return out
 
@@ -156,15 +184,17 @@ def make_mixes(root: Path) -> None:
             print(f"{out.name}: {times.size} chart beats, {60 / np.median(np.diff(times)):.1f} BPM", flush=True)
 
 
-def make_grids(root: Path) -> None:
-    """madmom's grid of every track (skips those already made); run in a venv with the madmom extra."""
+def make_grids(root: Path, parts: list[str]) -> None:
+    """madmom's grid of every track of ``parts`` (skips those already made); run in a venv with the madmom
+    extra. Two processes may share the work, one per part (each grid is written atomically)."""
     from gpchoreo.io.audio import load_audio
     from gpchoreo.music.beatgrid import write_grid
     from gpchoreo.music.tracking import track_beats_madmom
 
     (root / "grids").mkdir(exist_ok=True)
-    make_mixes(root)
-    for part in PARTS:
+    if "C" in parts:
+        make_mixes(root)
+    for part in parts:
         for p in tracks(root, part):
             out = grid_path(root, p)
             if out.exists():
@@ -289,16 +319,17 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--root", type=Path, default=Path("/work/fresh"))
-    ap.add_argument("--part", choices=("a", "b", "c", "all"), default="all")
+    ap.add_argument("--part", choices=("a", "b", "c", "d", "all"), default="all")
     ap.add_argument("--grids-only", action="store_true", help="make madmom's grids (needs the madmom extra)")
     ap.add_argument("--excerpts", action="store_true", help=f"also {EXCERPTS} seeded 30-s excerpts per track")
     a = ap.parse_args(argv)
     if not (a.root / "x").is_dir():
         sys.exit(f"{a.root}/x not found: build the set first (see this script's docstring)")
+    parts = list(PARTS) if a.part == "all" else [a.part.upper()]
     if a.grids_only:
-        make_grids(a.root)
+        make_grids(a.root, parts)
         return 0
-    run(a.root, ["A", "B", "C"] if a.part == "all" else [a.part.upper()], a.excerpts)
+    run(a.root, parts, a.excerpts)
     return 0
 
 
