@@ -310,9 +310,9 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
             print(f"  part {part} {kind}: `dance` warns (doubtful grid) on {sum(r['warned'] for r in wrong)}/{len(wrong)} "
                   f"wrong and {sum(r['warned'] for r in ok if r['right'])}/{n_right} right")
             if wrong:
-                kinds = {"tempo x2/x0.5": sum(abs(np.log2(r["ratio"])) > 0.4 for r in wrong),
-                         "beats off (F<0.9, tempo right)": sum(abs(np.log2(r["ratio"])) <= 0.4 and r["fb"] < 0.9 for r in wrong),
-                         "bar lines only": sum(r["fb"] >= 0.9 for r in wrong)}
+                kinds = {"tempo x2/x0.5": int(sum(abs(np.log2(r["ratio"])) > 0.4 for r in wrong)),
+                         "beats off (F<0.9, tempo right)": int(sum(abs(np.log2(r["ratio"])) <= 0.4 and r["fb"] < 0.9 for r in wrong)),
+                         "bar lines only": int(sum(r["fb"] >= 0.9 for r in wrong))}
                 print(f"  part {part} {kind} wrong by kind: {kinds}")
 
 
