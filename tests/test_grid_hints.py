@@ -7,6 +7,7 @@ the warning names the other level's tempo (for ``--bpm-hint``) and the other bar
 
 import subprocess
 import sys
+from dataclasses import replace as dataclass_replace
 
 import mir_eval
 import numpy as np
@@ -156,3 +157,12 @@ def test_a_real_grid_carries_the_numbers_its_warning_would_name(song):
     conf = tracking.confidence_of(song[3])
     assert sorted(k % 4 for k in conf.downbeat_shifts) == [1, 2, 3]
     assert 0.0 <= conf.level <= 1.0
+
+
+def test_a_user_shift_drops_the_tracker_bar_line_alternatives(song):
+    """After --downbeat-shift the shifts the tracker ranked (counted from its own bar lines) would be wrong."""
+    path, y, sr, _ = song
+    shifted = grid_for_song(path, GridOptions(downbeat_shift=1), samples=y, sr=sr)
+    conf = tracking.confidence_of(shifted)
+    assert conf.phase == 1.0 and conf.downbeat_shifts == ()
+    assert "--downbeat-shift K" in doubt_warning(dataclass_replace(conf, meter=0.1), "song.mp3")

@@ -131,8 +131,8 @@ class GridConfidence:
 
     @property
     def doubtful(self) -> bool:
-        """True when a dancer should check the grid (overall low, the tempo or meter weak, or the bar phase
-        below even odds, :data:`PHASE_WEAK`)."""
+        """True when a dancer should check the grid (overall low, the tempo or meter weak, the bar phase
+        below even odds, :data:`PHASE_WEAK`, or the tempo level near a toss-up, :data:`LEVEL_WEAK`)."""
         return (self.overall < DOUBTFUL_BELOW or min(self.tempo, self.meter) < WEAK_PART
                 or self.phase < PHASE_WEAK or self.level < LEVEL_WEAK)
 
@@ -170,15 +170,23 @@ def unsure_spans(times: np.ndarray, unsure: np.ndarray) -> list[tuple[float, flo
     return spans
 
 
+def _shift_fix(shifts: tuple) -> str:
+    """``--downbeat-shift -1 (the runner-up bar line; else 2 or 1)`` for ``shifts`` best first (a
+    placeholder K when none are known)."""
+    if not shifts:
+        return "--downbeat-shift K (bar lines K beats later)"
+    rest = [str(k) for k in shifts[1:]]
+    if len(rest) > 1:
+        rest = [", ".join(rest[:-1]) + " or " + rest[-1]]
+    return f"--downbeat-shift {shifts[0]} (the runner-up bar line" + (f"; else {rest[0]})" if rest else ")")
+
+
 def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     """The one-line warning for a doubtful grid, naming first the option that fixes its least sure part,
     then the others; None when the grid is not doubtful (or has no tracker confidence)."""
     if conf is None or not conf.doubtful:
         return None
-    shifts = [str(k) for k in conf.downbeat_shifts]
-    rest = ", ".join(shifts[1:-1]) + " or " + shifts[-1] if len(shifts) > 2 else "".join(shifts[1:])
-    fixes = {"bar phase": (f"--downbeat-shift {shifts[0]} (the runner-up bar line" + (f"; else {rest})" if rest else ")")
-                           if shifts else "--downbeat-shift K (bar lines K beats later)"),
+    fixes = {"bar phase": _shift_fix(conf.downbeat_shifts),
              "meter": "--meter 3|4",
              "tempo level": "--bpm-hint BPM (the tempo you count)",
              "tempo": "--bpm BPM --offset SECONDS"}

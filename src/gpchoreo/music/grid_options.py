@@ -108,7 +108,8 @@ class GridOptions:
     def shifted(self, grid: BeatGrid) -> BeatGrid:
         """``grid`` with its bar lines moved by ``downbeat_shift`` beats.
 
-        A tracked grid keeps its confidence, with the bar phase counted as sure: the user placed it.
+        A tracked grid keeps its confidence, with the bar phase counted as sure: the user placed it (and
+        the tracker's other bar lines, counted from the old ones, are dropped).
         """
         if not self.downbeat_shift:
             return grid
@@ -119,7 +120,7 @@ class GridOptions:
         out = grid.shift_downbeat(self.downbeat_shift)
         conf = confidence_of(grid)
         if conf is not None:
-            attach_confidence(out, replace(conf, phase=1.0))
+            attach_confidence(out, replace(conf, phase=1.0, downbeat_shifts=()))
         return out
 
 
