@@ -34,7 +34,8 @@ import fresh  # noqa: E402
 from gpchoreo.errors import GpchoreoError  # noqa: E402
 from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.beatgrid import read_grid  # noqa: E402
-from gpchoreo.music.grid_options import HINT_SPAN  # noqa: E402
+from gpchoreo.music.confidence import LEVEL_WEAK  # noqa: E402
+from gpchoreo.music.grid_options import GridOptions  # noqa: E402
 from gpchoreo.music.tracking import track_beats  # noqa: E402
 
 
@@ -81,23 +82,23 @@ def main(argv=None) -> int:
         hint = ""
         if abs(np.log2(ratio)) > 0.4:
             try:
-                h = track_beats(y, sr, name=name, bpm_range=(ref.tempo / HINT_SPAN, ref.tempo * HINT_SPAN))
+                h = track_beats(y, sr, name=name, bpm_range=GridOptions(bpm_hint=ref.tempo).bpm_range)
                 hb, hd = fs(ref, h)
                 row["hint_right"] = hb >= 0.9 and hd >= 0.8
                 hint = f"{hb:.2f}/{hd:.2f}"
             except GpchoreoError:
                 row["hint_right"] = False
                 hint = "refused"
-        fix_k = hint_k = ""
+        fix_k = rank = ""
         if fb >= 0.9 and fd < 0.8:
             by_k = [mir_eval.beat.f_measure(ref.downbeats, est.shift_downbeat(k).downbeats) for k in range(est.meter)]
             row["fix_k"] = int(np.argmax(by_k))
             ranked = [k % est.meter for k in conf.downbeat_shifts]
             row["rank"] = ranked.index(row["fix_k"]) + 1 if row["fix_k"] in ranked else None
-            fix_k, hint_k = str(row["fix_k"]), str(row["rank"])
+            fix_k, rank = str(row["fix_k"]), str(row["rank"])
         div = f"{tempo.divided:7.2f}" if tempo.divided is not None else "      -"
         print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
-              f"{fix_k:>4s} {hint_k:>5s}  {'right' if row['right'] else 'WRONG'}"
+              f"{fix_k:>4s} {rank:>5s}  {'right' if row['right'] else 'WRONG'}"
               f"{' warned (' + conf.weakest() + ')' if conf.doubtful else ''}", flush=True)
         rows.append(row)
     right = [r for r in rows if r["right"]]
@@ -111,7 +112,8 @@ def main(argv=None) -> int:
           f"({sum(r['warned'] and r['weakest'] == 'tempo level' for r in level)} naming the tempo level); "
           f"--bpm-hint at the reference tempo makes {sum(r.get('hint_right', False) for r in level)} right")
     print(f"   level confidence: wrong-level songs {sorted(round(r['level'], 2) for r in level)}")
-    print(f"   level confidence: right songs below 0.5: {sum(r['level'] < 0.5 for r in right)} of {len(right)}")
+    print(f"   level confidence: right songs below {LEVEL_WEAK}: {sum(r['level'] < LEVEL_WEAK for r in right)} "
+          f"of {len(right)}")
     ranks = [r["rank"] for r in phase]
     print(f"   bar lines only wrong: {len(phase)}; the fix is named first (the runner-up) on {ranks.count(1)}, "
           f"second on {ranks.count(2)}, third on {ranks.count(3)}")

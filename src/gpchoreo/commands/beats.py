@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _grid_from_vmd(path: str, args):
+def _grid_from_vmd(path: str, args, opts):
     """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion (near
     --bpm-hint if given)."""
     from ..music import motion_beats  # helper module for motion tempo; imported only for .vmd input
@@ -37,9 +37,8 @@ def _grid_from_vmd(path: str, args):
         grid = read_grid(args.beats, meter=args.meter or 4)
     elif args.bpm is not None:
         grid = BeatGrid.from_bpm(args.bpm, args.offset or 0.0, args.meter or 4, duration)
-    elif args.bpm_hint is not None:
-        from ..music.grid_options import HINT_SPAN
-        grid = motion_beats.grid_from_motion(motion, bpm_range=(args.bpm_hint / HINT_SPAN, args.bpm_hint * HINT_SPAN))
+    elif opts.bpm_range is not None:
+        grid = motion_beats.grid_from_motion(motion, bpm_range=opts.bpm_range)
     else:
         grid = motion_beats.grid_from_motion(motion)
     if args.downbeat_shift:
@@ -123,7 +122,7 @@ def run(args) -> int:
         raise ParameterError(f"{args.plot}: --plot writes a PNG file (name it .png)")
     name = os.path.basename(path)
     if Path(path).suffix.lower() == ".vmd":
-        grid, curve = _grid_from_vmd(path, args)
+        grid, curve = _grid_from_vmd(path, args, opts)
     else:
         samples, sr = load_audio(path)
         info(f"{name}: {samples.shape[0] / sr:.1f} s of audio")

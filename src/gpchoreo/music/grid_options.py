@@ -165,8 +165,7 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
         samples, sr = load_audio(song)
     if opt.tracker == "madmom":
         grid = tracking.track_beats_madmom(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
-    elif opt.bpm_range is not None:
-        grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
     else:
-        grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name)
+        grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name,
+                                    bpm_range=opt.bpm_range or tracking.BPM_RANGE)
     return opt.shifted(grid)
