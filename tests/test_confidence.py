@@ -75,6 +75,14 @@ def test_f_statistic_matches_scipy():
         assert f_statistic(x, m) == pytest.approx(ref, rel=1e-10)
 
 
+def test_a_constant_cue_is_no_evidence_for_either_meter():
+    """A cue without variance (a click track's silent chroma) gives F = 1 for both meters, so the meter
+    margin stays finite (it was log 0 - log 0 = NaN, and the meter confidence NaN with it; the click track
+    of ``test_grid_hints.py`` checks that end to end)."""
+    assert f_statistic(np.zeros(40), 3) == 1.0 == f_statistic(np.full(40, 2.5), 4)
+    assert f_statistic(np.tile([1.0, 0.0, 0.0, 0.0], 10), 4) > 100   # the grouping still tells
+
+
 def test_bar_novelty_peaks_where_the_progression_restarts():
     """Chords change every two beats, but the two-bar window only repeats from beat 1 of each 8-beat phrase."""
     chords = np.eye(12)[[0, 0, 5, 5, 7, 7, 0, 0, 9, 9, 5, 5, 7, 7, 7, 7]]  # 4 bars of 4/4, one phrase

@@ -132,6 +132,7 @@ def test_the_bar_phase_warning_names_the_other_bar_lines_best_first():
     w3 = doubt_warning(_conf(phase=0.3, downbeat_shifts=(1, -1)), "song.mp3")
     assert "try --downbeat-shift 1 (the runner-up bar line; else -1)" in w3
     assert "--downbeat-shift K" in doubt_warning(_conf(phase=0.3), "song.mp3")   # none known
+    assert "--offbeat (beats between the song's beats) or --beats FILE (every beat)" in w
 
 
 @pytest.mark.parametrize("scores, phase, meter, shifts", [([0.1, 0.9, 0.5, 0.2], 1, 4, (1, 2, -1)),
@@ -166,3 +167,57 @@ def test_a_user_shift_drops_the_tracker_bar_line_alternatives(song):
     conf = tracking.confidence_of(shifted)
     assert conf.phase == 1.0 and conf.downbeat_shifts == ()
     assert "--downbeat-shift K" in doubt_warning(dataclass_replace(conf, meter=0.1), "song.mp3")
+
+
+# --offbeat: the user's fix for a grid on the off-beats (a whole song half a beat off, which the tracker's
+# own off-beat check cannot always tell: docs/beats.md, session 8)
+
+def test_offbeat_puts_every_beat_half_way_to_the_next(song):
+    """The same song with --offbeat: the same tempo, every beat on a half-way point of the default grid
+    (none on its beats), and the bar lines inferred again on the new beats."""
+    path, y, sr, default = song
+    moved = grid_for_song(path, GridOptions(offbeat=True), samples=y, sr=sr)
+    assert moved.tempo == pytest.approx(default.tempo, rel=0.01)
+    mids = 0.5 * (default.times[:-1] + default.times[1:])
+    assert mir_eval.beat.f_measure(mids, moved.times) > 0.97
+    assert mir_eval.beat.f_measure(default.times, moved.times) < 0.05
+    assert set(np.unique(moved.beat_numbers)) == {1, 2, 3, 4}
+    assert tracking.confidence_of(moved) is not None   # a tracked grid, with its confidence
+
+
+def test_offbeat_on_a_click_track_lands_between_the_clicks():
+    """Clicks every 0.5 s: the default grid is on them, the --offbeat grid 0.25 s after each."""
+    sr = 22050
+    y = np.zeros(int(24 * sr), dtype=np.float32)
+    click = np.exp(-np.arange(400) / 60.0) * np.sin(2 * np.pi * 1000 * np.arange(400) / sr)
+    for k, start in enumerate(np.arange(0.3, 23.5, 0.5)):
+        i = int(start * sr)
+        y[i:i + 400] += (1.0 if k % 4 == 0 else 0.6) * click
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # the mids carry no chroma change at all: no log of 0 in the meter
+        on = tracking.track_beats(y, sr)
+        off = tracking.track_beats(y, sr, offbeat=True)
+    assert np.isfinite(off.confidence.meter) and np.isfinite(off.confidence.overall)
+    clicks = np.arange(0.3, 23.5, 0.5)
+    assert mir_eval.beat.f_measure(clicks, on.times) > 0.95
+    assert mir_eval.beat.f_measure(clicks + 0.25, off.times) > 0.95
+
+
+@pytest.mark.parametrize("bad, says", [({"offbeat": True, "bpm": 120}, "without --beats and --bpm"),
+                                       ({"offbeat": True, "beats": "x.beats"}, "without --beats and --bpm"),
+                                       ({"offbeat": True, "tracker": "madmom"}, "for the built-in tracker")])
+def test_offbeat_checks(bad, says):
+    with pytest.raises(ParameterError, match=says):
+        GridOptions(**bad)
+
+
+def test_offbeat_on_a_dance_is_one_line_and_exit_2(tmp_path, data_dir):
+    vmd = sorted((data_dir / "dances").rglob("*.vmd"))[0]
+    out = tmp_path / "g.beats"
+    done = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(vmd), "-o", str(out), "--offbeat"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and not out.exists()
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--offbeat moves a song's tracked beats" in lines[0] and vmd.name in lines[0]

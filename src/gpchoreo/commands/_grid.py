@@ -6,7 +6,8 @@ from ..music.grid_options import TRACKERS, GridOptions
 
 
 def add_grid_arguments(parser) -> None:
-    """Add --beats, --bpm, --offset, --bpm-hint, --meter, --downbeat-shift and --tracker to an argparse parser."""
+    """Add --beats, --bpm, --offset, --bpm-hint, --meter, --downbeat-shift, --offbeat and --tracker to an
+    argparse parser."""
     g = parser.add_argument_group("beat grid (default: track the song's beats)")
     g.add_argument("--beats", metavar="FILE", help="beat file (time<TAB>beat_number, or Audacity / Sonic "
                    "Visualiser labels) instead of tracking")
@@ -19,6 +20,9 @@ def add_grid_arguments(parser) -> None:
     g.add_argument("--meter", type=int, default=None, help="beats per bar (default: inferred; 4 for --bpm)")
     g.add_argument("--downbeat-shift", type=int, default=0, metavar="K",
                    help="move the bar lines K beats later (negative: earlier)")
+    g.add_argument("--offbeat", action="store_true",
+                   help="the tracked beats fall between the song's beats (the dance hits off the beat): "
+                        "move every beat half a beat, then find the bar lines again")
     g.add_argument("--tracker", choices=TRACKERS, default="default",
                    help="beat tracker: 'default' (built in) or 'madmom' (optional extra, its models are "
                         "CC BY-NC-SA: non-commercial use only)")
@@ -27,4 +31,4 @@ def add_grid_arguments(parser) -> None:
 def grid_options(args) -> GridOptions:
     """The :class:`GridOptions` of parsed arguments (checked: ParameterError naming the option)."""
     return GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, bpm_hint=args.bpm_hint, meter=args.meter,
-                       downbeat_shift=args.downbeat_shift, tracker=args.tracker)
+                       downbeat_shift=args.downbeat_shift, tracker=args.tracker, offbeat=args.offbeat)

@@ -31,6 +31,9 @@ def _grid_from_vmd(path: str, args, opts):
     from ..music.beatgrid import read_grid
     from ..body.motion import load_motion
 
+    if opts.offbeat:
+        raise ParameterError(f"{path}: --offbeat moves a song's tracked beats; a dance's beats come from its "
+                             f"motion (move them with --beats FILE)")
     motion = load_motion(path)
     duration = motion.positions.shape[0] / float(motion.fps)
     if args.beats is not None:

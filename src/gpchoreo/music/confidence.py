@@ -193,7 +193,10 @@ def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     weakest = conf.weakest()
     if weakest == "tempo level" and conf.other_bpm:
         fixes[weakest] = f"--bpm-hint {conf.other_bpm:.0f} (the other level it weighed)"
-    others = [v for k, v in fixes.items() if k != weakest] + ["--beats FILE (every beat)"]
+    # the lane is no part of the confidence (no cue tells it on every song, docs/beats.md), so --offbeat is
+    # only ever one of the others
+    others = [v for k, v in fixes.items() if k != weakest] + ["--offbeat (beats between the song's beats)",
+                                                               "--beats FILE (every beat)"]
     return (f"{song}: the beat grid is doubtful, {conf.describe()}; the {weakest} is the least sure: "
             f"try {fixes[weakest]}, else {', '.join(others[:-1])} or {others[-1]}; check with "
             f"`gpchoreo beats {song} --plot grid.png`")

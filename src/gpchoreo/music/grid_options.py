@@ -50,6 +50,10 @@ class GridOptions:
         Beats per bar (default: inferred by the tracker; 4 for ``bpm`` and for a beat file of times only).
     downbeat_shift : int
         Move the bar lines this many beats later (negative: earlier).
+    offbeat : bool
+        The tracker's beats fall between the song's beats (a dance on them hits off the beat): move every
+        tracked beat half a beat, to the half-way point to the next, and infer the bar lines on those.
+        Built-in tracker only; not with ``beats`` or ``bpm`` (a fixed grid moves with ``offset``).
     tracker : {"default", "madmom"}
         The built-in tracker, or madmom's (optional extra; its models are CC BY-NC-SA).
 
@@ -66,6 +70,7 @@ class GridOptions:
     meter: int | None = None
     downbeat_shift: int = 0
     tracker: str = "default"
+    offbeat: bool = False
 
     def __post_init__(self):
         if self.meter is not None and not METER_RANGE[0] <= self.meter <= METER_RANGE[1]:
@@ -82,6 +87,11 @@ class GridOptions:
             if not (math.isfinite(self.bpm_hint) and BPM_RANGE[0] <= self.bpm_hint <= BPM_RANGE[1]):
                 raise ParameterError(f"--bpm-hint must be a tempo of {BPM_RANGE[0]:g}..{BPM_RANGE[1]:g} beats "
                                      f"per minute, got {self.bpm_hint}")
+        if self.offbeat and (self.beats is not None or self.bpm is not None):
+            raise ParameterError("--offbeat moves the tracker's beats: give it without --beats and --bpm "
+                                 "(move a --bpm grid with --offset)")
+        if self.offbeat and self.tracker != "default":
+            raise ParameterError(f"--offbeat is for the built-in tracker, not --tracker {self.tracker}")
         if self.offset is not None and self.bpm is None:
             raise ParameterError("--offset needs --bpm")
         if self.offset is not None and not (math.isfinite(self.offset) and abs(self.offset) <= MAX_OFFSET_S):
@@ -167,5 +177,5 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
         grid = tracking.track_beats_madmom(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
     else:
         grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name,
-                                    bpm_range=opt.bpm_range or tracking.BPM_RANGE)
+                                    bpm_range=opt.bpm_range or tracking.BPM_RANGE, offbeat=opt.offbeat)
     return opt.shifted(grid)

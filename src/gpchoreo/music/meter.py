@@ -160,9 +160,10 @@ def _z(x: np.ndarray) -> np.ndarray:
 
 
 def f_statistic(x: np.ndarray, meter: int) -> float:
-    """One-way ANOVA F of ``x`` (n,) grouped by ``index mod meter`` (1 on average for no structure)."""
+    """One-way ANOVA F of ``x`` (n,) grouped by ``index mod meter`` (1 on average for no structure; 1 for a
+    constant ``x``, which is no evidence for either meter, not a log of 0 in the meter margin)."""
     n = x.size
-    if n < 2 * meter:
+    if n < 2 * meter or not np.ptp(x) > 0:
         return 1.0
     groups = [x[p::meter] for p in range(meter)]
     mu = x.mean()

@@ -499,7 +499,7 @@ def _refuse(name: str, why: str) -> NoBeatError:
 
 
 def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE, name: str = "<audio>",
-                return_info: bool = False):
+                return_info: bool = False, offbeat: bool = False):
     """Beats, downbeats and meter of a song, with the tracker's confidence.
 
     Parameters
@@ -516,6 +516,10 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         The song's name for error messages.
     return_info : bool
         Also return a dict of intermediate results (features, scores).
+    offbeat : bool
+        The user heard the tracked beats fall between the song's beats: move every tracked beat to the
+        half-way point to the next one before the bar lines are inferred (``--offbeat``; the tracker's own
+        off-beat check, :mod:`.offbeat`, cannot tell some songs' lanes apart, see ``docs/beats.md``).
 
     Returns
     -------
@@ -564,6 +568,9 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         raise _refuse(name, f"only {t.size} beats")
     if np.any(np.diff(t) <= 0):
         t = t[np.concatenate([[True], np.diff(t) > 0])]
+    if offbeat:
+        # the other lane: one beat fewer, which extend_to_sound gives back where there is still sound
+        t = 0.5 * (t[:-1] + t[1:])
     sync = beat_sync(feat, t)  # bar phase from the tracked beats only, not the extrapolated ones
     if meter is None and t.size < MIN_BEATS_FOR_METER:
         meter = 4  # too few bars to compare meters: take the common one (the phase is still inferred)
