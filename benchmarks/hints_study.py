@@ -9,7 +9,10 @@ For every song of a set this prints what the tracker weighed and what would have
   knows the song's tempo gets;
 - for songs whose beats are right (beat F >= 0.9) and bar lines wrong: the bar-line shift that fixes them
   (best downbeat F over ``K``) and where it comes in the shifts the warning names, best first
-  (``downbeat_shifts``: 1 = the runner-up).
+  (``downbeat_shifts``: 1 = the runner-up);
+- for songs tracked on the off-beats at the right tempo (beat F < 0.3, and the half-way points between our
+  beats at beat F 0.6 or more against the reference): what ``--offbeat`` gives (``offF``), and whether it is
+  right as it is or after the bar-line shift its warning names first.
 
 Sets: ``tune`` (``benchmarks/beats.py``'s TUNE songs, against madmom's grids) or a fresh part
 (``benchmarks/fresh.py``: ``a``, ``b``, ``d``; part ``c`` is scored against madmom here, not the charts).
@@ -63,7 +66,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     rows = []
     print(f"  {'song':44s} {'beatF':>6s} {'downF':>6s} {'ratio':>6s} {'divided':>7s} {'other':>6s} "
-          f"{'level':>5s} {'hintF':>11s} {'fixK':>4s} {'rank':>5s}")
+          f"{'level':>5s} {'hintF':>11s} {'fixK':>4s} {'rank':>5s} {'offF':>9s}")
     for name, path, ref in songs(a.set, a.root):
         y, sr = load_audio(path)
         try:
@@ -96,9 +99,18 @@ def main(argv=None) -> int:
             ranked = [k % est.meter for k in conf.downbeat_shifts]
             row["rank"] = ranked.index(row["fix_k"]) + 1 if row["fix_k"] in ranked else None
             fix_k, rank = str(row["fix_k"]), str(row["rank"])
+        off = ""
+        mids = 0.5 * (est.times[:-1] + est.times[1:])
+        if abs(np.log2(ratio)) <= 0.4 and fb < 0.3 and mir_eval.beat.f_measure(ref.times, mids) >= 0.6:
+            o = track_beats(y, sr, name=name, offbeat=True)
+            ob, od = fs(ref, o)
+            named = o.confidence.downbeat_shifts[:1]
+            od_named = fs(ref, o.shift_downbeat(named[0]))[1] if named else od
+            row.update(off_fb=ob, off_right=ob >= 0.9 and od >= 0.8, off_named=ob >= 0.9 and max(od, od_named) >= 0.8)
+            off = f"{ob:.2f}/{od:.2f}"
         div = f"{tempo.divided:7.2f}" if tempo.divided is not None else "      -"
         print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
-              f"{fix_k:>4s} {rank:>5s}  {'right' if row['right'] else 'WRONG'}"
+              f"{fix_k:>4s} {rank:>5s} {off:>9s}  {'right' if row['right'] else 'WRONG'}"
               f"{' warned (' + conf.weakest() + ')' if conf.doubtful else ''}", flush=True)
         rows.append(row)
     right = [r for r in rows if r["right"]]
@@ -117,6 +129,11 @@ def main(argv=None) -> int:
     ranks = [r["rank"] for r in phase]
     print(f"   bar lines only wrong: {len(phase)}; the fix is named first (the runner-up) on {ranks.count(1)}, "
           f"second on {ranks.count(2)}, third on {ranks.count(3)}")
+    lane = [r for r in rows if "off_fb" in r]
+    print(f"   on the off-beats for the whole song: {len(lane)}; --offbeat puts the beats right (F >= 0.9) on "
+          f"{sum(r['off_fb'] >= 0.9 for r in lane)}, at F >= 0.8 on {sum(r['off_fb'] >= 0.8 for r in lane)}; "
+          f"the grid right on {sum(r['off_right'] for r in lane)}, with the bar-line shift its warning names "
+          f"first on {sum(r['off_named'] for r in lane)}")
     return 0
 
 
