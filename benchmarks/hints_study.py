@@ -3,7 +3,8 @@
 For every song of a set this prints what the tracker weighed and what would have made the grid right:
 
 - the tempo ratio ours / reference, the metrical-level check's ratio (``divided``: the double of the prior's
-  tempo is taken at ``SUBDIVISION`` and above) and the other level it weighed (``other``, as a ratio to the
+  tempo is taken at ``SUBDIVISION`` and above), the dotted check's figure (``thirds``: above ``THIRDS`` the
+  level is doubtful and the warning names its 3/2) and the other level the closer check weighed (``other``, as a ratio to the
   reference tempo: 1.00 means the other level was the reference's);
 - whether ``--bpm-hint`` at the reference's tempo makes the grid right (``hint right``): what a user who
   knows the song's tempo gets;
@@ -39,7 +40,7 @@ from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.beatgrid import read_grid  # noqa: E402
 from gpchoreo.music.confidence import LEVEL_WEAK  # noqa: E402
 from gpchoreo.music.grid_options import GridOptions  # noqa: E402
-from gpchoreo.music.tracking import track_beats  # noqa: E402
+from gpchoreo.music.tracking import THIRDS, track_beats  # noqa: E402
 
 
 def songs(which: str, root: Path):
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     ap.add_argument("--root", type=Path, default=Path("/work/fresh"))
     a = ap.parse_args(argv)
     rows = []
-    print(f"  {'song':44s} {'beatF':>6s} {'downF':>6s} {'ratio':>6s} {'divided':>7s} {'other':>6s} "
+    print(f"  {'song':44s} {'beatF':>6s} {'downF':>6s} {'ratio':>6s} {'divided':>7s} {'thirds':>6s} {'other':>6s} "
           f"{'level':>5s} {'hintF':>11s} {'fixK':>4s} {'rank':>5s} {'offF':>9s}")
     for name, path, ref in songs(a.set, a.root):
         y, sr = load_audio(path)
@@ -109,7 +110,9 @@ def main(argv=None) -> int:
             row.update(off_fb=ob, off_right=ob >= 0.9 and od >= 0.8, off_named=ob >= 0.9 and max(od, od_named) >= 0.8)
             off = f"{ob:.2f}/{od:.2f}"
         div = f"{tempo.divided:7.2f}" if tempo.divided is not None else "      -"
-        print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
+        thirds = f"{tempo.thirds:6.2f}" if tempo.thirds is not None else "     -"
+        row["thirds"] = tempo.thirds
+        print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {thirds} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
               f"{fix_k:>4s} {rank:>5s} {off:>9s}  {'right' if row['right'] else 'WRONG'}"
               f"{' warned (' + conf.weakest() + ')' if conf.doubtful else ''}", flush=True)
         rows.append(row)
@@ -123,6 +126,14 @@ def main(argv=None) -> int:
           f"{sum(abs(r['other'] - 1) < 0.04 for r in level)}; warned on {sum(r['warned'] for r in level)} "
           f"({sum(r['warned'] and r['weakest'] == 'tempo level' for r in level)} naming the tempo level); "
           f"--bpm-hint at the reference tempo makes {sum(r.get('hint_right', False) for r in level)} right")
+    dotted = [r for r in rows if r["thirds"] is not None and r["thirds"] > THIRDS]
+    at_two_thirds = [r for r in rows if abs(r["ratio"] / (2 / 3) - 1) < 0.04]
+    near = sorted(round(r["thirds"], 2) for r in rows if r["thirds"] is not None and abs(r["ratio"] - 1) < 0.04)
+    print(f"   dotted check: at 2/3 of the reference's tempo {len(at_two_thirds)}, figure above THIRDS on "
+          f"{sum(r in dotted for r in at_two_thirds)} of them (naming the reference's tempo on "
+          f"{sum(r in dotted and abs(r['other'] - 1) < 0.04 for r in at_two_thirds)}); above it on "
+          f"{sum(abs(r['ratio'] - 1) < 0.04 for r in dotted)} songs at the reference's tempo "
+          f"(their top 3: {near[-3:]})")
     print(f"   level confidence: wrong-level songs {sorted(round(r['level'], 2) for r in level)}")
     print(f"   level confidence: right songs below {LEVEL_WEAK}: {sum(r['level'] < LEVEL_WEAK for r in right)} "
           f"of {len(right)}")

@@ -16,7 +16,7 @@ import pytest
 from gpchoreo.errors import ParameterError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music import tracking
-from gpchoreo.music.confidence import LEVEL_WEAK, GridConfidence, doubt_warning, level_confidence
+from gpchoreo.music.confidence import LEVEL_WEAK, GridConfidence, doubt_warning, dotted_confidence, level_confidence
 from gpchoreo.music.grid_options import HINT_SPAN, GridOptions, grid_for_song
 from gpchoreo.music.meter import MeterChoice
 
@@ -221,3 +221,49 @@ def test_offbeat_on_a_dance_is_one_line_and_exit_2(tmp_path, data_dir):
     assert done.returncode == 2 and not out.exists()
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "--offbeat moves a song's tracked beats" in lines[0] and vmd.name in lines[0]
+
+
+# The dotted check (session 8): a level whose third-points recur and whose half-way points do not may be three
+# eighth notes of a beat 1.5 times as fast; it makes the level doubtful and names the 3/2, never moves it.
+
+def _pulses(bpm, per_beat, seconds=40.0, seed=0):
+    """Onset envelope (frames at FPS) of pulses ``per_beat`` (amplitudes, evenly spaced) in every beat."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * FPS)
+    step = 60.0 / bpm * FPS / len(per_beat)
+    env = np.zeros(n)
+    k = 0
+    while k * step < n - 2:
+        i = int(round(k * step))
+        a = per_beat[k % len(per_beat)] * rng.uniform(0.9, 1.1)
+        env[i] += a
+        env[i + 1] += 0.5 * a
+        k += 1
+    return env + 0.05 * rng.random(n)
+
+
+def test_a_level_divided_in_thirds_is_kept_but_names_its_three_halves():
+    est = tracking.tempo_estimate(_pulses(110.0, [1.0, 0.3, 0.6]), FPS)
+    assert est.bpm == pytest.approx(110.0, rel=0.02)          # kept: the check never moves the level
+    assert est.thirds > tracking.THIRDS
+    assert est.other_bpm == pytest.approx(165.0, rel=0.03)
+    assert dotted_confidence(est.thirds, tracking.THIRDS) < LEVEL_WEAK
+    conf = _conf(level=dotted_confidence(est.thirds, tracking.THIRDS), other_bpm=est.other_bpm)
+    assert "try --bpm-hint 165 (the other level it weighed)" in doubt_warning(conf, "song.mp3")
+
+
+def test_a_level_divided_in_halves_is_not_doubted_by_the_dotted_check():
+    est = tracking.tempo_estimate(_pulses(110.0, [1.0, 0.5]), FPS)
+    assert est.bpm == pytest.approx(110.0, rel=0.02)
+    assert est.thirds is not None and est.thirds < 0           # its half-way points recur, its thirds do not
+    assert dotted_confidence(est.thirds, tracking.THIRDS) == 1.0
+
+
+def test_dotted_confidence_is_even_odds_at_the_threshold_and_falls_above_it():
+    from gpchoreo.music.confidence import LEVEL_BAND
+
+    t = tracking.THIRDS
+    values = [dotted_confidence(t + d, t) for d in (-LEVEL_BAND / 2, -0.05, 0.0, 0.05, LEVEL_BAND / 2)]
+    assert values[0] == 1.0 and values[2] == pytest.approx(LEVEL_WEAK) and values[4] == 0.0
+    assert all(a > b for a, b in zip(values, values[1:]))
+    assert dotted_confidence(None, t) == 1.0 == dotted_confidence(-3.0, t)

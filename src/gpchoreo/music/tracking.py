@@ -13,7 +13,10 @@ involved):
    The comb cannot choose between a beat and its half (at half the tempo it sums the even multiples of the
    period, which strong and weak beats make the larger), so the prior chooses; its choice is doubled when
    the double's half-way points recur too (that level is itself divided, so it is the beat and not the
-   eighth notes of a slower one: :func:`_metrical_level`).
+   eighth notes of a slower one: :func:`_metrical_level`). A level that looks like a dotted grouping of
+   a beat 1.5 times as fast (its third-points recur and its half-way points do not, :func:`_dotted_figure`)
+   is kept, but the confidence says so and the warning names the faster tempo: in a 12/8 or 6/8 song the
+   same figure can be as high, so it does not move the level.
    Its steadiness, the comb value times the square root of the number of frames (noise of any length
    scores about 1), is the first test against silence, noise and speech; everything above that is danced.
    Audio below it is refused only when it also holds no notes (:mod:`.tonality`: spectral peaks that keep
@@ -46,8 +49,8 @@ import numpy as np
 from .beat_path import beat_frames, steady_beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
-from .confidence import (METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, level_confidence, tempo_confidence,
-                         unsure_beats)
+from .confidence import (METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, dotted_confidence, level_confidence,
+                         tempo_confidence, unsure_beats)
 from .meter import beat_sync, infer_meter_phase
 from .offbeat import offbeat_check
 from .spectrum import power_chunks
@@ -67,6 +70,13 @@ COMB = 4                # the beat period must show at 1..COMB times itself
 #: reach if the range does; with 200 a 200-BPM game track stayed at 100 (fresh part A: jewels).
 BPM_RANGE = (60.0, 215.0)
 SUBDIVISION = 0.5       # a level is a beat (not the eighth notes) if its half-way points recur half as much as it
+#: A level looks like a dotted grouping (three eighth notes) of a beat 1.5 times as fast when its third-points
+#: recur more than its half-way points by this much (both against its comb score; :func:`_dotted_figure`),
+#: and the tempo level is then doubtful. Chosen on fresh part A and TUNE (session 8): A's two songs at 2/3
+#: of madmom's tempo are at 0.69 and 1.35, its songs at madmom's tempo at most 0.55 (start1-jt), TUNE's at
+#: most 0.12; the middle of A's gap. It only warns: synthetic 12/8 drum patterns reach 0.73-0.80 at their
+#: own (right) level (docs/beats.md, session 8).
+THIRDS = 0.62
 OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natural-log) distance
 TIGHTNESS = 100         # librosa DP: how strongly beat intervals keep to the tempo
 STEADY_TIGHTNESS = 400  # the second path's, against the first path's own local period (beat_path.steady_beat_frames)
@@ -212,14 +222,33 @@ def _prior(bpms: np.ndarray) -> np.ndarray:
     return np.exp(-0.5 * (np.log2(bpms / PRIOR_BPM) / PRIOR_OCTAVES) ** 2)
 
 
+def _recurrence(r: np.ndarray, lag: float, span: float, fractions) -> float:
+    """Mean autocorrelation ``r`` at the lags ``(k + f) * lag`` (frames) up to ``span``, over ``f`` in
+    ``fractions`` and k = 0, 1, ...: how strongly those points between beats of period ``lag`` recur."""
+    k = np.arange(int(span / lag) + 1)
+    at = np.concatenate([(k + f) * lag for f in fractions])
+    at = at[(at <= span * 1.0001) & (at < r.size - 1)]
+    if at.size == 0:
+        return 0.0
+    return float(np.interp(at, np.arange(r.size), r).mean())
+
+
 def _subdivision(r: np.ndarray, lag: float, span: float) -> float:
     """Mean autocorrelation ``r`` at the half-way lags ``(k + 1/2) * lag`` (frames) up to ``span``: whether
     the points half-way between beats of period ``lag`` recur, i.e. whether that level is itself divided."""
-    half = (np.arange(int(span / lag) + 1) + 0.5) * lag
-    half = half[(half <= span * 1.0001) & (half < r.size - 1)]
-    if half.size == 0:
-        return 0.0
-    return float(np.interp(half, np.arange(r.size), r).mean())
+    return _recurrence(r, lag, span, (0.5,))
+
+
+def _comb_peak_near(bpms: np.ndarray, score: np.ndarray, bpm: float) -> int | None:
+    """Index of the best comb candidate within ``OCTAVE_SNAP`` of ``bpm`` if it is a peak of the comb
+    (a local maximum above 0), else None: no beat there."""
+    near = np.flatnonzero(np.abs(np.log(bpms / bpm)) < OCTAVE_SNAP)
+    if near.size == 0:
+        return None
+    j = int(near[np.argmax(score[near])])
+    if score[j] <= 0 or not 0 < j < len(bpms) - 1 or score[j] < max(score[j - 1], score[j + 1]):
+        return None
+    return j
 
 
 def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np.ndarray, i: int,
@@ -265,14 +294,51 @@ def _metrical_level(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np
     b2 = 2.0 * bpms[i]
     if b2 > hi * 1.0001:
         return i, None, None
-    near = np.flatnonzero(np.abs(np.log(bpms / b2)) < OCTAVE_SNAP)
-    if near.size == 0:
-        return i, None, None
-    j = int(near[np.argmax(score[near])])
-    if score[j] <= 0 or not 0 < j < len(bpms) - 1 or score[j] < max(score[j - 1], score[j + 1]):
+    j = _comb_peak_near(bpms, score, b2)
+    if j is None:
         return i, None, None  # no peak of the comb there: no beat at the double
     divided = _subdivision(r, float(lags[j]), span) / score[j]
     return (j if divided >= SUBDIVISION else i), float(divided), j
+
+
+def _dotted_figure(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np.ndarray, i: int,
+                   span: float, hi: float) -> tuple[float | None, int | None]:
+    """How much the level ``i`` looks like three eighth notes of a beat 1.5 times as fast.
+
+    A straight beat with eighth notes has a comb peak at 1.5 times its period too (three eighth notes),
+    and the prior, centred on 120 BPM, can prefer that slower pulse: a 165-BPM game track comes out at
+    110, one beat in three on madmom's (beat F 0.38-0.41 on 11 fresh tracks). At such a level the points a
+    third and two thirds of the way between beats recur (they are eighth notes and beats of the faster
+    level) while its half-way points (sixteenth notes there) do not. A beat of its own is mostly divided in
+    halves; but a 6/8 or 12/8 beat is divided in thirds too, and drum patterns of those meters score as
+    high as the dotted game tracks, so the figure makes the level doubtful (the warning names the 3/2)
+    and never moves it.
+
+    Parameters
+    ----------
+    r, bpms, lags, score, span, hi
+        As for :func:`_metrical_level`.
+    i : int
+        The level chosen.
+
+    Returns
+    -------
+    thirds : float or None
+        Mean autocorrelation at the third-points of ``i`` minus that at its half-way points, over its comb
+        score (compared with ``THIRDS``); None where there is no 3/2 to weigh (out of range, or no comb
+        peak there).
+    dotted : int or None
+        The 3/2's index into ``bpms`` (None with ``thirds``).
+    """
+    b3 = 1.5 * bpms[i]
+    if b3 > hi * 1.0001:
+        return None, None
+    j = _comb_peak_near(bpms, score, b3)
+    if j is None:
+        return None, None
+    lag = float(lags[i])
+    thirds = (_recurrence(r, lag, span, (1 / 3, 2 / 3)) - _subdivision(r, lag, span)) / score[i]
+    return float(thirds), j
 
 
 @dataclass(frozen=True)
@@ -289,14 +355,21 @@ class TempoEstimate:
         The metrical-level check's ratio (:func:`_metrical_level`): at least ``SUBDIVISION`` means the
         double of the prior's tempo was taken. None where no double was weighed.
     other_bpm : float or None
-        The other metrical level the check weighed: the prior's tempo where the double was taken, the
-        double where it was not; None where no double was weighed.
+        The other metrical level weighed by the less sure of the two checks (see
+        :func:`~gpchoreo.music.confidence.level_confidence` and :func:`~.confidence.dotted_confidence`):
+        for the level check, the prior's tempo where the double was taken, the double where it was not;
+        for the dotted check, the 3/2. None where no other level was weighed.
+    thirds : float or None
+        The dotted check's figure (:func:`_dotted_figure`): above ``THIRDS`` the level looks like three
+        eighth notes of the 3/2. None where it was not weighed (no 3/2 in range or on a comb peak, or the
+        double was taken).
     """
 
     bpm: float
     steadiness: float
     divided: float | None = None
     other_bpm: float | None = None
+    thirds: float | None = None
 
 
 def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[float, float]:
@@ -344,13 +417,17 @@ def tempo_estimate(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> TempoE
     score = _comb(r, lags, span=span)
     weighted = np.maximum(score, 0) * _prior(bpms)
     i = i_prior = int(np.argmax(weighted))
-    divided = other = None
+    divided = other = thirds = None
     if span >= COMB * 60.0 * fps / lo - 1e-9:
-        # the level check compares autocorrelations at a dozen lags: only where the envelope holds three
+        # the level checks compare autocorrelations at a dozen lags: only where the envelope holds three
         # full spans (about 12 s at the default range; a 3-s clip's long lags are noise)
         i, divided, j = _metrical_level(r, bpms, lags, score, i, span, hi)
         if j is not None:
             other = float(bpms[i_prior] if i == j else bpms[j])
+        if j is None or i != j:   # a doubled level is divided in halves (that is why it was taken)
+            thirds, j3 = _dotted_figure(r, bpms, lags, score, i, span, hi)
+            if j3 is not None and dotted_confidence(thirds, THIRDS) < level_confidence(divided, SUBDIVISION):
+                other = float(bpms[j3])
     # parabolic refinement on the (log-spaced) grid
     if 0 < i < len(bpms) - 1:
         s0, s1, s2 = weighted[i - 1], weighted[i], weighted[i + 1]
@@ -361,7 +438,7 @@ def tempo_estimate(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> TempoE
         bpm = float(bpms[i])
     # steadiness from the prior's level: naming the double the beat does not make the onsets less periodic
     # (so the level check never moves a song across the refusal line)
-    return TempoEstimate(bpm, float(max(score[i_prior], 0.0) * np.sqrt(onset.size)), divided, other)
+    return TempoEstimate(bpm, float(max(score[i_prior], 0.0) * np.sqrt(onset.size)), divided, other, thirds)
 
 
 LOCAL_WINDOW = 60.0     # seconds of onset envelope per local tempo estimate
@@ -587,7 +664,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
                           phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
                           unsure=unsure_beats(env, feat.fps, t_all),
-                          level=level_confidence(tempo.divided, SUBDIVISION), other_bpm=tempo.other_bpm,
+                          level=min(level_confidence(tempo.divided, SUBDIVISION),
+                                    dotted_confidence(tempo.thirds, THIRDS)), other_bpm=tempo.other_bpm,
                           downbeat_shifts=_downbeat_shifts(choice))
     attach_confidence(grid, conf)
     if return_info:
