@@ -226,20 +226,9 @@ def test_offbeat_on_a_dance_is_one_line_and_exit_2(tmp_path, data_dir):
 # The dotted check (session 8): a level whose third-points recur and whose half-way points do not may be three
 # eighth notes of a beat 1.5 times as fast; it makes the level doubtful and names the 3/2, never moves it.
 
-def _pulses(bpm, per_beat, seconds=40.0, seed=0):
-    """Onset envelope (frames at FPS) of pulses ``per_beat`` (amplitudes, evenly spaced) in every beat."""
-    rng = np.random.default_rng(seed)
-    n = int(seconds * FPS)
-    step = 60.0 / bpm * FPS / len(per_beat)
-    env = np.zeros(n)
-    k = 0
-    while k * step < n - 2:
-        i = int(round(k * step))
-        a = per_beat[k % len(per_beat)] * rng.uniform(0.9, 1.1)
-        env[i] += a
-        env[i + 1] += 0.5 * a
-        k += 1
-    return env + 0.05 * rng.random(n)
+def _pulses(bpm, per_beat):
+    """:func:`test_tempo_level._envelope` with ``per_beat`` (amplitudes of one beat's evenly spaced pulses)."""
+    return _envelope(bpm, list(per_beat) * 2)
 
 
 def test_a_level_divided_in_thirds_is_kept_but_names_its_three_halves():
