@@ -3,8 +3,8 @@
 Three parts, each in [0, 1]: *tempo* (how far the song's beat periodicity stands above that of noise of
 the same length), *meter* (how clearly the accent and harmony cues group by 3 or by 4) and *bar phase*
 (how clearly one beat of the bar carries the most accent). ``overall`` is their geometric mean. A fourth,
-*level* (whether the beat is counted at the right metrical level, not at half or double speed), is kept
-apart from it. A grid is *doubtful* (``gpchoreo dance`` warns) when the overall is below
+*level* (whether the beat is counted at the right metrical level, not at half or double speed, nor at 2/3
+of a faster beat), is kept apart from it. A grid is *doubtful* (``gpchoreo dance`` warns) when the overall is below
 :data:`DOUBTFUL_BELOW`, when the tempo or the meter is below :data:`WEAK_PART`, when the bar phase is below
 :data:`PHASE_WEAK`, or when the level is below :data:`LEVEL_WEAK`; the warning names the fix with its
 numbers where the tracker has them (the other level's tempo for ``--bpm-hint``, the other bar lines, best
@@ -42,12 +42,13 @@ Z_SURE = 8.0
 #: The metrical level: confidence grows linearly with the distance of the level check's ratio
 #: (``tracking._metrical_level``) from its threshold (``tracking.SUBDIVISION``), full at ``LEVEL_BAND``.
 #: Below ``LEVEL_WEAK`` (the ratio within 0.15 of the threshold) the grid is doubtful and the warning names
-#: the other level's tempo. The dotted check (``tracking._dotted_figure``) maps onto the same scale
-#: (:func:`dotted_confidence`): doubtful above its threshold, where the warning names the 3/2. Chosen on fresh part A (``benchmarks/hints_study.py a``): of its 10 songs at
+#: the other level's tempo. Chosen on fresh part A (``benchmarks/hints_study.py a``): of its 10 songs at
 #: another level than madmom's, 5 have no other level weighed at all and 3 are far from the threshold; the
 #: band warns 2 of them (airship_2, voc-night, both naming madmom's tempo), 2 songs wrong otherwise, and
 #: 1 right song (jewels, whose ratio sits on the threshold: a coin flip, honestly reported). TUNE's songs
 #: are all 0.47 or more away (confidence 1).
+#: The dotted check (``tracking._dotted_figure``) is mapped onto the same scale by :func:`dotted_confidence`:
+#: doubtful above its threshold, where the warning names the 3/2 of the tempo.
 LEVEL_BAND = 0.3
 LEVEL_WEAK = 0.5
 METER_SCALE = 2.0   # |sum of weighted log F ratios| giving 63 % meter confidence

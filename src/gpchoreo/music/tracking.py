@@ -74,7 +74,7 @@ SUBDIVISION = 0.5       # a level is a beat (not the eighth notes) if its half-w
 #: recur more than its half-way points by this much (both against its comb score; :func:`_dotted_figure`),
 #: and the tempo level is then doubtful. Chosen on fresh part A and TUNE (session 8): A's two songs at 2/3
 #: of madmom's tempo are at 0.69 and 1.35, its songs at madmom's tempo at most 0.55 (start1-jt), TUNE's at
-#: most 0.12; the middle of A's gap. It only warns: synthetic 12/8 drum patterns reach 0.73-0.80 at their
+#: most 0.12; the middle of A's gap. It only warns: a synthetic 12/8 drum pattern reaches 0.71-0.81 at its
 #: own (right) level (docs/beats.md, session 8).
 THIRDS = 0.62
 OCTAVE_SNAP = 0.03      # the double of a tempo is looked for within this (natural-log) distance
@@ -310,9 +310,9 @@ def _dotted_figure(r: np.ndarray, bpms: np.ndarray, lags: np.ndarray, score: np.
     110, one beat in three on madmom's (beat F 0.38-0.41 on 11 fresh tracks). At such a level the points a
     third and two thirds of the way between beats recur (they are eighth notes and beats of the faster
     level) while its half-way points (sixteenth notes there) do not. A beat of its own is mostly divided in
-    halves; but a 6/8 or 12/8 beat is divided in thirds too, and drum patterns of those meters score as
-    high as the dotted game tracks, so the figure makes the level doubtful (the warning names the 3/2)
-    and never moves it.
+    halves; but a 6/8 or 12/8 beat is divided in thirds too, and a synthetic 12/8 drum pattern scores as
+    high as some of the dotted game tracks (0.71-0.81 against 0.65-1.50), so the figure makes the level
+    doubtful (the warning names the 3/2) and never moves it.
 
     Parameters
     ----------
