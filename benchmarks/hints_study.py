@@ -4,8 +4,8 @@ For every song of a set this prints what the tracker weighed and what would have
 
 - the tempo ratio ours / reference, the metrical-level check's ratio (``divided``: the double of the prior's
   tempo is taken at ``SUBDIVISION`` and above), the dotted check's figure (``thirds``: above ``THIRDS`` the
-  level is doubtful and the warning names its 3/2) and the other level the closer check weighed (``other``, as a ratio to the
-  reference tempo: 1.00 means the other level was the reference's);
+  level is doubtful and the warning names its 3/2) and the other level the less sure check weighed
+  (``other``, as a ratio to the reference tempo: 1.00 means the other level was the reference's);
 - whether ``--bpm-hint`` at the reference's tempo makes the grid right (``hint right``): what a user who
   knows the song's tempo gets;
 - for songs whose beats are right (beat F >= 0.9) and bar lines wrong: the bar-line shift that fixes them
@@ -81,7 +81,8 @@ def main(argv=None) -> int:
         other = tempo.other_bpm / ref.tempo if tempo.other_bpm else float("nan")
         conf = est.confidence
         row = {"name": name, "fb": fb, "fd": fd, "right": fb >= 0.9 and fd >= 0.8, "ratio": ratio,
-               "divided": tempo.divided, "other": other, "level": conf.level, "warned": conf.doubtful,
+               "divided": tempo.divided, "thirds": tempo.thirds, "other": other, "level": conf.level,
+               "warned": conf.doubtful,
                "weakest": conf.weakest(), "meter": est.meter}
         hint = ""
         if abs(np.log2(ratio)) > 0.4:
@@ -101,7 +102,7 @@ def main(argv=None) -> int:
             row["rank"] = ranked.index(row["fix_k"]) + 1 if row["fix_k"] in ranked else None
             fix_k, rank = str(row["fix_k"]), str(row["rank"])
         off = ""
-        mids = 0.5 * (est.times[:-1] + est.times[1:])
+        mids = 0.5 * (est.times[:-1] + est.times[1:])   # the other lane: where --offbeat puts the beats
         if abs(np.log2(ratio)) <= 0.4 and fb < 0.3 and mir_eval.beat.f_measure(ref.times, mids) >= 0.6:
             o = track_beats(y, sr, name=name, offbeat=True)
             ob, od = fs(ref, o)
@@ -111,7 +112,6 @@ def main(argv=None) -> int:
             off = f"{ob:.2f}/{od:.2f}"
         div = f"{tempo.divided:7.2f}" if tempo.divided is not None else "      -"
         thirds = f"{tempo.thirds:6.2f}" if tempo.thirds is not None else "     -"
-        row["thirds"] = tempo.thirds
         print(f"  {name:44s} {fb:6.3f} {fd:6.3f} {ratio:6.3f} {div} {thirds} {other:6.3f} {conf.level:5.2f} {hint:>11s} "
               f"{fix_k:>4s} {rank:>5s} {off:>9s}  {'right' if row['right'] else 'WRONG'}"
               f"{' warned (' + conf.weakest() + ')' if conf.doubtful else ''}", flush=True)

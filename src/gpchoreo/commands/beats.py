@@ -27,7 +27,6 @@ def _grid_from_vmd(path: str, args, opts):
     """Grid and speed curve of a dance: --beats / --bpm if given, else estimated from the motion (near
     --bpm-hint if given)."""
     from ..music import motion_beats  # helper module for motion tempo; imported only for .vmd input
-    from ..music.beatgrid import BeatGrid
     from ..music.beatgrid import read_grid
     from ..body.motion import load_motion
 
@@ -36,22 +35,15 @@ def _grid_from_vmd(path: str, args, opts):
                              f"motion (move them with --beats FILE)")
     motion = load_motion(path)
     duration = motion.positions.shape[0] / float(motion.fps)
-    if args.beats is not None:
-        grid = read_grid(args.beats, meter=args.meter or 4)
-    elif args.bpm is not None:
-        grid = BeatGrid.from_bpm(args.bpm, args.offset or 0.0, args.meter or 4, duration)
-    elif opts.bpm_range is not None:
-        grid = motion_beats.grid_from_motion(motion, bpm_range=opts.bpm_range)
+    if opts.bpm is not None:
+        grid = opts.fixed_grid(duration)
+    elif opts.beats is not None:
+        grid = opts.shifted(read_grid(opts.beats, meter=opts.meter or 4))
     else:
-        grid = motion_beats.grid_from_motion(motion)
-    if args.downbeat_shift:
-        grid = grid.shift_downbeat(args.downbeat_shift)
-    curve = None
-    if hasattr(motion_beats, "motion_speed"):
-        out = motion_beats.motion_speed(motion)
-        speed, fps = out if isinstance(out, tuple) else (out, motion.fps)  # (speed, fps) or speed
-        speed = np.asarray(speed, dtype=float).reshape(-1)
-        curve = (np.arange(speed.size) / float(fps), speed, "motion speed")
+        grid = opts.shifted(motion_beats.grid_from_motion(motion,
+                                                          bpm_range=opts.bpm_range or motion_beats.BPM_RANGE))
+    speed, fps = motion_beats.motion_speed(motion)
+    curve = (np.arange(speed.size) / float(fps), np.asarray(speed, dtype=float), "motion speed")
     return grid, curve
 
 

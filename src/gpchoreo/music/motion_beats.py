@@ -89,6 +89,8 @@ MIN_DANCE_SPEED = 1.0
 #: Centre and spread (octaves) of the log-normal tempo prior used to pick the beat level.
 PRIOR_BPM = 130.0
 PRIOR_OCTAVES = 0.8
+#: tempi a dance's beat is looked for in (BPM) unless the user hints at one (``--bpm-hint``)
+BPM_RANGE = (70.0, 200.0)
 
 #: Weight of the hit strength against the bar-line pose novelty in the downbeat score.
 HIT_WEIGHT = 0.5
@@ -460,7 +462,7 @@ def _label(motion, name) -> str:
     return f"the motion (made for model {model!r})" if model else "the motion"
 
 
-def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
+def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=BPM_RANGE,
                    start: float | None = None, end: float | None = None, skeleton=None,
                    min_confidence: float = 0.1, name: str | None = None) -> MotionBeats:
     """Tempo, beats and bar lines of a dance from its motion; see the module docstring.
@@ -576,7 +578,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(
                        downbeat_from_start=from_start)
 
 
-def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=(70.0, 200.0),
+def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=BPM_RANGE,
                      start: float | None = None, end: float | None = None, skeleton=None,
                      min_confidence: float = 0.1, name: str | None = None) -> BeatGrid:
     """The beat grid of a dance from its motion alone (see :func:`analyze_motion`).

@@ -371,6 +371,11 @@ class TempoEstimate:
     other_bpm: float | None = None
     thirds: float | None = None
 
+    @property
+    def level(self) -> float:
+        """Confidence in [0, 1] of the metrical level: that of the less sure of the two checks."""
+        return min(level_confidence(self.divided, SUBDIVISION), dotted_confidence(self.thirds, THIRDS))
+
 
 def estimate_tempo(onset: np.ndarray, fps: float, bpm_range=BPM_RANGE) -> tuple[float, float]:
     """Tempo from a comb over the onset envelope's autocorrelation, with a prior on dance tempi and a check
@@ -664,12 +669,12 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
                           phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
                           unsure=unsure_beats(env, feat.fps, t_all),
-                          level=min(level_confidence(tempo.divided, SUBDIVISION),
-                                    dotted_confidence(tempo.thirds, THIRDS)), other_bpm=tempo.other_bpm,
+                          level=tempo.level, other_bpm=tempo.other_bpm,
                           downbeat_shifts=_downbeat_shifts(choice))
     attach_confidence(grid, conf)
     if return_info:
-        return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "tempo": tempo, "meter": choice, "sync": sync,
+        return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "tempo": tempo, "meter": choice,
+                      "sync": sync,
                       "confidence": conf, "beats": t}
     return grid
 
