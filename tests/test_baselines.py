@@ -10,7 +10,7 @@ from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.learn.corpus import load_manifest
 from gpchoreo.errors import ParameterError
 from gpchoreo.body.pose import PoseEncoder
-from gpchoreo.make.synth import plan_frames
+from gpchoreo.make.timeline import plan_frames
 
 DANCES = ("galaxias", "magic_of_xyz")
 

@@ -10,7 +10,8 @@ from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
 from gpchoreo.body.export import dance_to_vmd
 from gpchoreo.learn.style import load_default_style
 from gpchoreo.make.options import DanceOptions
-from gpchoreo.make.synth import plan_frames, speed_warp, synthesize
+from gpchoreo.make.synth import synthesize
+from gpchoreo.make.timeline import plan_frames, speed_warp
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +56,7 @@ def _body_quat_columns(enc):
 
 def test_beat_one_of_each_bar_is_the_next_moves_own_pose(style):
     grid = BeatGrid.from_bpm(128, offset=0.5, meter=4, duration=40.0)
-    from gpchoreo.make.synth import move_phase_shifts
+    from gpchoreo.make.moves import move_phase_shifts
     motion, clusters = synthesize(style, grid, 40.0, DanceOptions(seed=3, render="sharp", energy=None))
     # each move is played this far ahead (its pauses on the beats)
     shifts = move_phase_shifts(style, clusters, style.renderer("sharp"))
@@ -98,7 +99,7 @@ def test_beat_one_of_each_bar_is_a_member_of_its_cluster(style):
 
 
 def test_slow_songs_get_bigger_moves_not_faster_or_wilder_ones(style):
-    from gpchoreo.make.synth import MAX_GAIN, tempo_gain
+    from gpchoreo.make.moves import MAX_GAIN, tempo_gain
     from gpchoreo.measure.evaluate import evaluate_motion
 
     g = tempo_gain(np.array([40.0, 120.0, 150.0, 400.0]), 100.0, 1.0)

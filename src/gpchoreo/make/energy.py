@@ -35,7 +35,7 @@ from ..learn.style import Style
 MIN_SCALE, MAX_SCALE = 0.7, 1.4
 #: A first scale whose dance misses the target energy by more than this share is corrected once.
 TOLERANCE = 0.03
-#: Beats of a training bar (the style's dances are cut into 4-beat bars; :data:`gpchoreo.make.synth.MODEL_BEATS`).
+#: Beats of a training bar (the style's dances are cut into 4-beat bars; :data:`gpchoreo.make.timeline.MODEL_BEATS`).
 BAR_BEATS = 4
 
 

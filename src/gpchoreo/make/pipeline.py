@@ -1,4 +1,8 @@
-"""A dance for a decoded song: grid fitted to the song, structure repeats, synthesis, in one call."""
+"""A dance for a decoded song, in one call: grid fitted to the song -> structure repeats -> plan -> frames.
+
+New outputs made beside the body (a face, a camera) take the :class:`Dance` (its plan, grid and motion); see
+``docs/architecture.md``.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +14,9 @@ from ..body.motion import Motion
 from ..learn.style import Style
 from ..music.beatgrid import BeatGrid
 from .options import DanceOptions
-from .synth import fit_grid_to_song, synthesize
+from .plan import DancePlan, plan_dance
+from .render import render_plan
+from .timeline import fit_grid_to_song
 
 __all__ = ["Dance", "dance_song"]
 
@@ -32,6 +38,8 @@ class Dance:
         or exact move (``"exact"``), it repeats.
     song_duration : float
         Length of the song, seconds.
+    plan : DancePlan or None
+        What every bar plays and where every frame sits (:func:`gpchoreo.make.plan.plan_dance`).
     """
 
     motion: Motion
@@ -39,6 +47,7 @@ class Dance:
     clusters: np.ndarray
     repeats: dict = field(default_factory=dict)
     song_duration: float = 0.0
+    plan: DancePlan | None = None
 
     @property
     def danced_share(self) -> float:
@@ -74,5 +83,7 @@ def dance_song(samples, sr: int, style: Style, grid: BeatGrid, options: DanceOpt
     if o.structure != "off":
         from ..music.structure import repeated_bars
         repeats = repeated_bars(samples, sr, grid)
-    motion, clusters = synthesize(style, grid, duration, o, repeats=repeats)
-    return Dance(motion=motion, grid=grid, clusters=clusters, repeats=repeats, song_duration=duration)
+    plan = plan_dance(style, grid, duration, o, repeats=repeats)
+    motion = render_plan(style, plan)
+    return Dance(motion=motion, grid=plan.grid, clusters=plan.clusters, repeats=repeats, song_duration=duration,
+                 plan=plan)

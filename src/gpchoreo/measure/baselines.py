@@ -101,7 +101,7 @@ def random_bars(source, grid: BeatGrid, duration: float, seed: int = 0, encoder=
     from ..body import pose_ops
     from ..learn.bars import Bar
     from ..body.pose import PoseEncoder
-    from ..make.synth import plan_frames
+    from ..make.timeline import plan_frames
 
     encoder = encoder or PoseEncoder()
     source = list(source)
@@ -152,7 +152,8 @@ def paper(style, grid: BeatGrid, duration: float, seed: int = 0, audio_start_fra
     clusters : ndarray of int, shape (n_bars,)
     """
     from ..make.sequence import choose_sequence, join_costs
-    from ..make.synth import plan_frames, render_curves
+    from ..make.render import render_curves
+    from ..make.timeline import plan_frames
 
     if grid.n_bars < 1:
         raise ParameterError(f"the song ({duration:.1f} s) is shorter than one bar: no full bar in its beat grid")
