@@ -13,7 +13,7 @@ import pytest
 from gpchoreo.errors import NoBeatError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import BeatGrid
-from gpchoreo.music.confidence import GridConfidence, doubt_warning, unsure_beats, unsure_spans
+from gpchoreo.music.confidence import GridConfidence, doubt_explanation, doubt_warning, unsure_beats, unsure_spans
 from gpchoreo.music.meter import bar_novelty, f_statistic
 from gpchoreo.music.tracking import attach_confidence, confidence_of, track_beats
 
@@ -154,10 +154,15 @@ def test_a_bar_phase_below_even_odds_is_doubtful_alone():
 
 
 def test_doubt_warning_names_the_fixes():
-    w = doubt_warning(confidence_of(_doubtful_grid()), "song.mp3")
-    assert w.startswith("song.mp3: the beat grid is doubtful") and "bar phase" in w
-    for opt in ("--bpm", "--meter", "--downbeat-shift", "--beats"):
-        assert opt in w
+    conf = confidence_of(_doubtful_grid())
+    w = doubt_warning(conf, "song.mp3")
+    first, second = w.splitlines()
+    assert first.startswith("song.mp3: doubtful beat grid (bar phase") and "try --downbeat-shift" in first
+    for opt in ("--bpm", "--meter", "--offbeat", "--explain"):
+        assert opt in second
+    explained = "\n".join(doubt_explanation(conf, "song.mp3"))
+    for opt in ("--bpm BPM --offset SECONDS", "--meter 3|4", "--downbeat-shift", "--beats FILE", "--offbeat"):
+        assert opt in explained
     assert doubt_warning(None, "x") is None  # a --bpm or --beats grid has no tracker doubt
 
 
@@ -166,7 +171,8 @@ def test_dance_warns_on_a_doubtful_grid(capsys):
 
     assert warn_if_doubtful(_doubtful_grid(), "song.mp3")
     err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1 and "--downbeat-shift" in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 2 and "try --downbeat-shift" in lines[0] and all(len(x) <= 120 for x in lines)
     assert not warn_if_doubtful(_clip("beats/gtzan/country.00000.wav"), "country.wav")
     assert capsys.readouterr().err == ""
 
@@ -228,3 +234,26 @@ def test_soft_music_without_drums_is_danced_in_its_meter(meter, bpm):
     assert g.tempo == pytest.approx(bpm, rel=0.03)
     hit = [np.min(np.abs(g.downbeats - d)) < 0.25 * 60.0 / bpm for d in downbeats[2:-2]]
     assert np.mean(hit) > 0.9
+
+
+@pytest.mark.parametrize("song", ["song.mp3", "/music/" + "長い曲名" * 40 + ".mp3", "x" * 400 + ".wav"])
+@pytest.mark.parametrize("kw", [dict(phase=0.3, downbeat_shifts=(-1, 2, 1)), dict(level=0.1, other_bpm=176.4),
+                                dict(meter=0.1), dict(tempo=0.1), dict(phase=0.2)])
+def test_every_warning_line_fits_120_characters_and_the_first_names_one_fix(song, kw):
+    base = {"tempo": 0.95, "meter": 0.95, "phase": 0.95, "unsure": np.zeros(4, bool), **kw}
+    conf = GridConfidence(**base)
+    lines = ("gpchoreo: warning: " + doubt_warning(conf, song)).splitlines()
+    assert len(lines) == 2 and all(len(x) <= 120 for x in lines), lines
+    assert lines[0].count(" try ") == 1 and " else " not in lines[0].split(" try ")[1].split(" (")[0]
+    first_fix = doubt_explanation(conf, song)[3].removeprefix("  try first: ").split(" (")[0]
+    assert first_fix in lines[0]
+
+
+def test_beats_explain_prints_every_fix():
+    song = DATA / "songs_more" / "ballroom_R_1.mp3"
+    r = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(song), "--explain"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = r.stdout.splitlines()
+    assert out[1].startswith("ballroom_R_1.mp3: confidence ") and "try first:" in r.stdout
+    assert sum(x.startswith("  else:") for x in out) == 5 and r.stderr == ""

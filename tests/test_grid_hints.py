@@ -16,7 +16,7 @@ import pytest
 from gpchoreo.errors import ParameterError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music import tracking
-from gpchoreo.music.confidence import LEVEL_WEAK, GridConfidence, doubt_warning, dotted_confidence, level_confidence
+from gpchoreo.music.confidence import LEVEL_WEAK, GridConfidence, doubt_explanation, doubt_warning, dotted_confidence, level_confidence
 from gpchoreo.music.grid_options import HINT_SPAN, GridOptions, grid_for_song
 from gpchoreo.music.meter import MeterChoice
 
@@ -116,23 +116,27 @@ def test_a_weak_level_is_doubtful_and_the_warning_names_the_other_tempo():
     shaky = _conf(level=LEVEL_WEAK / 2, other_bpm=176.4)
     assert shaky.doubtful and shaky.weakest() == "tempo level"
     w = doubt_warning(shaky, "song.mp3")
-    assert "the tempo level is the least sure: try --bpm-hint 176 (the other level it weighed)" in w
+    assert "(tempo level 0.25); try --bpm-hint 176" in w.splitlines()[0]
+    assert "  try first: --bpm-hint 176 (the other level it weighed)" in doubt_explanation(shaky, "song.mp3")
     assert f"tempo level {LEVEL_WEAK / 2:.2f}" in shaky.describe()
     # a level just above the bar is not doubtful, and does not crowd the other parts' fixes
     calm = _conf(level=LEVEL_WEAK + 0.05, other_bpm=176.4, phase=0.3)
     assert calm.weakest() == "bar phase"
     assert "--bpm-hint 176" not in doubt_warning(calm, "song.mp3")   # only named where the level is weak
-    assert "--bpm-hint BPM (the tempo you count)" in doubt_warning(calm, "song.mp3")
+    assert "--bpm-hint BPM" in doubt_warning(calm, "song.mp3").splitlines()[1]
+    assert "  else:      --bpm-hint BPM (the tempo you count)" in doubt_explanation(calm, "song.mp3")
     assert "tempo level" not in _conf().describe()
 
 
 def test_the_bar_phase_warning_names_the_other_bar_lines_best_first():
     w = doubt_warning(_conf(phase=0.3, downbeat_shifts=(-1, 2, 1)), "song.mp3")
-    assert "try --downbeat-shift -1 (the runner-up bar line; else 2 or 1)" in w
+    assert "try --downbeat-shift -1 (else 2 or 1)" in w.splitlines()[0]
+    assert "  try first: --downbeat-shift -1 (the runner-up bar line; else 2 or 1)" in doubt_explanation(
+        _conf(phase=0.3, downbeat_shifts=(-1, 2, 1)), "song.mp3")
     w3 = doubt_warning(_conf(phase=0.3, downbeat_shifts=(1, -1)), "song.mp3")
-    assert "try --downbeat-shift 1 (the runner-up bar line; else -1)" in w3
+    assert "try --downbeat-shift 1 (" in w3.splitlines()[0] and "else -1)" in w3.splitlines()[0]
     assert "--downbeat-shift K" in doubt_warning(_conf(phase=0.3), "song.mp3")   # none known
-    assert "--offbeat (beats between the song's beats) or --beats FILE (every beat)" in w
+    assert "--offbeat" in w.splitlines()[1] and "--explain" in w.splitlines()[1]
 
 
 @pytest.mark.parametrize("scores, phase, meter, shifts", [([0.1, 0.9, 0.5, 0.2], 1, 4, (1, 2, -1)),
@@ -238,7 +242,7 @@ def test_a_level_divided_in_thirds_is_kept_but_names_its_three_halves():
     assert est.other_bpm == pytest.approx(165.0, rel=0.03)
     assert dotted_confidence(est.thirds, tracking.THIRDS) < LEVEL_WEAK
     conf = _conf(level=dotted_confidence(est.thirds, tracking.THIRDS), other_bpm=est.other_bpm)
-    assert "try --bpm-hint 165 (the other level it weighed)" in doubt_warning(conf, "song.mp3")
+    assert "try --bpm-hint 165" in doubt_warning(conf, "song.mp3").splitlines()[0]
 
 
 def test_a_level_divided_in_halves_is_not_doubted_by_the_dotted_check():

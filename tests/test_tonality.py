@@ -124,7 +124,7 @@ def test_weak_tonal_music_is_danced_with_a_warning():
     conf = confidence_of(grid)
     assert len(grid.times) > 20 and conf.tempo == 0.0 and conf.doubtful
     line = doubt_warning(conf, "legato.wav")
-    assert "tempo is the least sure" in line and "--bpm" in line
+    assert "(tempo 0.00); try --bpm BPM --offset SECONDS" in line.splitlines()[0]
 
 
 @pytest.mark.skipif(not (DATA / "songs_more/ballroom_W_11.mp3").exists(), reason="needs ../shared/data")

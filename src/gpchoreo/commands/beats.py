@@ -18,6 +18,8 @@ def register(subparsers) -> None:
                                           "dance motion (.vmd); write them as time<TAB>beat_number lines.")
     p.add_argument("input", metavar="SONG_OR_VMD", help="audio file (wav, flac, ogg, mp3, m4a, ...) or .vmd")
     p.add_argument("-o", "--output", metavar="FILE", help="write the grid here (time<TAB>beat_number)")
+    p.add_argument("--explain", action="store_true", help="say how sure the tracker is of each part of the grid "
+                   "and every option that fixes it, the one to try first marked")
     p.add_argument("--plot", metavar="PNG", help="plot the onset envelope (or motion speed) with the grid")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -97,7 +99,7 @@ def _plot(png: str, grid, curve, title: str, inputs, conf=None) -> None:
 
 
 def run(args) -> int:
-    from ..music.confidence import doubt_warning
+    from ..music.confidence import doubt_explanation, doubt_warning
     from ..music.grid_options import grid_for_song
     from ..music.tracking import compute_features, confidence_of
     from ._grid import grid_options
@@ -136,6 +138,9 @@ def run(args) -> int:
     print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, {grid.n_bars} bars, {len(grid)} beats, "
           f"first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
           f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar")
+    if args.explain:
+        print("\n".join(doubt_explanation(conf, path)))
+        return 0
     warning = doubt_warning(conf, path)
     if warning:
         warn(warning)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from ..errors import ParameterError
 from ..io.progress import info, warn
 
@@ -144,10 +146,11 @@ def run(args) -> int:
         warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
              f"{result.song_duration:.1f}-s song; the rest holds still")
     motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
-    info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
-         + (f" ({len(repeats)} repeat earlier music and "
-            f"{'their moves exactly' if options.structure == 'exact' else 'its move families'})" if repeats else "")
-         + f"; {len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
+    info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
+         f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
+    if repeats:
+        info(f"  {len(repeats)} bars repeat earlier music and "
+             f"{'their moves exactly' if options.structure == 'exact' else 'its move families'}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
     if args.preview:
         from ..show.preview import render_dance_preview

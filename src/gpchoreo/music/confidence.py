@@ -15,6 +15,8 @@ stretches where the tracked beats carry no more onset than the music around them
 
 from __future__ import annotations
 
+import os
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -194,11 +196,28 @@ def _shift_fix(shifts: tuple) -> str:
     return f"--downbeat-shift {shifts[0]} (the runner-up bar line" + (f"; else {rest[0]})" if rest else ")")
 
 
-def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
-    """The one-line warning for a doubtful grid, naming first the option that fixes its least sure part,
-    then the others; None when the grid is not doubtful (or has no tracker confidence)."""
-    if conf is None or not conf.doubtful:
-        return None
+#: Longest line the doubt warning writes, counting the ``gpchoreo: warning: `` prefix (a terminal's width
+#: and what a user reads of a line).
+WARNING_WIDTH = 120
+_PREFIX = len("gpchoreo: warning: ")
+#: Characters of the song's name the warning keeps before it shortens the fix.
+_NAME_MIN = 24
+
+
+def doubt_fixes(conf: "GridConfidence") -> tuple[str, str, list[str]]:
+    """The least sure part of a grid, the option that fixes it (with its numbers where the tracker has them)
+    and the other fixes, in the order a user should try them.
+
+    Returns
+    -------
+    weakest : str
+        ``'tempo'``, ``'meter'``, ``'bar phase'`` or ``'tempo level'`` (:meth:`GridConfidence.weakest`).
+    best : str
+        E.g. ``--downbeat-shift -1 (the runner-up bar line; else 2 or 1)`` or ``--bpm-hint 176 (the other
+        level it weighed)``.
+    others : list of str
+        The other fixes, each with what it does.
+    """
     fixes = {"bar phase": _shift_fix(conf.downbeat_shifts),
              "meter": "--meter 3|4",
              "tempo level": "--bpm-hint BPM (the tempo you count)",
@@ -210,6 +229,67 @@ def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     # only ever one of the others
     others = [v for k, v in fixes.items() if k != weakest] + ["--offbeat (beats between the song's beats)",
                                                                "--beats FILE (every beat)"]
-    return (f"{song}: the beat grid is doubtful, {conf.describe()}; the {weakest} is the least sure: "
-            f"try {fixes[weakest]}, else {', '.join(others[:-1])} or {others[-1]}; check with "
-            f"`gpchoreo beats {song} --plot grid.png`")
+    return weakest, fixes[weakest], others
+
+
+def _part_value(conf: "GridConfidence", part: str) -> float:
+    return {"tempo": conf.tempo, "meter": conf.meter, "bar phase": conf.phase, "tempo level": conf.level}[part]
+
+
+def _fit(text: str, width: int) -> str:
+    """``text`` cut to ``width`` characters, its middle replaced by an ellipsis (a long file name)."""
+    if len(text) <= width:
+        return text
+    keep = max(width - 1, 2)
+    return text[: keep // 2] + "\u2026" + text[len(text) - (keep - keep // 2):]
+
+
+def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
+    """The warning for a doubtful grid, two lines of at most :data:`WARNING_WIDTH` characters (with the
+    ``gpchoreo: warning:`` prefix); None when the grid is not doubtful (or has no tracker confidence).
+
+    The first line names what is doubtful and the one fix to try first, with its numbers; the second the other
+    fixes (without their explanations) and ``gpchoreo beats SONG --explain``, which says it all
+    (:func:`doubt_explanation`).
+    """
+    if conf is None or not conf.doubtful:
+        return None
+    weakest, best, others = doubt_fixes(conf)
+    name = os.path.basename(str(song)) or str(song)
+    # the fix with its whole explanation where it fits beside a readable name, else shorter, numbers always kept
+    for fix in (best, re.sub(r"\(the [^;)]*; ", "(", best), best.split(" (")[0]):
+        tail = f": doubtful beat grid ({weakest} {_part_value(conf, weakest):.2f}); try {fix}"
+        if _PREFIX + len(tail) + min(len(name), _NAME_MIN) <= WARNING_WIDTH:
+            break
+    name = _fit(name, WARNING_WIDTH - _PREFIX - len(tail))
+    options = [o.split(" (")[0] for o in others]
+    more = "; all: `gpchoreo beats SONG --explain`"
+    while options and len(second := "  else " + ", ".join(options) + more) > WARNING_WIDTH:
+        options.pop()   # the least likely fixes go first; --explain lists them all
+    if not options:
+        second = "  other fixes" + more[1:]
+    return f"{name}{tail}\n{second}"
+
+
+def doubt_explanation(conf: "GridConfidence | None", song: str) -> list[str]:
+    """What ``gpchoreo beats SONG --explain`` prints: the confidence of every part, and every fix with what it
+    does, the one to try first marked; lines of at most :data:`WARNING_WIDTH` characters but for the song's name.
+
+    Returns
+    -------
+    list of str
+        One line each; ``["SONG: the beat grid comes from the user ..."]`` when there is no tracker confidence.
+    """
+    name = os.path.basename(str(song)) or str(song)
+    if conf is None:
+        return [f"{name}: the grid is the one given (--bpm or --beats); the tracker was not asked"]
+    lines = [f"{name}: {conf.describe()}",
+             "  doubtful: " + ("yes" if conf.doubtful else "no") + f" (a part below {WEAK_PART:.2f}, the bar phase "
+             f"below {PHASE_WEAK:.2f}, the tempo level below {LEVEL_WEAK:.2f} or overall below {DOUBTFUL_BELOW:.2f})"]
+    weakest, best, others = doubt_fixes(conf)
+    lines.append(f"  the least sure part: {weakest} ({_part_value(conf, weakest):.2f})")
+    lines.append(f"  try first: {best}")
+    lines.extend(f"  else:      {o}" for o in others)
+    lines.append(f"  look:      gpchoreo beats {name} --plot grid.png (the grid over the onsets, unsure beats "
+                 "shaded)")
+    return lines
