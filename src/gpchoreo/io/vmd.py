@@ -470,3 +470,45 @@ def motion_to_vmd(motion, model_name: str | None = None, bones=None) -> VmdMotio
                           np.repeat(frames, n_b), pos, quat)
     name = motion.model_name if model_name is None else model_name
     return VmdMotion(model_name_raw=encode_name(name or "", 20, "model name"), bone_keys=keys)
+
+
+def make_camera_keys(frames, distance, target, rotation, fov, interpolation=None, perspective=0) -> np.ndarray:
+    """Build a camera key array.
+
+    Parameters
+    ----------
+    frames : array of int, shape (n,)
+    distance : array, shape (n,)
+        Signed distance from the target (MMD's default camera: -45).
+    target : array, shape (n, 3)
+        The point the camera looks at, MMD units.
+    rotation : array, shape (n, 3)
+        Euler angles x, y, z in radians.
+    fov : array of int, shape (n,)
+        Vertical field of view, whole degrees (MMD keeps an integer).
+    interpolation : array of uint8, shape (n, 24) or (24,), optional
+        Six curves (target X, Y, Z, rotation, distance, fov) x (x1, x2, y1, y2), each 0..127; default linear.
+    perspective : int or array, shape (n,)
+        MMD's perspective flag byte (0: perspective on).
+    """
+    n = len(frames)
+    keys = np.zeros(n, dtype=CAMERA_DTYPE)
+    keys["frame"] = np.asarray(frames, dtype=np.int64)
+    keys["distance"] = distance
+    keys["position"] = target
+    keys["rotation"] = rotation
+    keys["view_angle"] = np.asarray(fov, dtype=np.int64)
+    keys["interpolation"] = LINEAR_CAMERA_INTERPOLATION if interpolation is None else interpolation
+    keys["perspective"] = perspective
+    return keys
+
+
+def camera_vmd(keys: np.ndarray, name: str = "カメラ・照明") -> VmdMotion:
+    """A camera motion: no bone or morph keys, the camera keys, empty light/shadow/IK sections.
+
+    MMD names the model of a camera motion "カメラ・照明" (camera and light) and loads such a file onto the
+    camera; the keys are written in frame order.
+    """
+    keys = np.asarray(keys, dtype=CAMERA_DTYPE)
+    keys = keys[np.argsort(keys["frame"], kind="stable")]
+    return VmdMotion(model_name_raw=encode_name(name, 20, "model name"), camera_keys=keys)
