@@ -17,11 +17,21 @@ for (const m of vmd.motions) {
   posSum += m.position[0] + m.position[1] + m.position[2];
   rotSum += m.rotation[0] + m.rotation[1] + m.rotation[2] + m.rotation[3];
 }
+const cam = (c) => c && {
+  frame: c.frameNum, distance: c.distance, position: Array.from(c.position), rotation: Array.from(c.rotation),
+  interpolation: Array.from(c.interpolation), fov: c.fov, perspective: c.perspective };
+let camSum = 0;
+for (const c of vmd.cameras || []) {
+  camSum += c.frameNum + c.distance + c.fov + c.perspective;
+  for (let i = 0; i < 3; i++) camSum += c.position[i] + c.rotation[i];
+  for (const b of c.interpolation) camSum += b;
+}
 const md = vmd.metadata;
 process.stdout.write(JSON.stringify({
   magic: md.magic, name: md.name,
   motionCount: md.motionCount, morphCount: md.morphCount, cameraCount: md.cameraCount,
   firstMotion: key(vmd.motions[0]), lastMotion: key(vmd.motions[vmd.motions.length - 1]),
   firstMorph: morph(vmd.morphs[0]), lastMorph: morph(vmd.morphs[vmd.morphs.length - 1]),
-  frameSum, posSum, rotSum,
+  firstCamera: cam((vmd.cameras || [])[0]), lastCamera: cam((vmd.cameras || [])[(vmd.cameras || []).length - 1]),
+  frameSum, posSum, rotSum, camSum,
 }));

@@ -137,7 +137,8 @@ def camera_at(keys, times) -> CameraPath:
         nxt = prv
     span = frames[nxt] - frames[prv]
     with np.errstate(divide="ignore", invalid="ignore"):
-        u = np.where(span > 1.0, (f - frames[prv]) / np.where(span > 0, span, 1.0), 0.0)
+        u = np.where(span > 1.0, (f - frames[prv]) / np.where(span > 0, span, 1.0),
+                     (f >= frames[nxt]).astype(np.float64))   # a cut: held, then the next key at its frame
     u = np.clip(u, 0.0, 1.0)
     # the later key's six curves; bytes (x1, x2, y1, y2) per curve
     c = k["interpolation"][nxt].reshape(-1, 6, 4).astype(np.float64) / 127.0

@@ -89,6 +89,8 @@ def register(sub) -> None:
                    help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
     p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="also write a camera motion that films the dance, cut to "
+                   "the song (as `gpchoreo camera`; the same --seed)")
     p.add_argument("--view", metavar="MODEL", help="then watch the new dance on this .pmx/.pmd model with the "
                    "song in the browser (as `gpchoreo view`; Ctrl-C stops it)")
     add_grid_arguments(p)
@@ -121,6 +123,8 @@ def run(args) -> int:
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
     inputs = [f for f in (args.song, args.style, args.beats, args.preview_model, args.view) if f is not None]
     check_output_path(args.output, inputs)
+    if args.camera is not None:
+        _check_camera_output(args.camera, args.output, inputs)
     preview_skeleton = None
     if args.preview:
         # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either
@@ -152,6 +156,8 @@ def run(args) -> int:
         info(f"  {len(repeats)} bars repeat earlier music and "
              f"{'their moves exactly' if options.structure == 'exact' else 'its move families'}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
+    if args.camera is not None:
+        _write_camera(args, result, samples, sr, inputs + [args.output])
     if args.preview:
         from ..show.preview import render_dance_preview
         render_dance_preview(motion, args.preview, audio_path=args.song,
@@ -162,3 +168,22 @@ def run(args) -> int:
         from .view import build_page, show
         return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
     return 0
+
+
+def _check_camera_output(path, dance_out, inputs) -> None:
+    from ..io.atomic import check_output_path
+
+    if not str(path).lower().endswith(".vmd"):
+        raise ParameterError(f"{path}: --camera writes an MMD camera motion; name it .vmd")
+    if os.path.abspath(path) == os.path.abspath(dance_out):
+        raise ParameterError(f"{path}: --camera and -o name the same file")
+    check_output_path(path, inputs + [dance_out])
+
+
+def _write_camera(args, result, samples, sr, inputs) -> None:
+    """``--camera``: film the dance just made (its grid, motion and repeats) and write the camera motion."""
+    from ..make.camera import CameraOptions, film_dance
+
+    cam = film_dance(result, samples, sr, CameraOptions(seed=args.seed, audio_start_frame=args.audio_start_frame))
+    cam.to_vmd(args.camera, inputs=inputs)
+    info(f"wrote {args.camera} ({len(cam.keys)} camera keys, {len(cam.shots)} shots)")

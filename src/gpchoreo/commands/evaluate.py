@@ -40,6 +40,8 @@ def register(sub) -> None:
                    help="also the Fréchet distance of the dance's bars to the --corpus dances' bars (slow)")
     p.add_argument("--seed", type=int, default=0, help="seed for --system")
     p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="also the camera motion's shot statistics (cuts on the "
+                   "beats, shot lengths, fov) and in_frame: the share of frames with the dancer on screen")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -145,10 +147,15 @@ def run(args) -> int:
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
+    camera = _camera_metrics(args, motion, grid, skeleton) if args.camera else None
     if args.json:
         doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
                "audio_start_frame": args.audio_start_frame, "metrics": result,
                "descriptions": {k: METRICS[k][0] for k in result}}
+        if camera is not None:
+            from ..measure.camera import CAMERA_METRICS
+            doc["camera"] = {"file": args.camera, "metrics": camera,
+                             "descriptions": {k: CAMERA_METRICS[k] for k in camera}}
         json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
         sys.stdout.write("\n")
     else:
@@ -157,7 +164,27 @@ def run(args) -> int:
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
         print(lag_note(result["beat_lag"], motion.fps))
+        if camera is not None:
+            from ..measure.camera import format_camera
+            print(f"camera {args.camera}:")
+            print(format_camera(camera))
     return 0
+
+
+def _camera_metrics(args, motion, grid, skeleton) -> dict:
+    """``--camera``: the camera's statistics against the grid, in_frame over the posed dance."""
+    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..io.vmd import read_vmd
+    from ..measure.camera import IN_FRAME_BONES, camera_statistics
+
+    vmd = read_vmd(args.camera)
+    if len(vmd.camera_keys) == 0:
+        raise ParameterError(f"{args.camera}: no camera keys (is it a dance? --camera takes a camera motion)")
+    sk = skeleton if skeleton is not None else standard_skeleton()
+    names = [n for n in IN_FRAME_BONES if n in sk]
+    world, _ = forward_kinematics(motion, sk)
+    return camera_statistics(vmd.camera_keys, grid, args.audio_start_frame, world[:, [sk.index(n) for n in names]],
+                             names)
 
 
 def lag_note(lag: int, fps: float) -> str:

@@ -40,6 +40,8 @@ def register(subparsers) -> None:
                    help="stick figure (default), or the real --model with textures and physics, rendered by "
                         "the `gpchoreo view` page in headless Chromium (.mp4 or .png; falls back to the stick "
                         "figure with a warning when no browser is found)")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="--look model: film through this camera motion "
+                   "(from `gpchoreo camera`) instead of the fixed front view")
     p.add_argument("--browser", metavar="PATH", help="the Chromium for --look model (default: chromium, "
                    "chromium-browser or google-chrome on PATH)")
     p.add_argument("--no-physics", action="store_true", help="--look model: no hair/skirt physics")
@@ -94,7 +96,8 @@ def _model_look(args, motion_path, audio, grid, size, kind) -> bool:
              "rendering the stick figure instead")
         return False
     info(f"rendering the model in {browser}")
-    page = build_page(motion_path, args.model, audio, args.audio_start_frame, grid, title=args.title)
+    page = build_page(motion_path, args.model, audio, args.audio_start_frame, grid, title=args.title,
+                      camera=getattr(args, "camera", None))
     warn_missing_textures(page)
     render_model_preview(page, args.output, browser, start=args.start, end=args.end,
                          out_fps=VMD_FPS if args.fps is None else args.fps, size=size,
@@ -124,14 +127,14 @@ def run(args) -> int:
     from ._checks import check_audio_start_frame
     check_audio_start_frame(args.audio_start_frame)
     beats_file = getattr(args, "beats", None)
-    check_output_path(out, [motion_path, audio, args.model, beats_file])
+    check_output_path(out, [motion_path, audio, args.model, beats_file, args.camera])
     if args.look == "model":
         if not args.model:
             raise ParameterError("--look model needs --model MODEL.pmx (the model to render)")
         if kind not in ("mp4", "png"):
             raise ParameterError(f"{out}: --look model writes .mp4 or .png, not .{kind}")
-    elif args.browser or args.no_physics:
-        raise ParameterError("--browser and --no-physics are options of --look model")
+    elif args.browser or args.no_physics or args.camera:
+        raise ParameterError("--browser, --no-physics and --camera are options of --look model")
 
     t0 = time.perf_counter()
     motion = load_motion(motion_path)

@@ -25,6 +25,8 @@ def register(subparsers) -> None:
                    "its beats are tracked for the time bar unless --beats/--bpm is given")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="the motion frame at which the song starts (default 0)")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="play through this camera motion (from `gpchoreo "
+                   "camera`, or any MMD camera .vmd); key C switches to the free orbit view and back")
     p.add_argument("--export", metavar="DIR", help="write a self-contained folder (index.html, scripts, your "
                    "files) for any static web server instead of serving; DIR must be new or empty")
     p.add_argument("--no-open", action="store_true", help="print the URL, do not open a browser")
@@ -32,7 +34,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None):
+def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None, camera=None):
     """A :class:`~gpchoreo.show.viewer.ViewerPage` for these files (the model is read to check it)."""
     from ..body.skeleton import load_skeleton
     from ..show.viewer import ViewerPage, beats_for_page
@@ -41,7 +43,20 @@ def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, 
     load_skeleton(model_path)  # a bad model fails here, in one line, not in the browser
     return ViewerPage(motion=motion_path, model=Path(model_path), audio=None if audio is None else Path(audio),
                       audio_start_frame=audio_start_frame, beats=beats_for_page(grid, audio_start_frame),
-                      title=title or f"{motion_path.name} on {Path(model_path).name}")
+                      title=title or f"{motion_path.name} on {Path(model_path).name}",
+                      camera=None if camera is None else check_camera(camera))
+
+
+def check_camera(path) -> Path:
+    """``--camera``: an existing .vmd with camera keys (one line naming the file otherwise)."""
+    from ..errors import ParameterError
+    from ..io.vmd import read_vmd
+    from .preview import _check_file
+
+    p = _check_file(path, "camera motion")
+    if len(read_vmd(p).camera_keys) == 0:
+        raise ParameterError(f"{p}: no camera keys (is it a dance? --camera takes a camera motion)")
+    return p
 
 
 def show(page, export_dir=None, open_browser: bool = True) -> int:
@@ -79,10 +94,11 @@ def run(args) -> int:
     if args.export is not None:
         from ..show.viewer import ViewerPage, check_export_target
 
-        check_export_target(ViewerPage(motion=motion_path, model=model, audio=audio), args.export)
+        check_export_target(ViewerPage(motion=motion_path, model=model, audio=audio,
+                                       camera=check_camera(args.camera) if args.camera else None), args.export)
     from ..body.motion import load_motion
 
     duration = load_motion(motion_path).duration
     grid = beat_grid(args, -args.audio_start_frame / VMD_FPS, duration)
-    page = build_page(motion_path, model, audio, args.audio_start_frame, grid)
+    page = build_page(motion_path, model, audio, args.audio_start_frame, grid, camera=args.camera)
     return show(page, args.export, open_browser=not args.no_open)

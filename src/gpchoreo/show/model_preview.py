@@ -86,7 +86,7 @@ def render_model_preview(page, out_path, browser_path, start=None, end=None, out
     kind = out.suffix.lower().lstrip(".")
     if kind not in MODEL_KINDS:
         raise ParameterError(f"{out}: --look model writes .mp4 or .png, not .{kind}")
-    all_inputs = [p for p in (*inputs, page.motion, page.model, page.audio) if p is not None]
+    all_inputs = [p for p in (*inputs, page.motion, page.model, page.audio, page.camera) if p is not None]
     check_output_path(out, all_inputs)
     motion = load_motion(page.motion)
     if motion.n_frames < 1:

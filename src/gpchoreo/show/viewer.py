@@ -61,6 +61,8 @@ class ViewerPage:
         bar (1-based), beats in that bar. Drawn on the time bar and counted on the page.
     title : str
         Shown in the page's title.
+    camera : Path or None
+        A camera motion (.vmd with camera keys): the page films the dance through it (key C: free view).
     """
 
     motion: Path
@@ -69,6 +71,7 @@ class ViewerPage:
     audio_start_frame: int = 0
     beats: list = field(default_factory=list)
     title: str = ""
+    camera: Path | None = None
 
     def config(self) -> dict:
         """The page's config.json: URLs relative to index.html, percent-encoded."""
@@ -80,6 +83,7 @@ class ViewerPage:
             "audioStartFrame": int(self.audio_start_frame),
             "beats": [[round(float(t), 6), int(bar), int(b), int(n)] for t, bar, b, n in self.beats],
             "title": self.title,
+            "camera": None if self.camera is None else "files/camera/" + q(self.camera.name),
         }
 
 
@@ -148,6 +152,8 @@ def page_files(page: ViewerPage) -> dict:
     table["files/" + page.motion.name] = page.motion.resolve()
     if page.audio is not None:
         table["files/" + page.audio.name] = page.audio.resolve()
+    if page.camera is not None:
+        table["files/camera/" + page.camera.name] = page.camera.resolve()
     textures, _ = model_textures(page.model)
     for rel, path in textures.items():
         table["files/model/" + rel] = path
@@ -158,7 +164,8 @@ def page_files(page: ViewerPage) -> dict:
 
 def check_page(page: ViewerPage) -> None:
     """Refuse missing inputs and name clashes before serving or exporting."""
-    for what, p in (("motion", page.motion), ("model", page.model), ("audio file", page.audio)):
+    for what, p in (("motion", page.motion), ("model", page.model), ("audio file", page.audio),
+                    ("camera motion", page.camera)):
         if p is None:
             continue
         if not p.exists():
@@ -325,7 +332,7 @@ def check_export_target(page: ViewerPage, folder) -> Path:
         if any(out.iterdir()):
             raise ParameterError(f"{out}: --export folder is not empty")
     real = out.resolve()
-    for p in (page.motion, page.model, page.audio):
+    for p in (page.motion, page.model, page.audio, page.camera):
         if p is None:
             continue
         inp = p.resolve()

@@ -2,14 +2,14 @@
 //
 // The page reads ./config.json (written by `gpchoreo view` or `--export`):
 //   {model, motion, audio|null, audioStartFrame, beats: [[motion seconds, bar, beat, beats in bar], ...],
-//    title}
+//    title, camera|null}   camera: a camera motion .vmd the page films through (key C: free orbit view and back)
 // URL parameters (for links to a moment, and for tests and video rendering):
 //   t=SECONDS   start at this time of the motion (frame t*30), shown exactly
 //   paused=1    start paused
 //   physics=0|1 hair/skirt physics off or on (default on)
 //   ui=0        hide the controls (video frames); hud=0 hides the time/beat caption
 // window.gpchoreo is a small API for scripts: ready (a promise), renderAt(t), boneWorldPositions(names),
-// setPhysics(on), setModelVisible(on), state.
+// setPhysics(on), setModelVisible(on), setCameraMotion(on), cameraState(), projectBones(names), state.
 
 import * as THREE from 'three';
 import { MMDLoader } from 'three/addons/loaders/MMDLoader.js';
@@ -79,6 +79,8 @@ controls.addEventListener('change', () => { dirty = true; });
 window.addEventListener('resize', () => {
   camera.aspect = window.innerWidth / window.innerHeight;
   camera.updateProjectionMatrix();
+  mmdCamera.aspect = camera.aspect;
+  mmdCamera.updateProjectionMatrix();
   renderer.setSize(window.innerWidth, window.innerHeight);
   drawTicks();
   dirty = true;
@@ -118,12 +120,13 @@ function poseAt(t) {
       physics.warmup(30);
     }
   }
+  applyCameraMotion(te);
   state.t = t;
   state.lastRenderedT = t;
 }
 
 function render() {
-  effect.render(scene, camera);
+  effect.render(scene, activeCamera());
   state.renders += 1;
   dirty = false;
 }
@@ -289,6 +292,7 @@ document.addEventListener('keydown', (e) => {
   else if (e.key === ',') seek(state.t - frame);
   else if (e.key === 'Home') seek(0);
   else if (e.key === 'p') setPhysics(!physicsOn);
+  else if (e.key === 'c' && cameraMotion) setCameraMotion(!state.cameraMotion);
   else return;
   e.preventDefault();
 });
@@ -395,7 +399,7 @@ async function main() {
   document.title = cfg.title ? `${cfg.title} · gpchoreo` : 'gpchoreo';
   beats = Array.isArray(cfg.beats) ? cfg.beats : [];
   audioOffset = (cfg.audioStartFrame || 0) / VMD_FPS;
-  const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg)]);
+  const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg), loadCameraMotion(cfg)]);
   mesh = mmd.mesh;
   const dropped = dropFailedTextures(mmd.failedUrls);
   state.missingTextures = dropped;
@@ -429,6 +433,106 @@ async function main() {
   if (!startPaused) play();
 }
 
+// ------------------------------------------------------------------ the camera motion (--camera)
+// MMD's camera: eye = target + R (0, 0, distance), R = Ry Rx Rz of the key's Euler angles (yaw outermost),
+// each channel on its own curve, keys one frame apart a cut (gpchoreo's body/camera.py). three.js's
+// buildCameraAnimation interpolates an eye it composes as q (target + (0, 0, -d)) with q in XYZ order, which
+// is not where MMD puts the camera once the target is off the rotation axis. So the page takes the target
+// and fov tracks three.js builds, adds rotation and distance tracks made by the same builder (three.js's
+// MMD Bezier interpolant and one-frame rule) and composes them as MMD does. Key C: free orbit view and back.
+const mmdCamera = new THREE.PerspectiveCamera(30, window.innerWidth / window.innerHeight, 0.5, 4000);
+let cameraMotion = null;
+state.cameraMotion = false;
+
+function activeCamera() { return state.cameraMotion ? mmdCamera : camera; }
+
+function loadCameraMotion(cfg) {
+  if (!cfg.camera) return Promise.resolve(null);
+  return new Promise((resolve, reject) => {
+    const loader = new MMDLoader();
+    loader.loadVMD(cfg.camera, (vmd) => {
+      try {
+        cameraMotion = buildCameraMotion(loader.animationBuilder, vmd);
+        state.cameraMotion = true;
+        resolve(cameraMotion);
+      } catch (err) { reject(err); }
+    }, undefined, (err) => reject(new Error(`could not load ${cfg.camera}: ${err && err.message ? err.message : err}`)));
+  });
+}
+
+function buildCameraMotion(builder, vmd) {
+  if (!vmd.cameras || !vmd.cameras.length) throw new Error('the camera motion has no camera keys');
+  const clip = builder.buildCameraAnimation(vmd);
+  const track = (name) => clip.tracks.find((tr) => tr.name === name);
+  const cams = vmd.cameras.slice().sort((a, b) => a.frameNum - b.frameNum);
+  const times = [], rots = [], dists = [], rCurves = [], dCurves = [];
+  for (const c of cams) {
+    times.push(c.frameNum / VMD_FPS);
+    rots.push(c.rotation[0], c.rotation[1], c.rotation[2]); // the parser's right-handed angles: (-rx, -ry, rz)
+    dists.push(c.distance);
+    const ip = c.interpolation; // six curves x (x1, x2, y1, y2): target X Y Z, rotation, distance, fov
+    for (let j = 0; j < 3; j++) for (let k = 0; k < 4; k++) rCurves.push(ip[12 + k] / 127);
+    for (let k = 0; k < 4; k++) dCurves.push(ip[16 + k] / 127);
+  }
+  const rot = builder._createTrack('.rotation', THREE.VectorKeyframeTrack, times, rots, rCurves);
+  const dist = builder._createTrack('.distance', THREE.NumberKeyframeTrack, times, dists, dCurves);
+  const at = (tr, n) => { const f = tr.createInterpolant(new Float32Array(n)); return (t) => f.evaluate(t); };
+  return { target: at(track('target.position'), 3), fov: at(track('.fov'), 1), rotation: at(rot, 3),
+    distance: at(dist, 1), keys: cams.length };
+}
+
+const _euler = new THREE.Euler(), _offset = new THREE.Vector3();
+
+function applyCameraMotion(t) {
+  if (!cameraMotion) return;
+  const c = cameraMotion.target(t), r = cameraMotion.rotation(t);
+  const d = cameraMotion.distance(t)[0];
+  // MMD R = Ry(-ry) Rx(-rx) Rz(-rz) on left-handed coordinates is Ry(ry) Rx(rx) Rz(-rz) once Z is flipped
+  _euler.set(-r[0], -r[1], -r[2], 'YXZ');
+  mmdCamera.quaternion.setFromEuler(_euler);
+  _offset.set(0, 0, -d).applyQuaternion(mmdCamera.quaternion);
+  mmdCamera.position.set(c[0], c[1], c[2]).add(_offset);
+  mmdCamera.fov = cameraMotion.fov(t)[0];
+  mmdCamera.updateProjectionMatrix();
+  mmdCamera.updateMatrixWorld(true);
+}
+
+function setCameraMotion(on) {
+  state.cameraMotion = !!on && !!cameraMotion;
+  dirty = true;
+  if (mesh) renderAt(state.t);
+}
+
+// The camera drawn now, in MMD coordinates: eye, forward (unit), up, vertical fov in degrees.
+function cameraState() {
+  const cam = activeCamera();
+  cam.updateMatrixWorld(true);
+  const f = new THREE.Vector3(0, 0, -1).applyQuaternion(cam.quaternion);
+  const u = new THREE.Vector3(0, 1, 0).applyQuaternion(cam.quaternion);
+  return { motion: state.cameraMotion, position: [cam.position.x, cam.position.y, -cam.position.z],
+    forward: [f.x, f.y, -f.z], up: [u.x, u.y, -u.z], fov: cam.fov, aspect: cam.aspect };
+}
+
+// Bones through the camera drawn now: normalised device coordinates (x right, y up, -1..1 on screen) and
+// whether the bone is in front of the camera.
+function projectBones(names) {
+  if (!mesh) throw new Error('the model is not loaded yet');
+  mesh.updateMatrixWorld(true);
+  const cam = activeCamera();
+  cam.updateMatrixWorld(true);
+  const out = {};
+  const v = new THREE.Vector3();
+  for (const name of names) {
+    const bone = mesh.skeleton.bones.find((b) => b.name === name);
+    if (!bone) { out[name] = null; continue; }
+    bone.getWorldPosition(v);
+    const front = v.clone().applyMatrix4(cam.matrixWorldInverse).z < 0;
+    v.project(cam);
+    out[name] = [v.x, v.y, front];
+  }
+  return out;
+}
+
 // Bone world positions in MMD coordinates (three.js flips Z for its right-handed space; undo it).
 function boneWorldPositions(names) {
   if (!mesh) throw new Error('the model is not loaded yet');
@@ -445,7 +549,8 @@ function boneWorldPositions(names) {
 }
 
 window.gpchoreo = {
-  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek,
+  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek, setCameraMotion, cameraState,
+  projectBones,
   setModelVisible(on) { if (mesh) { mesh.visible = !!on; render(); } },
   audio() { return audio ? { playing: !audio.paused && !audio.ended, time: audio.currentTime } : null; },
   loaded: false,
