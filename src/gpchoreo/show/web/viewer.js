@@ -497,6 +497,14 @@ function applyCameraMotion(t) {
   mmdCamera.updateMatrixWorld(true);
 }
 
+// The camera motion's channels at motion time t (MMD coordinates and angles), for scripts and tests.
+function cameraAt(t) {
+  if (!cameraMotion) return null;
+  const c = cameraMotion.target(t), r = cameraMotion.rotation(t);
+  return { target: [c[0], c[1], -c[2]], rotation: [-r[0], -r[1], r[2]], distance: cameraMotion.distance(t)[0],
+    fov: cameraMotion.fov(t)[0] };
+}
+
 function setCameraMotion(on) {
   state.cameraMotion = !!on && !!cameraMotion;
   dirty = true;
@@ -549,7 +557,7 @@ function boneWorldPositions(names) {
 }
 
 window.gpchoreo = {
-  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek, setCameraMotion, cameraState,
+  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek, setCameraMotion, cameraState, cameraAt,
   projectBones,
   setModelVisible(on) { if (mesh) { mesh.visible = !!on; render(); } },
   audio() { return audio ? { playing: !audio.paused && !audio.ended, time: audio.currentTime } : null; },
