@@ -177,7 +177,7 @@ def test_film_a_real_dance_cuts_on_the_beats_and_keeps_the_dancer(real):
     sk = standard_skeleton()
     w, _ = forward_kinematics(m, sk)
     path = camera_at(cam.keys, np.arange(m.n_frames) / 30)
-    head = w[:, [sk.index("頭")]] + np.array([0, 2.2, 0])
+    head = w[:, [sk.index("頭")]] + np.array([0, 3.0, 0])
     xy, depth = project(path, head)
     assert np.all(depth > 0) and np.abs(xy).max() <= 1.0
     # cuts are adjacent key pairs at the shot starts

@@ -166,7 +166,7 @@ def run(args) -> int:
         info(f"wrote {args.preview}")
     if args.view:
         from .view import build_page, show
-        return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
+        return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid, camera=args.camera))
     return 0
 
 

@@ -32,7 +32,7 @@ VMD_FPS = 30.0
 #: Bones the camera reads (those a skeleton lacks are skipped).
 BONES = ("頭", "首", "上半身", "下半身", "左手首", "右手首", "左足首", "右足首", "左ひざ", "右ひざ", "左肩", "右肩",
          "左足", "右足")
-HEAD_TOP = 2.2    # MMD units from the head bone to above the hair
+HEAD_TOP = 3.0    # MMD units from the head bone (the base of the head) to above the hair and its ornaments
 FLOOR = 1.2       # from the ankle bone down to the sole
 MIN_DISTANCE = 4.0
 # (x1, x2, y1, y2) bytes: target channels linear (a steady follow), rotation and distance eased into each key.
