@@ -223,6 +223,24 @@ def test_camera_command_on_a_real_dance_then_evaluate(capsys, tmp_path):
     assert doc["in_frame"] >= 0.99 and doc["cuts"] >= 10
 
 
+def test_dance_with_a_camera_is_reproducible(capsys, tmp_path):
+    import soundfile as sf
+
+    from gpchoreo.io.audio import load_audio
+
+    y, sr = load_audio(SONG)
+    song = tmp_path / "song15.wav"
+    sf.write(song, y[: 15 * sr], sr)
+    for name in ("a", "b"):
+        rc, _, err = run(capsys, "dance", song, "-o", tmp_path / f"{name}.vmd", "--bpm", 134.6, "--offset", 0.2,
+                         "--camera", tmp_path / f"{name}_cam.vmd", "--seed", 2)
+        assert rc == 0, err
+    assert (tmp_path / "a_cam.vmd").read_bytes() == (tmp_path / "b_cam.vmd").read_bytes()
+    cam = read_vmd(tmp_path / "a_cam.vmd")
+    assert len(cam.camera_keys) > 10 and cam.model_name == "カメラ・照明"
+    assert len(read_vmd(tmp_path / "a.vmd").camera_keys) == 0   # the dance itself has no camera
+
+
 @pytest.mark.parametrize("argv, message", [
     (["camera", "missing.vmd", "--bpm", 120, "-o", "{tmp}/c.vmd"], "not found"),
     (["camera", "{cam}", "--bpm", 120, "-o", "{tmp}/c.vmd"], "no bone keys"),

@@ -69,9 +69,11 @@ def _compare(tmp_path, session, dance_path, keys, times):  # noqa: F811
                     assert theirs[n][2] == bool(depth[0, k] > 0)
                     if depth[0, k] > 1 and np.all(np.abs(xy[0, k]) < 1.5):
                         worst["ndc"] = max(worst["ndc"], float(np.abs(np.array(theirs[n][:2]) - xy[0, k]).max()))
-            page.evaluate("window.gpchoreo.setCameraMotion(false)")  # the free orbit view: back to the default
+            page.keyboard.press("c")  # the free orbit view (the page's default camera), and back
             free = page.evaluate("window.gpchoreo.cameraState()")
             assert not free["motion"] and free["fov"] == pytest.approx(35)
+            page.keyboard.press("c")
+            assert page.evaluate("window.gpchoreo.cameraState().motion")
     finally:
         server.shutdown()
         server.server_close()
