@@ -152,6 +152,10 @@ def test_cut_statistics_on_a_hand_made_camera():
     k2 = k.copy()
     k2["frame"] += 3
     assert camera_statistics(k2, grid.offset(0.0))["cuts_on_beat"] == 0.0
+    # a key at the last frame a .vmd can name: the statistics stay cheap
+    k3 = np.concatenate([k, keys((2 ** 32 - 1, -45.0, (0, 10, 0), (0, 0, 0), 30))])
+    far = camera_statistics(k3, grid)
+    assert far["cuts"] == 2 and 0 <= far["cuts_on_beat_chance"] < 1e-6
 
 
 def test_in_frame_tells_an_aimed_camera_from_one_aimed_aside(real):

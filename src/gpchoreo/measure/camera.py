@@ -58,6 +58,19 @@ def _near(frames, targets, tol: int) -> np.ndarray:
     return d <= tol
 
 
+def _near_share(lo: int, hi: int, targets, tol: int) -> float:
+    """Share of the frames lo..hi within ``tol`` of a target, from the intervals' union (no per-frame array: a
+    hostile camera may put a key at frame 4e9)."""
+    t = np.sort(np.asarray(targets, dtype=np.int64))
+    a, b = np.maximum(t - tol, lo), np.minimum(t + tol, hi)
+    ok = a <= b
+    a, b = a[ok], b[ok]
+    if a.size == 0:
+        return 0.0
+    covered = int(np.sum(b - a + 1)) - int(np.sum(np.maximum(b[:-1] - a[1:] + 1, 0)))
+    return covered / float(hi - lo + 1)
+
+
 def in_frame(keys, world, names, aspect: float = 16 / 9) -> tuple[float, float]:
     """``(in_frame, head_in_frame)`` of a camera over a posed dance.
 
@@ -117,13 +130,12 @@ def camera_statistics(keys, grid=None, audio_start_frame: int = 0, world=None, n
     out.update(shot_median_s=med, shot_median_bars=med / bar if np.isfinite(bar) else nan,
                shot_p10_s=float(np.percentile(shots, 10)) if shots.size else nan,
                shot_p90_s=float(np.percentile(shots, 90)) if shots.size else nan)
-    span = np.arange(frames[0], frames[-1] + 1)
     for name, targets in (("cuts_on_beat", beat_f), ("cuts_on_downbeat", down_f)):
         if grid is None:
             out[name] = out[name + "_chance"] = nan
             continue
         out[name] = float(_near(cuts, targets, NEAR_BEAT).mean()) if len(cuts) else nan
-        out[name + "_chance"] = float(_near(span, targets, NEAR_BEAT).mean())
+        out[name + "_chance"] = _near_share(int(frames[0]), int(frames[-1]), targets, NEAR_BEAT)
     out["fov_min"] = int(k["view_angle"].min())
     out["fov_max"] = int(k["view_angle"].max())
     if world is not None:
