@@ -12,7 +12,10 @@ from matplotlib import image as mpimg
 
 from gpchoreo.show import preview
 from gpchoreo.errors import GpchoreoError, ParameterError
-from gpchoreo.show.preview import LEFT_COLOR, RIGHT_COLOR, beat_labels, figure_spec, plot_pose_strips, render
+from gpchoreo.show.labels import beat_labels
+from gpchoreo.show.preview import render
+from gpchoreo.show.sheet import plot_pose_strips
+from gpchoreo.show.stick import LEFT_COLOR, RIGHT_COLOR, figure_spec
 
 # A hand-made MMD-like figure: (name, parent, world rest position); Y up, the model faces -Z, left = +X.
 BONES = [

@@ -163,12 +163,12 @@ def render_video(url: str, browser_path: str, out_path, times, out_fps: float, s
     """
     from ..io.atomic import atomic_path
     from ..io.progress import progress
-    from .preview import _audio_args, _ffmpeg_exe, _readable, pipe_frames
+    from .mux import audio_args, ffmpeg_exe, make_readable, pipe_frames
 
     times = [float(t) for t in times]
     if not times:
         raise ParameterError("nothing to render: the clip has no frames")
-    exe = _ffmpeg_exe()
+    exe = ffmpeg_exe()
     duration = len(times) / out_fps
     with contextlib.ExitStack() as stack:
         page = stack.enter_context(open_page(url, browser_path, size, times[0], physics, session=session))
@@ -176,7 +176,7 @@ def render_video(url: str, browser_path: str, out_path, times, out_fps: float, s
         tmp = stack.enter_context(atomic_path(out_path, inputs))
         cmd = [exe, "-hide_banner", "-loglevel", "error", "-y", "-f", "image2pipe", "-c:v", "png",
                "-framerate", f"{out_fps:.6f}", "-i", "pipe:0"]
-        a_in, a_out = _audio_args(*audio, duration) if audio else ([], [])
+        a_in, a_out = audio_args(*audio, duration) if audio else ([], [])
         cmd += a_in + a_out
         cmd += ["-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p",
                 "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-movflags", "+faststart", "-t", f"{duration:.6f}",
@@ -184,5 +184,5 @@ def render_video(url: str, browser_path: str, out_path, times, out_fps: float, s
         frames = (_frame_at(page, t)
                   for t in progress(times, total=len(times), desc="preview (model)", unit="frame", quiet=quiet))
         pipe_frames(cmd, frames, out_path, tmpdir)
-        _readable(tmp)
+        make_readable(tmp)
     return Path(out_path)

@@ -79,7 +79,7 @@ def render_model_preview(page, out_path, browser_path, start=None, end=None, out
     from ..body.motion import load_motion
     from ..io.atomic import check_output_path
     from .browser import open_page, render_video
-    from .preview import _clip_frames
+    from .preview import clip_frames
     from .viewer import start_server
 
     out = Path(out_path)
@@ -94,12 +94,12 @@ def render_model_preview(page, out_path, browser_path, start=None, end=None, out
     if kind == "png":
         if n_sheet_frames == 1:
             t0 = motion.duration / 3 if start is None else float(start)
-            times = _clip_frames(motion.n_frames, motion.fps, t0, None, motion.fps)[1][:1]
+            times = clip_frames(motion.n_frames, motion.fps, t0, None, motion.fps)[1][:1]
         else:
-            _, clip = _clip_frames(motion.n_frames, motion.fps, start, end, motion.fps)
+            _, clip = clip_frames(motion.n_frames, motion.fps, start, end, motion.fps)
             times = clip[np.linspace(0, len(clip) - 1, n_sheet_frames).round().astype(int)]
     else:
-        times = _clip_frames(motion.n_frames, motion.fps, start, end, out_fps)[1]
+        times = clip_frames(motion.n_frames, motion.fps, start, end, out_fps)[1]
     server, url = start_server(page)
     try:
         if kind == "mp4":

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..body.skeleton import standard_skeleton
 from ..learn.style import Style, cluster_poses
-from .preview import plot_pose_strips
+from .sheet import plot_pose_strips
 
 
 def plot_style_clusters(style: Style, out, name: str = "style", n_phases: int = 8, inputs=()) -> None:

@@ -85,7 +85,7 @@ class ViewerPage:
 
 def beats_for_page(grid, audio_start_frame: int = 0) -> list:
     """Per-beat rows of :class:`ViewerPage`.beats from a BeatGrid in audio time (seconds)."""
-    from .preview import beat_labels
+    from .labels import beat_labels
 
     if grid is None or len(grid.times) == 0:
         return []
