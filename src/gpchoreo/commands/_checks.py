@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ..errors import ParameterError
+from pathlib import Path
+
+from ..errors import InvalidFileError, ParameterError
 from ..body.motion import MAX_AUDIO_START_FRAME
 
 
@@ -18,3 +20,13 @@ def check_seed(n: int) -> int:
     if not 0 <= n < 2 ** 63:
         raise ParameterError(f"--seed must be a whole number >= 0, got {n}")
     return n
+
+
+def check_file(path, what: str) -> Path:
+    """A named input (``what``: "motion", "model", ...) that must be an existing file."""
+    p = Path(path)
+    if not p.exists():
+        raise InvalidFileError(p, f"{what} not found")
+    if not p.is_file():
+        raise InvalidFileError(p, f"{what} is not a file")
+    return p

@@ -32,3 +32,19 @@ def grid_options(args) -> GridOptions:
     """The :class:`GridOptions` of parsed arguments (checked: ParameterError naming the option)."""
     return GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, bpm_hint=args.bpm_hint, meter=args.meter,
                        downbeat_shift=args.downbeat_shift, tracker=args.tracker, offbeat=args.offbeat)
+
+
+def beat_grid(args, audio_offset: float, motion_duration: float):
+    """The beat grid asked for, or None: from --beats, --bpm, or the song's tracked beats."""
+    from ..music.grid_options import grid_for_song
+    from ._checks import check_file
+
+    opts = grid_options(args)
+    if opts.beats is not None:
+        check_file(opts.beats, "beat file")
+    if args.audio is None and opts.bpm is not None:
+        # No song for the duration: a fixed grid over the motion's span of audio time.
+        return opts.fixed_grid(max(audio_offset + motion_duration, 1.0))
+    if args.audio is None and opts.beats is None:
+        return None
+    return grid_for_song(args.audio, opts)

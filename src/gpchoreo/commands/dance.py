@@ -156,6 +156,6 @@ def run(args) -> int:
                              model_path=args.preview_model, skeleton=preview_skeleton, inputs=inputs)
         info(f"wrote {args.preview}")
     if args.view:
-        from .view import build_page, show
+        from ._viewing import build_page, show
         return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
     return 0

@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 
-from ..errors import InvalidFileError, ParameterError
+from ..errors import ParameterError
 from ..io.progress import info, warn
 
 VMD_FPS = 30.0
@@ -57,36 +57,11 @@ def _parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def _check_file(path, what: str) -> Path:
-    p = Path(path)
-    if not p.exists():
-        raise InvalidFileError(p, f"{what} not found")
-    if not p.is_file():
-        raise InvalidFileError(p, f"{what} is not a file")
-    return p
-
-
-def beat_grid(args, audio_offset: float, motion_duration: float):
-    """The beat grid asked for, or None: from --beats, --bpm, or the song's tracked beats."""
-    from ..music.grid_options import grid_for_song
-    from ._grid import grid_options
-
-    opts = grid_options(args)
-    if opts.beats is not None:
-        _check_file(opts.beats, "beat file")
-    if args.audio is None and opts.bpm is not None:
-        # No song for the duration: a fixed grid over the motion's span of audio time.
-        return opts.fixed_grid(max(audio_offset + motion_duration, 1.0))
-    if args.audio is None and opts.beats is None:
-        return None
-    return grid_for_song(args.audio, opts)
-
-
 def _model_look(args, motion_path, audio, grid, size, kind) -> bool:
     """Render ``--look model``; False (after a one-line warning) when no browser is found."""
     from ..show.browser import find_browser
     from ..show.model_preview import render_model_preview
-    from .view import build_page, warn_missing_textures
+    from ._viewing import build_page, warn_missing_textures
 
     browser = find_browser(args.browser)
     if browser is None:
@@ -107,13 +82,15 @@ def run(args) -> int:
     from ..show import preview
     from ..io.atomic import check_output_path
     from ..body.motion import load_motion
+    from ._checks import check_file
+    from ._grid import beat_grid
 
     out = Path(args.output)
     kind = preview.output_kind(out)  # fail on a bad extension before any work
-    motion_path = _check_file(args.motion, "motion")
-    audio = _check_file(args.audio, "audio file") if args.audio else None
+    motion_path = check_file(args.motion, "motion")
+    audio = check_file(args.audio, "audio file") if args.audio else None
     if args.model:
-        _check_file(args.model, "model")
+        check_file(args.model, "model")
     size = _parse_size(args.size)
     views = tuple(v.strip() for v in args.views.split(",") if v.strip())
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)

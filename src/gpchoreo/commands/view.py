@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from ..io.progress import info
-
 VMD_FPS = 30.0
 
 
@@ -32,48 +28,14 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None):
-    """A :class:`~gpchoreo.show.viewer.ViewerPage` for these files (the model is read to check it)."""
-    from ..body.skeleton import load_skeleton
-    from ..show.viewer import ViewerPage, beats_for_page
-
-    motion_path = Path(motion_path)
-    load_skeleton(model_path)  # a bad model fails here, in one line, not in the browser
-    return ViewerPage(motion=motion_path, model=Path(model_path), audio=None if audio is None else Path(audio),
-                      audio_start_frame=audio_start_frame, beats=beats_for_page(grid, audio_start_frame),
-                      title=title or f"{motion_path.name} on {Path(model_path).name}")
-
-
-def show(page, export_dir=None, open_browser: bool = True) -> int:
-    """Export or serve ``page`` (the CLI's last step, shared with ``gpchoreo dance --view``)."""
-    from ..show import viewer
-
-    warn_missing_textures(page)
-    if export_dir is not None:
-        out = viewer.export(page, export_dir)
-        info(f"wrote {out} (open index.html through any static web server, e.g. "
-             f"`python -m http.server -d {out}`)")
-        return 0
-    viewer.serve(page, open_browser=open_browser, say=lambda m: print(m, flush=True))
-    return 0
-
-
-def warn_missing_textures(page) -> None:
-    """One line per texture the model names that is not beside it (or would leave its folder)."""
-    from ..show.viewer import model_textures
-
-    for m in model_textures(page.model)[1]:
-        info(f"{page.model}: texture {m} not found beside the model; the page shows that material's colour")
-
-
 def run(args) -> int:
-    from ._checks import check_audio_start_frame
-    from ._grid import grid_options
-    from .preview import _check_file, beat_grid
+    from ._checks import check_audio_start_frame, check_file
+    from ._grid import beat_grid, grid_options
+    from ._viewing import build_page, show
 
-    motion_path = _check_file(args.motion, "motion")
-    model = _check_file(args.model, "model")
-    audio = _check_file(args.audio, "audio file") if args.audio else None
+    motion_path = check_file(args.motion, "motion")
+    model = check_file(args.model, "model")
+    audio = check_file(args.audio, "audio file") if args.audio else None
     check_audio_start_frame(args.audio_start_frame)
     grid_options(args)  # checked before any work
     if args.export is not None:
