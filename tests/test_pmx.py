@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gpchoreo.errors import InvalidFileError
-from gpchoreo.io.pmx import read_model
+from gpchoreo.io.model import read_model
 from gpchoreo.body.skeleton import load_skeleton
 from gpchoreo.body.skeleton import FLAG_APPEND_ROTATE, FLAG_IK
 

@@ -17,7 +17,7 @@ import pytest
 
 from conftest import PMX, REPO
 from gpchoreo.cli import main
-from gpchoreo.io.pmx import read_texture_paths
+from gpchoreo.io.model import read_texture_paths
 from gpchoreo.music.beatgrid import BeatGrid
 from gpchoreo.show.viewer import (ViewerPage, beats_for_page, export, model_textures, page_files,
                                   start_server)

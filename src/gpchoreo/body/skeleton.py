@@ -2,7 +2,7 @@
 
 A :class:`Skeleton` holds what gpchoreo needs of a model: bone names, parents, world rest
 positions, flags, IK chains, deform layers and append (付与) rotation. It comes from
-:func:`load_skeleton` (a .pmx/.pmd file, read by :mod:`gpchoreo.io.pmx`) or :func:`standard_skeleton` (a built-in typical model).
+:func:`load_skeleton` (a .pmx/.pmd file, read by :mod:`gpchoreo.io.model`) or :func:`standard_skeleton` (a built-in typical model).
 
 :func:`forward_kinematics` turns a :class:`~gpchoreo.body.motion.Motion` (VMD semantics: local
 translation offsets from rest, local rotations) into world positions and rotations of every
@@ -39,10 +39,11 @@ import numpy as np
 
 from . import quat as Q
 from ..errors import InvalidFileError, ParameterError
-from ..io.pmx import (FLAG_APPEND_LOCAL, FLAG_APPEND_ROTATE, FLAG_APPEND_TRANSLATE,  # noqa: F401 (re-exported)
-                      FLAG_EXTERNAL_PARENT, FLAG_FIXED_AXIS, FLAG_IK, FLAG_LOCAL_AXIS, FLAG_MOVABLE,
-                      FLAG_OPERABLE, FLAG_PHYSICS_AFTER, FLAG_ROTATABLE, FLAG_TAIL_BONE, FLAG_VISIBLE,
-                      MAX_IK_ITERATIONS, IKChain, IKLink, ModelBones, read_model, read_model_bytes)
+from ..io.model import read_model, read_model_bytes
+from ..io.model_records import (FLAG_APPEND_LOCAL, FLAG_APPEND_ROTATE,  # noqa: F401 (re-exported)
+                                FLAG_APPEND_TRANSLATE, FLAG_EXTERNAL_PARENT, FLAG_FIXED_AXIS, FLAG_IK,
+                                FLAG_LOCAL_AXIS, FLAG_MOVABLE, FLAG_OPERABLE, FLAG_PHYSICS_AFTER, FLAG_ROTATABLE,
+                                FLAG_TAIL_BONE, FLAG_VISIBLE, MAX_IK_ITERATIONS, IKChain, IKLink, ModelBones)
 
 __all__ = ["Skeleton", "IKChain", "IKLink", "standard_skeleton", "forward_kinematics",
            "load_skeleton", "skeleton_from_bytes",
@@ -233,7 +234,7 @@ def skeleton_from_model(bones: ModelBones, path="<memory>") -> Skeleton:
     Parameters
     ----------
     bones : ModelBones
-        What :func:`gpchoreo.io.pmx.read_model` returns.
+        What :func:`gpchoreo.io.model.read_model` returns.
     path : str or PathLike
         Names the file in error messages.
 

@@ -165,7 +165,7 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
     audio_start_frame : int
         The motion frame at which the song starts.
     skeleton : Skeleton, optional
-        A model's bones (:func:`gpchoreo.io.pmx.read_model`); default the standard skeleton.
+        A model's bones (:func:`gpchoreo.io.model.read_model`); default the standard skeleton.
     duration : float, optional
         Song length in seconds; default the end of the grid's last bar (or its last beat).
     clusters : array_like of int, optional

@@ -117,7 +117,7 @@ def model_textures(model: Path) -> tuple[dict, list]:
     A texture path that is absolute or climbs out of the model's folder (``..``, symlinks) is refused and
     counted as missing: the server must not become a way to read other files.
     """
-    from ..io.pmx import read_texture_paths
+    from ..io.model import read_texture_paths
 
     folder = model.resolve().parent
     found, missing = {}, []
