@@ -67,7 +67,8 @@ def lock_effect(raw, locked) -> dict:
     largest speed it added to them from one frame to the next (``added_speed``, units/s), and
     the share of (frame, foot) samples where the leg does not reach its target: the ankle more
     than 0.2 units from it after IK (``unreached``; standard skeleton)."""
-    from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+    from gpchoreo.body.kinematics import forward_kinematics
+    from gpchoreo.body.skeleton import standard_skeleton
 
     ik = [raw.bone_index(n) for n in ("左足ＩＫ", "右足ＩＫ")]
     off = np.linalg.norm(locked.positions[:, ik][..., [0, 2]] - raw.positions[:, ik][..., [0, 2]], axis=-1)

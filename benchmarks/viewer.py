@@ -4,7 +4,7 @@
 
 For each real dance (and two generated ones), the page (three.js r171 in headless Chromium) is posed at N evenly
 spaced times and the world positions of センター, both 足ＩＫ, both wrists and both ankles are read back and
-compared with our sampling + FK + leg IK (:func:`gpchoreo.body.skeleton.forward_kinematics`). The largest
+compared with our sampling + FK + leg IK (:func:`gpchoreo.body.kinematics.forward_kinematics`). The largest
 error per dance is printed twice: with three.js's CCD at the model's own iteration count (factor 1) and at the
 page's default (factor 10, chosen on the first generated dance only: tuned-on), and the dances over 0.05 units
 are counted. The last lines time the frames of a model-look video.
@@ -40,7 +40,7 @@ def generated(path: Path, seed: int, bpm: float, seconds: float) -> Path:
 def compare(session, vmd: Path, model: Path, skeleton, n_times: int):
     """Largest error over the bones and times, per IK iteration factor {1, 10}."""
     from gpchoreo.body.motion import load_motion
-    from gpchoreo.body.skeleton import forward_kinematics
+    from gpchoreo.body.kinematics import forward_kinematics
     from gpchoreo.show.browser import open_page
     from gpchoreo.show.viewer import ViewerPage, start_server
 

@@ -24,9 +24,9 @@ import numpy as np  # noqa: E402
 
 from gpchoreo.io.atomic import atomic_path  # noqa: E402
 from gpchoreo.errors import GpchoreoError  # noqa: E402
-from gpchoreo.body.skeleton import load_skeleton  # noqa: E402
+from gpchoreo.body.skeleton import load_skeleton, standard_skeleton  # noqa: E402
 from gpchoreo.body.motion import load_motion  # noqa: E402
-from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton  # noqa: E402
+from gpchoreo.body.kinematics import forward_kinematics  # noqa: E402
 
 _LIMBS = [
     ["センター", "下半身"], ["下半身", "上半身"], ["上半身", "上半身2", "首", "頭"],

@@ -8,7 +8,8 @@ import pytest
 from gpchoreo.body.mirror import mirror_motion, mirror_name, mirror_poses, pose_mirror_map
 from gpchoreo.body.motion import load_motion
 from gpchoreo.body.pose import PoseEncoder
-from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+from gpchoreo.body.kinematics import forward_kinematics
+from gpchoreo.body.skeleton import standard_skeleton
 
 from conftest import DATA
 

@@ -18,7 +18,8 @@ from conftest import DATA
 from gpchoreo.errors import InvalidFileError
 from gpchoreo.body.skeleton import skeleton_from_bytes
 from gpchoreo.body.motion import Motion
-from gpchoreo.body.skeleton import Skeleton, forward_kinematics
+from gpchoreo.body.kinematics import forward_kinematics
+from gpchoreo.body.skeleton import Skeleton
 
 FILES = {
     "pmd": DATA / "models" / "miku_v2" / "miku_v2.pmd",

@@ -11,10 +11,10 @@ from scipy.spatial.transform import Rotation
 from conftest import DATA
 from gpchoreo.body import quat as Q
 from gpchoreo.errors import ParameterError
-from gpchoreo.body.skeleton import load_skeleton
+from gpchoreo.body.skeleton import load_skeleton, standard_skeleton
 from gpchoreo.body.motion import Motion, load_motion
 from gpchoreo.body.pose import DEFAULT_BONES, DEFAULT_POSITION_BONES, PoseEncoder, fold_root
-from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+from gpchoreo.body.kinematics import forward_kinematics
 
 PMX = DATA / "models" / "tsumi_miku_v4" / "tsumi_miku_v4.pmx"
 CHECK = ["上半身", "頭", "左手首", "右手首", "下半身", "左足首", "右足首", "左つま先", "右つま先"]

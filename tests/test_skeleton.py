@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 from conftest import DATA
 from gpchoreo.body import quat as Q
 from gpchoreo.body.motion import Motion, load_motion
-from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+from gpchoreo.body.kinematics import forward_kinematics
+from gpchoreo.body.skeleton import standard_skeleton
 
 
 
@@ -173,7 +174,7 @@ def test_real_dance_sanity(miku):
 
 
 def test_clamp_euler_matches_scipy():
-    from gpchoreo.body.skeleton import _clamp_euler
+    from gpchoreo.body.kinematics import _clamp_euler
 
     q = Rotation.random(500, random_state=3).as_quat()
     lo, hi = np.array([-0.3, -0.2, -1.0]), np.array([0.5, 0.1, 0.2])

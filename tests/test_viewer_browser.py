@@ -21,7 +21,7 @@ import pytest
 
 from conftest import PMX
 from gpchoreo.body.motion import load_motion
-from gpchoreo.body.skeleton import forward_kinematics
+from gpchoreo.body.kinematics import forward_kinematics
 from gpchoreo.show.browser import browser_session, find_browser, open_page
 from gpchoreo.show.viewer import ViewerPage, export, start_server
 

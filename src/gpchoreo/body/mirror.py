@@ -11,7 +11,7 @@ the YZ plane (x -> -x) is:
 
 MMD bones rotate in axes parallel to the world's (a bone's rest frame has no orientation of its
 own), so on a skeleton whose rest pose is itself symmetric these rules give exactly the X-mirror
-image of the posed joints (tested with :func:`gpchoreo.body.skeleton.forward_kinematics`).
+image of the posed joints (tested with :func:`gpchoreo.body.kinematics.forward_kinematics`).
 Mirroring twice is the identity.
 """
 

@@ -84,7 +84,8 @@ def world_positions(motion, skeleton=None):
 
     Forward kinematics with leg IK on ``skeleton`` (default: the standard skeleton).
     """
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
 
     sk = skeleton if skeleton is not None else standard_skeleton()
     idx = body_joint_indices(sk)

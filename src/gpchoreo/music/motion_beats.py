@@ -139,7 +139,8 @@ class MotionBeats:
 
 def world_joints(motion, skeleton=None) -> np.ndarray:
     """World positions of the body joints, shape (n_frames, n_joints, 3)."""
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
     sk = standard_skeleton() if skeleton is None else skeleton
     idx = [sk.names.index(j) for j in BODY_JOINTS if j in sk.names]
     if not idx:

@@ -223,7 +223,8 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
     -------
     Path
     """
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
 
     output_kind(out_path)
     views, size, fr = check_options(views, size, motion.fps if out_fps is None else out_fps)
