@@ -65,3 +65,84 @@ def test_no_argparse_below_the_command_layer():
         if any(m == "argparse" for _, m in _imports(path)) or "Namespace" in path.read_text(encoding="utf-8"):
             users.append(str(rel))
     assert not users, f"argparse outside cli/commands: {users}"
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(PKG.parent).with_suffix("")
+    parts = list(rel.parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """gpchoreo module -> the gpchoreo modules it imports, lazy imports included.
+
+    ``from .pkg import sub`` counts as an import of the submodule ``pkg.sub`` when that is a module, else of
+    ``pkg``. Package ``__init__.py`` files are left out as importers: their re-exports are the public API,
+    not a dependency between two rooms.
+    """
+    modules = {_module_name(p): p for p in PKG.rglob("*.py")}
+    graph = {}
+    for name, path in modules.items():
+        if path.name == "__init__.py":
+            continue
+        pkg = name.split(".")[:-1]
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                base = ".".join(pkg[: len(pkg) - node.level + 1] + ([node.module] if node.module else [])) \
+                    if node.level else (node.module or "")
+                for a in node.names:
+                    deps.add(f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base)
+            elif isinstance(node, ast.Import):
+                deps.update(a.name for a in node.names)
+        graph[name] = {d for d in deps if d in modules and d != name}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan), each sorted."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert _cycles(graph) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_the_import_graph_sees_lazy_imports():
+    graph = _import_graph()
+    # learn/style.py imports gp only inside Style's methods
+    assert "gpchoreo.learn.gp" in graph["gpchoreo.learn.style"]
+
+
+def test_no_import_circles():
+    circles = _cycles(_import_graph())
+    assert not circles, "modules that import each other (directly or round a loop):\n" + "\n".join(
+        " <-> ".join(c) for c in circles)

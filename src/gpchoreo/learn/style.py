@@ -17,6 +17,7 @@ import numpy as np
 
 from ..io.atomic import atomic_write
 from ..errors import InvalidFileError, ParameterError
+from .style_checks import check_metadata, check_values
 
 SCHEMA = "gpchoreo-style"
 SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level rendering)
@@ -255,8 +256,7 @@ class Style:
                 raise InvalidFileError(path, f"array '{name}' has shape {got}, expected {shape}", "style arrays")
         if K < 1 or P < 4:
             raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
-        from .style_checks import check_metadata, check_values
-        check_values(self, path)
+        check_values(self, path, ARRAYS)
         if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
             raise InvalidFileError(path, "member_cluster refers to a cluster that does not exist", "style arrays")
         for name in ("medoid_member", "sharp_member"):

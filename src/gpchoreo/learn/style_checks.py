@@ -23,11 +23,13 @@ SIGNS = {
 }
 
 
-def check_values(style, path) -> None:
-    """InvalidFileError naming ``path`` for NaN/inf anywhere, a wrong sign, or phases off [0, 1)."""
-    from .style import ARRAYS
+def check_values(style, path, arrays: dict) -> None:
+    """InvalidFileError naming ``path`` for NaN/inf anywhere, a wrong sign, or phases off [0, 1).
 
-    for name, (kind, _) in ARRAYS.items():
+    ``arrays`` is the file format's table (``style.ARRAYS``: name -> (dtype kind, number of dimensions)),
+    passed in so that this module needs nothing from the one that loads the file.
+    """
+    for name, (kind, _) in arrays.items():
         a = getattr(style, name)
         if kind in ("f", "h") and not np.all(np.isfinite(a)):
             raise InvalidFileError(path, f"array '{name}' holds NaN or inf", "style arrays")
