@@ -74,7 +74,8 @@ import mir_eval
 import numpy as np
 
 from gpchoreo.errors import GpchoreoError
-from gpchoreo.music.tracking import track_beats, track_beats_madmom
+from gpchoreo.music.madmom_tracker import track_beats_madmom
+from gpchoreo.music.tracking import track_beats
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid
 

@@ -189,7 +189,7 @@ def make_grids(root: Path, parts: list[str]) -> None:
     extra. Two processes may share the work, one per part (each grid is written atomically)."""
     from gpchoreo.io.audio import load_audio
     from gpchoreo.music.beatgrid import write_grid
-    from gpchoreo.music.tracking import track_beats_madmom
+    from gpchoreo.music.madmom_tracker import track_beats_madmom
 
     (root / "grids").mkdir(exist_ok=True)
     if "C" in parts:
@@ -234,7 +234,8 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
     from gpchoreo.music.tracking import track_beats
 
     from gpchoreo.music.beatgrid import BeatGrid
-    from gpchoreo.music.tracking import compute_features, sound_span
+    from gpchoreo.music.features import compute_features
+    from gpchoreo.music.tracking import sound_span
 
     def f_pair(ref, times, downbeats, start, length):
         """Beat F and downbeat F of ``times`` / ``downbeats`` (s, in the cut) against ``ref`` cut the same way."""

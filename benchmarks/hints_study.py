@@ -40,7 +40,8 @@ from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.beatgrid import read_grid  # noqa: E402
 from gpchoreo.music.confidence import LEVEL_WEAK  # noqa: E402
 from gpchoreo.music.grid_options import GridOptions  # noqa: E402
-from gpchoreo.music.tracking import THIRDS, track_beats  # noqa: E402
+from gpchoreo.music.tempo import THIRDS  # noqa: E402
+from gpchoreo.music.tracking import track_beats  # noqa: E402
 
 
 def songs(which: str, root: Path):

@@ -50,7 +50,7 @@ def main() -> int:
     from gpchoreo.music.beatgrid import read_grid
     refs["madmom's grid in reference_beats/"] = read_grid(DATA / "reference_beats" / "songs__wavefile_short.beats")
     try:
-        from gpchoreo.music.tracking import track_beats_madmom
+        from gpchoreo.music.madmom_tracker import track_beats_madmom
         refs["madmom (optional extra)"] = track_beats_madmom(samples, sr, name=str(song))
     except Exception as e:  # the optional extra may be missing
         print(f"(madmom reference skipped: {e})")

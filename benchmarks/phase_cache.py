@@ -5,7 +5,7 @@ Run: python benchmarks/phase_cache.py OUT_DIR [--fresh-root /work/fresh]
 Cases: the songs of fresh part A and 2 of their excerpts (``fresh.cuts``), the TUNE songs of
 ``benchmarks/beats.py`` and their excerpts (``beats.excerpt_cuts``). Never a REPORT song nor fresh part B.
 Each case is one ``.npz``: the tracked beats (before extension to the sound), the tracker's frame features
-(:class:`gpchoreo.music.tracking.Features`), the per-band log-mel flux (64 bands, float16, for trying cues
+(:class:`gpchoreo.music.features.Features`), the per-band log-mel flux (64 bands, float16, for trying cues
 the features do not hold), madmom's beat times and downbeats (cut to the case), the meter of both, and the
 group the case belongs to (fresh: the game's music folder; TUNE: the song) for leave-one-group-out choices.
 ``bar_phase.py --study OUT_DIR`` reads them.
@@ -24,7 +24,8 @@ import fresh as F
 from gpchoreo.errors import GpchoreoError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid
-from gpchoreo.music.tracking import HOP, N_FFT, N_MELS, track_beats
+from gpchoreo.music.features import HOP, N_FFT, N_MELS
+from gpchoreo.music.tracking import track_beats
 
 import os
 

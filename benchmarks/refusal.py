@@ -16,7 +16,7 @@ and never kept. Seeds 0-3 (the default) are the ones the speech sign's constants
 Music: every song of ``benchmarks/beats.py``'s TUNE and REPORT parts, whole and cut into its excerpts
 (:func:`beats.excerpt_cuts`), and 5-s cuts at the song's start and at each excerpt's start; each must be
 danced (tracked, not refused). The table prints the onset steadiness (``z``,
-:func:`gpchoreo.music.tracking.estimate_tempo`), the held-pitch share
+:func:`gpchoreo.music.tempo.estimate_tempo`), the held-pitch share
 (:func:`gpchoreo.music.tonality.held_pitches`) and the speech sign's gap share and bass level
 (:mod:`gpchoreo.music.speech`) of every signal, so the margin of each test shows, and the confidence line
 of everything danced below :data:`gpchoreo.music.confidence.Z_REFUSE` or with gaps.
@@ -38,9 +38,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from gpchoreo.errors import NoBeatError  # noqa: E402
 from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.confidence import Z_REFUSE  # noqa: E402
+from gpchoreo.music.features import compute_features  # noqa: E402
 from gpchoreo.music.speech import bass_level, gap_share  # noqa: E402
+from gpchoreo.music.tempo import estimate_tempo  # noqa: E402
 from gpchoreo.music.tonality import held_pitches  # noqa: E402
-from gpchoreo.music.tracking import compute_features, estimate_tempo, track_beats  # noqa: E402
+from gpchoreo.music.tracking import track_beats  # noqa: E402
 
 SR = 22050
 LENGTHS = (5.0, 12.0, 30.0, 60.0, 120.0)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gpchoreo.io.audio import load_audio
-from gpchoreo.music import tracking
+from gpchoreo.music import features, tempo, tracking
 from gpchoreo.music.beat_path import beat_frames
 from gpchoreo.music.offbeat import offbeat_check
 
@@ -15,7 +15,7 @@ from gpchoreo.music.offbeat import offbeat_check
 def _librosa_frames(env, bpm, fps, trim=True):
     import librosa.beat
 
-    _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(fps * tracking.HOP)), hop_length=tracking.HOP,
+    _, frames = librosa.beat.beat_track(onset_envelope=env, sr=int(round(fps * features.HOP)), hop_length=features.HOP,
                                         bpm=bpm, tightness=tracking.TIGHTNESS, trim=trim, units="frames")
     return frames
 
@@ -26,16 +26,16 @@ def _librosa_frames(env, bpm, fps, trim=True):
 def test_same_frames_as_librosa_on_real_songs(data_dir, song, start):
     y, sr = load_audio(str(data_dir / song))
     y = y[int(start * sr): int((start + 30.0) * sr)]
-    feat = tracking.compute_features(y, sr)
+    feat = features.compute_features(y, sr)
     env = feat.onset + feat.low
-    bpm, _ = tracking.estimate_tempo(env, feat.fps)
-    per_frame = tracking.local_tempo(env, feat.fps, bpm, (60.0, 200.0))
+    bpm, _ = tempo.estimate_tempo(env, feat.fps)
+    per_frame = tempo.local_tempo(env, feat.fps, bpm, (60.0, 200.0))
     # the song's one tempo, a tempo per frame (a slow drift, as local_tempo gives for a DJ mix) and no trim
     drift = bpm * np.linspace(0.97, 1.03, env.size)
-    for tempo, trim in ((bpm, True), (per_frame, True), (drift, True), (bpm, False)):
-        ours = beat_frames(env, tempo, feat.fps, tracking.TIGHTNESS, trim)
+    for bpm_at, trim in ((bpm, True), (per_frame, True), (drift, True), (bpm, False)):
+        ours = beat_frames(env, bpm_at, feat.fps, tracking.TIGHTNESS, trim)
         assert ours.size > 20
-        np.testing.assert_array_equal(ours, _librosa_frames(env, tempo, feat.fps, trim))
+        np.testing.assert_array_equal(ours, _librosa_frames(env, bpm_at, feat.fps, trim))
 
 
 def test_click_track_beats_and_edges():
@@ -169,7 +169,7 @@ def _pulse_features(beat_times, off_times, fps=40.0, dur=None):
         if i < n:
             low[i] += a
     z = np.zeros(n)
-    return tracking.Features(onset=low.copy(), low=low, high=z, chroma=None, bass=None, rms=z, level=z,
+    return features.Features(onset=low.copy(), low=low, high=z, chroma=None, bass=None, rms=z, level=z,
                              fps=fps, duration=n / fps)
 
 

@@ -201,7 +201,7 @@ def test_madmom_tracker_on_the_waltz():
 
 @pytest.mark.skipif(not _madmom_available(), reason="madmom (pip install gpchoreo[madmom]) not installed")
 def test_wavefile_downbeats_on_madmoms_beat_one():
-    from gpchoreo.music.tracking import track_beats_madmom
+    from gpchoreo.music.madmom_tracker import track_beats_madmom
 
     ref = track_beats_madmom(*_audio("songs/wavefile_short.mp3"))
     g = _tracked("songs/wavefile_short.mp3")

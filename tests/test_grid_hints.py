@@ -15,7 +15,7 @@ import pytest
 
 from gpchoreo.errors import ParameterError
 from gpchoreo.io.audio import load_audio
-from gpchoreo.music import tracking
+from gpchoreo.music import tempo, tracking
 from gpchoreo.music.confidence import LEVEL_WEAK, GridConfidence, doubt_warning, dotted_confidence, level_confidence
 from gpchoreo.music.grid_options import HINT_SPAN, GridOptions, grid_for_song
 from gpchoreo.music.meter import MeterChoice
@@ -85,17 +85,17 @@ def test_bpm_hint_with_bpm_on_the_command_line_is_one_line_and_exit_2(tmp_path, 
 @pytest.mark.parametrize("bpm, pattern, other", [(180.0, [1.0, 0.35, 0.6, 0.35], 90.0),
                                                  (90.0, [1.0, 0.6, 0.8, 0.6], 180.0)])
 def test_the_tempo_estimate_names_the_other_level_it_weighed(bpm, pattern, other):
-    est = tracking.tempo_estimate(_envelope(bpm, pattern), FPS)
+    est = tempo.tempo_estimate(_envelope(bpm, pattern), FPS)
     assert est.bpm == pytest.approx(bpm, rel=0.02)
     assert est.other_bpm == pytest.approx(other, rel=0.03)
-    assert (est.divided >= tracking.SUBDIVISION) == (bpm > other)
-    assert tracking.estimate_tempo(_envelope(bpm, pattern), FPS) == (est.bpm, est.steadiness)
+    assert (est.divided >= tempo.SUBDIVISION) == (bpm > other)
+    assert tempo.estimate_tempo(_envelope(bpm, pattern), FPS) == (est.bpm, est.steadiness)
 
 
 def test_no_other_level_when_the_double_is_out_of_range():
-    est = tracking.tempo_estimate(_envelope(180.0, [1.0, 0.35, 0.6, 0.35]), FPS, bpm_range=(60.0, 150.0))
+    est = tempo.tempo_estimate(_envelope(180.0, [1.0, 0.35, 0.6, 0.35]), FPS, bpm_range=(60.0, 150.0))
     assert est.other_bpm is None and est.divided is None
-    assert level_confidence(est.divided, tracking.SUBDIVISION) == 1.0
+    assert level_confidence(est.divided, tempo.SUBDIVISION) == 1.0
 
 
 def test_level_confidence_grows_with_the_distance_from_the_threshold():
@@ -232,26 +232,26 @@ def _pulses(bpm, per_beat):
 
 
 def test_a_level_divided_in_thirds_is_kept_but_names_its_three_halves():
-    est = tracking.tempo_estimate(_pulses(110.0, [1.0, 0.3, 0.6]), FPS)
+    est = tempo.tempo_estimate(_pulses(110.0, [1.0, 0.3, 0.6]), FPS)
     assert est.bpm == pytest.approx(110.0, rel=0.02)          # kept: the check never moves the level
-    assert est.thirds > tracking.THIRDS
+    assert est.thirds > tempo.THIRDS
     assert est.other_bpm == pytest.approx(165.0, rel=0.03)
-    assert dotted_confidence(est.thirds, tracking.THIRDS) < LEVEL_WEAK
-    conf = _conf(level=dotted_confidence(est.thirds, tracking.THIRDS), other_bpm=est.other_bpm)
+    assert dotted_confidence(est.thirds, tempo.THIRDS) < LEVEL_WEAK
+    conf = _conf(level=dotted_confidence(est.thirds, tempo.THIRDS), other_bpm=est.other_bpm)
     assert "try --bpm-hint 165 (the other level it weighed)" in doubt_warning(conf, "song.mp3")
 
 
 def test_a_level_divided_in_halves_is_not_doubted_by_the_dotted_check():
-    est = tracking.tempo_estimate(_pulses(110.0, [1.0, 0.5]), FPS)
+    est = tempo.tempo_estimate(_pulses(110.0, [1.0, 0.5]), FPS)
     assert est.bpm == pytest.approx(110.0, rel=0.02)
     assert est.thirds is not None and est.thirds < 0           # its half-way points recur, its thirds do not
-    assert dotted_confidence(est.thirds, tracking.THIRDS) == 1.0
+    assert dotted_confidence(est.thirds, tempo.THIRDS) == 1.0
 
 
 def test_dotted_confidence_is_even_odds_at_the_threshold_and_falls_above_it():
     from gpchoreo.music.confidence import LEVEL_BAND
 
-    t = tracking.THIRDS
+    t = tempo.THIRDS
     values = [dotted_confidence(t + d, t) for d in (-LEVEL_BAND / 2, -0.05, 0.0, 0.05, LEVEL_BAND / 2)]
     assert values[0] == 1.0 and values[2] == pytest.approx(LEVEL_WEAK) and values[4] == 0.0
     assert all(a > b for a, b in zip(values, values[1:]))

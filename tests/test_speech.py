@@ -14,7 +14,9 @@ from gpchoreo.io.audio import load_audio
 from gpchoreo.music.confidence import Z_REFUSE
 from gpchoreo.music.speech import (SPEECH_BASS_DB, SPEECH_GAPS, SPEECH_HELD, bass_level, gap_share,
                                    speech_signs)
-from gpchoreo.music.tracking import compute_features, estimate_tempo, track_beats
+from gpchoreo.music.features import compute_features
+from gpchoreo.music.tempo import estimate_tempo
+from gpchoreo.music.tracking import track_beats
 
 SR = 22050
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"

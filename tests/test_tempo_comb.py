@@ -1,10 +1,10 @@
-"""The tempo comb does not halve the tempo of a two-bar loop (music/tracking.py, issue 9 round 5)."""
+"""The tempo comb does not halve the tempo of a two-bar loop (music/tempo.py, issue 9 round 5)."""
 
 import numpy as np
 import pytest
 
-from gpchoreo.music import tracking
-from gpchoreo.music.tracking import estimate_tempo
+from gpchoreo.music import features, tempo
+from gpchoreo.music.tempo import estimate_tempo
 
 SR = 22050
 
@@ -13,7 +13,7 @@ def _loop_envelope(seed, bpm=130.0, seconds=30.0, n_random=16):
     """Onset envelope of a two-bar loop repeated exactly: eight beats at ``bpm`` plus ``n_random`` onsets at
     random times inside the loop."""
     rng = np.random.default_rng(seed)
-    fps = SR / tracking.HOP
+    fps = SR / features.HOP
     n = int(seconds * fps)
     period = 60.0 / bpm * fps
     length = 8 * period
@@ -34,6 +34,6 @@ def test_two_bar_loop_keeps_its_tempo(seed, monkeypatch):
     env, fps = _loop_envelope(seed)
     assert estimate_tempo(env, fps)[0] == pytest.approx(130.0, rel=0.02)
     # the comb over 1..4 periods only (before) reached the loop's length at half the tempo, not at the tempo
-    comb = tracking._comb
-    monkeypatch.setattr(tracking, "_comb", lambda r, lags, span=None: comb(r, lags))
+    comb = tempo._comb
+    monkeypatch.setattr(tempo, "_comb", lambda r, lags, span=None: comb(r, lags))
     assert estimate_tempo(env, fps)[0] == pytest.approx(65.0, rel=0.02)

@@ -1,14 +1,14 @@
-"""The metrical level of the tempo (music/tracking.py, issue 9 session 6): a beat whose half-way points
+"""The metrical level of the tempo (music/tempo.py, issue 9 session 6): a beat whose half-way points
 recur is the beat, even above the prior's centre; the fastest regular pulse (eighth notes) is not."""
 
 import numpy as np
 import pytest
 
-from gpchoreo.music import tracking
-from gpchoreo.music.tracking import estimate_tempo
+from gpchoreo.music import features, tempo
+from gpchoreo.music.tempo import estimate_tempo
 
 SR = 22050
-FPS = SR / tracking.HOP
+FPS = SR / features.HOP
 
 
 def _envelope(bpm, pattern, seconds=40.0, seed=0):
@@ -29,7 +29,7 @@ def _envelope(bpm, pattern, seconds=40.0, seed=0):
 
 
 def _without_level_check(monkeypatch):
-    monkeypatch.setattr(tracking, "SUBDIVISION", np.inf)
+    monkeypatch.setattr(tempo, "SUBDIVISION", np.inf)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -62,5 +62,5 @@ def test_double_outside_the_range_is_not_taken():
 def test_a_divided_beat_above_200_bpm_is_reached():
     # the default range reaches madmom's top (215): a divided 208-BPM beat is not left at 104
     env = _envelope(208.0, [1.0, 0.35, 0.6, 0.35])
-    assert tracking.BPM_RANGE[1] >= 208.0
+    assert tempo.BPM_RANGE[1] >= 208.0
     assert estimate_tempo(env, FPS)[0] == pytest.approx(208.0, rel=0.02)

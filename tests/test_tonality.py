@@ -9,7 +9,9 @@ from gpchoreo.errors import NoBeatError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.confidence import Z_REFUSE, doubt_warning
 from gpchoreo.music.tonality import held_pitches, sounds_tonal
-from gpchoreo.music.tracking import compute_features, confidence_of, estimate_tempo, track_beats
+from gpchoreo.music.features import compute_features
+from gpchoreo.music.tempo import estimate_tempo
+from gpchoreo.music.tracking import confidence_of, track_beats
 
 SR = 22050
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"

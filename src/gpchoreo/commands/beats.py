@@ -99,7 +99,8 @@ def _plot(png: str, grid, curve, title: str, inputs, conf=None) -> None:
 def run(args) -> int:
     from ..music.confidence import doubt_warning
     from ..music.grid_options import grid_for_song
-    from ..music.tracking import compute_features, confidence_of
+    from ..music.features import compute_features
+    from ..music.tracking import confidence_of
     from ._grid import grid_options
     from ..io.audio import load_audio
     from ..music.beatgrid import write_grid

@@ -40,14 +40,14 @@ PHASE_WEAK = 0.5
 Z_REFUSE = 2.5
 Z_SURE = 8.0
 #: The metrical level: confidence grows linearly with the distance of the level check's ratio
-#: (``tracking._metrical_level``) from its threshold (``tracking.SUBDIVISION``), full at ``LEVEL_BAND``.
+#: (``tempo._metrical_level``) from its threshold (``tempo.SUBDIVISION``), full at ``LEVEL_BAND``.
 #: Below ``LEVEL_WEAK`` (the ratio within 0.15 of the threshold) the grid is doubtful and the warning names
 #: the other level's tempo. Chosen on fresh part A (``benchmarks/hints_study.py a``): of its 10 songs at
 #: another level than madmom's, 5 have no other level weighed at all and 3 are far from the threshold; the
 #: band warns 2 of them (airship_2, voc-night, both naming madmom's tempo), 2 songs wrong otherwise, and
 #: 1 right song (jewels, whose ratio sits on the threshold: a coin flip, honestly reported). TUNE's songs
 #: are all 0.47 or more away (confidence 1).
-#: The dotted check (``tracking._dotted_figure``) is mapped onto the same scale by :func:`dotted_confidence`:
+#: The dotted check (``tempo._dotted_figure``) is mapped onto the same scale by :func:`dotted_confidence`:
 #: doubtful above its threshold, where the warning names the 3/2 of the tempo.
 LEVEL_BAND = 0.3
 LEVEL_WEAK = 0.5
@@ -72,7 +72,7 @@ def level_confidence(divided: float | None, threshold: float) -> float:
 
 def dotted_confidence(thirds: float | None, threshold: float) -> float:
     """Confidence in [0, 1] of the metrical level from the dotted check's figure ``thirds``
-    (:func:`~gpchoreo.music.tracking._dotted_figure`; None: not weighed, 1): ``LEVEL_WEAK`` at the
+    (:func:`~gpchoreo.music.tempo._dotted_figure`; None: not weighed, 1): ``LEVEL_WEAK`` at the
     ``threshold``, falling linearly to 0 half a ``LEVEL_BAND`` above it and rising to 1 half a band below,
     so the level is doubtful exactly where the figure is above the threshold (the check never moves the
     level, so only one side of it is a doubt)."""

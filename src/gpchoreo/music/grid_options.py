@@ -152,7 +152,7 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
     -------
     BeatGrid
     """
-    from . import tracking
+    from . import madmom_tracker, tempo, tracking
 
     opt = options or GridOptions()
     name = os.fspath(song) if song is not None else "<audio>"
@@ -174,8 +174,8 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
 
         samples, sr = load_audio(song)
     if opt.tracker == "madmom":
-        grid = tracking.track_beats_madmom(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
+        grid = madmom_tracker.track_beats_madmom(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
     else:
         grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name,
-                                    bpm_range=opt.bpm_range or tracking.BPM_RANGE, offbeat=opt.offbeat)
+                                    bpm_range=opt.bpm_range or tempo.BPM_RANGE, offbeat=opt.offbeat)
     return opt.shifted(grid)

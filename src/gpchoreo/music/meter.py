@@ -120,7 +120,7 @@ def beat_sync(feat, t: np.ndarray) -> dict:
 
     Parameters
     ----------
-    feat : tracking.Features
+    feat : features.Features
         Frame features.
     t : ndarray (n_beats,)
         Beat times, seconds.

@@ -25,7 +25,7 @@ SHIFT_CRITICAL = 1.628
 
 
 def beat_cue(feat, t: np.ndarray) -> np.ndarray:
-    """(n,) of ``feat`` (:class:`~gpchoreo.music.tracking.Features`): low band plus half the full-band onset at times ``t`` (s): what a beat carries more of than an
+    """(n,) of ``feat`` (:class:`~gpchoreo.music.features.Features`): low band plus half the full-band onset at times ``t`` (s): what a beat carries more of than an
     off-beat (kick and bass sit on the beat more than hats and off-beat chords do)."""
     return sample_at(feat.low, t, feat.fps) + 0.5 * sample_at(feat.onset, t, feat.fps)
 
@@ -47,7 +47,7 @@ def offbeat_check(feat, t: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    feat : gpchoreo.music.tracking.Features
+    feat : gpchoreo.music.features.Features
         The song's frame features (``low``, ``onset``, ``fps`` are read).
     t : ndarray, shape (n,)
         Beat times, seconds.

@@ -1,6 +1,6 @@
 """A third sign, independent of the other two: audio that sounds like speech.
 
-The tracker's first test (:func:`.tracking.estimate_tempo`'s steadiness) asks whether onsets are periodic,
+The tracker's first test (:func:`.tempo.estimate_tempo`'s steadiness) asks whether onsets are periodic,
 the second (:mod:`.tonality`) whether pitches hold. Speech can pass the first: its syllables come at 3-6 per
 second and a reader, a chant or words counted on a beat can be as regular as a drum. This module asks three
 questions that music of every kind in ``benchmarks/beats.py``'s TUNE part answers differently from speech:
@@ -92,7 +92,7 @@ def gap_share(level: np.ndarray, fps: float) -> float:
     Parameters
     ----------
     level : ndarray of float, shape (n_frames,)
-        Frame power in dB (:attr:`.tracking.Features.level`).
+        Frame power in dB (:attr:`.features.Features.level`).
     fps : float
         Frames per second.
 
@@ -159,7 +159,7 @@ def speech_signs(samples: np.ndarray, sr: int, level: np.ndarray, fps: float,
     sr : int
         Sample rate in Hz.
     level : ndarray of float, shape (n_frames,)
-        Frame power in dB of the same audio (:attr:`.tracking.Features.level`).
+        Frame power in dB of the same audio (:attr:`.features.Features.level`).
     fps : float
         Its frame rate.
     held : float, optional
