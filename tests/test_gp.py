@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from gpchoreo.learn import gp
+from gpchoreo.learn import gp, gp_model
 from gpchoreo.body import quat
 from gpchoreo.errors import NotFittedError, ParameterError
 from gpchoreo.body.motion import load_motion
@@ -65,11 +65,11 @@ def test_gradient_and_hessian_vs_finite_differences(loop_bars, odd_bars, p):
     th = np.array([np.log(0.02), np.log(3.0), 0.2][:p])
     for (ph, Y), method in cases:
         Z = gp.standardize(Y)[0]
-        f, g = gp.log_marginal_likelihood(ph, Z, th, method)
-        gn = _fd(lambda t: gp.log_marginal_likelihood(ph, Z, t, method)[0], th)
+        f, g = gp_model.log_marginal_likelihood(ph, Z, th, method)
+        gn = _fd(lambda t: gp_model.log_marginal_likelihood(ph, Z, t, method)[0], th)
         np.testing.assert_allclose(g, gn, rtol=1e-5, atol=1e-4)
-        H = gp._hessian(ph, Z, th, method)
-        Hn = np.stack([_fd(lambda t: gp.log_marginal_likelihood(ph, Z, t, method)[1][i], th) for i in range(p)])
+        H = gp_model._hessian(ph, Z, th, method)
+        Hn = np.stack([_fd(lambda t: gp_model.log_marginal_likelihood(ph, Z, t, method)[1][i], th) for i in range(p)])
         np.testing.assert_allclose(H, Hn, rtol=1e-5, atol=1e-3)
 
 
@@ -77,8 +77,8 @@ def test_fft_likelihood_equals_exact_on_equal_steps(loop_bars):
     for ph, Y in loop_bars[:3]:
         Z = gp.standardize(Y)[0]
         for th in ([np.log(1e-3), np.log(5.0)], [np.log(0.3), np.log(0.5), np.log(2.0)]):
-            fe, ge = gp.log_marginal_likelihood(ph + 0.0123, Z, th, "exact")
-            ff, gf = gp.log_marginal_likelihood(ph, Z, th, "fft")
+            fe, ge = gp_model.log_marginal_likelihood(ph + 0.0123, Z, th, "exact")
+            ff, gf = gp_model.log_marginal_likelihood(ph, Z, th, "fft")
             assert abs(fe - ff) < 1e-8 * abs(fe)
             np.testing.assert_allclose(ge, gf, rtol=1e-7, atol=1e-7)
 
@@ -177,7 +177,7 @@ def test_resample_equal_steps():
     ph2 = (np.arange(38) + 0.3) / 38.6
     Y2 = np.c_[np.sin(2 * np.pi * ph2), np.cos(4 * np.pi * ph2)]
     grid, Yr = gp.resample_equal_steps(ph2, Y2)
-    assert gp.is_equally_spaced(grid) and Yr.shape == Y2.shape
+    assert gp_model.is_equally_spaced(grid) and Yr.shape == Y2.shape
     truth = np.c_[np.sin(2 * np.pi * grid), np.cos(4 * np.pi * grid)]
     assert np.abs(Yr - truth).max() < 0.01
 
@@ -189,10 +189,10 @@ def test_predict_from_grid_matches_bar_model(loop_bars):
     grid = np.arange(P) / P
     model = gp.BarGP().fit([grid], [curve])
     pn = np.linspace(0, 1, 31, endpoint=False)
-    out = gp.predict_from_grid(curve, model.lam_[0], model.noise_var_[0], pn)
+    out = gp_model.predict_from_grid(curve, model.lam_[0], model.noise_var_[0], pn)
     np.testing.assert_allclose(out, model.predict(pn)[0], atol=1e-9)
     # a fitted bar reproduces its own frames closely
-    assert np.abs(gp.predict_from_grid(curve, model.lam_[0], model.noise_var_[0], grid) - curve).max() \
+    assert np.abs(gp_model.predict_from_grid(curve, model.lam_[0], model.noise_var_[0], grid) - curve).max() \
         < 0.05 * np.ptp(curve, axis=0).max()
 
 
@@ -228,4 +228,4 @@ def test_bad_input():
     with pytest.raises(ParameterError):
         gp.BarGP(method="nope").fit([np.arange(4) / 4], [np.zeros((4, 2))])
     with pytest.raises(ParameterError):
-        gp.log_marginal_likelihood(np.array([0.0, 0.1, 0.5]), np.zeros((3, 1)), [0.0, 0.0], "fft")
+        gp_model.log_marginal_likelihood(np.array([0.0, 0.1, 0.5]), np.zeros((3, 1)), [0.0, 0.0], "fft")

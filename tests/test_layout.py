@@ -138,8 +138,8 @@ def test_the_cycle_finder_finds_a_cycle():
 
 def test_the_import_graph_sees_lazy_imports():
     graph = _import_graph()
-    # learn/style.py imports gp only inside Style's methods
-    assert "gpchoreo.learn.gp" in graph["gpchoreo.learn.style"]
+    # learn/style.py imports the skeleton only inside cluster_poses
+    assert "gpchoreo.body.skeleton" in graph["gpchoreo.learn.style"]
 
 
 def test_no_import_circles():

@@ -181,7 +181,7 @@ class Style:
         ``gain`` (N,), optional: each member's periodic part is scaled by it about its mean over the
         bar (bigger moves; quaternions are renormalised when the poses are decoded).
         """
-        from .gp import predict_from_grid
+        from .gp_model import predict_from_grid
         drift_ = self.member_drift if drift else np.zeros_like(self.member_drift)
 
         def render_member(m: int, phases) -> np.ndarray:
@@ -227,7 +227,7 @@ class Style:
         ``f(k, φ - 1)`` is how bar k's move leads into its own downbeat. ``drift=False``
         renders the periodic part alone (the paper's purely circular model).
         """
-        from .gp import predict_from_grid
+        from .gp_model import predict_from_grid
         curves, lam, noise, drift_ = self.model(render)
         if not drift:
             drift_ = np.zeros_like(drift_)
