@@ -33,7 +33,7 @@ import quality as Q  # noqa: E402
 def _energy(encoder, poses, fps):
     """Mean joint speed of decoded poses, and the number of speed samples."""
     from gpchoreo.measure.evaluate import world_positions
-    from gpchoreo.measure.metrics import mean_joint_speed
+    from gpchoreo.measure.motion_metrics import mean_joint_speed
 
     pos, _, _ = world_positions(encoder.inverse_transform(poses, fps=fps))
     s = mean_joint_speed(pos, fps)
@@ -43,7 +43,7 @@ def _energy(encoder, poses, fps):
 def _inside_bars(motion, plan, fps):
     """Energy of a motion's frames inside the song's bars (speed samples between two frames of one bar)."""
     from gpchoreo.measure.evaluate import world_positions
-    from gpchoreo.measure.metrics import mean_joint_speed
+    from gpchoreo.measure.motion_metrics import mean_joint_speed
 
     pos, _, _ = world_positions(motion)
     s = mean_joint_speed(pos, fps)
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
 
     import gpchoreo.make.synth as S
     from gpchoreo.io.audio import load_audio
-    from gpchoreo.learn.gp import predict_from_grid
+    from gpchoreo.learn.gp_model import predict_from_grid
     from gpchoreo.learn.training import corpus_bars, TrainReport
     from gpchoreo.make.options import DanceOptions
     from gpchoreo.music.tracking import track_beats
@@ -154,7 +154,7 @@ def main(argv=None) -> int:
 def _bar_energies(encoder, poses_list, fps):
     """Mean joint speed of each bar's frames, shape (n_bars,)."""
     from gpchoreo.measure.evaluate import world_positions
-    from gpchoreo.measure.metrics import mean_joint_speed
+    from gpchoreo.measure.motion_metrics import mean_joint_speed
 
     lengths = np.array([len(p) for p in poses_list])
     pos, _, _ = world_positions(encoder.inverse_transform(np.concatenate(poses_list), fps=fps))

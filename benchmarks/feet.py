@@ -109,14 +109,14 @@ def real(dances):
     from gpchoreo.learn.corpus import load_manifest
     from gpchoreo.measure.baselines import real_dance
     from gpchoreo.measure.evaluate import _feet, world_positions
-    from gpchoreo.measure import metrics
+    from gpchoreo.measure import motion_metrics
 
     entries = {e.dance_id: e for e in load_manifest(Q.DATA / "corpus.toml")}
     for d in dances:
         m = real_dance(entries[d].motion)
         pos, names, sk = world_positions(m)
         groups, heights, hip = _feet(names, sk)
-        fc = metrics.foot_contact(pos, m.fps, groups, foot_heights=heights, hip_index=hip)
+        fc = motion_metrics.foot_contact(pos, m.fps, groups, foot_heights=heights, hip_index=hip)
         ps = point_slides(m)
         print(f"real {d:<18} slide {fc['slide_speed_mean']:.2f}  ankle {ps['ankle_slide']:.2f}  "
               f"toe {ps['toe_slide']:.2f}  PFC {fc['pfc']:.2f}  planted {fc['planted_share']:.2f}  "

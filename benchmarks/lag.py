@@ -8,7 +8,7 @@ the four ballroom songs, the 17 songs of songs_more), a dance is made with ``syn
 - a style trained on the whole shared corpus (cached in the git-ignored ``out/``; ``--retrain``),
 
 once on the reference grid (as ``gpchoreo dance --beats FILE``) and once on gpchoreo's own tracker's grid,
-and measured with :func:`gpchoreo.measure.metrics.beat_lag` against the grid it was made for
+and measured with :func:`gpchoreo.measure.beat_metrics.beat_lag` against the grid it was made for
 (negative lag = the dance hits before the music). With the tracker, the song counts only when the
 tracker's grid agrees with the reference (beat F >= 0.8 at +-70 ms, mir_eval's F-measure): a wrong grid is
 the beat tracker's problem, not this one. Prints one row per song and the count of dances with

@@ -39,10 +39,10 @@ def _dance(style, song_grid, **kw):
 
 def _evaluate_energy(motion, start, stop):
     """Energy as `gpchoreo evaluate` measures it (forward differences, its own FK call)."""
-    from gpchoreo.measure import metrics
+    from gpchoreo.measure import motion_metrics
     from gpchoreo.measure.evaluate import world_positions
     pos, _, _ = world_positions(motion.frames(start, stop))
-    return metrics.motion_energy(pos, motion.fps)
+    return motion_metrics.motion_energy(pos, motion.fps)
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.2])
@@ -68,7 +68,7 @@ def test_a_smaller_factor_gives_a_calmer_dance(style, song_grid):
 def test_the_styles_dancer_energy_is_the_median_over_its_dances(style):
     """Cross-check against a per-dance computation by hand (each member played at its own tempo,
     posed on the standard skeleton, evaluate's energy)."""
-    from gpchoreo.measure import metrics
+    from gpchoreo.measure import motion_metrics
     from gpchoreo.measure.evaluate import world_positions
 
     tempo = style.member_tempo()
@@ -83,7 +83,7 @@ def test_the_styles_dancer_energy_is_the_median_over_its_dances(style):
         for m in members:
             n = int(round(4 * 60 / tempo[m] * 30))
             pos, _, _ = world_positions(enc.inverse_transform(model(int(m), np.arange(n + 1) / n)))
-            per_bar.append(metrics.motion_energy(pos, 30.0))
+            per_bar.append(motion_metrics.motion_energy(pos, 30.0))
         speeds[d] = np.mean(per_bar)
     assert len(speeds) >= 3
     assert energy.style_dancer_energy(style) == pytest.approx(np.median(list(speeds.values())), rel=0.06)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from gpchoreo.measure import metrics
+from gpchoreo.measure import beat_metrics, motion_metrics, variety
 from gpchoreo.errors import NoBeatError, ParameterError
 
 
@@ -23,7 +23,7 @@ def beat_motion(period=0.5, offset=0.0, fps=60.0, duration=6.0, n_joints=3, seed
 
 def test_kinematic_beats_sit_on_speed_zeros():
     pos, t = beat_motion(period=0.5, offset=0.1, fps=60.0)
-    kb = metrics.kinematic_beats(pos, 60.0)
+    kb = beat_metrics.kinematic_beats(pos, 60.0)
     kb = kb[(kb > 0.3) & (kb < 5.7)]  # smoothing shifts minima near the ends
     expect = 0.1 + 0.5 * np.arange(1, 12)
     assert kb.size == expect.size
@@ -34,7 +34,7 @@ def test_kinematic_beats_refine_subframe():
     # beats at non-frame-aligned times: refinement lands within a fraction of a frame
     fps = 30.0
     pos, t = beat_motion(period=0.4, offset=0.013, fps=fps, duration=4.0)
-    kb = metrics.kinematic_beats(pos, fps, refine=True)
+    kb = beat_metrics.kinematic_beats(pos, fps, refine=True)
     kb = kb[(kb > 0.2) & (kb < 3.8)]
     expect = 0.013 + 0.4 * np.arange(1, 10)
     assert kb.size == expect.size
@@ -43,7 +43,7 @@ def test_kinematic_beats_refine_subframe():
 
 def test_kinematic_beats_still_motion_has_none():
     pos = np.ones((100, 4, 3))
-    assert metrics.kinematic_beats(pos, 30.0).size == 0
+    assert beat_metrics.kinematic_beats(pos, 30.0).size == 0
 
 
 def test_held_pose_counts_once():
@@ -52,7 +52,7 @@ def test_held_pose_counts_once():
     x = np.concatenate([np.linspace(0, 1, 20), np.ones(10), np.linspace(1, 0, 20)[1:]])
     pos = np.zeros((x.size, 1, 3))
     pos[:, 0, 0] = x
-    kb = metrics.kinematic_beats(pos, fps, sigma_frames=0)
+    kb = beat_metrics.kinematic_beats(pos, fps, sigma_frames=0)
     assert kb.size == 1
     # hold spans frames 19..29 -> zero-speed samples 19..28, centre 23.5 -> time 24/30
     assert kb[0] == pytest.approx(24 / fps)
@@ -60,39 +60,39 @@ def test_held_pose_counts_once():
 
 def test_beat_align_aligned_and_shifted():
     pos, t = beat_motion(period=0.5, fps=60.0)
-    kb = metrics.kinematic_beats(pos, 60.0)
+    kb = beat_metrics.kinematic_beats(pos, 60.0)
     music = 0.5 * np.arange(1, 12)
-    assert metrics.beat_align_score(music, kb) == pytest.approx(1.0, abs=1e-9)
-    assert metrics.beat_align_score_fact(music, kb) == pytest.approx(1.0, abs=1e-9)
+    assert beat_metrics.beat_align_score(music, kb) == pytest.approx(1.0, abs=1e-9)
+    assert beat_metrics.beat_align_score_fact(music, kb) == pytest.approx(1.0, abs=1e-9)
     # shifting the music by sigma gives exp(-1/2) for every beat
-    assert metrics.beat_align_score(music + 0.05, kb) == pytest.approx(np.exp(-0.5), abs=1e-9)
+    assert beat_metrics.beat_align_score(music + 0.05, kb) == pytest.approx(np.exp(-0.5), abs=1e-9)
     # by 2 sigma: exp(-2)
-    assert metrics.beat_align_score(music + 0.1, kb, sigma=0.05) == pytest.approx(np.exp(-2), abs=1e-9)
+    assert beat_metrics.beat_align_score(music + 0.1, kb, sigma=0.05) == pytest.approx(np.exp(-2), abs=1e-9)
 
 
 def test_beat_align_variants_differ():
     # twice as many kinematic beats as music beats: half of the kinematic beats sit off-beat
     kb = np.arange(1, 21) * 0.25
     music = np.arange(1, 11) * 0.5
-    assert metrics.beat_align_score(music, kb) == pytest.approx(1.0)
+    assert beat_metrics.beat_align_score(music, kb) == pytest.approx(1.0)
     off = np.exp(-0.25 ** 2 / (2 * 0.05 ** 2))
-    assert metrics.beat_align_score_fact(music, kb) == pytest.approx((1 + off) / 2)
+    assert beat_metrics.beat_align_score_fact(music, kb) == pytest.approx((1 + off) / 2)
 
 
 def test_beat_align_edge_cases():
     with pytest.raises(NoBeatError, match="music beats"):
-        metrics.beat_align_score([], [1.0])
-    assert metrics.beat_align_score([1.0, 2.0], []) == 0.0
+        beat_metrics.beat_align_score([], [1.0])
+    assert beat_metrics.beat_align_score([1.0, 2.0], []) == 0.0
     with pytest.raises(NoBeatError, match="kinematic beats"):
-        metrics.beat_align_score_fact([1.0], [])
+        beat_metrics.beat_align_score_fact([1.0], [])
     with pytest.raises(ParameterError):
-        metrics.beat_align_score([1.0], [1.0], sigma=0)
+        beat_metrics.beat_align_score([1.0], [1.0], sigma=0)
     with pytest.raises(ParameterError):
-        metrics.beat_align_score([np.nan], [1.0])
+        beat_metrics.beat_align_score([np.nan], [1.0])
 
 
 def test_reference_constant():
-    assert metrics.AISTPP_GT_BEAT_ALIGN == 0.2374
+    assert beat_metrics.AISTPP_GT_BEAT_ALIGN == 0.2374
 
 
 # ----------------------------------------------------------------------------- smoothness
@@ -107,13 +107,13 @@ def test_join_smoothness_spikes_at_boundaries():
     # a jump of 0.5 units at each boundary frame: a bad join
     for b in bounds:
         pos[int(round(b * fps)):, :, 1] += 0.5
-    r = metrics.join_smoothness(pos, fps, bounds)
+    r = motion_metrics.join_smoothness(pos, fps, bounds)
     assert r["accel_ratio_p50"] > 20
     assert r["jerk_ratio_p50"] > 20
     assert r["n_boundary_frames"] == 9
     # the smooth motion without jumps: boundary frames look like the others
     pos[:, :, 1] = 0
-    r2 = metrics.join_smoothness(pos, fps, bounds)
+    r2 = motion_metrics.join_smoothness(pos, fps, bounds)
     assert 0.2 < r2["accel_ratio_p50"] < 5
     assert r2["accel_boundary_p99"] < r["accel_boundary_p99"] / 10
 
@@ -123,15 +123,15 @@ def test_join_smoothness_constant_acceleration_and_still():
     t = np.arange(90) / fps
     pos = np.zeros((90, 1, 3))
     pos[:, 0, 0] = 0.5 * 4.0 * t ** 2  # a = 4 units/s^2 everywhere, jerk 0
-    r = metrics.join_smoothness(pos, fps, [1.0, 2.0])
+    r = motion_metrics.join_smoothness(pos, fps, [1.0, 2.0])
     assert r["accel_boundary_p50"] == pytest.approx(4.0)
     assert r["accel_inside_p99"] == pytest.approx(4.0)
     assert r["accel_ratio_p95"] == pytest.approx(1.0)
     assert r["jerk_inside_p99"] == pytest.approx(0.0, abs=1e-6)
-    still = metrics.join_smoothness(np.zeros((90, 2, 3)), fps, [1.0])
+    still = motion_metrics.join_smoothness(np.zeros((90, 2, 3)), fps, [1.0])
     assert still["accel_ratio_p50"] == 1.0 and still["jerk_ratio_p99"] == 1.0
     with pytest.raises(ParameterError, match="inside the motion"):
-        metrics.join_smoothness(pos, fps, [10.0])
+        motion_metrics.join_smoothness(pos, fps, [10.0])
 
 
 # ----------------------------------------------------------------------------- feet
@@ -145,7 +145,7 @@ def test_foot_slides_at_known_speed():
     pos[:, 0, 2] = 4.0 * t        # ... and 4 along Z: 5 units/s horizontally
     pos[:, 1, 1] = 5.0            # the other foot lifted high: never planted
     pos[:, 2, 1] = 10.0           # hip
-    r = metrics.foot_contact(pos, fps, [0, 1])
+    r = motion_metrics.foot_contact(pos, fps, [0, 1])
     assert r["slide_speed_mean"] == pytest.approx(5.0)
     assert r["slide_speed_p95"] == pytest.approx(5.0)
     assert r["planted_share"] == pytest.approx(0.5)
@@ -159,14 +159,14 @@ def test_foot_below_floor_share():
     pos[:, 0, 1] = 1.0            # ankle standing 1 unit above the floor
     pos[:, 1, 1] = 0.0
     pos[10:35, 1, 1] = -0.5       # toe 0.5 under the floor on 25 % of frames
-    r = metrics.foot_contact(pos, fps, [[0, 1]], foot_heights=[1.0, 0.0])
+    r = motion_metrics.foot_contact(pos, fps, [[0, 1]], foot_heights=[1.0, 0.0])
     assert r["below_floor_share"] == pytest.approx(0.25)
     assert r["max_penetration"] == pytest.approx(0.5)
     # without the ankle's standing height the ankle is "floating", not below: same answer
-    r2 = metrics.foot_contact(pos, fps, [1])
+    r2 = motion_metrics.foot_contact(pos, fps, [1])
     assert r2["below_floor_share"] == pytest.approx(0.25)
     # floor raised to 0.6: the ankle (at 1.0, standing height 1.0) is now 0.6 under it
-    r3 = metrics.foot_contact(pos, fps, [0], floor_y=0.6, foot_heights=[1.0])
+    r3 = motion_metrics.foot_contact(pos, fps, [0], floor_y=0.6, foot_heights=[1.0])
     assert r3["below_floor_share"] == 1.0
 
 
@@ -177,18 +177,18 @@ def test_pfc_zero_when_a_foot_is_static_and_positive_when_skating():
     pos = np.zeros((n, 3, 3))
     pos[:, 2, 1] = 10 + np.sin(2 * np.pi * t)  # hip bobbing: accelerates up and down
     pos[:, 1, 0] = np.sin(3 * t)               # right foot moving, left foot static
-    r = metrics.foot_contact(pos, fps, [0, 1], hip_index=2)
+    r = motion_metrics.foot_contact(pos, fps, [0, 1], hip_index=2)
     assert r["pfc"] == pytest.approx(0.0, abs=1e-12)
     pos[:, 0, 0] = 2.0 * t                     # now the left foot skates at 2 units/s
-    r = metrics.foot_contact(pos, fps, [0, 1], hip_index=2)
+    r = motion_metrics.foot_contact(pos, fps, [0, 1], hip_index=2)
     assert r["pfc"] > 0.1
     # a hip that never accelerates needs no support
     pos[:, 2, 1] = 10
-    assert metrics.foot_contact(pos, fps, [0, 1], hip_index=2)["pfc"] == 0.0
+    assert motion_metrics.foot_contact(pos, fps, [0, 1], hip_index=2)["pfc"] == 0.0
     with pytest.raises(ParameterError, match="two feet"):
-        metrics.foot_contact(pos, fps, [0], hip_index=2)
+        motion_metrics.foot_contact(pos, fps, [0], hip_index=2)
     with pytest.raises(ParameterError, match="out of range"):
-        metrics.foot_contact(pos, fps, [0, 7])
+        motion_metrics.foot_contact(pos, fps, [0, 7])
 
 
 # ----------------------------------------------------------------------------- energy, diversity
@@ -199,13 +199,13 @@ def test_motion_energy_and_diversity():
     pos = np.zeros((60, 2, 3))
     pos[:, 0, 0] = 2.0 * t
     pos[:, 1, 2] = -4.0 * t
-    assert metrics.motion_energy(pos, fps) == pytest.approx(3.0)
-    assert metrics.motion_energy(np.zeros((10, 2, 3)), fps) == 0.0
+    assert motion_metrics.motion_energy(pos, fps) == pytest.approx(3.0)
+    assert motion_metrics.motion_energy(np.zeros((10, 2, 3)), fps) == 0.0
     feats = np.array([[0.0, 0.0], [3.0, 4.0], [0.0, 0.0]])
-    assert metrics.diversity(feats) == pytest.approx((5 + 0 + 5) / 3)
+    assert variety.diversity(feats) == pytest.approx((5 + 0 + 5) / 3)
     with pytest.raises(ParameterError, match="at least 2"):
-        metrics.diversity(feats[:1])
-    assert metrics.distinct_count([3, 1, 3, 2, 1]) == 3
+        variety.diversity(feats[:1])
+    assert variety.distinct_count([3, 1, 3, 2, 1]) == 3
 
 
 # ----------------------------------------------------------------------------- Fréchet
@@ -223,8 +223,8 @@ def test_frechet_matches_scipy_sqrtm():
         la = rng.normal(size=(d, d))
         a = rng.normal(size=(200, d)) @ la + rng.normal(size=d)
         b = rng.normal(size=(150, d)) @ rng.normal(size=(d, d)) + rng.normal(size=d)
-        assert metrics.frechet_distance(a, b) == pytest.approx(_frechet_scipy(a, b), rel=1e-6, abs=1e-9)
-    assert metrics.frechet_distance(a, a) == pytest.approx(0.0, abs=1e-8)
+        assert variety.frechet_distance(a, b) == pytest.approx(_frechet_scipy(a, b), rel=1e-6, abs=1e-9)
+    assert variety.frechet_distance(a, a) == pytest.approx(0.0, abs=1e-8)
 
 
 def test_frechet_diagonal_closed_form():
@@ -232,25 +232,25 @@ def test_frechet_diagonal_closed_form():
     mu_a, mu_b = rng.normal(size=5), rng.normal(size=5)
     va, vb = rng.uniform(0.1, 3, 5), rng.uniform(0.1, 3, 5)
     exact = np.sum((mu_a - mu_b) ** 2) + np.sum((np.sqrt(va) - np.sqrt(vb)) ** 2)
-    assert metrics.frechet_gaussians(mu_a, np.diag(va), mu_b, np.diag(vb)) == pytest.approx(exact, rel=1e-10)
+    assert variety.frechet_gaussians(mu_a, np.diag(va), mu_b, np.diag(vb)) == pytest.approx(exact, rel=1e-10)
     # sample estimate converges to the closed form
     a = mu_a + rng.normal(size=(40000, 5)) * np.sqrt(va)
     b = mu_b + rng.normal(size=(40000, 5)) * np.sqrt(vb)
-    assert metrics.frechet_distance(a, b) == pytest.approx(exact, rel=0.05)
+    assert variety.frechet_distance(a, b) == pytest.approx(exact, rel=0.05)
 
 
 def test_frechet_errors_and_standardize():
     rng = np.random.default_rng(5)
     a = rng.normal(size=(30, 3))
     with pytest.raises(ParameterError, match="at least 2"):
-        metrics.frechet_distance(a[:1], a)
+        variety.frechet_distance(a[:1], a)
     with pytest.raises(ParameterError):
-        metrics.frechet_distance(a, a[:, :2])
+        variety.frechet_distance(a, a[:, :2])
     # standardising makes the distance independent of feature units
     b = rng.normal(size=(30, 3)) + 1
     scale = np.array([1.0, 100.0, 0.01])
-    assert metrics.frechet_distance(a * scale, b * scale, standardize=True) == pytest.approx(
-        metrics.frechet_distance(a, b, standardize=True))
+    assert variety.frechet_distance(a * scale, b * scale, standardize=True) == pytest.approx(
+        variety.frechet_distance(a, b, standardize=True))
 
 
 def test_kinetic_bar_features_known_values():
@@ -261,7 +261,7 @@ def test_kinetic_bar_features_known_values():
     pos[:, 0, 0] = 2.0 * t                   # joint 0: 2 units/s horizontally
     pos[:, 1, 1] = 3.0 * t                   # joint 1: 3 units/s vertically
     bars = np.array([[0.0, 2.0], [2.0, 4.0]])
-    f = metrics.kinetic_bar_features(pos, fps, bars)
+    f = variety.kinetic_bar_features(pos, fps, bars)
     assert f.shape == (2, 3 * 2 + 2)
     np.testing.assert_allclose(f[:, 0], 2.0)          # hor energy joint 0 = 0.5 * 2^2
     np.testing.assert_allclose(f[:, 1], 0.0)
@@ -270,18 +270,18 @@ def test_kinetic_bar_features_known_values():
     np.testing.assert_allclose(f[:, 4:6], 0.0, atol=1e-9)
     np.testing.assert_allclose(f[:, 6], 2.5)          # mean speed
     with pytest.raises(ParameterError, match="bar 0"):
-        metrics.kinetic_bar_features(pos, fps, [[10.0, 12.0]])
+        variety.kinetic_bar_features(pos, fps, [[10.0, 12.0]])
 
 
 def test_bad_positions():
     with pytest.raises(ParameterError, match="shape"):
-        metrics.motion_energy(np.zeros((10, 3)), 30.0)
+        motion_metrics.motion_energy(np.zeros((10, 3)), 30.0)
     bad = np.zeros((10, 2, 3))
     bad[3, 1, 0] = np.nan
     with pytest.raises(ParameterError, match="NaN"):
-        metrics.kinematic_beats(bad, 30.0)
+        beat_metrics.kinematic_beats(bad, 30.0)
     with pytest.raises(ParameterError, match="fps"):
-        metrics.motion_energy(np.zeros((10, 2, 3)), 0.0)
+        motion_metrics.motion_energy(np.zeros((10, 2, 3)), 0.0)
 
 
 # ----------------------------------------------------------------------------- variety between bars
@@ -297,35 +297,32 @@ def _bars_motion(patterns, fps=30.0, frames_per_bar=60, shifts=None):
 
 
 def test_near_copies_see_through_a_step_aside_but_not_a_change_of_move():
-    from gpchoreo.measure import metrics as M
     t = np.arange(60) / 60
     move = np.stack([np.stack([np.sin(2 * np.pi * t) * (j + 1), np.cos(2 * np.pi * t), 0 * t], -1)
                      for j in range(4)], 1)                                   # (60, 4, 3)
     other = move[:, :, [1, 0, 2]] * 1.5
     pos, bars = _bars_motion([move, move, other, move], shifts=[[0, 0, 0], [3, 0, 2], [0, 0, 0], [-1, 0, 0]])
-    traj = M.bar_trajectories(pos, 30.0, bars, hip_index=0)
-    assert M.near_copy_share(traj) == pytest.approx(0.75)                     # bars 0, 1, 3 are one move
-    absolute = M.bar_trajectories(pos, 30.0, bars, hip_index=None)
-    assert M.near_copy_share(absolute) < 0.75                                 # without the hip reference, a step aside counts
+    traj = variety.bar_trajectories(pos, 30.0, bars, hip_index=0)
+    assert variety.near_copy_share(traj) == pytest.approx(0.75)                     # bars 0, 1, 3 are one move
+    absolute = variety.bar_trajectories(pos, 30.0, bars, hip_index=None)
+    assert variety.near_copy_share(absolute) < 0.75                                 # without the hip reference, a step aside counts
     # the RMS distance is scipy's Euclidean distance over the flattened trajectories / sqrt(size)
     from scipy.spatial.distance import pdist, squareform
     flat = traj.reshape(len(traj), -1)
-    np.testing.assert_allclose(M.bar_distances(traj), squareform(pdist(flat)) / np.sqrt(flat.shape[1]), atol=1e-6)
+    np.testing.assert_allclose(variety.bar_distances(traj), squareform(pdist(flat)) / np.sqrt(flat.shape[1]), atol=1e-6)
 
 
 def test_pose_variety_of_a_vertical_offset_is_its_rms():
-    from gpchoreo.measure import metrics as M
     rng = np.random.default_rng(0)
     base = rng.normal(size=(60, 5, 3))
     pos, bars = _bars_motion([base, base], shifts=[[0, 0, 0], [0, 0.9, 0]])
-    traj = M.bar_trajectories(pos, 30.0, bars, hip_index=0)
-    assert M.pose_variety(traj) == pytest.approx(0.9 / np.sqrt(3), rel=1e-6)   # only y differs: RMS over x, y, z
+    traj = variety.bar_trajectories(pos, 30.0, bars, hip_index=0)
+    assert variety.pose_variety(traj) == pytest.approx(0.9 / np.sqrt(3), rel=1e-6)   # only y differs: RMS over x, y, z
     with pytest.raises(ParameterError):
-        M.pose_variety(traj[:1])
+        variety.pose_variety(traj[:1])
 
 
 def test_kinetic_variety_of_two_constant_speeds():
-    from gpchoreo.measure import metrics as M
     fps = 30.0
     n = 60
     t = np.arange(2 * n) / fps
@@ -335,7 +332,7 @@ def test_kinetic_variety_of_two_constant_speeds():
     pos[n:, 0, 0] = t[n] + 3 * (t[n:] - t[n])
     bars = np.array([[0, n], [n, 2 * n - 1]]) / fps
     # per-joint mean speeds: (1, 0) and (3, 0); RMS over the 2 joints of the difference = 2 / sqrt(2)
-    assert M.kinetic_variety(pos, fps, bars) == pytest.approx(2 / np.sqrt(2), rel=1e-6)
+    assert variety.kinetic_variety(pos, fps, bars) == pytest.approx(2 / np.sqrt(2), rel=1e-6)
 
 
 # ----------------------------------------------------------------------------- beat lag
@@ -361,10 +358,10 @@ def test_beat_lag_finds_a_known_shift_with_its_sign(true_lag):
     music = 1.0 + period * np.arange(40)
     kin = music + true_lag / fps + rng.normal(0, 0.2 / fps, music.size)
     kin = np.sort(np.concatenate([kin, rng.uniform(1, 20, 8)]))
-    lag, best = metrics.beat_lag(music, kin, fps)
+    lag, best = beat_metrics.beat_lag(music, kin, fps)
     assert lag == true_lag
-    assert best == pytest.approx(metrics.beat_align_score(music + lag / fps, kin))
-    assert best >= metrics.beat_align_score(music, kin)
+    assert best == pytest.approx(beat_metrics.beat_align_score(music + lag / fps, kin))
+    assert best >= beat_metrics.beat_align_score(music, kin)
     assert (lag, best) == pytest.approx(_brute_force_lag(music, kin, fps, period))
 
 
@@ -374,7 +371,7 @@ def test_beat_lag_matches_brute_force_on_random_beats():
         period = rng.uniform(0.3, 0.9)
         music = np.cumsum(rng.normal(period, 0.01, 30))
         kin = np.sort(rng.uniform(music[0] - 1, music[-1] + 1, rng.integers(5, 80)))
-        lag, best = metrics.beat_lag(music, kin, 30.0, period=period)
+        lag, best = beat_metrics.beat_lag(music, kin, 30.0, period=period)
         ref_lag, ref_best = _brute_force_lag(music, kin, 30.0, period)
         assert best == pytest.approx(ref_best, abs=1e-12)
         assert lag == ref_lag
@@ -383,12 +380,12 @@ def test_beat_lag_matches_brute_force_on_random_beats():
 def test_beat_lag_searches_only_half_a_beat_and_handles_empty():
     music = 0.5 * np.arange(1, 21)
     # hits 10 frames late at 120 BPM (15 frames a beat) are 5 frames early of the next beat
-    lag, _ = metrics.beat_lag(music, music + 10 / 30, 30.0)
+    lag, _ = beat_metrics.beat_lag(music, music + 10 / 30, 30.0)
     assert lag == -5
-    assert metrics.beat_lag(music, np.zeros(0), 30.0) == (0, 0.0)
+    assert beat_metrics.beat_lag(music, np.zeros(0), 30.0) == (0, 0.0)
     with pytest.raises(NoBeatError):
-        metrics.beat_lag(np.zeros(0), music, 30.0)
+        beat_metrics.beat_lag(np.zeros(0), music, 30.0)
     with pytest.raises(NoBeatError):
-        metrics.beat_lag([1.0], music, 30.0)
+        beat_metrics.beat_lag([1.0], music, 30.0)
     with pytest.raises(ParameterError):
-        metrics.beat_lag(music, music, 0.0)
+        beat_metrics.beat_lag(music, music, 0.0)

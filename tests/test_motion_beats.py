@@ -260,7 +260,7 @@ def test_wavefile_motion_grid_on_the_dances_own_hits(wf):
     beats of the song at offset 155 (+1: the dance hits a frame after them, which is why the grid
     is +1.3/+1.4 frames against madmom above). The grid put 2.5 frames off, as before the fix, is
     2 or more frames off by the same measure: the test can fail."""
-    from gpchoreo.measure.metrics import beat_lag, kinematic_beats
+    from gpchoreo.measure.beat_metrics import beat_lag, kinematic_beats
 
     m = load_motion(DATA / "dances" / "wavefile" / wf)
     r = mb.analyze_motion(m, name=wf)

@@ -1,7 +1,7 @@
 """End to end: dances from the built-in style land on the song's beats (issue 10).
 
 Songs with their reference (madmom) grid from ../shared/data/reference_beats, as `gpchoreo dance --beats`;
-the lag is :func:`gpchoreo.measure.metrics.beat_lag` (< 0 = the dance hits before the music). The whole
+the lag is :func:`gpchoreo.measure.beat_metrics.beat_lag` (< 0 = the dance hits before the music). The whole
 list of songs, and a style trained on the whole corpus, are in benchmarks/lag.py.
 """
 

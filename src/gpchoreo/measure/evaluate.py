@@ -1,4 +1,5 @@
-"""Evaluating a dance against its song: every metric of :mod:`gpchoreo.measure.metrics` in one dict.
+"""Evaluating a dance against its song: every metric of :mod:`.beat_metrics`, :mod:`.motion_metrics` and
+:mod:`.variety` in one dict.
 
 :func:`evaluate_motion` poses the motion with forward kinematics (leg IK on; the built-in
 standard skeleton unless a model's is given), keeps the part that overlaps the song, and
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import metrics
+from . import beat_metrics, motion_metrics, variety
 from ..errors import GpchoreoError, NoBeatError, ParameterError
 from ..io.progress import warn
 
@@ -116,7 +117,7 @@ def bar_features(positions, fps: float, bars) -> np.ndarray:
     keep = (bars[:, 0] >= -1e-9) & (bars[:, 1] <= end + 1e-9)
     if not keep.any():
         return np.zeros((0, 3 * positions.shape[1] + 2))
-    return metrics.kinetic_bar_features(positions, fps, bars[keep])
+    return variety.kinetic_bar_features(positions, fps, bars[keep])
 
 
 def motion_bar_features(motion, grid, audio_start_frame: int = 0, skeleton=None) -> np.ndarray:
@@ -198,8 +199,8 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
         names = [sk.names[i] for i in body_joint_indices(sk)]
     f0, f1 = _overlap(positions.shape[0], fps, grid, audio_start_frame, duration)
     pos = positions[f0:f1]
-    speed = metrics.mean_joint_speed(pos, fps)
-    if speed.max() < metrics.STILL_SPEED:
+    speed = motion_metrics.mean_joint_speed(pos, fps)
+    if speed.max() < motion_metrics.STILL_SPEED:
         raise ParameterError(f"the motion{' ' + repr(motion.model_name) if motion.model_name else ''} has no "
                              "moving bones where it overlaps the song: nothing to evaluate")
     # audio time -> time in the cropped positions (frame f0 = 0 s)
@@ -209,12 +210,12 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
     music = music[(music >= 0) & (music <= span)]
     if music.size == 0:
         raise NoBeatError(f"no beat of the song falls inside the {span:.1f} s where motion and song overlap")
-    kin = metrics.kinematic_beats(pos, fps)
+    kin = beat_metrics.kinematic_beats(pos, fps)
     out: dict = {}
-    out["beat_align"] = metrics.beat_align_score(music, kin)
+    out["beat_align"] = beat_metrics.beat_align_score(music, kin)
     # FACT's variant averages over kinematic beats; a motion that never pauses has none and hits none.
-    out["beat_align_fact"] = metrics.beat_align_score_fact(music, kin) if kin.size else 0.0
-    out["beat_lag"], out["beat_align_at_lag"] = metrics.beat_lag(music, kin, fps, period=_beat_period(grid))
+    out["beat_align_fact"] = beat_metrics.beat_align_score_fact(music, kin) if kin.size else 0.0
+    out["beat_lag"], out["beat_align_at_lag"] = beat_metrics.beat_lag(music, kin, fps, period=_beat_period(grid))
 
     bars = np.asarray(grid.bars) + shift
     inside = bars[(bars[:, 0] >= -1e-9) & (bars[:, 1] <= span + 1e-9)] if len(bars) else bars
@@ -223,7 +224,7 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
                              "where motion and song overlap; need at least 2")
     # joins: every bar line between two consecutive bars of the overlap
     joins = inside[1:, 0]
-    sm = metrics.join_smoothness(pos, fps, joins)
+    sm = motion_metrics.join_smoothness(pos, fps, joins)
     for name in ("accel", "jerk"):
         out[f"{name}_join_p99"] = sm[f"{name}_boundary_p99"]
         out[f"{name}_inside_p99"] = sm[f"{name}_inside_p99"]
@@ -231,7 +232,7 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
 
     groups, heights, hip = _feet(names, sk)
     if groups is not None:
-        fc = metrics.foot_contact(pos, fps, groups, foot_heights=heights, hip_index=hip)
+        fc = motion_metrics.foot_contact(pos, fps, groups, foot_heights=heights, hip_index=hip)
         out["foot_below_floor"] = fc["below_floor_share"]
         out["foot_max_penetration"] = fc["max_penetration"]
         out["foot_planted"] = fc["planted_share"]
@@ -240,17 +241,17 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
         if "pfc" in fc:
             out["pfc"] = fc["pfc"]
 
-    out["energy"] = metrics.motion_energy(pos, fps)
-    feats = metrics.kinetic_bar_features(pos, fps, inside)
-    out["diversity"] = metrics.diversity(feats)
+    out["energy"] = motion_metrics.motion_energy(pos, fps)
+    feats = variety.kinetic_bar_features(pos, fps, inside)
+    out["diversity"] = variety.diversity(feats)
     out.update(variety_metrics(pos, fps, inside, names))
     if clusters is not None:
-        out["distinct_clusters"] = metrics.distinct_count(clusters)
+        out["distinct_clusters"] = variety.distinct_count(clusters)
     if reference_features is not None:
         ref = np.asarray(reference_features, dtype=np.float64)
         if ref.ndim != 2 or ref.shape[1] != feats.shape[1]:
             raise ParameterError(f"reference features must have shape (m, {feats.shape[1]}), got {ref.shape}")
-        out["fid_k"] = metrics.frechet_distance(feats, ref, standardize=True)
+        out["fid_k"] = variety.frechet_distance(feats, ref, standardize=True)
     out["n_bars"] = int(len(inside))
     out["n_music_beats"] = int(music.size)
     out["n_kinematic_beats"] = int(kin.size)
@@ -262,15 +263,15 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
 
 
 def variety_metrics(positions, fps: float, bars, names) -> dict:
-    """Near-copy share, pose variety and kinetic variety of a dance's bars (:mod:`metrics`).
+    """Near-copy share, pose variety and kinetic variety of a dance's bars (:mod:`.variety`).
 
     ``positions`` (n_frames, n_joints, 3) body joints named ``names``; ``bars`` (n_bars, 2) seconds
     in the positions' time. Horizontal positions are taken relative to the bar's mean hip position.
     """
     hip = next((names.index(h) for h in HIPS if h in names), None)
-    traj = metrics.bar_trajectories(positions, fps, bars, hip_index=hip)
-    return {"near_copy_share": metrics.near_copy_share(traj), "pose_variety": metrics.pose_variety(traj),
-            "kinetic_variety": metrics.kinetic_variety(positions, fps, bars)}
+    traj = variety.bar_trajectories(positions, fps, bars, hip_index=hip)
+    return {"near_copy_share": variety.near_copy_share(traj), "pose_variety": variety.pose_variety(traj),
+            "kinetic_variety": variety.kinetic_variety(positions, fps, bars)}
 
 
 def _beat_period(grid) -> float | None:

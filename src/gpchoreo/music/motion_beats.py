@@ -597,10 +597,10 @@ def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tupl
     """How many frames a dance's pauses sit off a given beat grid (a song's, in motion time).
 
     The dance's kinematic beats are the local minima of its mean body-joint speed smoothed by a
-    Gaussian of ``fps / 12`` frames (the definition of :func:`gpchoreo.measure.metrics.kinematic_beats`);
+    Gaussian of ``fps / 12`` frames (the definition of :func:`gpchoreo.measure.beat_metrics.kinematic_beats`);
     every whole-frame shift ``s`` of the grid's beats within half a beat is scored by the Beat Align
     Score (for each beat, ``exp(-d² / 2 sigma²)`` with ``d`` the distance to the nearest kinematic
-    beat, averaged), as :func:`gpchoreo.measure.metrics.beat_lag` does, and the best shift is the lag.
+    beat, averaged), as :func:`gpchoreo.measure.beat_metrics.beat_lag` does, and the best shift is the lag.
 
     Parameters
     ----------
