@@ -1,7 +1,7 @@
 """Energy normalisation: a new dance moves about as much as its style's typical dancer, whatever the song.
 
 How much a generated dance moves (its energy: the body joints' mean speed, units/s, as
-:func:`gpchoreo.measure.metrics.motion_energy` defines it) depended on which moves the sequence and the
+:func:`gpchoreo.measure.motion_metrics.motion_energy` defines it) depended on which moves the sequence and the
 member choice picked and on the tempo gain: with the built-in corpus 8.4-9.6 units/s on one song,
 about 1.2-1.35 x its real dancer's (and about the corpus's own dancers', median 8.7). Real dances'
 energy shows no trend with tempo (docs/variety.md, "Energy across tempi"), so the target is one figure
@@ -43,7 +43,7 @@ def dance_energy(motion: Motion, start: int = 0, stop: int | None = None) -> flo
     """Mean speed of the body joints (forward kinematics with leg IK on the standard skeleton) over
     frames ``start:stop``, units/s.
 
-    The same definition as :func:`gpchoreo.measure.metrics.motion_energy` on the joints that
+    The same definition as :func:`gpchoreo.measure.motion_metrics.motion_energy` on the joints that
     ``gpchoreo evaluate`` poses (central differences instead of forward ones; their means agree).
 
     Parameters
