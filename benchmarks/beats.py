@@ -1,6 +1,15 @@
 """Beat tracker figures on every shared song, split into a TUNE part and a REPORT part.
 
-Run: .venv/bin/python benchmarks/beats.py [--part tune|report|all] [--tracker default|madmom] [--hour] [--excerpts]
+Makes: README, Figures: the rows on the REPORT and TUNE parts of the shared songs (right, excerpts, meter, medians,
+the annotated clips, beat-tracking time), and the table "Why the DSP tracker is the default" (``--grids DIR``).
+
+::
+
+    python benchmarks/beats.py --part all              # the REPORT and TUNE rows
+    python benchmarks/beats.py --part all --excerpts   # the excerpt rows
+    python benchmarks/beats.py --part tune             # the TUNE row
+    python benchmarks/beats.py --hour                  # also the one-hour input (slow: ~2 minutes to encode)
+    python benchmarks/beats.py --grids DIR             # another tracker's grids in the same table
 
 The songs (``../shared/data``: songs_more/*, ballroom_songs/*, songs/wavefile_short.mp3 and the two annotated
 clips in beats/) are split once, here, into a part the tracker's constants may be tuned on (TUNE) and a part
@@ -10,7 +19,7 @@ looking at its result, and never fit a constant to one file.
 The REPORT part is no longer untouched: its failures (the tango T_2 and the drum-and-bass stem, bar lines one
 beat off) were looked at, as a diagnosis of which kind of error they are, in the session that changed the bar
 phase (issue 9: the onsets above the bass count against beat 1). Every method and constant of that change was
-chosen on TUNE (``benchmarks/bar_phase.py --table``: per-song margins, leave one song out), and REPORT was run
+chosen on TUNE (``benchmarks/studies/bar_phase.py --table``: per-song margins, leave one song out), and REPORT was run
 once afterwards. A figure on REPORT is still evidence about songs nobody tuned *on*, but not about songs
 nobody looked at; a new held-out set of songs is what would be.
 
@@ -18,13 +27,13 @@ This is the second look at REPORT. Round 2 of issue 9 added the *pushed* reading
 changes (a change up to half a beat before a beat belongs to that beat). The idea came partly from the
 round-1 diagnosis of a REPORT song (the drum-and-bass stem, thought to push its bass ahead of the bar line)
 and partly from TUNE songs (the jazz song's and a cha-cha's chords changing early); its weight was chosen on
-TUNE only (``benchmarks/bar_phase.py --table``), and REPORT was run once afterwards (still 6 of 7). REPORT
+TUNE only (``benchmarks/studies/bar_phase.py --table``), and REPORT was run once afterwards (still 6 of 7). REPORT
 is weaker evidence now than before either look.
 
 Round 3 (issue 9) is the third look. The excerpt table (``--excerpts``) was printed for both parts on main
 first, as the baseline; the change (beat 1 against beat 3 left to the weighted cues, the two-bar harmony
 change no longer overruling them, and the bar-unity cue, :func:`gpchoreo.music.meter.bar_unity`) was chosen
-from the TUNE songs and excerpts only (``benchmarks/bar_phase.py --table``), and REPORT was run once afterwards.
+from the TUNE songs and excerpts only (``benchmarks/studies/bar_phase.py --table``), and REPORT was run once afterwards.
 
 Round 4 (issue 9) is the fourth look: what is refused. The held-pitch sign (:mod:`gpchoreo.music.tonality`)
 has its two constants set between synthetic non-music (``benchmarks/refusal.py``) and the TUNE part's
@@ -78,7 +87,8 @@ from gpchoreo.music.tracking import track_beats, track_beats_madmom
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA  # noqa: E402
 CLIPS = [("Ballroom Media-105901 (waltz)", "beats/ballroom/Media-105901.wav", "beats/ballroom/Media-105901.beats"),
          ("GTZAN country.00000", "beats/gtzan/country.00000.wav", "beats/gtzan/gtzan_country_00000.beats"),
          ("madmom sample (2.8 s)", "beats/madmom_tests/sample.wav", "beats/madmom_tests/sample.beats")]
@@ -120,16 +130,13 @@ TEMPO_FLAG = {"songs_more/ballroom_C_3.mp3", "songs_more/ballroom_R_8.mp3", "son
               "songs_more/ballroom_W_17.mp3"}
 HUMAN = {c[1]: c[2] for c in CLIPS}
 
-
 def regression_bpm(times):
     """Tempo from a straight-line fit of beat time vs. index (not limited by the frame rate)."""
     k = np.arange(times.size)
     return 60.0 / np.polyfit(k, times, 1)[0]
 
-
 def reference_of(rel: str):
     return read_grid(DATA / "reference_beats" / (rel.rsplit(".", 1)[0].replace("/", "__") + ".beats"))
-
 
 def score(rel, est):
     """Beat F, downbeat F against madmom's grid (and against the human annotation where there is one)."""
@@ -141,7 +148,6 @@ def score(rel, est):
         h = read_grid(DATA / HUMAN[rel])
         out["human"] = (mir_eval.beat.f_measure(h.times, est.times), mir_eval.beat.f_measure(h.downbeats, est.downbeats))
     return out
-
 
 class GridFiles:
     """Grids another tracker wrote beforehand, one ``<path with / as __>.beats`` per song in ``folder``
@@ -157,7 +163,6 @@ class GridFiles:
         sec = self.folder / (name + ".sec")
         seconds = sum(float(x) for x in sec.read_text().split()) if sec.exists() else float("nan")
         return read_grid(self.folder / name), seconds
-
 
 def corpus(track, parts, strict=False):
     """Per-song table and per-part summary. Returns {part: [row dicts]}."""
@@ -214,13 +219,11 @@ def corpus(track, parts, strict=False):
               f"({med('dur', ok):.0f} s long)")
     return results
 
-
 EXCERPTS = 4             # excerpts per song
 EXCERPT_SECONDS = 30.0   # their length (at most EXCERPT_SHARE of the song)
 EXCERPT_SHARE = 0.6
 EXCERPT_EDGE = 0.3       # seconds at each end of an excerpt left out of the scoring (a beat cut in half)
 EXCERPT_SEED = 0
-
 
 def excerpt_cuts(rel: str, duration: float, n: int = EXCERPTS, seed: int = EXCERPT_SEED):
     """``n`` seeded (start, length) cuts of a song, in seconds, none starting near one of madmom's bar lines.
@@ -247,7 +250,6 @@ def excerpt_cuts(rel: str, duration: float, n: int = EXCERPTS, seed: int = EXCER
         cuts.append((float(start), float(length)))
     return cuts
 
-
 def score_excerpt(rel: str, est, start: float, length: float) -> dict:
     """Beat F, downbeat F of ``est`` (tracked on the excerpt, times from its start) against madmom's grid of
     the whole song restricted to the excerpt; both leave out ``EXCERPT_EDGE`` s at each end. Also which of
@@ -263,7 +265,6 @@ def score_excerpt(rel: str, est, start: float, length: float) -> dict:
     on = [int(rnum[np.argmin(np.abs(rb - d))]) for d in ed if rb.size and np.min(np.abs(rb - d)) < 0.07]
     return {"fb": mir_eval.beat.f_measure(rb, et), "fd": mir_eval.beat.f_measure(rd, ed),
             "ours_on": int(np.bincount(on).argmax()) if on else 0}
-
 
 def excerpt_table(track, parts, strict=False):
     """Every song cut into :func:`excerpt_cuts`, each excerpt tracked alone and scored against madmom's grid
@@ -311,7 +312,6 @@ def excerpt_table(track, parts, strict=False):
               f"{sum(r['refused'] for r in rows)}; songs with a wrong excerpt: {', '.join(wrong) or 'none'}")
     return results
 
-
 def clips(trackers):
     print("== the annotated clips: beat / downbeat F vs the human annotation (mir_eval, ±70 ms, no trimming)")
     for label, audio, beats in CLIPS:
@@ -327,7 +327,6 @@ def clips(trackers):
             fd = mir_eval.beat.f_measure(ref.downbeats, est.downbeats) if ref.downbeats.size else float("nan")
             print(f"  {label:30s} {tname:8s} beat F {fb:.3f}  downbeat F {fd:.3f}  meter {est.meter} "
                   f"(ref {ref.meter})  tempo {regression_bpm(est.times):.1f} (ref {ref.tempo:.1f})")
-
 
 def speed(track):
     """Seconds for one 4-minute song, and as a ratio to a fixed numpy workload timed in the same run
@@ -345,7 +344,6 @@ def speed(track):
     dt = time.perf_counter() - t0
     print(f"== speed: 240 s of {rel}: {dt:.2f} s ({len(est)} beats); reference workload (irfft of a "
           f"10320x1025 array) {ref:.3f} s; ratio {dt / ref:.1f}")
-
 
 def _write_hour(tmp: Path) -> list[Path]:
     """One hour of the real songs (stereo 44.1 kHz) as flac, and mp3/m4a where PyAV can encode them."""
@@ -393,7 +391,6 @@ def _write_hour(tmp: Path) -> list[Path]:
         out.append(path)
     return out
 
-
 def hour():
     print("== one-hour input: `gpchoreo beats FILE -o OUT` in a fresh process (wall time, peak RSS)")
     # VmHWM (peak RSS of this address space) starts afresh at exec; ru_maxrss of a child would start from
@@ -414,7 +411,6 @@ def hour():
             mb = float(rss[0].split()[1]) / 1024 if rss else float("nan")
             print(f"  {p.name:10s} {os.path.getsize(p) / 2**20:5.0f} MB file: {dt:5.1f} s, peak RSS {mb:4.0f} MB, "
                   f"exit {r.returncode}: {r.stdout.strip() or r.stderr.strip()[-200:]}")
-
 
 def main():
     ap = argparse.ArgumentParser()
@@ -446,7 +442,6 @@ def main():
         speed(track)
     if a.hour:
         hour()
-
 
 if __name__ == "__main__":
     main()

@@ -1,5 +1,12 @@
 """Figures of `gpchoreo dance` (issue 5), in one run.
 
+Makes: README, Figures: the rows "4-minute song end to end", "wavefile (style without WAVEFILE), seed 0: accel p99
+joins / inside", "... feet below floor", "... motion energy, seeds 0-2" and "... distinct clusters used".
+
+::
+
+    python benchmarks/dance.py
+
 1. A 4-minute song end to end (decode + beats + synthesis + write), target < 15 s; the synthesis
    step alone, target < 2 s; peak memory (ru_maxrss). The song is real music: WAVEFILE's song,
    the T_5 and C_2 ballroom songs concatenated into a temporary 44.1 kHz wav, cut at 240 s.
@@ -9,7 +16,6 @@
    the distinct clusters used.
 3. Members (default) vs sharp / medoid / centroid rendering: motion energy of each against the real dances'.
 
-Run: /work/venv/bin/python benchmarks/dance.py [--retrain]
 """
 
 from __future__ import annotations
@@ -30,7 +36,6 @@ SR = 44100
 MINUTES = 4.0
 SLIDE_SPEED = 2.0  # units/s (~16 cm/s): a planted foot moving faster than this slides
 
-
 def four_minute_song(path: Path) -> float:
     import soundfile as sf
 
@@ -43,7 +48,6 @@ def four_minute_song(path: Path) -> float:
     y = np.concatenate(parts)[: int(MINUTES * 60 * SR)]
     sf.write(path, y, SR)
     return len(y) / SR
-
 
 def end_to_end(style_path: Path, song: Path, out: Path) -> dict:
     from gpchoreo.music.tracking import track_beats
@@ -75,7 +79,6 @@ def end_to_end(style_path: Path, song: Path, out: Path) -> dict:
     t["_frames"] = motion.n_frames
     return t
 
-
 def slide_share(motion) -> tuple[float, float]:
     """Share of frames with a foot below the floor, share of planted foot samples that slide."""
     from gpchoreo.measure.evaluate import FEET, world_positions
@@ -91,7 +94,6 @@ def slide_share(motion) -> tuple[float, float]:
     hs = np.linalg.norm(vel[..., [0, 2]], axis=-1)
     below = float((rel < -0.1).any(axis=1).mean())
     return below, float((planted & (hs > SLIDE_SPEED)).sum() / max(planted.sum(), 1))
-
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -159,7 +161,6 @@ def main(argv=None) -> int:
         print(f"   render={render:<9} {np.mean(e):.2f} ({np.mean(e) / r_real['energy']:.0%} of WAVEFILE, "
               f"{np.mean(e) / real_train:.0%} of the training dances)")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

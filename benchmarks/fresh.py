@@ -1,5 +1,12 @@
 """A second, fresh set of real music for the beat tracker: game soundtracks and rock songs from Debian packages.
 
+Makes: README, Figures: the rows on the fresh set (part B held out, part D, part C against the charts) and
+docs/beats.md's table of fresh parts; needs the fresh set built under ``--root`` (below).
+
+::
+
+    python benchmarks/fresh.py --part b   # also --part a, c, d
+
 Issue 9's REPORT part has been looked at after every round, so it is weak evidence now. This set was never
 used for any constant when it was first scored (issue 9, session 5): about 110 real tracks (pop, rock,
 electronic, chiptune, orchestral, folk, ambient) by a few dozen composers, from Debian packages that install
@@ -93,7 +100,6 @@ CHART_DOUBT = {"Metal_madness.flac": "the recording drifts off the chart's stead
 EXCERPTS = 2
 EXCERPT_SECONDS = 30.0
 
-
 def tracks(root: Path, part: str) -> list[Path]:
     """The part's music tracks under ``root/x`` (sorted), at least ``MIN_SECONDS`` long; for part C the
     stem mixes under ``root/mix`` (made by :func:`make_grids`)."""
@@ -109,17 +115,14 @@ def tracks(root: Path, part: str) -> list[Path]:
                 out.append(p)
     return out
 
-
 def grid_path(root: Path, track: Path) -> Path:
     """Where madmom's grid of ``track`` is kept."""
     base = root / "mix" if track.parent == root / "mix" else root / "x"
     return root / "grids" / (str(track.relative_to(base)).replace("/", "__").rsplit(".", 1)[0] + ".beats")
 
-
 def chart_path(root: Path, track: Path) -> Path:
     """Where the chart's beat grid of a part-C mix is kept."""
     return root / "charts" / (track.stem + ".beats")
-
 
 def chart_grid(mid: Path, duration: float) -> tuple[np.ndarray, np.ndarray]:
     """Beat times (s) and beat numbers (1 = bar line) of a Frets on Fire chart's tempo map, up to ``duration``.
@@ -158,7 +161,6 @@ def chart_grid(mid: Path, duration: float) -> tuple[np.ndarray, np.ndarray]:
         beat_tick += step
     return np.asarray(times), np.asarray(numbers, dtype=int)
 
-
 def make_mixes(root: Path) -> None:
     """Part C: mix each Frets on Fire song's stems into ``root/mix/NAME.flac`` and write its chart grid."""
     import soundfile as sf
@@ -182,7 +184,6 @@ def make_mixes(root: Path) -> None:
             times, numbers = chart_grid(mid, sf.info(str(out)).duration)
             np.savetxt(chart_path(root, out), np.column_stack([times, numbers]), fmt=["%.4f", "%d"], delimiter="\t")
             print(f"{out.name}: {times.size} chart beats, {60 / np.median(np.diff(times)):.1f} BPM", flush=True)
-
 
 def make_grids(root: Path, parts: list[str]) -> None:
     """madmom's grid of every track of ``parts`` (skips those already made); run in a venv with the madmom
@@ -209,7 +210,6 @@ def make_grids(root: Path, parts: list[str]) -> None:
             write_grid(grid, out)  # written atomically
             print(f"{p.name}: {grid.tempo:.1f} BPM, {grid.meter}/4, {time.perf_counter() - t0:.0f} s", flush=True)
 
-
 def cuts(track: Path, duration: float, ref) -> list[tuple[float, float]]:
     """``EXCERPTS`` seeded 30-s cuts, none starting within a quarter beat of a reference bar line."""
     length = min(EXCERPT_SECONDS, 0.6 * duration)
@@ -223,7 +223,6 @@ def cuts(track: Path, duration: float, ref) -> list[tuple[float, float]]:
                 break
         out.append((float(start), float(length)))
     return out
-
 
 def run(root: Path, parts: list[str], excerpts: bool) -> None:
     import mir_eval  # the project's test extra (not in the madmom venv)
@@ -315,7 +314,6 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
                          "bar lines only": int(sum(r["fb"] >= 0.9 for r in wrong))}
                 print(f"  part {part} {kind} wrong by kind: {kinds}")
 
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--root", type=Path, default=Path("/work/fresh"))
@@ -331,7 +329,6 @@ def main(argv=None) -> int:
         return 0
     run(a.root, parts, a.excerpts)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,7 +1,11 @@
 """VMD I/O figures: keyframes parsed per second (gpchoreo vs an independent pure-Python reader)
 and the time to sample every real dance to a dense 30 fps Motion.
 
-    /work/venv/bin/python benchmarks/io.py [--repeat N]
+Makes: README, Figures: the rows "VMD reading, keyframes/s, gpchoreo vs mmd-bone-tools" and "sample all 33 real .vmd to 30 fps".
+
+::
+
+    python benchmarks/io.py
 
 The independent reader is ``mmd-bone-tools`` (PyPI, pure Python, one object per record). When it
 is not installed, a plain ``struct.unpack``-per-record reader written here stands in, labelled so.
@@ -16,8 +20,8 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = (REPO.parent / "shared" / "data").resolve()
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA, REPO  # noqa: E402
 
 
 def struct_reader(data: bytes) -> int:
@@ -39,7 +43,6 @@ def struct_reader(data: bytes) -> int:
         keys.append((name.split(b"\0")[0].decode("cp932", "replace"), frame, w))
         pos += mrec.size
     return len(keys)
-
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -92,7 +95,6 @@ def main(argv=None) -> int:
           f"{n_samples / t_sample / 1e6:.1f} M bone-frames/s)")
     print(f"read + sample all:      {t_load:8.3f} s")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,5 +1,14 @@
 """On the beat? The lag of generated dances on every shared song that has a reference grid.
 
+Makes: README, Figures: the rows "dances from the built-in style: songs with |median lag| > 1 frame", "... from a
+style trained on the whole shared corpus" and "each move played alone" (``--moves``).
+
+::
+
+    python benchmarks/lag.py                                        # README: 50 s
+    python benchmarks/lag.py --styles corpus --retrain --seeds 0,1  # README: 75 s
+    python benchmarks/lag.py --moves                                # README: 470 s
+
 For every song of ../shared/data with a madmom grid in ../shared/data/reference_beats (wavefile_short,
 the four ballroom songs, the 17 songs of songs_more), a dance is made with ``synthesize``'s defaults
 (seeds 0 and 1) from
@@ -14,7 +23,6 @@ tracker's grid agrees with the reference (beat F >= 0.8 at +-70 ms, mir_eval's F
 the beat tracker's problem, not this one. Prints one row per song and the count of dances with
 |lag| > 1 frame.
 
-Run: .venv/bin/python benchmarks/lag.py [--retrain] [--seeds 0,1] [--styles default,corpus,X.npz] [--songs a,b]
 """
 
 from __future__ import annotations
@@ -26,11 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data"
-OUT = REPO / "out"  # git-ignored
-CORPUS_STYLE = OUT / "style_whole_corpus.npz"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA, OUT, cached_style, manifest  # noqa: E402
 
+CORPUS_STYLE = OUT / "style_whole_corpus.npz"
 
 def songs_with_reference():
     """(name, audio path, reference .beats path) for every shared song with a reference grid."""
@@ -48,19 +55,9 @@ def songs_with_reference():
             out.append((name, audio[0], f))
     return out
 
-
 def corpus_style(retrain: bool):
-    from gpchoreo.learn.corpus import load_manifest
-    from gpchoreo.learn.style import load_style, save_style
-    from gpchoreo.learn.training import train_style
-    if CORPUS_STYLE.is_file() and not retrain:
-        return load_style(CORPUS_STYLE)
-    OUT.mkdir(exist_ok=True)
-    style, report = train_style(load_manifest(DATA / "corpus.toml"))
-    print(report.summary(), file=sys.stderr)
-    save_style(style, CORPUS_STYLE)
-    return style
-
+    """The style trained on the whole shared corpus, cached in out/."""
+    return cached_style(CORPUS_STYLE, manifest(), retrain=retrain, label="the whole-corpus style")
 
 def beat_f(est, ref) -> float:
     """F-measure of beat times at +-70 ms (as mir_eval.beat.f_measure, which the tests cross-check)."""
@@ -79,7 +76,6 @@ def beat_f(est, ref) -> float:
     p, rc = hit / est.size, hit / ref.size
     return 0.0 if p + rc == 0 else 2 * p * rc / (p + rc)
 
-
 def lag_of(style, grid, duration, seed):
     from gpchoreo.make.options import DanceOptions
     from gpchoreo.make.synth import synthesize
@@ -87,7 +83,6 @@ def lag_of(style, grid, duration, seed):
     motion, _ = synthesize(style, grid, duration, DanceOptions(seed=seed))
     r = evaluate_motion(motion, grid, 0, duration=duration)
     return r["beat_lag"], r["beat_align"], r["beat_align_at_lag"]
-
 
 def main(argv=None) -> int:
     from gpchoreo.io.audio import load_audio
@@ -162,7 +157,6 @@ def main(argv=None) -> int:
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     return 0
 
-
 def moves(styles) -> int:
     """Each move (cluster) alone: every bar pinned to it. Where a style's dances hit is a mix of these."""
     from collections import Counter
@@ -195,7 +189,6 @@ def moves(styles) -> int:
             print(f"  {name}: lags from {min(v):+d} to {max(v):+d}, median {np.median(v):+.1f}, "
                   f"{sum(abs(x) > 1 for x in v)} of {len(v)} moves off by more than a frame")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

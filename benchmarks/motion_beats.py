@@ -1,5 +1,12 @@
 """Beat grids read from motions alone, checked against what we know.
 
+Makes: README, Figures: the rows "tempo from the motion alone", "beats from the motion alone vs the song" and
+"downbeats from the motion alone".
+
+::
+
+    python benchmarks/motion_beats.py
+
 Prints, in one run:
 - WAVEFILE (both model fits): the motion's tempo and grid against its song's grids from
   gpchoreo.music.tracking.track_beats and, when the optional extra is installed, madmom's downbeat tracker
@@ -11,21 +18,18 @@ Prints, in one run:
 - The two halves of every real dance analysed apart: do they put beat 1 on the same beat?
 - The non-dances: the error or the grid.
 Writes out/motion_beats_wavefile.png (speed with beats and downbeats) — look at it.
-
-Run: python benchmarks/motion_beats.py
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data"
-OUT = REPO / "out"  # git-ignored
-
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA, OUT  # noqa: E402
 
 def tiled(m, reps=8, length=60):
     from gpchoreo.body.motion import Motion
@@ -33,8 +37,8 @@ def tiled(m, reps=8, length=60):
     qua = np.concatenate([np.tile(m.quaternions[:length], (reps, 1, 1)), m.quaternions[:1]])
     return Motion(m.bone_names, pos, qua, m.fps)
 
-
-def main() -> int:
+def main(argv=None) -> int:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)  # no options; --help
     from gpchoreo.music import motion_beats as mb
     from gpchoreo.errors import NoBeatError
     from gpchoreo.body.motion import load_motion
@@ -141,7 +145,6 @@ def main() -> int:
             print(f"{f.name:40s} NoBeatError: {e}")
     return 0
 
-
 def halves_agree(m, name):
     """Whether the first and second half of a dance, each analysed alone, put beat 1 on the same beat.
 
@@ -165,7 +168,6 @@ def halves_agree(m, name):
         phases.append(f"{int(np.bincount(nums).argmax())}{' (onset prior)' if rh.downbeat_from_start else ''}")
     return phases[0][0] == phases[1][0], f"beat 1 of each half = beat {phases[0]} / {phases[1]} of the whole grid"
 
-
 def mirror_residual(m, half=30):
     """Mean distance between body poses (relative to the centre) at t and mirrored at t + half,
     over the mean distance between poses at t and t + half unmirrored (both over one bar)."""
@@ -180,7 +182,6 @@ def mirror_residual(m, half=30):
     t = np.arange(2 * half)
     a, b, c = rel[t], mir[(t + half) % (2 * half)], rel[(t + half) % (2 * half)]
     return float(np.linalg.norm(a - b, axis=2).mean() / max(np.linalg.norm(a - c, axis=2).mean(), 1e-9))
-
 
 def plot_wavefile(m, r, beats_a, path):
     import matplotlib
@@ -209,7 +210,6 @@ def plot_wavefile(m, r, beats_a, path):
     fig.savefig(path, dpi=70)
     plt.close(fig)
     print(f"wrote {path}")
-
 
 if __name__ == "__main__":
     sys.exit(main())

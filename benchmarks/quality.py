@@ -1,5 +1,12 @@
 """Leave one dance out: four systems on five songs, one table of dance-quality metrics.
 
+Makes: README, the table "Quality (leave one dance out)" and its per-song lag and BAS table; the Variety table's
+quality-table figures (pose / kinetic variety, energy, feet).
+
+::
+
+    python benchmarks/quality.py --seeds 0,1,2,3,4,5   # README: 83 s with the style cached in out/
+
 Trains a style on every shared dance except WAVEFILE (cached in the git-ignored ``out/``; pass
 ``--retrain`` to rebuild it), then for ../shared/data/songs/wavefile_short.mp3 and the four
 ballroom songs generates a dance with each system of :mod:`gpchoreo.measure.baselines`:
@@ -14,7 +21,6 @@ and evaluates each with :func:`gpchoreo.measure.evaluate.evaluate_motion` (stand
 distance against the training corpus' real bars). Prints one table: per song, and the mean
 over songs (the mean of ``real`` is over wavefile only).
 
-Run: /work/venv/bin/python benchmarks/quality.py [--retrain] [--songs wavefile,C_2,...] [--seed N]
 """
 
 from __future__ import annotations
@@ -27,44 +33,26 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data"
-OUT = REPO / "out"  # git-ignored
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA, OUT, WAVEFILE_SONG, WAVEFILE_START, manifest  # noqa: E402  (dance.py reads them here too)
+from _common import cached_style as _cached_style  # noqa: E402
+
 HELD_OUT = "wavefile"
 STYLE_CACHE = OUT / "style_no_wavefile.npz"
 REF_CACHE = OUT / "ref_features_no_wavefile.npz"
-WAVEFILE_SONG = DATA / "songs" / "wavefile_short.mp3"
-WAVEFILE_START = 155  # corpus.toml
 BALLROOM = ["C_2", "R_2", "T_5", "W_1"]
-
 
 def training_entries():
     """Every corpus entry except the held-out dance."""
-    from gpchoreo.learn.corpus import load_manifest
-    return [e for e in load_manifest(DATA / "corpus.toml") if e.dance_id != HELD_OUT]
-
+    return [e for e in manifest() if e.dance_id != HELD_OUT]
 
 def held_out_entries():
-    from gpchoreo.learn.corpus import load_manifest
-    return [e for e in load_manifest(DATA / "corpus.toml") if e.dance_id == HELD_OUT]
-
+    return [e for e in manifest() if e.dance_id == HELD_OUT]
 
 def cached_style(retrain: bool = False):
     """The leave-WAVEFILE-out style, trained once and cached in out/."""
-    from gpchoreo.learn.style import load_style, save_style
-    from gpchoreo.learn.training import train_style
-
-    if STYLE_CACHE.is_file() and not retrain:
-        return load_style(STYLE_CACHE)
-    OUT.mkdir(exist_ok=True)
-    t0 = time.perf_counter()
-    style, report = train_style(training_entries())
-    print(f"trained the style without {HELD_OUT} in {time.perf_counter() - t0:.0f} s: "
-          f"{report.n_bars} bars, {style.n_clusters} clusters", file=sys.stderr)
-    save_style(style, STYLE_CACHE)
-    return style
-
-
+    return _cached_style(STYLE_CACHE, training_entries(), retrain=retrain,
+                         label=f"the style without {HELD_OUT}")
 
 def cached_reference():
     """Kinetic bar features of the training dances' real bars (standard skeleton), cached in out/."""
@@ -80,7 +68,6 @@ def cached_reference():
     print(f"reference: {len(feats)} real bars in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return feats
 
-
 def songs(names):
     out = []
     for n in names:
@@ -89,7 +76,6 @@ def songs(names):
         else:
             out.append((n, DATA / "ballroom_songs" / n / "audio.mp3"))
     return out
-
 
 #: Columns of the table (see gpchoreo.measure.evaluate.METRICS for their meaning).
 COLUMNS = ["beat_lag", "beat_align", "beat_align_at_lag", "beat_align_fact", "accel_ratio_p99", "jerk_ratio_p99",
@@ -101,7 +87,6 @@ SHORT = {"beat_lag": "lag", "beat_align_at_lag": "BAS@lag", "beat_align": "BAS",
          "diversity": "div", "fid_k": "FID_k", "distinct_clusters": "clus",
          "near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var"}
 SYSTEM_ROWS = ["real", "random-bars", "paper", "one-per-clus", "gpchoreo"]
-
 
 def evaluate_all(style, ref, song_list, seeds):
     from gpchoreo.measure import baselines as B
@@ -136,7 +121,6 @@ def evaluate_all(style, ref, song_list, seeds):
             rows[(name, system)] = {k: float(np.mean([r[k] for r in per_seed])) for k in per_seed[0]}
     return rows
 
-
 def table(rows, song_names) -> str:
     head = f"{'song':<9} {'system':<12}" + "".join(f"{SHORT[c]:>9}" for c in COLUMNS)
     lines = [head, "-" * len(head)]
@@ -159,7 +143,6 @@ def table(rows, song_names) -> str:
             mean = {c: float(np.mean([r[c] for r in rs])) for c in COLUMNS if all(c in r for r in rs)}
             lines.append(line(f"mean({len(rs)})", system, mean))
     return "\n".join(lines)
-
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -194,7 +177,6 @@ def main(argv=None) -> int:
         with open(args.json, "w") as f:
             json.dump({f"{k[0]}/{k[1]}": v for k, v in rows.items()}, f, indent=1)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,6 +1,11 @@
 """What the beat tracker refuses: many seeded synthetic non-music signals, and every real song and excerpt.
 
-Run: .venv/bin/python benchmarks/refusal.py [--seeds N] [--first-seed K] [--part tune|report|all] [--no-real]
+Makes: README, Figures: the rows "what is refused" (seeded non-music) and "music refused" (``--no-synthetic``).
+
+::
+
+    python benchmarks/refusal.py --first-seed 4 --no-real   # held-out non-music
+    python benchmarks/refusal.py --no-synthetic             # every song and excerpt
 
 Non-music (all seeded; lengths 5-120 s): white, pink and brown noise; noise bursts at random times; clicks
 at random times; speech-like signals (harmonic glottal pulses through moving formants, random pitch
@@ -45,7 +50,6 @@ from gpchoreo.music.tracking import compute_features, estimate_tempo, track_beat
 SR = 22050
 LENGTHS = (5.0, 12.0, 30.0, 60.0, 120.0)
 
-
 def coloured_noise(rng, n, exponent):
     """Noise with power ~ 1/f**exponent (0 white, 1 pink, 2 brown), unit standard deviation."""
     spec = np.fft.rfft(rng.standard_normal(n))
@@ -54,7 +58,6 @@ def coloured_noise(rng, n, exponent):
     spec[0] = 0
     x = np.fft.irfft(spec, n)
     return x / x.std()
-
 
 def bursts(rng, n):
     """Noise bursts (20-600 ms, random colour) at random times, Poisson at 0.5-4 per second."""
@@ -70,7 +73,6 @@ def bursts(rng, n):
         env = np.exp(-np.arange(m) / (rng.uniform(0.01, 0.2) * SR))
         y[a:a + m] += rng.uniform(0.1, 1.0) * coloured_noise(rng, max(m, 8), rng.uniform(0, 2))[:m] * env
 
-
 def clicks(rng, n):
     """Single-sample clicks (and short ticks) at random times."""
     y = 0.001 * rng.standard_normal(n)
@@ -78,7 +80,6 @@ def clicks(rng, n):
     for a in rng.integers(0, n - 64, size=k):
         y[a:a + 32] += rng.uniform(0.2, 1.0) * np.exp(-np.arange(32) / 4.0) * rng.choice([-1, 1])
     return y
-
 
 def speech_like(rng, n, regular=False):
     """Harmonic glottal pulses (random pitch contour around a speaker's mean), two or three moving
@@ -123,14 +124,12 @@ def speech_like(rng, n, regular=False):
             out[a:a + block] += lfilter([1 - r], [1, -c, r * r], voiced[a:a + block])
     return out / max(out.std(), 1e-9)
 
-
 ESPEAK_TEXTS = ["The quick brown fox jumps over the lazy dog while the weather report says rain is coming "
                 "tomorrow afternoon, so bring an umbrella and a warm coat.",
                 "In the beginning the committee met every second Tuesday to discuss the budget, the parking "
                 "rules and the new library, and nobody ever agreed on anything at all.",
                 "Please remember that the train to the airport leaves from platform nine at a quarter past "
                 "seven, and the next one is not until half past eight in the evening."]
-
 
 def espeak(rng, n):
     """Speech synthesized by espeak-ng: sentences one after another (each a random text, voice and speed,
@@ -154,7 +153,6 @@ def espeak(rng, n):
             total += y.size + parts[-1].size
     return np.concatenate(parts)[:n]
 
-
 def espeak_fluent(rng, n):
     """espeak-ng reading all the texts on, without pauses between sentences (one voice and speed per
     signal; repeated until n samples). None without espeak-ng."""
@@ -167,7 +165,6 @@ def espeak_fluent(rng, n):
         y = _say(exe, " ".join(ESPEAK_TEXTS), voice, speed, pitch, Path(d) / "s.wav")
     return np.tile(y, n // y.size + 1)[:n]
 
-
 def _say(exe, text, voice, speed, pitch, path):
     """One espeak-ng utterance as float64 samples at SR, its leading and trailing silence cut."""
     subprocess.run([exe, "-v", voice, "-s", str(speed), "-p", str(pitch), "-w", str(path), text], check=True,
@@ -175,7 +172,6 @@ def _say(exe, text, voice, speed, pitch, path):
     y, _ = load_audio(path, sr=SR)
     loud = np.flatnonzero(np.abs(y) > 0.01 * max(np.abs(y).max(), 1e-9))
     return y[loud[0]:loud[-1] + 1].astype(np.float64) if loud.size else y.astype(np.float64)
-
 
 def espeak_on_grid(rng, n):
     """espeak-ng words spoken one at a time on a steady beat (90-140 BPM, a word every beat, a longer one
@@ -202,7 +198,6 @@ def espeak_on_grid(rng, n):
             t += period * (1 if seg.size < period * SR else 2)
     return y
 
-
 def hum(rng, n):
     """A constant mains hum (50 or 60 Hz and harmonics) under pink noise: a recording with nothing in it."""
     t = np.arange(n) / SR
@@ -210,14 +205,12 @@ def hum(rng, n):
     y = sum(0.3 / k * np.sin(2 * np.pi * k * f * t + rng.uniform(0, 6.3)) for k in range(1, 6))
     return y + 0.3 * coloured_noise(rng, n, 1.0)
 
-
 KINDS = {"white noise": lambda r, n: coloured_noise(r, n, 0.0), "pink noise": lambda r, n: coloured_noise(r, n, 1.0),
          "brown noise": lambda r, n: coloured_noise(r, n, 2.0), "noise bursts": bursts, "clicks": clicks,
          "speech-like": speech_like, "chant-like": lambda r, n: speech_like(r, n, regular=True),
          "espeak speech": espeak, "espeak, fluent": espeak_fluent, "espeak on a beat": espeak_on_grid,
          "hum + noise": hum,
          "dither": lambda r, n: 3e-5 * r.standard_normal(n), "silence": lambda r, n: np.zeros(n)}
-
 
 def measure(y, sr=SR):
     """(steadiness, (held-pitch share, semitones), (gap share, bass dB), None if tracked else the refusal
@@ -234,11 +227,9 @@ def measure(y, sr=SR):
     conf = getattr(grid, "confidence", None)
     return z, held, speech, None, conf.describe() if conf is not None else ""
 
-
 def _why(refused):
     """Which test refused: 'speech', 'onsets' or 'other'."""
     return "speech" if "sounds like speech" in refused else "onsets" if "periodic than noise" in refused else "other"
-
 
 def synthetic(seeds):
     print(f"== synthetic non-music: seeds {seeds[0]}-{seeds[-1]} x {len(LENGTHS)} lengths {LENGTHS} s per kind "
@@ -279,7 +270,6 @@ def synthetic(seeds):
     print("  accepted by length: " + ", ".join(f"{length:.0f} s {a} of {n}" for length, (n, a) in by_length.items()))
     print(f"  non-music accepted: {accepted} of {total}")
 
-
 def real(parts):
     import beats as bench
 
@@ -307,7 +297,6 @@ def real(parts):
                               f"{'REFUSED: ' + ref if ref else conf}")
             print(f"  {part} {label}: {n}, {refused} refused" + (f" ({why})" if why else ""))
 
-
 def main():
     import beats as bench
 
@@ -325,7 +314,6 @@ def main():
         if a.part != "all":
             parts = {a.part.upper(): parts[a.part.upper()]}
         real(parts)
-
 
 if __name__ == "__main__":
     main()

@@ -1,5 +1,15 @@
 """A dancer's variety, leave one dance out: near copies, pose / kinetic variety, energy, joins.
 
+Makes: README, the table "Variety (leave one dance out)" and the Figures row "near-copy bars, built-in corpus";
+docs/variety.md's tables.
+
+::
+
+    python benchmarks/variety.py --songs --systems moves,exact,off
+    python benchmarks/variety.py --real
+    python benchmarks/variety.py --builtin --dances wavefile,glass_bead,rough,roly_poly,tricolor,suki_yuki_maji_magic,tokino_kakera --systems before,members
+    python benchmarks/variety.py --small --systems before,members,members+mirror
+
 For every held-out dance D, a style is trained on every shared dance except D (cached in the
 git-ignored ``out/``), and dances are generated on D's own bar grid (WAVEFILE: its song's reference
 grid, ``reference_beats/songs__wavefile_short.beats``, audio_start_frame 155; the others: the grid
@@ -39,7 +49,6 @@ WAVEFILE's song (style: the built-in corpus without WAVEFILE, compared with the 
 ballroom songs (style: the whole built-in corpus; no real dance exists for them). Systems are the
 ``--structure`` modes: ``moves`` (default), ``exact``, ``off``.
 
-Run: .venv/bin/python benchmarks/variety.py [--dances a,b] [--systems ...] [--seeds 0,1,2] [--small]
 """
 
 from __future__ import annotations
@@ -51,12 +60,10 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data"
-OUT = REPO / "out"  # git-ignored
-WAVEFILE_BEATS = DATA / "reference_beats" / "songs__wavefile_short.beats"
-WAVEFILE_SONG = DATA / "songs" / "wavefile_short.mp3"
-WAVEFILE_START = 155
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA, OUT, WAVEFILE_BEATS, WAVEFILE_SONG, WAVEFILE_START, manifest  # noqa: E402
+from _common import cached_style as _cached_style  # noqa: E402
+
 TUNE = ["galaxias", "magic_of_xyz", "kimiiro", "kiss_me_aishiteru"]
 HELD_OUT = ["wavefile", "glass_bead", "rough", "roly_poly", "tricolor", "suki_yuki_maji_magic", "tokino_kakera"]
 #: One-dance styles for --small: (dance id, motion file name); the first is the tuning case.
@@ -68,27 +75,12 @@ KEYS = ["near_copy_share", "pose_variety", "kinetic_variety", "energy", "accel_r
 SHORT = {"near_copy_share": "copies", "pose_variety": "pose var", "kinetic_variety": "kin var",
          "energy": "energy", "accel_ratio_p99": "acc j/i"}
 
-
 def entries():
-    from gpchoreo.learn.corpus import load_manifest
-    return load_manifest(DATA / "corpus.toml")
-
+    return manifest()
 
 def cached_style(name: str, train_entries, mirror: bool):
-    from gpchoreo.learn.style import load_style, save_style
-    from gpchoreo.learn.training import train_style
-
     path = OUT / f"variety_{name}_{'mirror' if mirror else 'plain'}.npz"
-    if path.is_file():
-        return load_style(path)
-    OUT.mkdir(exist_ok=True)
-    t0 = time.perf_counter()
-    style, report = train_style(train_entries, mirror=mirror)
-    save_style(style, path)
-    print(f"  trained {path.name}: {report.n_bars} bars, {style.n_clusters} clusters, "
-          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr)
-    return style
-
+    return _cached_style(path, train_entries, mirror=mirror)
 
 def target(dance_id: str):
     """(real motion, grid, audio_start_frame, duration) of a held-out dance."""
@@ -105,16 +97,13 @@ def target(dance_id: str):
     grid, _ = grid_for_entry(e, motion)
     return motion, grid, 0, motion.duration
 
-
 def measure(motion, grid, asf, duration) -> dict:
     from gpchoreo.measure.evaluate import evaluate_motion
     r = evaluate_motion(motion, grid, asf, duration=duration)
     return {k: r[k] for k in KEYS} | {"tempo": float(grid.tempo)}
 
-
 #: DanceOptions that every generated dance gets (set from --amplitude / --max-gain).
 EXTRA: dict = {}
-
 
 def run_system(style, system, grid, asf, duration, seeds, **kw) -> dict:
     from gpchoreo.make.options import DanceOptions
@@ -126,7 +115,6 @@ def run_system(style, system, grid, asf, duration, seeds, **kw) -> dict:
         rows.append(measure(motion, grid, asf, duration))
     return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
 
-
 def fmt_row(label, r, real=None) -> str:
     cells = []
     for k in KEYS:
@@ -137,10 +125,8 @@ def fmt_row(label, r, real=None) -> str:
             cells.append(f"{v:16.3f}")
     return f"{label:<34}" + "".join(f"{c:>17}" for c in cells)
 
-
 def header() -> str:
     return f"{'dance / system':<34}" + "".join(f"{SHORT[k]:>17}" for k in KEYS)
-
 
 def leave_one_out(dances, systems, seeds, builtin: bool = False) -> dict:
     all_entries = entries()
@@ -164,7 +150,6 @@ def leave_one_out(dances, systems, seeds, builtin: bool = False) -> dict:
         sys.stdout.flush()
     return results
 
-
 def summary(results, dances, systems, split: str) -> None:
     ds = [d for d in dances if any((d, s) in results for s in systems)]
     if not ds:
@@ -184,7 +169,6 @@ def summary(results, dances, systems, split: str) -> None:
         print(f"  {s:<18} copies {copies:5.1%} (>30 %: {miss_c})  pose {pose:4.2f}x (<0.8: {miss_p})  "
               f"kinetic {kin:4.2f}x (<0.8: {miss_k})  energy {np.mean(en):4.2f}x (outside 0.8-1.2: {miss_e})  "
               f"acc j/i {acc:4.2f}")
-
 
 def small_corpora(systems, seeds) -> None:
     from gpchoreo.music.beatgrid import read_grid
@@ -208,7 +192,6 @@ def small_corpora(systems, seeds) -> None:
             r = run_system(style, system, grid, asf, duration, seeds)
             print(fmt_row(f"  {dance_id} ({tag}, K={style.n_clusters}) {system}", r, real))
         sys.stdout.flush()
-
 
 def real_dances() -> None:
     """Copies and variety of every shared real dance (first motion of each), on its own grid."""
@@ -239,7 +222,6 @@ def real_dances() -> None:
           f"{int(np.sum(c > 0))} with any, {int(np.sum(c > 0.3))} above 30 %")
     band_shares(np.array([r["energy"] for r in rows]))
 
-
 def band_shares(real: np.ndarray, lo: float = 0.8, hi: float = 1.2) -> None:
     """Print which generated energy E falls within lo..hi x of the most real dancers' energies.
 
@@ -252,7 +234,6 @@ def band_shares(real: np.ndarray, lo: float = 0.8, hi: float = 1.2) -> None:
           f"for E in {best.min():.2f}..{best.max():.2f} units/s (real median {np.median(real):.2f})")
     print("  " + ", ".join(f"E {e:.1f}: {s:.0%}" for e, s in zip(grid, share) if abs(e * 2 - round(e * 2)) < 1e-9))
 
-
 #: Songs with a reference grid for --songs: (name, audio, beat file).
 def reference_songs():
     ref = DATA / "reference_beats"
@@ -262,7 +243,6 @@ def reference_songs():
     out += [(p.stem.replace("ballroom_", ""), p, ref / f"songs_more__{p.stem}.beats")
             for p in sorted((DATA / "songs_more").glob("ballroom_*.mp3"))]
     return [s for s in out if s[2].is_file()]
-
 
 def songs_with_structure(modes, seeds, names=None) -> None:
     """``gpchoreo dance`` with each --structure mode on the reference-grid songs: copies and variety."""
@@ -305,7 +285,6 @@ def songs_with_structure(modes, seeds, names=None) -> None:
         if c.size:
             print(f"structure {mode}: near copies mean {c.mean():.1%}, max {c.max():.1%}, "
                   f"songs above 30 %: {int(np.sum(c > 0.3))} of {c.size}")
-
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -350,7 +329,6 @@ def main(argv=None) -> int:
         summary(results, [d for d in dances if d not in TUNE], systems, "held out")
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,6 +1,12 @@
 """The web viewer against our own kinematics, on every shared dance, and its rendering speed.
 
-    python benchmarks/viewer.py [--times N] [--model PATH] [--dances GLOB]
+Makes: README, "Checked against an independent player" and the Figures rows "web viewer (three.js r171) vs our FK +
+IK" and "model-look video frame"; needs chromium and playwright.
+
+::
+
+    python benchmarks/viewer.py
+    python benchmarks/viewer.py --times 2 --dances "dances/wavefile/*.vmd"   # a quick check
 
 For each real dance (and two generated ones), the page (three.js r171 in headless Chromium) is posed at N evenly
 spaced times and the world positions of センター, both 足ＩＫ, both wrists and both ankles are read back and
@@ -19,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = (REPO.parent / "shared" / "data").resolve()
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA  # noqa: E402
+
 BONES = ["センター", "左足ＩＫ", "右足ＩＫ", "左手首", "右手首", "左足首", "右足首"]
 TOL = 0.05
-
 
 def generated(path: Path, seed: int, bpm: float, seconds: float) -> Path:
     from gpchoreo.learn.style import load_default_style
@@ -35,7 +41,6 @@ def generated(path: Path, seed: int, bpm: float, seconds: float) -> Path:
                            DanceOptions(seed=seed))
     motion.to_vmd(path)
     return path
-
 
 def compare(session, vmd: Path, model: Path, skeleton, n_times: int):
     """Largest error over the bones and times, per IK iteration factor {1, 10}."""
@@ -67,7 +72,6 @@ def compare(session, vmd: Path, model: Path, skeleton, n_times: int):
         server.shutdown()
         server.server_close()
     return out
-
 
 def main(argv=None) -> int:
     import tempfile
@@ -119,7 +123,6 @@ def main(argv=None) -> int:
             server.server_close()
         print(f"model-look video frame (960x540, physics on, render + PNG screenshot): {dt:.3f} s")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,6 +1,6 @@
 """Which beat is beat 1: the bar-phase cues per beat position, against madmom's bar, with a plot.
 
-Run: .venv/bin/python benchmarks/bar_phase.py [--table] [--plot OUT.png] [--grids OUT.png] [SONG ...]
+Run: .venv/bin/python benchmarks/studies/bar_phase.py [--table] [--plot OUT.png] [--grids OUT.png] [SONG ...]
 
 ``--table`` prints, for every TUNE song of ``benchmarks/beats.py`` (never the REPORT ones) and each of its
 excerpts (:func:`beats.excerpt_cuts`; only those whose tracked beats and meter match madmom's, as the bar
@@ -24,10 +24,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import mir_eval
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: beats.py, _common.py
 from beats import DATA, DOUBT, EXCERPT_EDGE, HUMAN, TUNE, excerpt_cuts, reference_of
 from gpchoreo.errors import GpchoreoError
 from gpchoreo.io.audio import load_audio

@@ -15,7 +15,7 @@ energy) is measured after each step:
 7. the dance as synthesised (floor and foot lock): ``synthesize`` itself.
 
 Steps 1-4 are per bar and averaged over the played bars weighted by their frames; 5-7 are the
-dance's frames inside its bars. Usage: ``python benchmarks/energy_loss.py [--seeds 0,1,2]``.
+dance's frames inside its bars. Usage: ``python benchmarks/studies/energy_loss.py [--seeds 0,1,2]``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: quality.py
 import quality as Q  # noqa: E402
 
 

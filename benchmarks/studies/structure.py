@@ -1,7 +1,7 @@
 """Repeated-bar detection on the real songs: bars, repeated bars, the sections found, time; and a PNG per song
 of the bar self-similarity matrix with the found repeats overlaid (out/structure_<song>.png).
 
-Run: /work/venv/bin/python benchmarks/structure.py [song.mp3 ...]
+Run: /work/venv/bin/python benchmarks/studies/structure.py [song.mp3 ...]
 """
 
 from __future__ import annotations
@@ -17,9 +17,8 @@ from gpchoreo.music.tracking import track_beats
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.structure import analyse_structure
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data"
-OUT = REPO / "out"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/
+from _common import DATA, OUT  # noqa: E402
 
 
 def song_name(p: Path) -> str:

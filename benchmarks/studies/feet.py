@@ -16,7 +16,7 @@ foot targets (units, 99th percentile) and ``added_speed`` the largest speed it a
 frame to the next (units/s): a lock that throws a foot back in one frame shows there; ``unreached``
 the share of frames where a held foot is out of the leg's reach (the ankle misses its IK target).
 
-Run: python benchmarks/feet.py [--songs ballroom_C_1,...] [--seeds 0,1] [--real]
+Run: python benchmarks/studies/feet.py [--songs ballroom_C_1,...] [--seeds 0,1] [--real]
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))  # benchmarks/
 import quality as Q  # noqa: E402  (the cached style and the data paths)
 
 TUNING_SONGS = ["ballroom_C_1", "ballroom_R_1", "ballroom_T_2", "ballroom_W_11"]

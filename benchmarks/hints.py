@@ -1,5 +1,12 @@
 """Do the grid warnings name the fix? A study of the tempo-level and bar-phase hints, per song.
 
+Makes: README, Figures: the rows "what a user who knows the tempo gets: --bpm-hint", "the bar-line fix a warning
+names" and "--offbeat"; docs/beats.md (column ``offF``). Needs the fresh set of ``benchmarks/fresh.py``.
+
+::
+
+    python benchmarks/hints.py b   # also a, d, tune
+
 For every song of a set this prints what the tracker weighed and what would have made the grid right:
 
 - the tempo ratio ours / reference, the metrical-level check's ratio (``divided``: the double of the prior's
@@ -18,7 +25,6 @@ For every song of a set this prints what the tracker weighed and what would have
 Sets: ``tune`` (``benchmarks/beats.py``'s TUNE songs, against madmom's grids) or a fresh part
 (``benchmarks/fresh.py``: ``a``, ``b``, ``d``; part ``c`` is scored against madmom here, not the charts).
 
-Run: python benchmarks/hints_study.py tune|a|b|d [--root /work/fresh]
 """
 
 from __future__ import annotations
@@ -42,7 +48,6 @@ from gpchoreo.music.confidence import LEVEL_WEAK  # noqa: E402
 from gpchoreo.music.grid_options import GridOptions  # noqa: E402
 from gpchoreo.music.tracking import THIRDS, track_beats  # noqa: E402
 
-
 def songs(which: str, root: Path):
     """(name, audio path, reference grid) of the set."""
     if which == "tune":
@@ -55,10 +60,8 @@ def songs(which: str, root: Path):
         if g.exists():
             yield p.name, p, read_grid(g)
 
-
 def fs(ref, est):
     return (mir_eval.beat.f_measure(ref.times, est.times), mir_eval.beat.f_measure(ref.downbeats, est.downbeats))
-
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -146,7 +149,6 @@ def main(argv=None) -> int:
           f"the grid right on {sum(r['off_right'] for r in lane)}, with the bar-line shift its warning names "
           f"first on {sum(r['off_named'] for r in lane)}")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
