@@ -1,11 +1,14 @@
 """Repeated-bar detection on the real songs: bars, repeated bars, the sections found, time; and a PNG per song
 of the bar self-similarity matrix with the found repeats overlaid (out/structure_<song>.png).
 
-Run: /work/venv/bin/python benchmarks/studies/structure.py [song.mp3 ...]
+Study (docs/variety.md, "Is the repeat share sane?"): the plot it describes is drawn by
+
+    python benchmarks/studies/structure.py [song.mp3 ...]   # default: wavefile_short and the four ballroom songs
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -70,8 +73,10 @@ def merged(sections):
     return ", ".join(f"{j0}..{j1}<-{i0}..{i1}" for j0, j1, i0, i1 in sections)
 
 
-def main(argv) -> int:
-    paths = [Path(a) for a in argv] or ([DATA / "songs" / "wavefile_short.mp3"]
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("songs", nargs="*", type=Path, help="audio files (default: wavefile_short and the ballroom songs)")
+    paths = ap.parse_args(argv).songs or ([DATA / "songs" / "wavefile_short.mp3"]
                                         + sorted((DATA / "ballroom_songs").glob("*/audio.mp3")))
     OUT.mkdir(exist_ok=True)
     for p in paths:
@@ -101,4 +106,4 @@ def main(argv) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())
