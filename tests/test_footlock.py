@@ -139,7 +139,7 @@ def test_generated_dance_feet_slide_less_than_with_the_old_lock_and_stay_above_t
     locked = lock_feet(raw.copy())
     new = evaluate_motion(locked, grid, duration=40.0)
     # the built-in style at the time of writing: 3.1 units/s unlocked, 1.9 with the old lock, 0.9 now
-    # (real dances: 0.8 - 2.6, benchmarks/feet.py --real)
+    # (real dances: 0.8 - 2.6, benchmarks/studies/feet.py --real)
     assert new["foot_slide_mean"] < 0.6 * old["foot_slide_mean"]
     assert new["foot_slide_mean"] < 1.2
     assert new["pfc"] < old["pfc"]
