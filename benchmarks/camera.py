@@ -24,13 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-DATA = ROOT.parent / "shared" / "data"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA, WAVEFILE_SONG, WAVEFILE_START  # noqa: E402
 
 DANCES = [
-    ("wavefile", "dances/wavefile/wavefile_lat.vmd", ["--audio", str(DATA / "songs/wavefile_short.mp3"),
-                                                      "--audio-start-frame", "155"]),
+    ("wavefile", "dances/wavefile/wavefile_lat.vmd", ["--audio", str(WAVEFILE_SONG),
+                                                      "--audio-start-frame", str(WAVEFILE_START)]),
     ("galaxias", "dances/galaxias/galaxias_miku_v2.vmd", []),
     ("magic_of_xyz", "dances/magic_of_xyz/magic_of_xyz.vmd", []),
     ("suki_yuki_maji_magic", "dances/suki_yuki_maji_magic/suki_yuki_maji_magic.vmd", []),
@@ -51,7 +50,7 @@ def cost(repeats: int = 3) -> None:
     from gpchoreo.make.pipeline import dance_song
     from gpchoreo.music.grid_options import grid_for_song
 
-    y, sr = load_audio(DATA / "songs/wavefile_short.mp3")
+    y, sr = load_audio(WAVEFILE_SONG)
     y = np.tile(y, int(np.ceil(240 * sr / len(y))))[: 240 * sr]
     grid = grid_for_song("wavefile x 2.7", None, samples=y, sr=sr)
     t0 = time.perf_counter()
@@ -69,7 +68,8 @@ def cost(repeats: int = 3) -> None:
 
 def table() -> None:
     from gpchoreo.body.motion import load_motion
-    from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+    from gpchoreo.body.kinematics import forward_kinematics
+    from gpchoreo.body.skeleton import standard_skeleton
     from gpchoreo.cli import build_parser
     from gpchoreo.commands.camera import camera_grid
     from gpchoreo.io.audio import load_audio

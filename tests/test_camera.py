@@ -14,7 +14,8 @@ import pytest
 from conftest import DATA
 from gpchoreo.body.camera import camera_at, project
 from gpchoreo.body.motion import load_motion
-from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+from gpchoreo.body.kinematics import forward_kinematics
+from gpchoreo.body.skeleton import standard_skeleton
 from gpchoreo.cli import main
 from gpchoreo.io.bezier import bezier_progress
 from gpchoreo.io.vmd import camera_vmd, make_camera_keys, read_vmd, read_vmd_bytes, vmd_to_bytes, write_vmd

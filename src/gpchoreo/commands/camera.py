@@ -59,7 +59,7 @@ def run(args) -> int:
     from ..measure.camera import camera_statistics
     from ._checks import check_audio_start_frame, check_seed
     from ._grid import grid_options
-    from .preview import _check_file
+    from ._checks import check_file as _check_file
 
     check_seed(args.seed)
     check_audio_start_frame(args.audio_start_frame)

@@ -173,7 +173,8 @@ def run(args) -> int:
 
 def _camera_metrics(args, motion, grid, skeleton) -> dict:
     """``--camera``: the camera's statistics against the grid, in_frame over the posed dance."""
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
     from ..io.vmd import read_vmd
     from ..measure.camera import IN_FRAME_BONES, camera_statistics
 

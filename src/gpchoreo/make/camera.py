@@ -221,7 +221,8 @@ def film(motion, grid, options: CameraOptions | None = None, *, music: MusicCues
     -------
     Camera
     """
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
 
     o = options if options is not None else CameraOptions()
     if motion.fps != VMD_FPS:

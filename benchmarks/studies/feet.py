@@ -16,7 +16,7 @@ foot targets (units, 99th percentile) and ``added_speed`` the largest speed it a
 frame to the next (units/s): a lock that throws a foot back in one frame shows there; ``unreached``
 the share of frames where a held foot is out of the leg's reach (the ankle misses its IK target).
 
-Run: python benchmarks/feet.py [--songs ballroom_C_1,...] [--seeds 0,1] [--real]
+Run: python benchmarks/studies/feet.py [--songs ballroom_C_1,...] [--seeds 0,1] [--real]
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))  # benchmarks/
 import quality as Q  # noqa: E402  (the cached style and the data paths)
 
 TUNING_SONGS = ["ballroom_C_1", "ballroom_R_1", "ballroom_T_2", "ballroom_W_11"]
@@ -67,7 +67,8 @@ def lock_effect(raw, locked) -> dict:
     largest speed it added to them from one frame to the next (``added_speed``, units/s), and
     the share of (frame, foot) samples where the leg does not reach its target: the ankle more
     than 0.2 units from it after IK (``unreached``; standard skeleton)."""
-    from gpchoreo.body.skeleton import forward_kinematics, standard_skeleton
+    from gpchoreo.body.kinematics import forward_kinematics
+    from gpchoreo.body.skeleton import standard_skeleton
 
     ik = [raw.bone_index(n) for n in ("左足ＩＫ", "右足ＩＫ")]
     off = np.linalg.norm(locked.positions[:, ik][..., [0, 2]] - raw.positions[:, ik][..., [0, 2]], axis=-1)
@@ -109,14 +110,14 @@ def real(dances):
     from gpchoreo.learn.corpus import load_manifest
     from gpchoreo.measure.baselines import real_dance
     from gpchoreo.measure.evaluate import _feet, world_positions
-    from gpchoreo.measure import metrics
+    from gpchoreo.measure import motion_metrics
 
     entries = {e.dance_id: e for e in load_manifest(Q.DATA / "corpus.toml")}
     for d in dances:
         m = real_dance(entries[d].motion)
         pos, names, sk = world_positions(m)
         groups, heights, hip = _feet(names, sk)
-        fc = metrics.foot_contact(pos, m.fps, groups, foot_heights=heights, hip_index=hip)
+        fc = motion_metrics.foot_contact(pos, m.fps, groups, foot_heights=heights, hip_index=hip)
         ps = point_slides(m)
         print(f"real {d:<18} slide {fc['slide_speed_mean']:.2f}  ankle {ps['ankle_slide']:.2f}  "
               f"toe {ps['toe_slide']:.2f}  PFC {fc['pfc']:.2f}  planted {fc['planted_share']:.2f}  "
