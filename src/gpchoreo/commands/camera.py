@@ -59,17 +59,17 @@ def run(args) -> int:
     from ..measure.camera import camera_statistics
     from ._checks import check_audio_start_frame, check_seed
     from ._grid import grid_options
-    from ._checks import check_file as _check_file
+    from ._checks import check_file
 
     check_seed(args.seed)
     check_audio_start_frame(args.audio_start_frame)
     grid_options(args)
     if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):
         raise ParameterError(f"{args.output}: -o writes an MMD camera motion; name it .vmd")
-    dance = _check_file(args.dance, "dance")
+    dance = check_file(args.dance, "dance")
     inputs = [f for f in (args.dance, args.audio, args.beats, args.model) if f is not None]
     for f in inputs[1:]:
-        _check_file(f, "input")
+        check_file(f, "input")
     check_output_path(args.output, inputs)
     skeleton = None
     if args.model:
