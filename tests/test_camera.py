@@ -49,7 +49,8 @@ def real():
     sk = standard_skeleton()
     world, _ = forward_kinematics(m, sk)
     names = [n for n in IN_FRAME_BONES if n in sk]
-    grid = BeatGrid.from_bpm(150.0, 0.0, 4, m.duration)  # WAVEFILE is ~150 BPM; bars only matter for the cuts
+    # WAVEFILE's tempo from the frame its song starts (in motion time: the fixture's audio_start_frame is 0)
+    grid = BeatGrid.from_bpm(134.6, 155 / 30, 4, m.duration)
     return m, grid, world[:, [sk.index(n) for n in names]], names
 
 
@@ -202,7 +203,8 @@ def test_seeds_make_cameras_reproducible(real):
 def test_repeated_music_is_filmed_like_its_first_time(real):
     from gpchoreo.make.camera import MusicCues
 
-    m, grid, _, _ = real
+    m = real[0]
+    grid = BeatGrid.from_bpm(150.0, 0.0, 4, m.duration)   # bars of exactly 48 frames
     repeats = {j: j - 8 for j in range(16, 24)}   # bars 16-23 repeat bars 8-15
     cam = film(m, grid, CameraOptions(seed=2), music=MusicCues(None, repeats))
     bar = 4 * 12  # frames per bar at 150 BPM
@@ -216,12 +218,13 @@ def test_repeated_music_is_filmed_like_its_first_time(real):
 # ------------------------------------------------------------------------------------------------ commands
 def test_camera_command_on_a_real_dance_then_evaluate(capsys, tmp_path):
     out = tmp_path / "cam.vmd"
-    rc, _, err = run(capsys, "camera", REAL, "--bpm", 150, "-o", out, "--seed", 3)
+    rc, _, err = run(capsys, "camera", REAL, "--bpm", 134.6, "--offset", 0.0, "--audio-start-frame", 155, "-o", out,
+                     "--seed", 3)
     assert rc == 0, err
     assert "cuts" in err and "wrote" in err
     vmd = read_vmd(out)
     assert len(vmd.camera_keys) > 20 and len(vmd.bone_keys) == 0
-    rc, text, err = run(capsys, "evaluate", REAL, "--audio", SONG, "--audio-start-frame", 155, "--bpm", 150,
+    rc, text, err = run(capsys, "evaluate", REAL, "--audio", SONG, "--audio-start-frame", 155, "--bpm", 134.6,
                         "--camera", out, "--json")
     assert rc == 0, err
     doc = json.loads(text)["camera"]["metrics"]
