@@ -6,8 +6,8 @@ shot, which move) is ``make/camera_shots.py``; here every shot is framed and key
 
 - the dancer's bones come from forward kinematics (with leg IK) on the standard skeleton or a model's;
 - the camera faces the dancer's front over the shot (her shoulders and hips), turned by the shot's yaw and
-  raised by its elevation; an orbit turns it further, a push or pull changes its distance, in beat-long
-  strokes, each eased into the beat it lands on;
+  raised by its elevation; an orbit turns it further, a push or pull changes its distance, a zoom its field of
+  view, in beat-long strokes, each eased into the beat it lands on;
 - the target follows the middle of the framed points, keyed on every beat (every half beat in a close-up);
 - the distance is the smallest that keeps every framed point inside the 16:9 image, with the kind's margin,
   in every frame of the shot, evaluated through the keys exactly as MMD plays them
@@ -187,12 +187,13 @@ def _frame_shot(shot: Shot, frames, pts, centre, facing) -> np.ndarray:
     yaw = facing + np.radians(shot.yaw + shot.orbit * p)
     rotation = np.stack([np.full(p.shape, -np.radians(shot.elevation)), yaw, np.zeros(p.shape)], axis=1)
     factor = 1.0 + (shot.push - 1.0) * p
+    fov = np.rint(shot.fov * (1.0 + (shot.zoom - 1.0) * p))   # MMD keeps whole degrees
     target = centre[frames - a]
-    keys = make_camera_keys(frames, -factor, target, rotation, np.full(p.shape, kind.fov), CURVES)
+    keys = make_camera_keys(frames, -factor, target, rotation, fov, CURVES)
     span = np.arange(a, shot.end)
     cam = camera_at(keys, span / VMD_FPS)
     local = np.einsum("nij,nmi->nmj", camera_axes(cam.rotation), pts - cam.target[:, None, :])
-    tv = np.tan(np.radians(kind.fov) / 2.0) * (1.0 - kind.margin)
+    tv = (np.tan(np.radians(cam.fov) / 2.0) * (1.0 - kind.margin))[:, None]
     need = np.maximum(np.abs(local[..., 0]) / (tv * ASPECT), np.abs(local[..., 1]) / tv) - local[..., 2]
     need = np.maximum(need, NEAR + 1.0 - local[..., 2]).max(axis=1)
     # camera_at's distance is linear in the keys' distances: one scale fits the whole shot

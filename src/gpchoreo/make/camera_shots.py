@@ -2,12 +2,14 @@
 
 Cuts fall on beats. A bar's density (its music and the dance's speed, ranked over the song) sets how often:
 calm bars are held two to a shot, ordinary bars get one shot from their downbeat, dense bars two (a half-bar
-cut, now and then a last-beat one); now and then a cut comes a beat late for variety. A bar whose music
+cut, now and then a last-beat one), the densest now and then a burst of three; now and then a cut comes a beat
+late for variety. A bar whose music
 repeats an earlier bar (``music/structure.py``) is cut like that bar and filmed with the same kinds of shot,
 varied: side views change side, orbits change direction, the angle moves a little.
 
 Each shot has a kind (:data:`KINDS`: full body, knees up, waist up, face close-up, low and high angles, side
-views, each framed on the bones that matter) and a move (follow, orbit, push in, pull out); the framing and
+views, each framed on the bones that matter, with a field of view drawn from the kind's range) and a move
+(follow, orbit, push in, pull out, zoom in); the framing and
 the keys are made in ``make/camera.py``.
 """
 
@@ -29,8 +31,8 @@ class Kind:
     bones : tuple of str
         Framed whole in every frame: "head" is the head with its top, "feet" the ankles down to the floor;
         other names are bones.
-    fov : int
-        Vertical field of view, degrees.
+    fov : (int, int)
+        Range of the vertical field of view, degrees (wide angles come closer, long lenses stand back).
     elevation : (float, float)
         Range of the camera's height angle, degrees (positive: from above, looking down).
     yaw : (float, float)
@@ -40,34 +42,35 @@ class Kind:
     """
 
     bones: tuple
-    fov: int
+    fov: tuple
     elevation: tuple
     yaw: tuple
     margin: float
 
 
 KINDS = {
-    "full": Kind(("head", "feet", "左手首", "右手首"), 30, (2.0, 8.0), (0.0, 25.0), 0.08),
-    "knees": Kind(("head", "左ひざ", "右ひざ"), 28, (0.0, 6.0), (0.0, 30.0), 0.08),
-    "waist": Kind(("head", "上半身", "下半身"), 25, (0.0, 8.0), (0.0, 30.0), 0.12),
-    "face": Kind(("head", "首"), 20, (-2.0, 6.0), (0.0, 25.0), 0.25),
-    "low": Kind(("head", "feet"), 40, (-16.0, -9.0), (0.0, 30.0), 0.08),
-    "high": Kind(("head", "feet"), 32, (28.0, 40.0), (0.0, 30.0), 0.08),
-    "side": Kind(("head", "feet"), 30, (2.0, 8.0), (65.0, 95.0), 0.08),
+    "full": Kind(("head", "feet", "左手首", "右手首"), (24, 40), (2.0, 8.0), (0.0, 25.0), 0.08),
+    "knees": Kind(("head", "左ひざ", "右ひざ"), (20, 34), (0.0, 6.0), (0.0, 30.0), 0.08),
+    "waist": Kind(("head", "上半身", "下半身"), (16, 30), (0.0, 8.0), (0.0, 30.0), 0.12),
+    "face": Kind(("head", "首"), (10, 22), (-2.0, 6.0), (0.0, 25.0), 0.25),
+    "low": Kind(("head", "feet"), (36, 52), (-16.0, -9.0), (0.0, 30.0), 0.08),
+    "high": Kind(("head", "feet"), (28, 40), (28.0, 40.0), (0.0, 30.0), 0.08),
+    "side": Kind(("head", "feet"), (24, 36), (2.0, 8.0), (65.0, 95.0), 0.08),
 }
 
-#: Bars ranked this dense or denser get two shots, mostly.
+#: Bars ranked this dense or denser get two shots, mostly; the densest now and then three.
 DENSE = 0.8
+BURST = 0.93
 
-MOVES = ("follow", "orbit", "push", "pull")
+MOVES = ("follow", "orbit", "push", "pull", "zoom")
 
 # Kind weights by shot length (beats <= a half bar, one bar, longer).
 _WEIGHTS = {
     "short": {"face": 0.22, "waist": 0.24, "knees": 0.16, "low": 0.14, "side": 0.12, "full": 0.12},
-    "bar": {"full": 0.2, "knees": 0.2, "waist": 0.2, "face": 0.1, "low": 0.1, "high": 0.1, "side": 0.1},
-    "long": {"full": 0.35, "waist": 0.18, "high": 0.15, "side": 0.16, "knees": 0.16},
+    "bar": {"full": 0.2, "knees": 0.18, "waist": 0.18, "face": 0.14, "low": 0.1, "high": 0.1, "side": 0.1},
+    "long": {"full": 0.33, "waist": 0.17, "high": 0.14, "side": 0.15, "knees": 0.15, "face": 0.06},
 }
-_MOVE_WEIGHTS = {"follow": 0.35, "orbit": 0.35, "push": 0.18, "pull": 0.12}
+_MOVE_WEIGHTS = {"follow": 0.3, "orbit": 0.32, "push": 0.16, "pull": 0.1, "zoom": 0.12}
 
 
 @dataclass(frozen=True)
@@ -81,7 +84,8 @@ class Shot:
     kind : str
         A key of :data:`KINDS`.
     move : str
-        follow (the target follows the dancer), orbit (the yaw turns by ``orbit``), push (in) or pull (out).
+        follow (the target follows the dancer), orbit (the yaw turns by ``orbit``), push (in) or pull (out) by
+        ``push``, zoom (the field of view narrows by ``zoom``).
     yaw : float
         Degrees from the dancer's front (positive: the camera to the dancer's left).
     elevation : float
@@ -90,6 +94,10 @@ class Shot:
         Yaw turned over the shot, degrees.
     push : float
         Distance at the end over the distance at the start.
+    fov : int
+        Vertical field of view at the start, degrees.
+    zoom : float
+        Field of view at the end over the field of view at the start.
     source : int or None
         The shot this one repeats (its index), for repeated music.
     """
@@ -102,6 +110,8 @@ class Shot:
     elevation: float = 5.0
     orbit: float = 0.0
     push: float = 1.0
+    fov: int = 30
+    zoom: float = 1.0
     source: int | None = None
 
 
@@ -113,7 +123,9 @@ def _bar_cuts(meter: int, rank: float, calm_second: bool, rng) -> list[int]:
         cuts = [0] + ([meter // 2] if meter >= 4 and rng.random() < 0.1 else [])
     else:
         r = rng.random()
-        if r < 0.5 and meter >= 2:
+        if rank >= BURST and meter >= 4 and r < 0.35:   # a burst of quick cuts on the densest bars
+            cuts = [0, meter // 2, meter - 1]
+        elif r < 0.5 and meter >= 2:
             cuts = [0, max(1, meter // 2)]
         elif r < 0.7 and meter >= 3:
             cuts = [0, meter - 1]
@@ -141,7 +153,9 @@ def _new_shot(start, end, beats, meter, dense, rng, prev_kind) -> Shot:
     yaw = float(rng.uniform(*k.yaw)) * (1 if rng.random() < 0.5 else -1)
     orbit = float(rng.uniform(15.0, 40.0) * np.sign(-yaw or 1.0)) if move == "orbit" else 0.0
     push = {"push": float(rng.uniform(0.7, 0.85)), "pull": float(rng.uniform(1.15, 1.35))}.get(move, 1.0)
-    return Shot(int(start), int(end), kind, move, yaw, float(rng.uniform(*k.elevation)), orbit, push)
+    zoom = float(rng.uniform(0.6, 0.8)) if move == "zoom" else 1.0
+    fov = int(rng.integers(k.fov[0], k.fov[1] + 1))
+    return Shot(int(start), int(end), kind, move, yaw, float(rng.uniform(*k.elevation)), orbit, push, fov, zoom)
 
 
 def _vary(src: Shot, start: int, end: int, rng) -> Shot:
