@@ -270,3 +270,17 @@ def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, message):
     assert len(lines) == 1 and message in lines[0], err
     assert REAL.read_bytes() == before
     assert not (tmp_path / "c.vmd").exists() and not (tmp_path / "d.vmd").exists()
+
+
+def test_the_page_serves_the_camera_and_exports_it(tmp_path):
+    from conftest import PMX
+    from gpchoreo.show.viewer import ViewerPage, export, page_files
+
+    cam = tmp_path / "カメラ.vmd"
+    write_vmd(camera_vmd(keys((0, -45.0, (0, 10, 0), (0, 0, 0), 30))), cam)
+    page = ViewerPage(motion=REAL, model=PMX, camera=cam)
+    assert page.config()["camera"] == "files/camera/%E3%82%AB%E3%83%A1%E3%83%A9.vmd"
+    assert page_files(page)["files/camera/カメラ.vmd"] == cam.resolve()
+    assert ViewerPage(motion=REAL, model=PMX).config()["camera"] is None
+    out = export(page, tmp_path / "site")
+    assert (out / "files" / "camera" / "カメラ.vmd").read_bytes() == cam.read_bytes()
