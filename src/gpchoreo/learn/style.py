@@ -44,7 +44,10 @@ ARRAYS = {
     "tempo_range": ("f", 1),       # (2,) slowest and fastest training tempo, BPM
     "member_curves": ("h", 3),     # (N0, P, d) GP curve of each member that is no mirror image (float16: 0.6 mm, 0.05°)
     "member_twin": ("i", 1),       # (N,) -1 for a bar as danced, else the member it is the left-right mirror image of
+    "member_travel": ("h", 2),     # (N, d) float16: each bar's horizontal travel (X, Z of its position bones), else 0
 }
+#: Arrays a style file may lack (written by an older gpchoreo): loaded as zeros (no travel: a dancer on the spot).
+OPTIONAL = {"member_travel"}
 
 
 @dataclass
@@ -78,6 +81,11 @@ class Style:
         keeps to the spot (styles trained before issue 11's second round fitted them undetrended).
     transitions : ndarray, shape (K, K)
         Counts of cluster j following cluster i in consecutive real bars.
+    member_travel : ndarray, shape (N, d)
+        Each bar's horizontal travel: the change of the X and Z columns of its position bones (センター,
+        足ＩＫ) from downbeat to downbeat, 0 in every other column. The periodic part and ``member_drift``
+        leave it out, so a bar renders on the spot; :mod:`gpchoreo.make.stage` adds it back along a path.
+        Zeros for a style file without it.
     metadata : dict
         JSON-able: ``encoder`` (PoseEncoder config), ``sources`` (list of dicts with ``path``,
         ``dance_id``), ``credits``, training summary.
@@ -105,6 +113,7 @@ class Style:
     member_curves: np.ndarray = None
     member_twin: np.ndarray = None
     metadata: dict = field(default_factory=dict)
+    member_travel: np.ndarray = None
 
     def __post_init__(self):
         # Styles built in code before members were stored: the representatives are the only curves known.
@@ -115,6 +124,8 @@ class Style:
             self.member_curves = curves
         if self.member_twin is None:
             self.member_twin = np.full(N, -1, dtype=np.int64)
+        if self.member_travel is None:
+            self.member_travel = np.zeros((N, d))
 
     @property
     def member_mirrored(self) -> np.ndarray:
@@ -247,7 +258,7 @@ class Style:
             "sharp_member": (K,), "lam": (K,), "noise_var": (K,),
             "spread": (K,), "member_source": (N,), "member_bar": (N,), "member_lam": (N,),
             "member_noise_var": (N,), "member_drift": (N, d), "centroid_drift": (K, d), "transitions": (K, K), "feature_scale": (d,), "tempo_range": (2,),
-            "member_curves": (N, P, d), "member_twin": (N,),
+            "member_curves": (N, P, d), "member_twin": (N,), "member_travel": (N, d),
         }
         for name, shape in want.items():
             got = getattr(self, name).shape
@@ -350,7 +361,7 @@ def load_style(path) -> Style:
     try:
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
-            stored = [name for name in ARRAYS if name not in DERIVED]
+            stored = [name for name in ARRAYS if name not in DERIVED and (name in names or name not in OPTIONAL)]
             missing = (set(stored) | {"metadata"}) - names
             if missing:
                 raise InvalidFileError(path, f"not a gpchoreo style: missing {', '.join(sorted(missing))}")
@@ -371,7 +382,7 @@ def load_style(path) -> Style:
                   f"{SCHEMA_VERSION}", "metadata")
     arrays = {}
     for name, (kind, ndim) in ARRAYS.items():
-        if name in DERIVED:
+        if name in DERIVED or name not in raw:
             continue
         a = raw[name]
         if a.dtype.kind not in ("f" if kind in "fh" else "iu") or a.ndim != ndim:

@@ -287,6 +287,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     # at the downbeat (a seam the joins then show). The horizontal trend is not stored
     # (``drifts``), so a generated dancer keeps to their spot: the travel is spread over the bar.
     trends = np.stack([b.change for b in bars])
+    travel = np.where(drift_cols, 0.0, trends)                                        # (N, d) horizontal only
     periodic = [b.poses - (b.phases - 0.5)[:, None] * tr[None, :] for b, tr in zip(bars, trends)]
     gp = BarGP().fit([b.phases for b in bars], periodic)
     phases = np.arange(n_phases) / n_phases
@@ -299,6 +300,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         from ..body.mirror import mirror_poses
         curves = np.concatenate([curves, mirror_poses(encoder, curves)])
         drifts = np.concatenate([drifts, mirror_poses(encoder, drifts)])
+        travel = np.concatenate([travel, mirror_poses(encoder, travel)])
         bar_lam, bar_noise = np.tile(bar_lam, 2), np.tile(bar_noise, 2)
         owners, bar_index = np.tile(owners, 2), np.tile(bar_index, 2)
         mirrored = np.repeat([0, 1], len(bars))
@@ -330,7 +332,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     bar_index, mirrored = bar_index[keep], mirrored[keep]
     twin = np.where(twin[keep] >= 0, new_index[np.maximum(twin[keep], 0)], -1)
     bar_lam, bar_noise = bar_lam[keep], bar_noise[keep]
-    drifts = drifts[keep]
+    drifts, travel = drifts[keep], travel[keep]
     N = len(keep)
     feats = (curves / scale).reshape(N, P * d)
     reduced = _pca(feats)
@@ -384,7 +386,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         member_lam=bar_lam, member_noise_var=bar_noise, member_drift=drifts, centroid_drift=centroid_drift,
         transitions=transitions, feature_scale=scale,
         tempo_range=np.array([min(tempos), max(tempos)]),
-        member_curves=curves, member_twin=twin,
+        member_curves=curves, member_twin=twin, member_travel=travel,
         metadata={"mirror": bool(mirror), "encoder": encoder.get_config(), "sources": sources, "credits": credits,
                   "n_bars": N, "seed": seed, "bic_history": [float(b) for b in getattr(km, "bic_history_", [])]},
     )

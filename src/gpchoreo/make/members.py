@@ -216,7 +216,7 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
                    repeats: dict | None = None, options: MemberOptions | None = None,
                    blend_fraction: float = 0.25, repeat_mode: str = "moves",
-                   join_scale: float = 0.0) -> np.ndarray:
+                   join_scale: float = 0.0, stage=None) -> np.ndarray:
     """One member per bar, from the bar's cluster.
 
     Parameters
@@ -242,6 +242,10 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     join_scale : float
         Power of :func:`relative_join_scale`: join costs read against the size of the two moves
         (1) or absolute (0).
+    stage : StageLimits, optional
+        Keep the dancer on this stage (:mod:`gpchoreo.make.stage`): the path of the members' own travel is
+        followed bar by bar, and a member whose travel would end its bar near or past an edge costs
+        :meth:`StageLimits.cost` (None: travel is not looked at).
 
     Returns
     -------
@@ -314,6 +318,7 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
 
     chosen = np.empty(n_bars, dtype=np.int64)          # rows into pool
     last_use: dict[int, list] = {}
+    walk = _stage_walk(style, pool, stage)
     for t in range(n_bars):
         r = rows[t]
         if t in copies:
@@ -336,6 +341,8 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             if gaps.size:
                 pen[i] = opt.reuse * np.sum(opt.floor + np.exp(-gaps / opt.recency))
         score = score - pen / temp
+        if walk is not None:
+            score = score - walk.cost(r) / temp
         if t in echoes:
             # the music repeats bar `src`: same family, but not the same real bar; its mirror if at hand
             src = chosen[echoes[t]]
@@ -356,4 +363,32 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             pick = int(np.argmax(score))
         chosen[t] = r[pick]
         last_use.setdefault(int(ident[chosen[t]]), []).append(t)
+        if walk is not None:
+            walk.step(chosen[t])
     return pool[chosen]
+
+
+class _StageWalk:
+    """Where the centre stands at each downbeat while members are chosen, and what each candidate would cost."""
+
+    def __init__(self, travel: np.ndarray, stage):
+        self.travel = travel        # (len(pool), 2) each pool member's centre travel (x, z)
+        self.stage = stage
+        self.at = np.zeros(2)
+
+    def cost(self, rows: np.ndarray) -> np.ndarray:
+        return self.stage.cost(self.at[None, :] + self.travel[rows])
+
+    def step(self, row: int) -> None:
+        self.at = self.at + self.travel[row]
+
+
+def _stage_walk(style, pool: np.ndarray, stage) -> "_StageWalk | None":
+    if stage is None:
+        return None
+    from .stage import center_columns
+
+    cc = center_columns(style.encoder())
+    if cc is None:
+        return None
+    return _StageWalk(np.asarray(style.member_travel, dtype=np.float64)[pool][:, list(cc)], stage)

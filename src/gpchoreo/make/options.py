@@ -90,6 +90,12 @@ class DanceOptions:
         In [0.25, 4]. None (default) = no normalisation: the dance moves as its moves do; on the
         tuning dances a fixed target per style was no closer to the real dancers (docs/variety.md,
         "Energy normalisation").
+    stage : (float, float) or None
+        ``--stage WxD``: the stage the dancer travels on, width (x) and depth (z) in MMD units. None
+        (default): the style's own dancers' (:func:`gpchoreo.make.stage.style_stage`). Travel needs bars
+        that play members (``render="members"``) and a style that stores their travel.
+    in_place : bool
+        ``--in-place``: no travel, the dancer keeps to one spot (for a video that frames one point).
 
     Raises
     ------
@@ -117,6 +123,8 @@ class DanceOptions:
     member_options: object = None
     join_scale: float = 0.5
     energy: float | None = None
+    stage: tuple | None = None
+    in_place: bool = False
 
     def __post_init__(self):
         if not 0 <= self.seed < 2 ** 63:
@@ -159,6 +167,14 @@ class DanceOptions:
         if self.energy is not None and not (isinstance(self.energy, numbers.Real) and math.isfinite(self.energy)
                                             and 0.25 <= self.energy <= 4):
             raise ParameterError(f"--energy must be a number in [0.25, 4] (1 = the style's dancers), got {self.energy}")
+        if self.stage is not None:
+            from .stage import StageLimits
+            if len(self.stage) != 2:
+                raise ParameterError(f"--stage takes WIDTHxDEPTH, got {self.stage!r}")
+            StageLimits(float(self.stage[0]), float(self.stage[1]))   # checks the range
+            object.__setattr__(self, "stage", (float(self.stage[0]), float(self.stage[1])))
+            if self.in_place:
+                raise ParameterError("--stage and --in-place: a dancer on the spot uses no stage; give one of them")
         if self.blend not in BLENDS:
             raise ParameterError(f"blend must be one of {', '.join(BLENDS)}, got {self.blend!r}")
         for bar, cluster in self.pins.items():

@@ -45,6 +45,9 @@ class DancePlan:
     options : DanceOptions
     song_duration : float
         Length of the song, seconds.
+    travel, offsets : ndarray, shape (n_bars, d), or None
+        Each bar's travel and its mean position on the stage (:func:`gpchoreo.make.stage.stage_path`);
+        None for a dancer on the spot (``--in-place``, a render of cluster curves, a style without travel).
     """
 
     grid: BeatGrid
@@ -57,6 +60,8 @@ class DancePlan:
     options: DanceOptions
     repeats: dict = field(default_factory=dict)
     song_duration: float = 0.0
+    travel: np.ndarray | None = None
+    offsets: np.ndarray | None = None
 
     @property
     def fps(self) -> float:
@@ -113,14 +118,18 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     n_frames = int(o.audio_start_frame + np.ceil(duration * fps)) + 1
     times = (np.arange(n_frames) - o.audio_start_frame) / fps
     frames = plan_frames(grid, times, o.zip, blend_beats=o.blend_beats, model_beats=MODEL_BEATS)
-    members = gain = shifts = None
+    members = gain = shifts = travel = offsets = None
     if by_member:
         from .members import choose_members
+        from .stage import StageLimits, has_travel, stage_path, style_stage
         bar_tempo = bar_tempi(grid)
+        stage = None if o.in_place or not has_travel(style) else StageLimits(*(o.stage or style_stage(style)))
         members = choose_members(style, clusters, bar_tempo, rng, variety=o.variety, repeats=copies,
                                  options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
                                  repeat_mode="exact" if o.structure == "exact" else "moves",
-                                 join_scale=o.join_scale)
+                                 join_scale=o.join_scale, stage=stage)
+        if stage is not None:
+            travel, offsets = stage_path(style, members)
         if o.amplitude > 0:
             from .moves import tempo_gain
             gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)
@@ -132,7 +141,8 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         model = style.member_renderer(gain=gain) if by_member else style.renderer(cluster_render)
         shifts = move_phase_shifts(style, played, model, fps)
     return DancePlan(grid=grid, clusters=clusters, members=members, gain=gain, shifts=shifts, frames=frames,
-                     times=times, options=o, repeats=copies, song_duration=float(duration))
+                     times=times, options=o, repeats=copies, song_duration=float(duration), travel=travel,
+                     offsets=offsets)
 
 
 def bar_tempi(grid: BeatGrid) -> np.ndarray:

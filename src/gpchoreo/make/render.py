@@ -36,7 +36,8 @@ def render_plan(style: Style, plan) -> Motion:
 
     def make(scale: float) -> Motion:
         poses = render_curves(style, plan.clusters, plan.frames, plan.cluster_render, o.blend,
-                              members=plan.members, gain=plan.gain, shifts=plan.shifts, scale=scale)
+                              members=plan.members, gain=plan.gain, shifts=plan.shifts, scale=scale,
+                              travel=plan.travel, offsets=plan.offsets)
         out = encoder.inverse_transform(poses, fps=o.fps, model_name=o.model_name)
         _keep_feet_above_floor(out)
         return out
@@ -74,7 +75,8 @@ def blend_weight(u: np.ndarray, shape: str = "smooth") -> np.ndarray:
 
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
                   blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
-                  gain: np.ndarray | None = None, shifts: dict | None = None, scale: float = 1.0) -> np.ndarray:
+                  gain: np.ndarray | None = None, shifts: dict | None = None, scale: float = 1.0,
+                  travel: np.ndarray | None = None, offsets: np.ndarray | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
@@ -86,6 +88,9 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     ``shifts`` (move -> bar-phase shift, :func:`move_phase_shifts`; keyed by member when ``members``
     is given) plays each move that much ahead (default: none). ``scale`` multiplies every move's
     amplitude about its mean pose over the bar (:func:`gpchoreo.make.energy.scaled_model`; 1 = as is).
+    ``travel`` and ``offsets`` (n_bars, d), optional: bar k also travels ``travel[k] · (φ - ½)`` around
+    ``offsets[k]`` (:func:`gpchoreo.make.stage.stage_path`; the neutral pose at the edges stands where the path
+    starts and ends). None: every bar on the spot.
     """
 
     if members is not None:
@@ -108,6 +113,19 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     def play(k, phases):
         return model(k, phases + shifts.get(int(k), 0.0))
 
+    def play_bar(b, phases):
+        """Bar b's move at ``phases`` (its own bar's phase; < 0 while it blends in), on its spot of the path."""
+        poses = play(clusters[b], phases)
+        if travel is None:
+            return poses
+        return poses + (phases - 0.5)[:, None] * travel[b][None, :] + offsets[b][None, :]
+
+    if travel is not None:
+        rest_in = rest + offsets[0] - 0.5 * travel[0]        # the path's start: bar 0's downbeat
+        rest_out = rest + offsets[-1] + 0.5 * travel[-1]     # its end: the last bar's closing downbeat
+    else:
+        rest_in = rest_out = rest
+
     for b in range(-1, n_bars + 1):
         sel = np.nonzero(plan.bar == b)[0]
         if len(sel) == 0:
@@ -115,15 +133,15 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
         ph = plan.phase[sel]
         w = blend_weight(plan.blend[sel], blend)[:, None]
         if b == -1:
-            cur = np.broadcast_to(rest, (len(sel), d))
-            nxt = play(clusters[0], ph - 1.0)
+            cur = np.broadcast_to(rest_in, (len(sel), d))
+            nxt = play_bar(0, ph - 1.0)
         elif b == n_bars:
-            cur = play(clusters[-1], ph + 1.0)
-            nxt = np.broadcast_to(rest, (len(sel), d))
+            cur = play_bar(n_bars - 1, ph + 1.0)
+            nxt = np.broadcast_to(rest_out, (len(sel), d))
         else:
-            cur = play(clusters[b], ph)
+            cur = play_bar(b, ph)
             if b + 1 < n_bars:
-                nxt = play(clusters[b + 1], ph - 1.0 if plan.next_phase is None else plan.next_phase[sel])
+                nxt = play_bar(b + 1, ph - 1.0 if plan.next_phase is None else plan.next_phase[sel])
             else:
                 nxt = cur  # the last bar's last beat: keep going, the ease-out follows
         out[sel] = pose_ops.blend(encoder, cur, nxt, w[:, 0], consistent=True)

@@ -1,0 +1,146 @@
+"""A dancer who uses the stage: every bar's own travel, strung into one path across a bounded stage.
+
+Each training bar travels (its センター and foot IK targets end the bar elsewhere than they started; the style
+stores that change as ``member_travel``). The bar models are learned on the spot, so a dance made of them stays
+on one spot unless the travel is added back. Here it is, bar after bar, as a path:
+
+- bar ``k`` plays its member's periodic part plus ``travel_k · (φ - ½)`` on every horizontal position column
+  (the feet travel with their own steps, so a planted foot stays planted: no moonwalk), around the bar's mean
+  position ``O_k``;
+- ``O_k = O_{k-1} + (c_{k-1} + c_k) / 2`` (``c`` the センター's travel), so the centre is continuous at every
+  downbeat;
+- the stage bounds it: :func:`gpchoreo.make.members.choose_members` prefers, near an edge, the members of a bar's
+  cluster that travel back in (:class:`StageLimits`), so the path stays on the stage without any sliding.
+
+The stage defaults to what the style's own dancers used (``metadata["stage"]``, written by training), else
+:data:`DEFAULT_STAGE`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+
+#: Stage width x depth (units) when a style says nothing of its dancers' extent: about the median shared dance's
+#: hips span (docs/stage.md).
+DEFAULT_STAGE = (20.0, 14.0)
+#: The share of the stage's half-size inside which a dancer travels freely; beyond it the members travelling
+#: back in are preferred, more strongly the further out.
+FREE_SHARE = 0.6
+_CENTER = "センター"
+
+
+@dataclass(frozen=True)
+class StageLimits:
+    """Where a dancer may travel.
+
+    Attributes
+    ----------
+    width, depth : float
+        The stage's extent across (x) and towards/away from the camera (z), MMD units; the dancer starts in its
+        middle.
+    weight : float
+        Cost (in median joins) of ending a bar one free half-size beyond the free zone (quadratic in the excess).
+    """
+
+    width: float
+    depth: float
+    weight: float = 4.0
+
+    def __post_init__(self):
+        for name in ("width", "depth"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and 0.0 < v <= 1000.0):
+                raise ParameterError(f"--stage: the {name} must be in (0, 1000] units, got {v:g}")
+
+    @property
+    def half(self) -> np.ndarray:
+        """Half the stage, (x, z), units."""
+        return 0.5 * np.array([self.width, self.depth])
+
+    def cost(self, positions: np.ndarray) -> np.ndarray:
+        """Cost of a bar ending at each of ``positions`` (m, 2) (x, z) units: 0 inside the free zone."""
+        free = FREE_SHARE * self.half
+        excess = np.maximum(np.abs(positions) - free, 0.0) / np.maximum(self.half - free, 1e-6)
+        return self.weight * np.sum(excess ** 2, axis=-1)
+
+
+def parse_stage(text: str) -> tuple[float, float]:
+    """``"24x16"`` -> (24.0, 16.0): ``--stage WxD`` in units."""
+    parts = str(text).lower().replace("×", "x").split("x")
+    try:
+        w, d = (float(p) for p in parts)
+    except ValueError:
+        raise ParameterError(f"--stage takes WIDTHxDEPTH in units, e.g. 24x16; got {text!r}") from None
+    StageLimits(w, d)   # checks the range
+    return w, d
+
+
+def center_columns(encoder) -> tuple[int, int] | None:
+    """Columns of the センター's X and Z in the encoder's poses, or None when it does not encode them."""
+    cols = list(encoder.columns_)
+    try:
+        return cols.index((_CENTER, "pos", "x")), cols.index((_CENTER, "pos", "z"))
+    except ValueError:
+        return None
+
+
+def horizontal_mask(encoder) -> np.ndarray:
+    """True on the X and Z columns of every position bone, shape (d,)."""
+    return np.array([kind == "pos" and comp in ("x", "z") for _, kind, comp in encoder.columns_])
+
+
+def style_stage(style) -> tuple[float, float]:
+    """The stage a style's dancers used: the median of their hips' spans (``metadata["stage"]``), else
+    :data:`DEFAULT_STAGE`."""
+    stage = style.metadata.get("stage") or {}
+    dances = stage.get("dances") or []
+    spans = np.array([[d.get("span_x", np.nan), d.get("span_z", np.nan)] for d in dances], dtype=np.float64)
+    spans = spans[np.all(np.isfinite(spans) & (spans > 0), axis=1)] if spans.size else spans.reshape(0, 2)
+    if not len(spans):
+        return DEFAULT_STAGE
+    w, d = np.median(spans, axis=0)
+    return float(np.clip(w, 4.0, 60.0)), float(np.clip(d, 4.0, 60.0))
+
+
+def has_travel(style) -> bool:
+    """True when the style's members carry any horizontal travel (a style file from before travel has none)."""
+    return bool(np.any(np.asarray(style.member_travel) != 0))
+
+
+def stage_path(style, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every bar's travel and its mean position on the stage.
+
+    Parameters
+    ----------
+    style : Style
+    members : ndarray of int, shape (n_bars,)
+        The member each bar plays.
+
+    Returns
+    -------
+    travel : ndarray, shape (n_bars, d)
+        Each bar's travel (its member's), 0 outside the horizontal position columns.
+    offsets : ndarray, shape (n_bars, d)
+        The bar's mean センター position (x, z) on every horizontal position column, 0 elsewhere; bar 0's
+        downbeat is at the stage's middle.
+    """
+    encoder = style.encoder()
+    travel = np.asarray(style.member_travel, dtype=np.float64)[np.asarray(members, dtype=np.int64)]
+    n, d = travel.shape
+    offsets = np.zeros((n, d))
+    cc = center_columns(encoder)
+    if cc is None or n == 0:
+        return travel, offsets
+    c = travel[:, list(cc)]                                   # (n_bars, 2) the centre's travel
+    start = np.concatenate([[np.zeros(2)], np.cumsum(c, axis=0)[:-1]])   # each downbeat's position
+    mean = start + 0.5 * c
+    mask = horizontal_mask(encoder)
+    cols = list(encoder.columns_)
+    for j, (bone, kind, comp) in enumerate(cols):
+        if mask[j]:
+            offsets[:, j] = mean[:, 0 if comp == "x" else 1]
+    return travel, offsets
