@@ -86,6 +86,9 @@ def check_metadata(meta: dict, path, n_dims: int) -> None:
                 _fail(path, f"sources[{i}].{field}", "text", src[field])
         if "tempo_bpm" in src and not (_number(src["tempo_bpm"]) and src["tempo_bpm"] > 0):
             _fail(path, f"sources[{i}].tempo_bpm", "a positive number", src["tempo_bpm"])
+        stage = src.get("stage", {})
+        if not (isinstance(stage, dict) and all(isinstance(k, str) and _number(v) for k, v in stage.items())):
+            _fail(path, f"sources[{i}].stage", "a table of numbers", stage)
     from ..body.pose import PoseEncoder
 
     config = meta.get("encoder")

@@ -158,13 +158,28 @@ def corpus_bars(entries, encoder, report: TrainReport):
                 report.warnings.append((str(entry.motion), note))
         si = len(sources)
         sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": src,
-                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit})
+                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit,
+                        "stage": dance_stage_figures(motion)})
         all_bars.extend(bars)
         owners.extend([si] * len(bars))
         tempos.append(float(grid.tempo))
         report.used.append((str(entry.motion), len(bars), float(grid.tempo), src))
         report.n_still += n_still
     return all_bars, np.asarray(owners, dtype=np.int64), tempos, sources
+
+
+def dance_stage_figures(motion) -> dict:
+    """How a training dance used the stage (:func:`gpchoreo.body.stage.motion_stage_measures` on the standard
+    skeleton, rounded), stored with its source so a new dance can be set beside its style's dancers; empty
+    for a motion too short or without the bones."""
+    from ..body.stage import motion_stage_measures
+    from ..errors import GpchoreoError
+
+    try:
+        figures = motion_stage_measures(motion, ik=False)   # the hips and the head hang above the leg IK
+    except GpchoreoError:
+        return {}
+    return {k: round(float(v), 4) for k, v in figures.items()} | {"seconds": round(float(motion.duration), 2)}
 
 
 def drift_columns(encoder) -> np.ndarray:

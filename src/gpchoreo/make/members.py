@@ -59,6 +59,13 @@ class MemberOptions:
         Where the music repeats (``repeat_mode="moves"``): bonus for playing the mirror image of the
         member the earlier bar played, when the cluster has it (a dancer answering a move with its
         mirror); in units of a median join, like the costs.
+    habit : float
+        Weight of the style's habits (:class:`gpchoreo.make.stage.Habits`: how often its dancers turn away
+        from the front, how deep they crouch): where the bars chosen so far turned or crouched less than the
+        style's dancers, members that do more are preferred, and the other way round (bonus ``habit`` x the
+        standardised shortfall x the member's standardised difference from the style's mean).
+    habit_memory : float
+        Bars over which the running mean of the chosen bars' habits fades (an exponential memory).
     """
 
     join: float = 3.0
@@ -68,9 +75,11 @@ class MemberOptions:
     tempo: float = 4.0
     beat: float = 6.0
     echo: float = 10.0
+    habit: float = 8.0
+    habit_memory: float = 8.0
 
     def __post_init__(self):
-        for name in ("join", "reuse", "recency", "floor", "tempo", "beat", "echo"):
+        for name in ("join", "reuse", "recency", "floor", "tempo", "beat", "echo", "habit", "habit_memory"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ParameterError(f"member option {name} must be a number >= 0, got {v}")
@@ -216,7 +225,7 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
                    repeats: dict | None = None, options: MemberOptions | None = None,
                    blend_fraction: float = 0.25, repeat_mode: str = "moves",
-                   join_scale: float = 0.0, stage=None) -> np.ndarray:
+                   join_scale: float = 0.0, stage=None, habits=None) -> np.ndarray:
     """One member per bar, from the bar's cluster.
 
     Parameters
@@ -246,6 +255,9 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         Keep the dancer on this stage (:mod:`gpchoreo.make.stage`): the path of the members' own travel is
         followed bar by bar, and a member whose travel would end its bar near or past an edge costs
         :meth:`StageLimits.cost` (None: travel is not looked at).
+    habits : Habits, optional
+        Steer the chosen bars' turned-away share and crouch depth toward the style's dancers'
+        (``options.habit``; None: not looked at).
 
     Returns
     -------
@@ -319,6 +331,7 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     chosen = np.empty(n_bars, dtype=np.int64)          # rows into pool
     last_use: dict[int, list] = {}
     walk = _stage_walk(style, pool, stage)
+    steer = _HabitSteer(habits, pool, opt) if habits is not None and opt.habit > 0 else None
     for t in range(n_bars):
         r = rows[t]
         if t in copies:
@@ -343,6 +356,8 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         score = score - pen / temp
         if walk is not None:
             score = score - walk.cost(r) / temp
+        if steer is not None:
+            score = score + steer.bonus(r) / temp
         if t in echoes:
             # the music repeats bar `src`: same family, but not the same real bar; its mirror if at hand
             src = chosen[echoes[t]]
@@ -365,7 +380,25 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         last_use.setdefault(int(ident[chosen[t]]), []).append(t)
         if walk is not None:
             walk.step(chosen[t])
+        if steer is not None:
+            steer.step(chosen[t])
     return pool[chosen]
+
+
+class _HabitSteer:
+    """The running mean of the chosen bars' habits and the bonus that pulls it toward the style's."""
+
+    def __init__(self, habits, pool: np.ndarray, opt):
+        self.z = (np.asarray(habits.features)[pool] - habits.target) / habits.scale    # (len(pool), k)
+        self.weight = opt.habit
+        self.keep = np.exp(-1.0 / opt.habit_memory)
+        self.mean = np.zeros(self.z.shape[1])      # standardised: 0 = on the style's target
+
+    def bonus(self, rows: np.ndarray) -> np.ndarray:
+        return -self.weight * (self.z[rows] @ self.mean)
+
+    def step(self, row: int) -> None:
+        self.mean = self.keep * self.mean + (1.0 - self.keep) * self.z[row]
 
 
 class _StageWalk:

@@ -121,13 +121,13 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     members = gain = shifts = travel = offsets = None
     if by_member:
         from .members import choose_members
-        from .stage import StageLimits, has_travel, stage_path, style_stage
+        from .stage import StageLimits, has_travel, stage_path, style_habits, style_stage
         bar_tempo = bar_tempi(grid)
         stage = None if o.in_place or not has_travel(style) else StageLimits(*(o.stage or style_stage(style)))
         members = choose_members(style, clusters, bar_tempo, rng, variety=o.variety, repeats=copies,
                                  options=o.member_options, blend_fraction=1.0 / max(1, grid.meter),
                                  repeat_mode="exact" if o.structure == "exact" else "moves",
-                                 join_scale=o.join_scale, stage=stage)
+                                 join_scale=o.join_scale, stage=stage, habits=style_habits(style))
         if stage is not None:
             travel, offsets = stage_path(style, members)
         if o.amplitude > 0:

@@ -12,8 +12,8 @@ on one spot unless the travel is added back. Here it is, bar after bar, as a pat
 - the stage bounds it: :func:`gpchoreo.make.members.choose_members` prefers, near an edge, the members of a bar's
   cluster that travel back in (:class:`StageLimits`), so the path stays on the stage without any sliding.
 
-The stage defaults to what the style's own dancers used (``metadata["stage"]``, written by training), else
-:data:`DEFAULT_STAGE`.
+The stage defaults to what the style's own dancers used (each source's ``stage`` figures, written by training),
+else :data:`DEFAULT_STAGE`.
 """
 
 from __future__ import annotations
@@ -31,6 +31,8 @@ DEFAULT_STAGE = (20.0, 14.0)
 #: back in are preferred, more strongly the further out.
 FREE_SHARE = 0.6
 _CENTER = "センター"
+#: The default stage is this many times the style's dancers' median hips span.
+STAGE_ROOM = 1.6
 
 
 @dataclass(frozen=True)
@@ -94,16 +96,22 @@ def horizontal_mask(encoder) -> np.ndarray:
 
 
 def style_stage(style) -> tuple[float, float]:
-    """The stage a style's dancers used: the median of their hips' spans (``metadata["stage"]``), else
-    :data:`DEFAULT_STAGE`."""
-    stage = style.metadata.get("stage") or {}
-    dances = stage.get("dances") or []
+    """The stage for a style's dances: :data:`STAGE_ROOM` x the median of its dancers' hips spans (each source's
+    ``stage`` figures), else :data:`DEFAULT_STAGE`."""
+    dances = style_dance_figures(style)
     spans = np.array([[d.get("span_x", np.nan), d.get("span_z", np.nan)] for d in dances], dtype=np.float64)
     spans = spans[np.all(np.isfinite(spans) & (spans > 0), axis=1)] if spans.size else spans.reshape(0, 2)
     if not len(spans):
         return DEFAULT_STAGE
-    w, d = np.median(spans, axis=0)
+    # the free zone is FREE_SHARE of the stage and the dancer leaves it now and then: a stage of STAGE_ROOM x the
+    # dancers' median span gives about their median span
+    w, d = STAGE_ROOM * np.median(spans, axis=0)
     return float(np.clip(w, 4.0, 60.0)), float(np.clip(d, 4.0, 60.0))
+
+
+def style_dance_figures(style) -> list[dict]:
+    """The stage figures of the style's training dances (one table per source motion that has them)."""
+    return [s["stage"] for s in style.metadata.get("sources", []) if isinstance(s, dict) and s.get("stage")]
 
 
 def has_travel(style) -> bool:
@@ -144,3 +152,66 @@ def stage_path(style, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if mask[j]:
             offsets[:, j] = mean[:, 0 if comp == "x" else 1]
     return travel, offsets
+
+
+def member_facing_and_depth(style) -> tuple[np.ndarray, np.ndarray]:
+    """Each member's turned-away share and crouch depth, from its own curve.
+
+    Returns
+    -------
+    turned : ndarray, shape (N,)
+        Share of the member's phases with the hips (センター then 下半身) turned more than
+        :data:`gpchoreo.body.stage.TURNED_DEG` from the front; 0 where the encoder lacks those bones.
+    low : ndarray, shape (N,)
+        The lowest センター height of the member's periodic curve, units (more negative = a deeper crouch).
+    """
+    from ..body import quat as Q
+    from ..body.stage import TURNED_DEG, hips_yaw
+
+    cols = list(style.encoder().columns_)
+    curves = np.asarray(style.member_curves, dtype=np.float64)
+    n = len(curves)
+    try:
+        qc = [cols.index((_CENTER, "quat", c)) for c in "xyzw"]
+        ql = [cols.index(("下半身", "quat", c)) for c in "xyzw"]
+        world = Q.multiply(Q.normalize(curves[..., qc]), Q.normalize(curves[..., ql]))
+        yaw = hips_yaw(world.reshape(-1, 4)).reshape(curves.shape[:2])
+        turned = np.mean(np.abs(yaw) > TURNED_DEG, axis=1)
+    except ValueError:
+        turned = np.zeros(n)
+    try:
+        low = curves[..., cols.index((_CENTER, "pos", "y"))].min(axis=1)
+    except ValueError:
+        low = np.zeros(n)
+    return turned, low
+
+
+@dataclass(frozen=True)
+class Habits:
+    """What a dance's bars should add up to, as the style's dancers do: a turned-away share and a crouch depth.
+
+    Attributes
+    ----------
+    features : ndarray, shape (N, 2)
+        Per member: turned-away share, lowest centre height (:func:`member_facing_and_depth`).
+    target : ndarray, shape (2,)
+        The style's dancers' median turned-away share (their sources' ``stage`` figures, else the members' mean)
+        and the members' mean lowest centre height.
+    scale : ndarray, shape (2,)
+        Each feature's spread over the members (so both count alike).
+    """
+
+    features: np.ndarray
+    target: np.ndarray
+    scale: np.ndarray
+
+
+def style_habits(style) -> Habits:
+    """:class:`Habits` of a style (the member choice steers the running mean of the chosen bars toward it)."""
+    turned, low = member_facing_and_depth(style)
+    feats = np.stack([turned, low], axis=1)
+    dances = style_dance_figures(style)
+    shares = [float(d["turned_away"]) for d in dances if isinstance(d.get("turned_away"), (int, float))]
+    target = np.array([float(np.median(shares)) if shares else float(turned.mean()), float(low.mean())])
+    scale = np.maximum(feats.std(axis=0), 1e-6)
+    return Habits(feats, target, scale)

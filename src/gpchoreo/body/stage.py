@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..body.quat import rotate
+from .quat import rotate
 from ..errors import ParameterError
 
 #: Seconds at the start of a dance left out of the stage measures (a lead-in).
@@ -73,10 +73,14 @@ def stage_measures(world_positions: np.ndarray, world_rotations: np.ndarray, nam
             "head_p5": float(np.percentile(head_y, 5)), "path": float(step.sum())}
 
 
-def motion_stage_measures(motion, skeleton=None, skip: float = SKIP_SECONDS) -> dict:
-    """:func:`stage_measures` of a :class:`~gpchoreo.body.motion.Motion` on a skeleton (default: the standard one)."""
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+def motion_stage_measures(motion, skeleton=None, skip: float = SKIP_SECONDS, ik: bool = True) -> dict:
+    """:func:`stage_measures` of a :class:`~gpchoreo.body.motion.Motion` on a skeleton (default: the standard one).
+
+    ``ik=False`` skips the leg IK: the same figures (the hips and the head hang above the legs), 5x cheaper.
+    """
+    from .kinematics import forward_kinematics
+    from .skeleton import standard_skeleton
 
     sk = standard_skeleton() if skeleton is None else skeleton
-    pos, rot = forward_kinematics(motion, sk)
+    pos, rot = forward_kinematics(motion, sk, ik=ik)
     return stage_measures(pos, rot, sk.names, motion.fps, skip)
