@@ -33,7 +33,7 @@ from ..body.quat import from_axis_angle, multiply, normalize, rotate
 
 FOOT_IK = ("左足ＩＫ", "右足ＩＫ")
 
-#: Contact test of one foot point, the same as :func:`gpchoreo.measure.metrics.foot_contact`'s:
+#: Contact test of one foot point, the same as :func:`gpchoreo.measure.motion_metrics.foot_contact`'s:
 #: within this height of its standing height (units; 0.5 ~ 4 cm) ...
 CONTACT_HEIGHT = 0.5
 #: ... and moving up or down slower than this (units/s).

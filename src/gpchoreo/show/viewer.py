@@ -85,7 +85,7 @@ class ViewerPage:
 
 def beats_for_page(grid, audio_start_frame: int = 0) -> list:
     """Per-beat rows of :class:`ViewerPage`.beats from a BeatGrid in audio time (seconds)."""
-    from .preview import beat_labels
+    from .labels import beat_labels
 
     if grid is None or len(grid.times) == 0:
         return []
@@ -117,7 +117,7 @@ def model_textures(model: Path) -> tuple[dict, list]:
     A texture path that is absolute or climbs out of the model's folder (``..``, symlinks) is refused and
     counted as missing: the server must not become a way to read other files.
     """
-    from ..io.pmx import read_texture_paths
+    from ..io.model import read_texture_paths
 
     folder = model.resolve().parent
     found, missing = {}, []
