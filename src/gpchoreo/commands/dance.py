@@ -44,9 +44,13 @@ def dance_options(args):
         if args.structure not in (None, "off"):
             raise ParameterError(f"--no-structure and --structure {args.structure} contradict each other; give one")
         structure = "off"
+    from ..make.stage import parse_stage
+
+    stage = parse_stage(args.stage) if args.stage is not None else None
     return DanceOptions(seed=args.seed, variety=args.variety, pins=parse_pins(args.pin), zip=args.zip,
                         render=args.render, max_repeat=args.max_repeat, structure=structure,
-                        audio_start_frame=args.audio_start_frame, model_name=args.model_name, energy=args.energy)
+                        audio_start_frame=args.audio_start_frame, model_name=args.model_name, energy=args.energy,
+                        stage=stage, in_place=args.in_place)
 
 
 def register(sub) -> None:
@@ -64,6 +68,9 @@ def register(sub) -> None:
     p.add_argument("--pin", metavar="BAR=CLUSTER,...",
                    help="force bars to clusters, e.g. 12=5,13=5 (bars count from 1 as the preview shows them; "
                         "clusters as `gpchoreo info STYLE` lists them)")
+    p.add_argument("--stage", metavar="WxD", help="the stage the dancer travels on, width x depth in MMD units "
+                   "(e.g. 24x16; default: as the style's own dancers used it)")
+    p.add_argument("--in-place", action="store_true", help="no travel: the dancer keeps to one spot")
     p.add_argument("--zip", type=float, default=0.0, metavar="Z",
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
     p.add_argument("--render", choices=("members", "sharp", "medoid", "centroid"), default="members",

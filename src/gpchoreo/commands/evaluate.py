@@ -40,6 +40,8 @@ def register(sub) -> None:
                    help="also the Fréchet distance of the dance's bars to the --corpus dances' bars (slow)")
     p.add_argument("--seed", type=int, default=0, help="seed for --system")
     p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
+    p.add_argument("--ref", metavar="REAL.vmd", help="a real dance to set the dance beside (its stage figures: "
+                   "span, turned-away share, head height, path)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -145,10 +147,11 @@ def run(args) -> int:
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
+    stage = stage_comparison(result, args, skeleton)
     if args.json:
         doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
                "audio_start_frame": args.audio_start_frame, "metrics": result,
-               "descriptions": {k: METRICS[k][0] for k in result}}
+               "descriptions": {k: METRICS[k][0] for k in result}, "stage": stage}
         json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
         sys.stdout.write("\n")
     else:
@@ -157,7 +160,38 @@ def run(args) -> int:
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
         print(lag_note(result["beat_lag"], motion.fps))
+        print(format_stage(stage))
     return 0
+
+
+def stage_comparison(result: dict, args, skeleton) -> dict:
+    """The dance's stage figures beside its style's dancers' (their median; the built-in style unless --style)
+    and a real dance's (--ref): ``{"dance": {...}, "style_dancers": {...}, "ref": {...}}``."""
+    import numpy as np
+
+    from ..body.stage import KEYS, motion_stage_measures
+    from ..learn.style import load_default_style, load_style
+    from ..make.stage import style_dance_figures
+
+    out = {"dance": {k: result[f"stage_{k}"] for k in KEYS}}
+    style = load_style(args.style) if args.style else load_default_style()
+    dancers = style_dance_figures(style)
+    if dancers:
+        out["style_dancers"] = {k: float(np.median([d[k] for d in dancers if k in d])) for k in KEYS}
+    if args.ref:
+        from ..body.motion import load_motion
+        out["ref"] = motion_stage_measures(load_motion(args.ref), skeleton)
+    return out
+
+
+def format_stage(stage: dict) -> str:
+    """The stage figures as a small table: one row per figure, a column per dance."""
+    from ..body.stage import KEYS
+
+    cols = [c for c in ("dance", "style_dancers", "ref") if c in stage]
+    head = "stage        " + "".join(f"{c:>15}" for c in cols)
+    rows = [head] + [f"{k:<13}" + "".join(f"{stage[c][k]:>15.2f}" for c in cols) for k in KEYS]
+    return "\n".join(rows)
 
 
 def lag_note(lag: int, fps: float) -> str:

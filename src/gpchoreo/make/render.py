@@ -14,6 +14,10 @@ from ..learn.style import Style
 from .timeline import FramePlan
 
 
+#: ``--in-place``: the share of its steps about its spot a bar keeps (the hips' span stays under 3 units).
+IN_PLACE_SWAY = 0.4
+
+
 def render_plan(style: Style, plan) -> Motion:
     """The dense motion of a planned dance.
 
@@ -37,7 +41,8 @@ def render_plan(style: Style, plan) -> Motion:
     def make(scale: float) -> Motion:
         poses = render_curves(style, plan.clusters, plan.frames, plan.cluster_render, o.blend,
                               members=plan.members, gain=plan.gain, shifts=plan.shifts, scale=scale,
-                              travel=plan.travel, offsets=plan.offsets)
+                              travel=plan.travel, offsets=plan.offsets,
+                              sway=IN_PLACE_SWAY if o.in_place else 1.0)
         out = encoder.inverse_transform(poses, fps=o.fps, model_name=o.model_name)
         _keep_feet_above_floor(out)
         return out
@@ -76,7 +81,8 @@ def blend_weight(u: np.ndarray, shape: str = "smooth") -> np.ndarray:
 def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: str = "sharp",
                   blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
                   gain: np.ndarray | None = None, shifts: dict | None = None, scale: float = 1.0,
-                  travel: np.ndarray | None = None, offsets: np.ndarray | None = None) -> np.ndarray:
+                  travel: np.ndarray | None = None, offsets: np.ndarray | None = None,
+                  sway: float = 1.0) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
@@ -90,7 +96,8 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     amplitude about its mean pose over the bar (:func:`gpchoreo.make.energy.scaled_model`; 1 = as is).
     ``travel`` and ``offsets`` (n_bars, d), optional: bar k also travels ``travel[k] · (φ - ½)`` around
     ``offsets[k]`` (:func:`gpchoreo.make.stage.stage_path`; the neutral pose at the edges stands where the path
-    starts and ends). None: every bar on the spot.
+    starts and ends). None: every bar on the spot. ``sway`` scales every horizontal position column (the bar's
+    steps about its spot; a planted foot stays planted, its steps are shorter): 1 = as danced.
     """
 
     if members is not None:
@@ -116,10 +123,14 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     def play_bar(b, phases):
         """Bar b's move at ``phases`` (its own bar's phase; < 0 while it blends in), on its spot of the path."""
         poses = play(clusters[b], phases)
+        if sway != 1.0:
+            poses = np.where(horizontal, sway * poses, poses)
         if travel is None:
             return poses
         return poses + (phases - 0.5)[:, None] * travel[b][None, :] + offsets[b][None, :]
 
+    from .stage import horizontal_mask
+    horizontal = horizontal_mask(encoder)[None, :]
     if travel is not None:
         rest_in = rest + offsets[0] - 0.5 * travel[0]        # the path's start: bar 0's downbeat
         rest_out = rest + offsets[-1] + 0.5 * travel[-1]     # its end: the last bar's closing downbeat

@@ -67,6 +67,11 @@ METRICS = {
     "n_music_beats": ("music beats in the overlap", ""),
     "n_kinematic_beats": ("kinematic beats in the overlap", ""),
     "seconds": ("seconds evaluated (motion and song overlap)", ""),
+    "stage_span_x": ("hips' span across the stage (x), units, after the first 5 s", ""),
+    "stage_span_z": ("hips' span towards/away from the camera (z), units", ""),
+    "stage_turned_away": ("share of frames with the hips turned > 60° from the front", ""),
+    "stage_head_p5": ("head height, 5th percentile, units (lower = deeper crouches)", ""),
+    "stage_path": ("length of the hips' path on the floor, units", ""),
 }
 
 
@@ -257,6 +262,8 @@ def evaluate_motion(motion, grid, audio_start_frame: int = 0, skeleton=None, dur
     out["n_music_beats"] = int(music.size)
     out["n_kinematic_beats"] = int(kin.size)
     out["seconds"] = float(span)
+    from ..body.stage import motion_stage_measures
+    out.update({f"stage_{k}": v for k, v in motion_stage_measures(motion, sk).items()})
     for k, v in out.items():
         if not np.isfinite(v):
             raise GpchoreoError(f"metric {k} is not finite ({v}): the motion or the grid is degenerate")
