@@ -19,7 +19,7 @@ Each correction is handed back smoothly while the foot is in the air, reaching z
 next touch-down, so the move still puts the next step where it wants it; a lift too short to
 hand it all back at a foot's speed carries the rest on, and no correction grows beyond a foot's
 length. Without the toe lock (before issue 11, round 4) the ankle was held but the toe still
-slid: ``benchmarks/feet.py`` shows the split.
+slid: ``benchmarks/studies/feet.py`` shows the split.
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ def lock_feet(motion: Motion, edge_frames: int = 1, min_frames: int = 3, toe: bo
         Shorter contacts are touches, not steps, and are left alone.
     toe : bool
         Lock the toe too (heel-only contacts, no turn damping with ``False``: the lock before
-        issue 11, round 4, kept for comparison in ``benchmarks/feet.py``, with the two limits
+        issue 11, round 4, kept for comparison in ``benchmarks/studies/feet.py``, with the two limits
         below None).
     handback_speed : float or None
         Peak speed (units/s, at the toe) of the hand-back in the air; None = no limit (a lift of
