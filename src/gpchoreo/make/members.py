@@ -336,6 +336,9 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         r = rows[t]
         if t in copies:
             chosen[t] = chosen[copies[t]]
+            for follow in (walk, steer):      # the path and the habits go on through a copied bar too
+                if follow is not None:
+                    follow.step(chosen[t])
             continue
         score = -unary[t] / temp
         if t > 0:
@@ -354,8 +357,6 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             if gaps.size:
                 pen[i] = opt.reuse * np.sum(opt.floor + np.exp(-gaps / opt.recency))
         score = score - pen / temp
-        if walk is not None:
-            score = score - walk.cost(r) / temp
         if steer is not None:
             score = score + steer.bonus(r) / temp
         if t in echoes:
@@ -371,6 +372,11 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         allowed = np.isfinite(score)
         if opt.reuse > 0 and np.any(recent & allowed) and np.any(~recent & allowed):
             score = np.where(recent, -np.inf, score)
+        if walk is not None:
+            cost = walk.cost(r)
+            # past the stage's edge only where every candidate left would go there (the least far then)
+            fits = np.isfinite(score) & np.isfinite(cost)
+            score = score - (np.where(fits, cost, np.inf) if fits.any() else walk.overshoot(r)) / temp
         if variety > 0:
             p = np.exp(score - score.max())
             pick = int(rng.choice(len(r), p=p / p.sum()))
@@ -411,6 +417,10 @@ class _StageWalk:
 
     def cost(self, rows: np.ndarray) -> np.ndarray:
         return self.stage.cost(self.at[None, :] + self.travel[rows])
+
+    def overshoot(self, rows: np.ndarray) -> np.ndarray:
+        """How far each candidate would end past the stage's edge, units (where all of them would)."""
+        return np.sum(np.maximum(np.abs(self.at[None, :] + self.travel[rows]) - self.stage.inside, 0.0), axis=-1)
 
     def step(self, row: int) -> None:
         self.at = self.at + self.travel[row]

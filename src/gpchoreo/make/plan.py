@@ -129,7 +129,7 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
                                  repeat_mode="exact" if o.structure == "exact" else "moves",
                                  join_scale=o.join_scale, stage=stage, habits=style_habits(style))
         if stage is not None:
-            travel, offsets = stage_path(style, members)
+            travel, offsets = stage_path(style, members, stage)
         if o.amplitude > 0:
             from .moves import tempo_gain
             gain = tempo_gain(style.member_tempo(), float(np.median(bar_tempo)), o.amplitude, o.max_gain)

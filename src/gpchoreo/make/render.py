@@ -15,7 +15,7 @@ from .timeline import FramePlan
 
 
 #: ``--in-place``: the share of its steps about its spot a bar keeps (the hips' span stays under 3 units).
-IN_PLACE_SWAY = 0.4
+IN_PLACE_SWAY = 0.3
 
 
 def render_plan(style: Style, plan) -> Motion:

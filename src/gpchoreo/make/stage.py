@@ -27,12 +27,14 @@ from ..errors import ParameterError
 #: Stage width x depth (units) when a style says nothing of its dancers' extent: about the median shared dance's
 #: hips span (docs/stage.md).
 DEFAULT_STAGE = (20.0, 14.0)
+#: Units a bar's own steps reach about its path (the hips' span of a dance on the spot is about twice this).
+SWAY = 2.0
 #: The share of the stage's half-size inside which a dancer travels freely; beyond it the members travelling
 #: back in are preferred, more strongly the further out.
 FREE_SHARE = 0.6
 _CENTER = "センター"
 #: The default stage is this many times the style's dancers' median hips span.
-STAGE_ROOM = 1.6
+STAGE_ROOM = 1.4
 
 
 @dataclass(frozen=True)
@@ -64,10 +66,18 @@ class StageLimits:
         return 0.5 * np.array([self.width, self.depth])
 
     def cost(self, positions: np.ndarray) -> np.ndarray:
-        """Cost of a bar ending at each of ``positions`` (m, 2) (x, z) units: 0 inside the free zone."""
+        """Cost of a bar ending at each of ``positions`` (m, 2) (x, z) units: 0 inside the free zone, infinite
+        past :meth:`inside` (the bar's steps about its path would take the hips off the stage)."""
         free = FREE_SHARE * self.half
         excess = np.maximum(np.abs(positions) - free, 0.0) / np.maximum(self.half - free, 1e-6)
-        return self.weight * np.sum(excess ** 2, axis=-1)
+        cost = self.weight * np.sum(excess ** 2, axis=-1)
+        return np.where(np.all(np.abs(positions) <= self.inside, axis=-1), cost, np.inf)
+
+    @property
+    def inside(self) -> np.ndarray:
+        """How far from the middle, (x, z) units, a bar may end: the half-stage less a bar's own steps about its
+        path (:data:`SWAY`), at least a tenth of the half-stage."""
+        return np.maximum(self.half - SWAY, 0.1 * self.half)
 
 
 def parse_stage(text: str) -> tuple[float, float]:
@@ -106,7 +116,7 @@ def style_stage(style) -> tuple[float, float]:
     # the free zone is FREE_SHARE of the stage and the dancer leaves it now and then: a stage of STAGE_ROOM x the
     # dancers' median span gives about their median span
     w, d = STAGE_ROOM * np.median(spans, axis=0)
-    return float(np.clip(w, 4.0, 60.0)), float(np.clip(d, 4.0, 60.0))
+    return float(np.clip(w, 2.0, 60.0)), float(np.clip(d, 2.0, 60.0))
 
 
 def style_dance_figures(style) -> list[dict]:
@@ -119,7 +129,7 @@ def has_travel(style) -> bool:
     return bool(np.any(np.asarray(style.member_travel) != 0))
 
 
-def stage_path(style, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def stage_path(style, members: np.ndarray, stage: StageLimits | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Every bar's travel and its mean position on the stage.
 
     Parameters
@@ -127,6 +137,10 @@ def stage_path(style, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     style : Style
     members : ndarray of int, shape (n_bars,)
         The member each bar plays.
+    stage : StageLimits, optional
+        Where a bar whose travel would end it past :attr:`StageLimits.inside` (the member choice had no member
+        of the bar's cluster that kept on the stage: a small style) travels only as far as the edge: its whole
+        travel, feet included, is shortened (a planted foot then slides a little; the foot lock holds it).
 
     Returns
     -------
@@ -144,6 +158,9 @@ def stage_path(style, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if cc is None or n == 0:
         return travel, offsets
     c = travel[:, list(cc)]                                   # (n_bars, 2) the centre's travel
+    if stage is not None:
+        travel = travel * _kept_on_stage(c, stage.inside)[:, None]
+        c = travel[:, list(cc)]
     start = np.concatenate([[np.zeros(2)], np.cumsum(c, axis=0)[:-1]])   # each downbeat's position
     mean = start + 0.5 * c
     mask = horizontal_mask(encoder)
@@ -152,6 +169,22 @@ def stage_path(style, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if mask[j]:
             offsets[:, j] = mean[:, 0 if comp == "x" else 1]
     return travel, offsets
+
+
+def _kept_on_stage(c: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """The share in [0, 1] of each bar's centre travel ``c`` (n_bars, 2) that keeps every downbeat within
+    ``±bound`` (x, z) (a bar moving back in keeps all of it)."""
+    keep = np.ones(len(c))
+    at = np.zeros(2)
+    for k, step in enumerate(c):
+        end = at + step
+        outward = (np.abs(end) > bound) & (np.abs(end) > np.abs(at))
+        if outward.any():
+            # the largest share s with |at + s step| <= max(bound, |at|) on each outward axis
+            room = np.maximum(bound, np.abs(at))[outward] - np.sign(step[outward]) * at[outward]
+            keep[k] = float(np.clip(np.min(room / np.abs(step[outward])), 0.0, 1.0))
+        at = at + keep[k] * step
+    return keep
 
 
 def member_facing_and_depth(style) -> tuple[np.ndarray, np.ndarray]:
