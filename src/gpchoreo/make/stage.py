@@ -34,7 +34,7 @@ SWAY = 2.0
 FREE_SHARE = 0.6
 _CENTER = "センター"
 #: The default stage is this many times the style's dancers' median hips span.
-STAGE_ROOM = 1.4
+STAGE_ROOM = 1.7
 
 
 @dataclass(frozen=True)

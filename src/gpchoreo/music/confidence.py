@@ -44,7 +44,7 @@ Z_SURE = 8.0
 #: The metrical level: confidence grows linearly with the distance of the level check's ratio
 #: (``tempo._metrical_level``) from its threshold (``tempo.SUBDIVISION``), full at ``LEVEL_BAND``.
 #: Below ``LEVEL_WEAK`` (the ratio within 0.15 of the threshold) the grid is doubtful and the warning names
-#: the other level's tempo. Chosen on fresh part A (``benchmarks/hints.py a``): of its 10 songs at
+#: the other level's tempo. Chosen on fresh part A (``benchmarks/studies/hints.py a``): of its 10 songs at
 #: another level than madmom's, 5 have no other level weighed at all and 3 are far from the threshold; the
 #: band warns 2 of them (airship_2, voc-night, both naming madmom's tempo), 2 songs wrong otherwise, and
 #: 1 right song (jewels, whose ratio sits on the threshold: a coin flip, honestly reported). TUNE's songs

@@ -5,7 +5,7 @@ names" and "--offbeat"; docs/beats.md (column ``offF``). Needs the fresh set of 
 
 ::
 
-    python benchmarks/hints.py b   # also a, d, tune
+    python benchmarks/studies/hints.py b   # also a, d, tune
 
 For every song of a set this prints what the tracker weighed and what would have made the grid right:
 
@@ -36,7 +36,7 @@ from pathlib import Path
 import mir_eval
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: beats.py, fresh.py
 
 import beats as bench  # noqa: E402  (benchmarks/beats.py: the TUNE list and madmom's grids)
 import fresh  # noqa: E402

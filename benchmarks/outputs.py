@@ -1,0 +1,111 @@
+"""What a dance carries around the body: the stage figures (issue 28), per song, with the cases that miss.
+
+Makes: README, "A dancer who uses the stage": the table of the hips' span, turned-away share, head p5, path and
+planted-foot speed on the songs nobody tuned on (and on the tuning songs, apart), the cases outside each target,
+``--in-place`` spans, and the cost of travel against a dance on the spot.
+
+::
+
+    python benchmarks/outputs.py --part stage                 # REPORT songs, seeds 0-2
+    python benchmarks/outputs.py --part stage --set tune      # the songs the stage constants were tuned on
+
+Grids are madmom's reference grids (``../shared/data/reference_beats``), so the figures measure the dance, not the
+beat tracker. Figures are measured as the issue defines them: forward kinematics on つみ式みくさんv4, the hips are
+下半身, after the first 5 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import DATA  # noqa: E402
+
+#: The songs the stage constants (STAGE_ROOM, SWAY, FREE_SHARE, the habit weight) were tuned on.
+TUNE = ["songs/wavefile_short.mp3", "songs_more/ballroom_C_3.mp3", "songs_more/ballroom_T_2.mp3",
+        "songs_more/ballroom_W_5.mp3", "songs_more/vibe_ace.ogg", "songs_more/choice_drum_bass.ogg",
+        "songs_more/brahms_hungarian_dance_5.ogg"]
+#: Never looked at while tuning.
+REPORT = ["songs_more/ballroom_C_1.mp3", "songs_more/ballroom_R_1.mp3", "songs_more/ballroom_R_6.mp3",
+          "songs_more/ballroom_R_7.mp3", "songs_more/ballroom_R_8.mp3", "songs_more/ballroom_W_4.mp3",
+          "songs_more/ballroom_W_6.mp3", "songs_more/ballroom_W_11.mp3", "songs_more/ballroom_W_15.mp3",
+          "songs_more/ballroom_W_17.mp3", "songs_more/ballroom_W_21.mp3"]
+#: Issue 28's targets, checked on songs of at least a minute.
+TARGETS = {"span_x": (12.0, None), "span_z": (9.0, None), "turned_away": (0.08, 0.35), "head_p5": (None, 14.0),
+           "foot_slide": (None, 1.2)}
+
+
+def reference_beats(song: str) -> Path:
+    stem = song.replace("/", "__").rsplit(".", 1)[0]
+    return DATA / "reference_beats" / f"{stem}.beats"
+
+
+def stage_part(songs: list[str], seeds: list[int]) -> None:
+    from gpchoreo.body.skeleton import load_skeleton
+    from gpchoreo.body.stage import motion_stage_measures
+    from gpchoreo.io.audio import load_audio
+    from gpchoreo.learn.style import load_default_style
+    from gpchoreo.make.options import DanceOptions
+    from gpchoreo.make.pipeline import dance_song
+    from gpchoreo.make.stage import style_dance_figures, style_stage
+    from gpchoreo.measure.evaluate import evaluate_motion
+    from gpchoreo.music.beatgrid import read_grid
+
+    sk = load_skeleton(DATA / "models" / "tsumi_miku_v4" / "tsumi_miku_v4.pmx")
+    style = load_default_style()
+    dancers = style_dance_figures(style)
+    print(f"built-in style: stage {'x'.join(f'{v:.1f}' for v in style_stage(style))} units; its dancers (median): "
+          + ", ".join(f"{k} {np.median([d[k] for d in dancers]):.2f}" for k in ("span_x", "span_z", "turned_away",
+                                                                                   "head_p5")))
+    print(f"{'song':24s} {'s':>4s} seed {'span_x':>7s} {'span_z':>7s} {'turned':>7s} {'head_p5':>8s} {'path':>7s} "
+          f"{'slide':>6s} {'in-place x/z':>13s} {'t travel/still':>15s}")
+    rows = []
+    for song in songs:
+        y, sr = load_audio(DATA / song)
+        grid = read_grid(reference_beats(song))
+        for seed in seeds:
+            t0 = time.perf_counter()
+            d = dance_song(y, sr, style, grid, DanceOptions(seed=seed))
+            t1 = time.perf_counter()
+            still = dance_song(y, sr, style, grid, DanceOptions(seed=seed, in_place=True))
+            t2 = time.perf_counter()
+            fig = motion_stage_measures(d.motion, sk)
+            fig["foot_slide"] = evaluate_motion(d.motion, d.grid, skeleton=sk,
+                                                duration=len(y) / sr)["foot_slide_mean"]
+            spot = motion_stage_measures(still.motion, sk)
+            fig.update(seconds=len(y) / sr, spot_x=spot["span_x"], spot_z=spot["span_z"], cost=(t1 - t0) / (t2 - t1))
+            rows.append((song, seed, fig))
+            print(f"{Path(song).stem[:24]:24s} {fig['seconds']:4.0f} {seed:4d} {fig['span_x']:7.2f} {fig['span_z']:7.2f} "
+                  f"{fig['turned_away']:7.2f} {fig['head_p5']:8.2f} {fig['path']:7.1f} {fig['foot_slide']:6.2f} "
+                  f"{spot['span_x']:6.2f}/{spot['span_z']:5.2f} {fig['cost']:15.2f}", flush=True)
+    long = [r for r in rows if r[2]["seconds"] >= 60]
+    print(f"\n{len(long)} dances of songs of at least a minute; outside each target:")
+    for key, (lo, hi) in TARGETS.items():
+        bad = [r for r in long if (lo is not None and r[2][key] < lo) or (hi is not None and r[2][key] > hi)]
+        vals = np.array([r[2][key] for r in long])
+        print(f"  {key:12s} target {'' if lo is None else f'>= {lo}'}{' and ' if lo is not None and hi is not None else ''}"
+              f"{'' if hi is None else f'<= {hi}'}: {len(bad)} of {len(long)} miss (median {np.median(vals):.2f}, "
+              f"range {vals.min():.2f}-{vals.max():.2f})")
+    spots = np.array([[r[2]["spot_x"], r[2]["spot_z"]] for r in rows])
+    print(f"  --in-place: hips' span at most {spots.max():.2f} units (target < 3); "
+          f"travel costs {np.median([r[2]['cost'] for r in rows]):.2f}x a dance on the spot (median)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=("stage",), default="stage")
+    ap.add_argument("--set", choices=("report", "tune"), default="report")
+    ap.add_argument("--seeds", default="0,1,2")
+    args = ap.parse_args(argv)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    stage_part(REPORT if args.set == "report" else TUNE, seeds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
