@@ -14,8 +14,29 @@ from ..learn.style import Style
 from .timeline import FramePlan
 
 
-#: ``--in-place``: the share of its steps about its spot a bar keeps (the hips' span stays under 3 units).
+#: ``--in-place``: the share of its steps about its spot a bar keeps at most ...
 IN_PLACE_SWAY = 0.3
+#: ... and how far (units) its centre may step from the spot, so the hips' span stays under 3 units.
+IN_PLACE_REACH = 1.0
+
+
+def in_place_sway(style: Style, plan) -> np.ndarray:
+    """Per bar, the share of its steps a bar keeps on the spot: :data:`IN_PLACE_SWAY`, less for a bar whose centre
+    would step further than :data:`IN_PLACE_REACH` from its spot, shape (n_bars,)."""
+    from .stage import center_columns
+
+    cc = center_columns(style.encoder())
+    n = len(plan.clusters)
+    if cc is None:
+        return np.full(n, IN_PLACE_SWAY)
+    if plan.members is not None:
+        curves = np.asarray(style.member_curves)[np.asarray(plan.members)]
+    else:
+        curves = style.model(plan.cluster_render)[0][np.asarray(plan.clusters)]
+    reach = np.abs(curves[..., list(cc)]).max(axis=(1, 2))
+    gain = 1.0 if plan.gain is None or plan.members is None else np.asarray(plan.gain)[np.asarray(plan.members)]
+    reach = reach * np.maximum(gain, 1.0)
+    return np.minimum(IN_PLACE_SWAY, IN_PLACE_REACH / np.maximum(reach, 1e-6))
 
 
 def render_plan(style: Style, plan) -> Motion:
@@ -42,7 +63,7 @@ def render_plan(style: Style, plan) -> Motion:
         poses = render_curves(style, plan.clusters, plan.frames, plan.cluster_render, o.blend,
                               members=plan.members, gain=plan.gain, shifts=plan.shifts, scale=scale,
                               travel=plan.travel, offsets=plan.offsets,
-                              sway=IN_PLACE_SWAY if o.in_place else 1.0)
+                              sway=in_place_sway(style, plan) if o.in_place else None)
         out = encoder.inverse_transform(poses, fps=o.fps, model_name=o.model_name)
         _keep_feet_above_floor(out)
         return out
@@ -82,7 +103,7 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
                   blend: str = "smooth", drift: bool = True, members: np.ndarray | None = None,
                   gain: np.ndarray | None = None, shifts: dict | None = None, scale: float = 1.0,
                   travel: np.ndarray | None = None, offsets: np.ndarray | None = None,
-                  sway: float = 1.0) -> np.ndarray:
+                  sway: np.ndarray | None = None) -> np.ndarray:
     """Bar-normalised poses of every frame, shape (n_frames, d), before quaternion renormalisation.
 
     Frames of bar k come from cluster ``clusters[k]`` (rendered as ``render``), or, when ``members``
@@ -96,8 +117,9 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     amplitude about its mean pose over the bar (:func:`gpchoreo.make.energy.scaled_model`; 1 = as is).
     ``travel`` and ``offsets`` (n_bars, d), optional: bar k also travels ``travel[k] · (φ - ½)`` around
     ``offsets[k]`` (:func:`gpchoreo.make.stage.stage_path`; the neutral pose at the edges stands where the path
-    starts and ends). None: every bar on the spot. ``sway`` scales every horizontal position column (the bar's
-    steps about its spot; a planted foot stays planted, its steps are shorter): 1 = as danced.
+    starts and ends). None: every bar on the spot. ``sway`` (n_bars,), optional, scales every horizontal position
+    column of each bar (its steps about its spot; a planted foot stays planted, its steps are shorter); None = as
+    danced.
     """
 
     if members is not None:
@@ -123,8 +145,8 @@ def render_curves(style: Style, clusters: np.ndarray, plan: FramePlan, render: s
     def play_bar(b, phases):
         """Bar b's move at ``phases`` (its own bar's phase; < 0 while it blends in), on its spot of the path."""
         poses = play(clusters[b], phases)
-        if sway != 1.0:
-            poses = np.where(horizontal, sway * poses, poses)
+        if sway is not None:
+            poses = np.where(horizontal, sway[b] * poses, poses)
         if travel is None:
             return poses
         return poses + (phases - 0.5)[:, None] * travel[b][None, :] + offsets[b][None, :]
