@@ -42,6 +42,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
     p.add_argument("--camera", metavar="CAMERA.vmd", help="also the camera motion's shot statistics (cuts on the "
                    "beats, shot lengths, fov) and in_frame: the share of frames with the dancer on screen")
+    p.add_argument("--ref", metavar="REAL.vmd", help="a real dance to set the dance beside (its stage figures: "
+                   "span, turned-away share, head height, path)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -148,10 +150,11 @@ def run(args) -> int:
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
     camera = _camera_metrics(args, motion, grid, skeleton) if args.camera else None
+    stage = stage_comparison(result, args, skeleton)
     if args.json:
         doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
                "audio_start_frame": args.audio_start_frame, "metrics": result,
-               "descriptions": {k: METRICS[k][0] for k in result}}
+               "descriptions": {k: METRICS[k][0] for k in result}, "stage": stage}
         if camera is not None:
             from ..measure.camera import CAMERA_METRICS
             doc["camera"] = {"file": args.camera, "metrics": camera,
@@ -164,6 +167,7 @@ def run(args) -> int:
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
         print(lag_note(result["beat_lag"], motion.fps))
+        print(format_stage(stage))
         if camera is not None:
             from ..measure.camera import format_camera
             print(f"camera {args.camera}:")
@@ -186,6 +190,36 @@ def _camera_metrics(args, motion, grid, skeleton) -> dict:
     world, _ = forward_kinematics(motion, sk)
     return camera_statistics(vmd.camera_keys, grid, args.audio_start_frame, world[:, [sk.index(n) for n in names]],
                              names)
+
+
+def stage_comparison(result: dict, args, skeleton) -> dict:
+    """The dance's stage figures beside its style's dancers' (their median; the built-in style unless --style)
+    and a real dance's (--ref): ``{"dance": {...}, "style_dancers": {...}, "ref": {...}}``."""
+    import numpy as np
+
+    from ..body.stage import KEYS, motion_stage_measures
+    from ..learn.style import load_default_style, load_style
+    from ..make.stage import style_dance_figures
+
+    out = {"dance": {k: result[f"stage_{k}"] for k in KEYS}}
+    style = load_style(args.style) if args.style else load_default_style()
+    dancers = style_dance_figures(style)
+    if dancers:
+        out["style_dancers"] = {k: float(np.median([d[k] for d in dancers if k in d])) for k in KEYS}
+    if args.ref:
+        from ..body.motion import load_motion
+        out["ref"] = motion_stage_measures(load_motion(args.ref), skeleton)
+    return out
+
+
+def format_stage(stage: dict) -> str:
+    """The stage figures as a small table: one row per figure, a column per dance."""
+    from ..body.stage import KEYS
+
+    cols = [c for c in ("dance", "style_dancers", "ref") if c in stage]
+    head = "stage        " + "".join(f"{c:>15}" for c in cols)
+    rows = [head] + [f"{k:<13}" + "".join(f"{stage[c][k]:>15.2f}" for c in cols) for k in KEYS]
+    return "\n".join(rows)
 
 
 def lag_note(lag: int, fps: float) -> str:
