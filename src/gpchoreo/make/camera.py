@@ -100,14 +100,9 @@ class Camera:
 
 def music_cues(samples, sr: int, grid, repeats=None) -> MusicCues:
     """:class:`MusicCues` of a decoded song (``repeats`` as :func:`gpchoreo.music.structure.repeated_bars`)."""
-    y = np.asarray(samples, dtype=np.float32).reshape(-1)
-    if y.size < 2 or len(grid) < 2:
-        return MusicCues(None, dict(repeats or {}))
-    acc = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(y)), dtype=np.float64)])
-    edges = np.append(grid.times, grid.times[-1] + grid.period)
-    idx = np.clip((edges * sr).astype(np.int64), 0, acc.size - 1)
-    n = np.maximum(np.diff(idx), 1)
-    return MusicCues(np.diff(acc[idx]) / n, dict(repeats or {}))
+    from ..music.density import beat_transients
+
+    return MusicCues(beat_transients(samples, sr, grid), dict(repeats or {}))
 
 
 def _rank(x) -> np.ndarray:
