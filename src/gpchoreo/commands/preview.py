@@ -68,7 +68,7 @@ def _model_look(args, motion_path, audio, grid, size, kind) -> bool:
     browser = find_browser(args.browser)
     if browser is None:
         warn("no Chromium found (chromium, chromium-browser, google-chrome; or --browser PATH): "
-             "rendering the stick figure instead")
+             "rendering the stick figure instead" + (" (not through --camera)" if args.camera else ""))
         return False
     info(f"rendering the model in {browser}")
     page = build_page(motion_path, args.model, audio, args.audio_start_frame, grid, title=args.title,
