@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
-
 from ..errors import ParameterError
 from ..io.progress import info
 
@@ -94,5 +92,5 @@ def run(args) -> int:
     info(f"{os.path.basename(str(dance))}: {grid.tempo:.1f} BPM, {grid.meter}/4; {st['cuts']} cuts, median shot "
          f"{st['shot_median_s']:.2f} s ({st['shot_median_bars']:.2f} bars), "
          f"{100 * st['cuts_on_beat']:.0f} % of cuts on a beat, {100 * st['cuts_on_downbeat']:.0f} % on a downbeat")
-    info(f"wrote {args.output} ({st['keys']} camera keys, {Path(str(args.output)).name})")
+    info(f"wrote {args.output} ({st['keys']} camera keys, {len(cam.shots)} shots)")
     return 0
