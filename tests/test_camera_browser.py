@@ -56,7 +56,8 @@ def _compare(tmp_path, session, dance_path, keys, times):  # noqa: F811
             for i, t in enumerate(times):
                 page.evaluate("t => window.gpchoreo.renderAt(t)", float(t))
                 st = page.evaluate("window.gpchoreo.cameraState()")
-                worst["position"] = max(worst["position"], float(np.linalg.norm(np.array(st["position"]) - ours.eye[i])))
+                err = float(np.linalg.norm(np.array(st["position"]) - ours.eye[i]))
+                worst["position"] = max(worst["position"], err)
                 worst["fov"] = max(worst["fov"], abs(st["fov"] - ours.fov[i]))
                 cosang = float(np.clip(np.dot(st["forward"], ours.matrices[i][:, 2]), -1, 1))
                 worst["forward"] = max(worst["forward"], float(np.degrees(np.arccos(cosang))))
