@@ -39,6 +39,20 @@ def test_dance_on_the_default_style_is_reproducible(capsys, clip, tmp_path):
     assert {"センター", "左足ＩＫ", "右足ＩＫ", "上半身", "頭", "左腕", "右手首"} <= set(vmd.bone_names)
 
 
+def test_every_line_dance_writes_to_stderr_fits_120_characters(capsys, clip, tmp_path):
+    """The summary, the repeats, the doubt warning (two lines) and the short-grid warning, on a doubtful grid."""
+    beats = tmp_path / ("a-long-beat-file-name-" * 4 + ".beats")
+    beats.write_text("0.5\t1\n1.0\t2\n1.5\t3\n2.0\t4\n2.5\t1\n")     # one bar: "covers 1 bar(s)"
+    out = tmp_path / "d.vmd"
+    rc, _, err = run(capsys, "dance", clip, "-o", out, "--beats", beats)
+    assert rc == 0, err
+    assert "covers 1 bar(s)" in err
+    rc2, _, err2 = run(capsys, "dance", clip, "-o", out, "--meter", 3)     # a 4/4 song forced to 3: doubtful bars
+    assert rc2 == 0, err2
+    for line in (err + err2).splitlines():
+        assert len(line) <= 120, line
+
+
 def test_dance_with_a_fixed_grid_pins_and_reduced_keys(capsys, clip, tmp_path):
     out = tmp_path / "r.vmd"
     rc, _, err = run(capsys, "dance", clip, "-o", out, "--bpm", 96, "--offset", 0.5, "--pin", "2=1,3=1",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ParameterError
-from ..io.progress import info, warn
+from ..io.progress import LINE_WIDTH, WARN_PREFIX, info, shorten, warn
 
 #: Below this share of the song danced, say so: the rest of the song holds still.
 MIN_DANCED_SHARE = 0.5
@@ -149,9 +149,11 @@ def run(args) -> int:
     result = dance_song(samples, sr, style, tracked, options)
     motion, grid, repeats = result.motion, result.grid, result.repeats
     if result.danced_share < MIN_DANCED_SHARE:
-        source = args.beats or (f"--bpm {args.bpm}" if args.bpm else "the tracked grid")
-        warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
-             f"{result.song_duration:.1f}-s song; the rest holds still")
+        source = os.path.basename(args.beats) if args.beats else (f"--bpm {args.bpm}" if args.bpm else "tracked")
+        rest = (f") covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
+                f"{result.song_duration:.1f}-s song; the rest holds still")
+        head = "the beat grid ("
+        warn(head + shorten(source, LINE_WIDTH - len(WARN_PREFIX) - len(head) - len(rest)) + rest)
     motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
     info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
          f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")

@@ -1,4 +1,4 @@
-"""Progress bars that show on a terminal and stay quiet otherwise."""
+"""Progress bars that show on a terminal and stay quiet otherwise; status lines and warnings on stderr, 120 characters at most."""
 
 from __future__ import annotations
 
@@ -23,6 +23,20 @@ def info(msg: str, quiet: bool | None = None) -> None:
         print(msg, file=sys.stderr)
 
 
+#: Longest line a command writes to stderr, counting its prefix (what a user reads of a terminal line).
+LINE_WIDTH = 120
+#: The prefix :func:`warn` writes.
+WARN_PREFIX = "gpchoreo: warning: "
+
+
+def shorten(text: str, width: int) -> str:
+    """``text`` cut to ``width`` characters (at least 3), its middle replaced by an ellipsis (a long file name)."""
+    if len(text) <= width:
+        return text
+    keep = max(width - 1, 2)
+    return text[: keep // 2] + "\u2026" + text[len(text) - (keep - keep // 2):]
+
+
 def warn(msg: str) -> None:
     """Print a warning on stderr, even under ``--quiet``: the result is made, but the user should look."""
-    print(f"gpchoreo: warning: {msg}", file=sys.stderr)
+    print(f"{WARN_PREFIX}{msg}", file=sys.stderr)

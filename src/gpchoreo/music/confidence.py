@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..io.progress import LINE_WIDTH, WARN_PREFIX, shorten
+
 #: below this overall confidence (or the tempo or meter below ``WEAK_PART``, or the bar phase below
 #: ``PHASE_WEAK``) the grid is called doubtful
 DOUBTFUL_BELOW = 0.5
@@ -198,8 +200,8 @@ def _shift_fix(shifts: tuple) -> str:
 
 #: Longest line the doubt warning writes, counting the ``gpchoreo: warning: `` prefix (a terminal's width
 #: and what a user reads of a line).
-WARNING_WIDTH = 120
-_PREFIX = len("gpchoreo: warning: ")
+WARNING_WIDTH = LINE_WIDTH
+_PREFIX = len(WARN_PREFIX)
 #: Characters of the song's name the warning keeps before it shortens the fix.
 _NAME_MIN = 24
 
@@ -236,14 +238,6 @@ def _part_value(conf: "GridConfidence", part: str) -> float:
     return {"tempo": conf.tempo, "meter": conf.meter, "bar phase": conf.phase, "tempo level": conf.level}[part]
 
 
-def _fit(text: str, width: int) -> str:
-    """``text`` cut to ``width`` characters, its middle replaced by an ellipsis (a long file name)."""
-    if len(text) <= width:
-        return text
-    keep = max(width - 1, 2)
-    return text[: keep // 2] + "\u2026" + text[len(text) - (keep - keep // 2):]
-
-
 def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     """The warning for a doubtful grid, two lines of at most :data:`WARNING_WIDTH` characters (with the
     ``gpchoreo: warning:`` prefix); None when the grid is not doubtful (or has no tracker confidence).
@@ -261,7 +255,7 @@ def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
         tail = f": doubtful beat grid ({weakest} {_part_value(conf, weakest):.2f}); try {fix}"
         if _PREFIX + len(tail) + min(len(name), _NAME_MIN) <= WARNING_WIDTH:
             break
-    name = _fit(name, WARNING_WIDTH - _PREFIX - len(tail))
+    name = shorten(name, WARNING_WIDTH - _PREFIX - len(tail))
     options = [o.split(" (")[0] for o in others]
     more = "; all: `gpchoreo beats SONG --explain`"
     while options and len(second := "  else " + ", ".join(options) + more) > WARNING_WIDTH:
