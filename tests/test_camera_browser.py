@@ -89,6 +89,31 @@ def test_hand_camera_matches_three_js(tmp_path, session, dance):  # noqa: F811
     assert worst["forward"] < 0.05 and worst["ndc"] < 0.01, worst
 
 
+def test_three_js_own_camera_animation_puts_the_eye_elsewhere(tmp_path, session, dance):  # noqa: F811
+    """Why the page composes the camera itself: at a key with yaw, pitch and roll and the target off the axes,
+    buildCameraAnimation's eye is q (target + (0, 0, -d)) with q in XYZ order, not MMD's target + R (0, 0, d)."""
+    from scipy.spatial.transform import Rotation
+
+    keys = _hand_camera()
+    cam_path = tmp_path / "camera.vmd"
+    write_vmd(camera_vmd(keys), cam_path)
+    server, url = start_server(ViewerPage(motion=dance, model=PMX, camera=cam_path))
+    try:
+        with open_page(url, t=0.0, physics=False, size=(320, 180), session=session) as page:
+            got = page.evaluate("t => window.gpchoreo.cameraAt(t)", 1.5)   # the key at frame 45
+    finally:
+        server.shutdown()
+        server.server_close()
+    k = keys[1]
+    c = k["position"].astype(float) * [1, 1, -1]            # three.js's right-handed space: z flipped
+    rx, ry, rz = k["rotation"].astype(float)
+    q = Rotation.from_euler("XYZ", [rx, ry, -rz])          # three.js: Euler(-rot') with rot' = (-rx, -ry, rz)
+    theirs = q.apply(c + [0, 0, -float(k["distance"])]) * [1, 1, -1]
+    np.testing.assert_allclose(got["threeEye"], theirs, atol=1e-3)
+    ours = camera_at(keys, [1.5]).eye[0]
+    assert np.linalg.norm(theirs - ours) > 5.0              # 16.7 units here: the target turned with the camera
+
+
 def test_planned_camera_matches_three_js(tmp_path, session, dance, tsumi):  # noqa: F811
     motion = load_motion(dance)
     grid = BeatGrid.from_bpm(134.6, 0.23, 4, 12.0)

@@ -478,7 +478,7 @@ function buildCameraMotion(builder, vmd) {
   const dist = builder._createTrack('.distance', THREE.NumberKeyframeTrack, times, dists, dCurves);
   const at = (tr, n) => { const f = tr.createInterpolant(new Float32Array(n)); return (t) => f.evaluate(t); };
   return { target: at(track('target.position'), 3), fov: at(track('.fov'), 1), rotation: at(rot, 3),
-    distance: at(dist, 1), keys: cams.length };
+    distance: at(dist, 1), threeEye: at(track('.position'), 3), keys: cams.length };
 }
 
 const _euler = new THREE.Euler(), _offset = new THREE.Vector3();
@@ -501,8 +501,9 @@ function applyCameraMotion(t) {
 function cameraAt(t) {
   if (!cameraMotion) return null;
   const c = cameraMotion.target(t), r = cameraMotion.rotation(t);
+  const e = cameraMotion.threeEye(t); // where three.js's own camera animation would put the eye
   return { target: [c[0], c[1], -c[2]], rotation: [-r[0], -r[1], r[2]], distance: cameraMotion.distance(t)[0],
-    fov: cameraMotion.fov(t)[0] };
+    fov: cameraMotion.fov(t)[0], threeEye: [e[0], e[1], -e[2]] };
 }
 
 function setCameraMotion(on) {
