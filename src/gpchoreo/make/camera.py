@@ -152,6 +152,15 @@ def _facing_yaw(world, names) -> np.ndarray:
     return np.arctan2(fx, -fz)
 
 
+def _head_yaw(q) -> np.ndarray:
+    """Per frame, the yaw (radians) of a camera looking at the face: the head's world rotation (n, 4) xyzw
+    turns its rest forward (-Z)."""
+    from ..body.quat import rotate
+
+    f = rotate(q, np.array([0.0, 0.0, -1.0]))
+    return np.arctan2(f[:, 0], -f[:, 2])
+
+
 def _circular_mean(a) -> float:
     return float(np.arctan2(np.sin(a).mean(), np.cos(a).mean()))
 
@@ -229,7 +238,7 @@ def film(motion, grid, options: CameraOptions | None = None, *, music: MusicCues
     names = [n for n in BONES if n in sk]
     if "頭" not in names:
         raise ParameterError("the skeleton has no head bone (頭): nothing to frame")
-    world_all, _ = forward_kinematics(motion, sk)
+    world_all, rot_all = forward_kinematics(motion, sk)
     world = world_all[:, [sk.index(n) for n in names]]
     n = motion.n_frames
     beat_frames = np.rint(np.asarray(grid.times) * VMD_FPS).astype(np.int64) + int(o.audio_start_frame)
@@ -247,6 +256,8 @@ def film(motion, grid, options: CameraOptions | None = None, *, music: MusicCues
     shots = plan_shots(bf, bar_starts, grid.meter, rank, n, rng, repeats)
     pts_by = framing_points(world, names)
     facing = _facing_yaw(world, names)
+    # a close-up faces the face: the head turns apart from the shoulders
+    head_facing = _head_yaw(rot_all[:, sk.index("頭")])
     smooth = max(3, int(round(period / 2)) | 1)
     parts = []
     for shot in shots:
@@ -255,7 +266,8 @@ def film(motion, grid, options: CameraOptions | None = None, *, music: MusicCues
         mid = 0.5 * (pts.min(axis=1) + pts.max(axis=1))
         centre = _smooth(mid, smooth)
         frames = _key_frames(shot, bf, period)
-        parts.append(_frame_shot(shot, frames, pts, centre, _circular_mean(facing[shot.start:shot.end])))
+        front = head_facing if shot.kind == "face" else facing
+        parts.append(_frame_shot(shot, frames, pts, centre, _circular_mean(front[shot.start:shot.end])))
     keys = np.concatenate(parts) if parts else np.zeros(0, CAMERA_DTYPE)
     return Camera(keys=keys, shots=shots)
 

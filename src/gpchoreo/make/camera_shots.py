@@ -52,7 +52,7 @@ KINDS = {
     "full": Kind(("head", "feet", "左手首", "右手首"), (24, 40), (2.0, 8.0), (0.0, 25.0), 0.08),
     "knees": Kind(("head", "左ひざ", "右ひざ"), (20, 34), (0.0, 6.0), (0.0, 30.0), 0.08),
     "waist": Kind(("head", "上半身", "下半身"), (16, 30), (0.0, 8.0), (0.0, 30.0), 0.12),
-    "face": Kind(("head", "首"), (10, 22), (-2.0, 6.0), (0.0, 25.0), 0.25),
+    "face": Kind(("head", "首"), (10, 22), (-2.0, 6.0), (0.0, 15.0), 0.25),
     "low": Kind(("head", "feet"), (36, 52), (-16.0, -9.0), (0.0, 30.0), 0.08),
     "high": Kind(("head", "feet"), (28, 40), (28.0, 40.0), (0.0, 30.0), 0.08),
     "side": Kind(("head", "feet"), (24, 36), (2.0, 8.0), (65.0, 95.0), 0.08),
@@ -151,7 +151,9 @@ def _new_shot(start, end, beats, meter, dense, rng, prev_kind) -> Shot:
     k = KINDS[kind]
     move = _pick(_MOVE_WEIGHTS, rng) if prev_kind is not None else "push"
     yaw = float(rng.uniform(*k.yaw)) * (1 if rng.random() < 0.5 else -1)
-    orbit = float(rng.uniform(15.0, 40.0) * np.sign(-yaw or 1.0)) if move == "orbit" else 0.0
+    # an orbit turns towards the front and past it; a close-up's only a little (the face stays in view)
+    swing = (5.0, 15.0) if kind == "face" else (15.0, 40.0)
+    orbit = float(rng.uniform(*swing) * np.sign(-yaw or 1.0)) if move == "orbit" else 0.0
     push = {"push": float(rng.uniform(0.7, 0.85)), "pull": float(rng.uniform(1.15, 1.35))}.get(move, 1.0)
     zoom = float(rng.uniform(0.6, 0.8)) if move == "zoom" else 1.0
     fov = int(rng.integers(k.fov[0], k.fov[1] + 1))
