@@ -6,6 +6,10 @@ Only motions whose terms allow redistributing derived data (``derivatives_ok = t
 Usage::
 
     python scripts/build_default_style.py [--data ../shared/data] [-o src/gpchoreo/styles/default.npz]
+    python scripts/build_default_style.py --face-only     # relearn only the face (metadata "face"), arrays untouched
+
+Training learns the face too (:mod:`gpchoreo.learn.face_stats`); ``--face-only`` adds it to the style already built
+(the bar models and so the dances' bodies stay byte for byte what they were).
 """
 
 from __future__ import annotations
@@ -29,10 +33,22 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=False,
                     help="also learn the mirror image of every bar (default off)")
+    ap.add_argument("--face-only", action="store_true",
+                    help="keep the style's bar models and relearn its face from the same motions")
     args = ap.parse_args(argv)
 
     entries = [e for e in load_manifest(args.data / "corpus.toml") if e.derivatives_ok]
     t0 = time.perf_counter()
+    if args.face_only:
+        from gpchoreo.learn.face_stats import learn_face_stats_from_files
+        from gpchoreo.learn.style import load_style
+        style = load_style(args.output)
+        face = learn_face_stats_from_files(e.motion for e in entries)
+        style.metadata["face"] = face.to_metadata()
+        save_style(style, args.output)
+        print(f"face from {face.n_dances} dances: {face}")
+        print(f"wrote {args.output} in {time.perf_counter() - t0:.1f} s")
+        return 0
     style, report = train_style(entries, seed=args.seed, mirror=args.mirror)
     style.metadata["name"] = "gpchoreo default"
     style.metadata["description"] = ("Trained by scripts/build_default_style.py on the shared corpus's motions "

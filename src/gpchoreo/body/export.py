@@ -17,8 +17,8 @@ def enable_ik(vmd: VmdMotion) -> VmdMotion:
     return vmd
 
 
-def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
-    """A VMD for a generated motion: every bone of the motion, leg IK on at frame 0.
+def dance_to_vmd(motion, model_name: str, keys: str = "full", morphs=None) -> VmdMotion:
+    """A VMD for a generated motion: every bone of the motion, leg IK on at frame 0, and its face if given.
 
     Parameters
     ----------
@@ -27,6 +27,8 @@ def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
         Written into the header (cut to 20 Shift-JIS bytes).
     keys : {"full", "reduced"}
         One linear key per frame and bone, or reduced keys with fitted Bezier curves.
+    morphs : ndarray of MORPH_DTYPE, optional
+        Morph keys (a face, :func:`gpchoreo.make.face.make_face`) for the morph section.
     """
     if keys == "reduced":
         from .keyreduce import reduce_keys
@@ -34,4 +36,6 @@ def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
         vmd.model_name_raw = encode_name(model_name or "", 20, "model name")
     else:
         vmd = motion_to_vmd(motion, model_name=model_name)
+    if morphs is not None:
+        vmd.morph_keys = morphs
     return enable_ik(vmd)

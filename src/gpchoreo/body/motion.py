@@ -95,7 +95,7 @@ class Motion:
         return Motion(list(self.bone_names), self.positions.copy(), self.quaternions.copy(),
                       self.fps, self.model_name, self.start_frame)
 
-    def to_vmd(self, path, *, keys: str = "full", model_name: str | None = None, inputs=()) -> None:
+    def to_vmd(self, path, *, keys: str = "full", model_name: str | None = None, inputs=(), morphs=None) -> None:
         """Write this motion as a .vmd that plays on any standard MMD model (leg IK on), atomically.
 
         Parameters
@@ -108,12 +108,14 @@ class Motion:
             Written into the header (default: the motion's own).
         inputs : iterable of paths
             Files the caller read, which must not be overwritten.
+        morphs : ndarray of MORPH_DTYPE, optional
+            Morph keys to write beside the bones (a face: :func:`gpchoreo.make.face.make_face`).
         """
         from ..io.vmd import write_vmd
         from .export import dance_to_vmd
 
         name = self.model_name if model_name is None else model_name
-        write_vmd(dance_to_vmd(self, name, keys), path, inputs=inputs)
+        write_vmd(dance_to_vmd(self, name, keys, morphs=morphs), path, inputs=inputs)
 
     def frames(self, start: int, stop: int) -> "Motion":
         """The sub-motion of frames ``[start, stop)`` (indices into the arrays)."""

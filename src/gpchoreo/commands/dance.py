@@ -85,6 +85,9 @@ def register(sub) -> None:
     p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="VMD frame at which the song starts (default 0)")
+    p.add_argument("--face", choices=("off", "eyes", "full"), default="full",
+                   help="morph keys for the model's face: lip sync from the song's voice, blinks and the style's "
+                        "expressions (full, default), blinks only (eyes), or none (off)")
     p.add_argument("--keys", choices=("full", "reduced"), default="full",
                    help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
@@ -105,6 +108,19 @@ def warn_if_doubtful(grid, song) -> bool:
     if warning:
         warn(warning)
     return warning is not None
+
+
+def dance_face(song, result, style, mode: str, seed: int):
+    """The morph keys of a dance's face (None for ``--face off``): the song decoded again with its channels."""
+    if mode == "off":
+        return None
+    from ..io.audio import load_audio
+    from ..learn.face_stats import face_stats_of
+    from ..make.face import FaceOptions, face_for_dance
+    from ..music.voice import SR
+
+    stereo, sr = load_audio(song, sr=SR, mono=False)
+    return face_for_dance(result, stereo, sr, face_stats_of(style), FaceOptions(mode=mode, seed=seed))
 
 
 def run(args) -> int:
@@ -145,7 +161,8 @@ def run(args) -> int:
         source = args.beats or (f"--bpm {args.bpm}" if args.bpm else "the tracked grid")
         warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
              f"{result.song_duration:.1f}-s song; the rest holds still")
-    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
+    morphs = dance_face(args.song, result, style, args.face, args.seed)
+    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs, morphs=morphs)
     info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
          f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
     if repeats:

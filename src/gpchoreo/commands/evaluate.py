@@ -3,6 +3,7 @@
     gpchoreo evaluate DANCE.vmd --audio SONG [--audio-start-frame N] [--beats FILE ...] [--model X.pmx] [--json]
     gpchoreo evaluate --system paper|gpchoreo --audio SONG [--style STYLE] [--seed N] [-o OUT.vmd]
     gpchoreo evaluate --system random-bars --audio SONG --corpus corpus.toml [--leave-out ID] [--seed N]
+    gpchoreo evaluate DANCE.vmd [--ref REAL.vmd] [--json]      (the face alone: no --audio, or a face-only .vmd)
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ def register(sub) -> None:
                     "baseline: random-bars (real bars pasted onto the song's bars), paper (Fukayama & Goto "
                     "as written) or gpchoreo (the defaults of `gpchoreo dance`).")
     p.add_argument("dance", nargs="?", metavar="DANCE.vmd", help="the dance to evaluate (omit with --system)")
-    p.add_argument("--audio", required=True, metavar="SONG", help="the song the dance is for")
+    p.add_argument("--audio", metavar="SONG",
+                   help="the song the dance is for (needed for everything but the face measures)")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="motion frame at which the song starts (default 0)")
     p.add_argument("--model", metavar="X.pmx", help="measure on this model's skeleton (default: standard bones)")
@@ -40,6 +42,9 @@ def register(sub) -> None:
                    help="also the Fréchet distance of the dance's bars to the --corpus dances' bars (slow)")
     p.add_argument("--seed", type=int, default=0, help="seed for --system")
     p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
+    p.add_argument("--ref", metavar="REAL.vmd",
+                   help="a real face track for the same song and audio start frame: also the mouth's balanced "
+                        "accuracy and correlation against it")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -111,6 +116,12 @@ def run(args) -> int:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
     if args.output and not str(args.output).lower().endswith(".vmd"):
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
+    if args.ref and not args.dance:
+        raise ParameterError("--ref compares a DANCE.vmd's face with a real one; give the DANCE.vmd")
+    if args.audio is None and args.system:
+        raise ParameterError(f"--system {args.system} makes a dance for a song; give --audio SONG")
+    if args.dance and (args.audio is None or _face_only(args.dance)):
+        return _print_face_only(args)
     entries = _corpus(args)
     if args.output:
         from ..io.atomic import check_output_path
@@ -142,6 +153,7 @@ def run(args) -> int:
             from ..io.vmd import write_vmd
             from ..body.export import dance_to_vmd
             write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=inputs)
+    face = face_report(args.dance, args.ref) if args.dance else None
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
@@ -149,6 +161,10 @@ def run(args) -> int:
         doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
                "audio_start_frame": args.audio_start_frame, "metrics": result,
                "descriptions": {k: METRICS[k][0] for k in result}}
+        if face is not None:
+            from ..measure.face_metrics import FACE_METRICS
+            doc["face"] = {k: (None if isinstance(v, float) and v != v else v) for k, v in face.items()}
+            doc["descriptions"].update({k: FACE_METRICS[k][0] for k in face})
         json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
         sys.stdout.write("\n")
     else:
@@ -157,7 +173,60 @@ def run(args) -> int:
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
         print(lag_note(result["beat_lag"], motion.fps))
+        if face is not None:
+            print(format_face(face))
     return 0
+
+
+def _face_only(dance) -> bool:
+    """True for a .vmd with morph keys and no bone keys (the output of `gpchoreo face`)."""
+    from ..io.vmd import read_vmd
+
+    vmd = read_vmd(dance)
+    return len(vmd.bone_keys) == 0 and len(vmd.morph_keys) > 0
+
+
+def _print_face_only(args) -> int:
+    """``evaluate DANCE`` without a song (or on a face alone): the face measures only."""
+    face = face_report(args.dance, args.ref)
+    if face is None:
+        raise ParameterError(f"{args.dance}: no morph keys, so no face to measure; give --audio SONG for the "
+                             "dance's metrics")
+    if args.json:
+        from ..measure.face_metrics import FACE_METRICS
+        doc = {"dance": args.dance, "ref": args.ref,
+               "face": {k: (None if isinstance(v, float) and v != v else v) for k, v in face.items()},
+               "descriptions": {k: FACE_METRICS[k][0] for k in face}}
+        json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
+        sys.stdout.write("\n")
+    else:
+        print(format_face(face))
+    return 0
+
+
+def face_report(dance, ref) -> dict | None:
+    """The face measures of a dance file (None when it has no morph keys and no --ref is given)."""
+    from ..io.vmd import read_vmd
+    from ..measure.face_metrics import face_measures
+
+    vmd = read_vmd(dance)
+    real = read_vmd(ref) if ref else None
+    if not len(vmd.morph_keys) and real is None:
+        return None
+    if real is not None and not len(real.morph_keys):
+        raise ParameterError(f"{ref}: --ref has no morph keys (no face to compare with)")
+    return face_measures(vmd, real)
+
+
+def format_face(face: dict) -> str:
+    """The face measures as lines of text: name, value, description."""
+    from ..measure.face_metrics import FACE_METRICS
+
+    lines = ["face:"]
+    for k, v in face.items():
+        value = "n/a" if isinstance(v, float) and v != v else f"{v:.3f}" if isinstance(v, float) else str(v)
+        lines.append(f"  {k:28s} {value:>8s}  {FACE_METRICS[k][0]}")
+    return "\n".join(lines)
 
 
 def lag_note(lag: int, fps: float) -> str:

@@ -14,7 +14,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["FaceStats", "NEUTRAL", "EXPRESSIONS", "learn_face_stats", "face_stats_of", "check_face_metadata"]
+__all__ = ["FaceStats", "NEUTRAL", "EXPRESSIONS", "learn_face_stats", "learn_face_stats_from_files", "face_stats_of",
+           "check_face_metadata"]
 
 #: Expression morphs of the standard MMD model set: eyes and brows (the mouth, にやり included, is the lip sync's).
 EXPRESSIONS = ("笑い", "にこり", "真面目", "困る", "怒り", "びっくり", "なごみ", "はぅ", "じと目", "上", "下")
@@ -154,6 +155,21 @@ def learn_face_stats(vmds) -> FaceStats:
     return FaceStats(blinks_per_min=round(rate, 3), blink_cv=round(cv, 3), wink_share=round(wink_share, 4),
                      vowel_shares=tuple(round(s, 4) for s in shares),
                      expressions=tuple(expressions[:MAX_EXPRESSIONS]), n_dances=len(faces))
+
+
+def learn_face_stats_from_files(paths) -> FaceStats:
+    """:func:`learn_face_stats` of .vmd files; a file that cannot be read is skipped (training reports it)."""
+    from ..errors import GpchoreoError
+    from ..io.vmd import read_vmd
+
+    def read_all():
+        for p in paths:
+            try:
+                yield read_vmd(p)
+            except GpchoreoError:
+                continue
+
+    return learn_face_stats(read_all())
 
 
 def check_face_metadata(d, path) -> None:

@@ -19,7 +19,9 @@ from ..io.atomic import atomic_write
 from ..errors import InvalidFileError, ParameterError
 
 SCHEMA = "gpchoreo-style"
-SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level rendering)
+SCHEMA_VERSION = 3   # 2: member curves and mirrored members (two-level rendering); 3: the face (metadata "face")
+#: Versions this gpchoreo reads: a version-2 file has no face and dances with the neutral one.
+READABLE_VERSIONS = (2, 3)
 
 #: array name -> (dtype kind, number of dimensions)
 ARRAYS = {
@@ -365,10 +367,10 @@ def load_style(path) -> Style:
         raise InvalidFileError(path, f"metadata is not valid JSON: {exc}", "metadata") from None
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         raise InvalidFileError(path, "not a gpchoreo style (wrong schema)", "metadata")
-    if meta.get("schema_version") != SCHEMA_VERSION:
+    if meta.get("schema_version") not in READABLE_VERSIONS:
         raise InvalidFileError(
-            path, f"style schema version {meta.get('schema_version')!r}; this gpchoreo reads version "
-                  f"{SCHEMA_VERSION}", "metadata")
+            path, f"style schema version {meta.get('schema_version')!r}; this gpchoreo reads versions "
+                  f"{', '.join(map(str, READABLE_VERSIONS))}", "metadata")
     arrays = {}
     for name, (kind, ndim) in ARRAYS.items():
         if name in DERIVED:

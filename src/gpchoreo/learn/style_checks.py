@@ -75,6 +75,9 @@ def check_metadata(meta: dict, path, n_dims: int) -> None:
     if "bic_history" in meta and not (isinstance(meta["bic_history"], list)
                                       and all(_number(v) for v in meta["bic_history"])):
         _fail(path, "bic_history", "a list of numbers", meta["bic_history"])
+    if "face" in meta:
+        from .face_stats import check_face_metadata
+        check_face_metadata(meta["face"], path)
     sources = meta.get("sources", [])
     if not isinstance(sources, list):
         _fail(path, "sources", "a list", sources)

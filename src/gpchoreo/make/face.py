@@ -28,7 +28,7 @@ from ..errors import ParameterError
 from ..io.morphs import make_morph_keys
 from ..learn.face_stats import NEUTRAL, FaceStats
 
-__all__ = ["FACE_MODES", "FaceOptions", "make_face", "face_for_dance"]
+__all__ = ["FACE_MODES", "FaceOptions", "make_face", "face_for_dance", "face_for_song", "song_face"]
 
 FACE_MODES = ("off", "eyes", "full")
 #: Each vowel's place in (first-formant, second-formant) balance, in the song's own standard units: あ opens
@@ -123,6 +123,7 @@ def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, *, bars=
 
     rests = _rest_starts(voice, frame_of)
     _blinks(keys, stats, rests, fps, np.random.default_rng(o.seed))
+    keys.add("まばたき", len(times) - 1, 0.0)      # the face spans the dance's frames, as its body does
     if o.mode == "full":
         _mouth(keys, voice, stats, frame_of)
         if bars is not None and bar_loudness is not None and stats.expressions:
@@ -131,12 +132,73 @@ def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, *, bars=
     return keys.array()
 
 
-def face_for_dance(dance, voice, stats: FaceStats | None = None, bar_loudness=None,
+def face_for_song(stereo, sr: int, times, grid=None, repeats: dict | None = None, stats: FaceStats | None = None,
+                  options: FaceOptions | None = None) -> np.ndarray:
+    """:func:`make_face` from the song's samples: its voice found, its bars' loudness measured.
+
+    Parameters
+    ----------
+    stereo : ndarray of float32, shape (n, channels) or (n,)
+        The song (two channels let the voice be found in the centre of the mix).
+    sr : int
+        Sample rate, Hz (:data:`gpchoreo.music.voice.SR`).
+    times : ndarray, shape (n_frames,)
+        Audio time of every output frame, seconds.
+    grid : BeatGrid, optional
+        The song's grid (for the expressions).
+    repeats, stats, options
+        As :func:`make_face`.
+    """
+    from ..music.voice import analyse_voice, bar_loudness
+
+    o = options if options is not None else FaceOptions()
+    if o.mode == "off":
+        return make_face(times, None, stats, options=o)
+    voice = analyse_voice(stereo, sr)
+    bars = np.asarray(grid.bars, dtype=np.float64).reshape(-1, 2) if grid is not None else None
+    loud = bar_loudness(stereo, sr, bars) if bars is not None else None
+    return make_face(times, voice, stats, bars=bars, bar_loudness=loud, repeats=repeats, options=o)
+
+
+def face_for_dance(dance, stereo, sr: int, stats: FaceStats | None = None,
                    options: FaceOptions | None = None) -> np.ndarray:
-    """:func:`make_face` on a :class:`~gpchoreo.make.pipeline.Dance`'s plan: its frames, bars and repeats."""
-    plan = dance.plan
-    return make_face(plan.times, voice, stats, bars=np.asarray(dance.grid.bars), bar_loudness=bar_loudness,
-                     repeats=dance.repeats, options=options)
+    """The face of a :class:`~gpchoreo.make.pipeline.Dance`: on its plan's frames, bars and the music's repeats."""
+    return face_for_song(stereo, sr, dance.plan.times, dance.grid, dance.repeats, stats, options)
+
+
+def song_face(samples, stereo, sr: int, grid, *, audio_start_frame: int = 0, fps: float = 30.0,
+              stats: FaceStats | None = None, options: FaceOptions | None = None) -> tuple[np.ndarray, int]:
+    """A face for a song alone (for a dance made elsewhere), on the frames and bars ``gpchoreo dance`` would use.
+
+    Parameters
+    ----------
+    samples : ndarray of float32, shape (n,)
+        The song, mono (the music's repeats are found in it, as for a dance).
+    stereo : ndarray of float32, shape (n, channels)
+        The same song with its channels (the voice).
+    sr : int
+    grid : BeatGrid
+        The song's beats, audio seconds.
+    audio_start_frame : int
+        The VMD frame that plays at audio time 0.
+    fps : float
+    stats, options
+        As :func:`make_face`.
+
+    Returns
+    -------
+    keys : ndarray of MORPH_DTYPE
+    n_frames : int
+        Frames the face spans (as the dance's).
+    """
+    from ..music.structure import repeated_bars
+    from .timeline import fit_grid_to_song, output_times
+
+    duration = len(samples) / sr
+    grid = fit_grid_to_song(grid, -audio_start_frame / fps, duration)
+    repeats = repeated_bars(samples, sr, grid) if options is None or options.mode == "full" else {}
+    times = output_times(duration, audio_start_frame, fps)
+    return face_for_song(stereo, sr, times, grid, repeats, stats, options), len(times)
 
 
 def _rest_starts(voice, frame_of) -> np.ndarray:
@@ -219,12 +281,14 @@ def _blinks(keys: _Keys, stats: FaceStats, rests: np.ndarray, fps: float, rng: n
             j = int(np.argmin(np.abs(rests - f)))
             if abs(rests[j] - f) <= SNAP * fps:
                 f = int(rests[j])
-        if f - last >= MIN_BLINK_GAP * fps:
-            name = "ウィンク" if wink_share > 0 and rng.random() < wink_share else "まばたき"
-            for off, w in BLINK_SHAPE:
-                keys.add(name, f + off, w)
-            last = f
-        t = max(t, f) + max(rng.gamma(shape, scale), MIN_BLINK_GAP) * fps
+        f = int(max(f, last + MIN_BLINK_GAP * fps))
+        if f >= n - BLINK_SHAPE[-1][0]:
+            break
+        name = "ウィンク" if wink_share > 0 and rng.random() < wink_share else "まばたき"
+        for off, w in BLINK_SHAPE:
+            keys.add(name, f + off, w)
+        last = f
+        t = f + rng.gamma(shape, scale) * fps
 
 
 def _expressions(keys: _Keys, stats: FaceStats, bar_frames: np.ndarray, loudness: np.ndarray,

@@ -17,7 +17,7 @@ from ..learn.style import Style
 from ..music.beatgrid import BeatGrid
 from .options import DanceOptions
 from .sequence import choose_sequence, join_costs, transition_log_prob
-from .timeline import MODEL_BEATS, FramePlan, fit_grid_to_song, plan_frames
+from .timeline import MODEL_BEATS, FramePlan, fit_grid_to_song, output_times, plan_frames
 
 
 @dataclass(frozen=True)
@@ -110,8 +110,7 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     rng = np.random.default_rng(o.seed)
     by_member = o.render == Style.MEMBER_RENDER
     clusters, copies = _choose_clusters(style, grid, o, pins, repeats, rng)
-    n_frames = int(o.audio_start_frame + np.ceil(duration * fps)) + 1
-    times = (np.arange(n_frames) - o.audio_start_frame) / fps
+    times = output_times(duration, o.audio_start_frame, fps)
     frames = plan_frames(grid, times, o.zip, blend_beats=o.blend_beats, model_beats=MODEL_BEATS)
     members = gain = shifts = None
     if by_member:

@@ -132,6 +132,13 @@ def plan_frames(grid: BeatGrid, times: np.ndarray, zip_amount: float = 0.0,
     return FramePlan(bar_of, phase, blend, next_phase)
 
 
+def output_times(duration: float, audio_start_frame: int, fps: float) -> np.ndarray:
+    """Audio time of every output frame of a dance, seconds, shape (n_frames,): frame ``audio_start_frame`` plays
+    at audio time 0 and the frames run one past the song's end. Every output of a dance (body, face) has these."""
+    n_frames = int(audio_start_frame + np.ceil(duration * fps)) + 1
+    return (np.arange(n_frames) - audio_start_frame) / fps
+
+
 def fit_grid_to_song(grid: BeatGrid, start: float, duration: float) -> BeatGrid:
     """The grid cut to the bars that the song (and the motion's frames) cover.
 
