@@ -19,11 +19,8 @@ from ..io.model_records import (FLAG_APPEND_LOCAL, FLAG_APPEND_ROTATE,  # noqa: 
                                 FLAG_APPEND_TRANSLATE, FLAG_EXTERNAL_PARENT, FLAG_FIXED_AXIS, FLAG_IK,
                                 FLAG_LOCAL_AXIS, FLAG_MOVABLE, FLAG_OPERABLE, FLAG_PHYSICS_AFTER, FLAG_ROTATABLE,
                                 FLAG_TAIL_BONE, FLAG_VISIBLE, IKChain, IKLink, ModelBones)
-# forward_kinematics moved to kinematics.py; the old path stays while modules split at the same time
-# (learn/style.py, measure/metrics.py) still import it from here.
-from .kinematics import forward_kinematics  # noqa: F401 (re-exported)
 
-__all__ = ["Skeleton", "IKChain", "IKLink", "standard_skeleton", "forward_kinematics",
+__all__ = ["Skeleton", "IKChain", "IKLink", "standard_skeleton",
            "load_skeleton", "skeleton_from_bytes",
            "FLAG_ROTATABLE", "FLAG_MOVABLE", "FLAG_VISIBLE", "FLAG_OPERABLE", "FLAG_IK",
            "FLAG_APPEND_ROTATE", "FLAG_APPEND_TRANSLATE", "FLAG_FIXED_AXIS"]
