@@ -110,22 +110,19 @@ def warn_if_doubtful(grid, song) -> bool:
     return warning is not None
 
 
-def dance_face(song, result, style, mode: str, seed: int):
-    """The morph keys of a dance's face (None for ``--face off``): the song decoded again with its channels."""
+def dance_face(result, style, channels, sr: int, mode: str, seed: int):
+    """The morph keys of a dance's face (None for ``--face off``) from the song's channels."""
     if mode == "off":
         return None
-    from ..io.audio import load_audio
     from ..learn.face_stats import face_stats_of
     from ..make.face import FaceOptions, face_for_dance
-    from ..music.voice import SR
 
-    stereo, sr = load_audio(song, sr=SR, mono=False)
-    return face_for_dance(result, stereo, sr, face_stats_of(style), FaceOptions(mode=mode, seed=seed))
+    return face_for_dance(result, channels, sr, face_stats_of(style), FaceOptions(mode=mode, seed=seed))
 
 
 def run(args) -> int:
     from ..io.atomic import check_output_path, is_special_file
-    from ..io.audio import load_audio
+    from ..io.audio import load_audio, load_audio_channels
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
     from ..music.grid_options import grid_for_song
@@ -152,7 +149,11 @@ def run(args) -> int:
         from ..body.skeleton import load_skeleton
         load_skeleton(args.view)  # a bad model fails before the dance is made
     style = load_style(args.style) if args.style else load_default_style()
-    samples, sr = load_audio(args.song)
+    channels = None
+    if args.face == "off":
+        samples, sr = load_audio(args.song)
+    else:   # decoded once: the dance hears the mix, the face looks for the voice in its centre
+        samples, channels, sr = load_audio_channels(args.song)
     tracked = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)
     warn_if_doubtful(tracked, args.song)
     result = dance_song(samples, sr, style, tracked, options)
@@ -161,7 +162,7 @@ def run(args) -> int:
         source = args.beats or (f"--bpm {args.bpm}" if args.bpm else "the tracked grid")
         warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
              f"{result.song_duration:.1f}-s song; the rest holds still")
-    morphs = dance_face(args.song, result, style, args.face, args.seed)
+    morphs = dance_face(result, style, channels, sr, args.face, args.seed)
     motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs, morphs=morphs)
     info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
          f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")

@@ -31,7 +31,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..io.atomic import check_output_path, is_special_file
-    from ..io.audio import load_audio
+    from ..io.audio import load_audio_channels
     from ..io.morphs import merge_morph_keys
     from ..io.vmd import VmdMotion, encode_name, write_vmd
     from ..learn.face_stats import face_stats_of
@@ -52,9 +52,8 @@ def run(args) -> int:
     inputs = [f for f in (args.song, args.style, args.beats) if f is not None]
     check_output_path(args.output, inputs)
     style = load_style(args.style) if args.style else load_default_style()
-    samples, sr = load_audio(args.song, sr=SR)
+    samples, stereo, sr = load_audio_channels(args.song, sr=SR)
     grid = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)
-    stereo, _ = load_audio(args.song, sr=SR, mono=False)
     keys, n_frames = song_face(samples, stereo, sr, grid, audio_start_frame=args.audio_start_frame,
                                stats=face_stats_of(style), options=options)
     write_vmd(merge_morph_keys(VmdMotion(model_name_raw=header), keys), args.output, inputs=inputs)

@@ -250,3 +250,32 @@ def load_audio(path, sr: int = 22050, mono: bool = True, max_duration: float | N
     if not np.all(np.isfinite(samples)):
         raise InvalidFileError(path, "audio contains NaN or infinite samples")
     return samples, sr
+
+
+def load_audio_channels(path, sr: int = 22050, max_duration: float | None = None):
+    """A song decoded once for both its uses: mixed down exactly as ``load_audio(path, sr)`` gives it, and with
+    its channels (the face finds the voice in the centre of a stereo mix).
+
+    FFmpeg-decoded files (mp3, m4a, ...) and files already at ``sr`` are mixed down from the channels, which is
+    what :func:`load_audio` does itself for them; a soundfile-decoded file at another rate is mixed down before
+    resampling there, so it is decoded twice to give the same bytes.
+
+    Returns
+    -------
+    mono : ndarray of float32, shape (n,)
+    channels : ndarray of float32, shape (n, n_channels)
+    sr : int
+    """
+    channels, sr = load_audio(path, sr, mono=False, max_duration=max_duration)
+    resampled_by_soundfile = False
+    if Path(os.fspath(path)).suffix.lower() in SOUNDFILE_EXTS:
+        try:
+            import soundfile as sf
+            resampled_by_soundfile = int(sf.info(os.fspath(path)).samplerate) != sr
+        except (RuntimeError, OSError, ValueError):
+            resampled_by_soundfile = False      # FFmpeg decodes it: mixed down after resampling
+    if resampled_by_soundfile:
+        mono, _ = load_audio(path, sr, mono=True, max_duration=max_duration)
+    else:
+        mono = channels.mean(axis=1, dtype=np.float32)
+    return mono, channels, sr

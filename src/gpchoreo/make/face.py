@@ -245,7 +245,10 @@ def _vowels(voice, onsets, ends, stats: FaceStats) -> np.ndarray:
 
 
 def _mouth(keys: _Keys, voice, stats: FaceStats, frame_of) -> None:
-    """Lip-sync keys: a vowel per syllable, open on its onset, closed at its end."""
+    """Lip-sync keys: a vowel per syllable, open on its onset, closed at its end.
+
+    Closing fully between the syllables of a line measured better than fading one shape into the next
+    (mouth correlation 0.705 against 0.692-0.703 on WAVEFILE's first half): the creators' tracks close too."""
     start, end, a_on, a_end = _syllables(voice, frame_of)
     vowels = _vowels(voice, a_on, a_end, stats)
     for v in VOWELS:                      # every vowel starts closed: a model's own default may not be

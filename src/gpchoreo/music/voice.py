@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
+from scipy import fft as sfft, ndimage
 
 __all__ = ["VoiceAnalysis", "analyse_voice", "bar_loudness", "SR", "HOP"]
 
@@ -136,7 +136,8 @@ def _frame_features(channels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
         spectra = []
         for c in range(channels.shape[1]):
             frames = np.lib.stride_tricks.sliding_window_view(seg[:, c], N_FFT)[::HOP][:b_f - a_f]
-            spectra.append(np.fft.rfft(frames * window, axis=1)[:, wide])
+            # scipy's FFT: numpy's takes ten times as long on these float32 frames
+            spectra.append(sfft.rfft(frames * window, axis=1)[:, wide])
         if len(spectra) == 2:
             left, right = spectra
             mid = 0.5 * (left + right)
