@@ -122,7 +122,8 @@ def track_beats(song, *, options: GridOptions | None = None) -> BeatGrid:
     return _grid(options, samples, sr, name)
 
 
-def dance(song, *, style=None, seed: int | None = None, grid=None, options: DanceOptions | None = None) -> Motion:
+def dance(song, *, style=None, seed: int | None = None, grid=None, options: DanceOptions | None = None,
+          face: str = "full") -> Motion:
     """A new MMD dance for a song.
 
     Parameters
@@ -137,11 +138,15 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
         The song's beats: a grid, how to get one, or a beat file (default: track the song).
     options : DanceOptions, optional
         Variety, pins, speed warp ("zip"), render mode, music-structure repeats, ...
+    face : {"full", "eyes", "off"}
+        The model's face as morph keys (``Motion.morph_keys``): lip sync from the song's voice, blinks and the
+        style's expressions (full); blinks only (eyes); none (off). A song given as samples is mono: its voice
+        is found less well than in a stereo file's centre.
 
     Returns
     -------
     Motion
-        Dense 30 fps motion; :meth:`Motion.to_vmd` writes it.
+        Dense 30 fps motion with its face; :meth:`Motion.to_vmd` writes both.
     """
     from .learn.style import Style, load_default_style, load_style
     from .make.options import DanceOptions
@@ -154,8 +159,25 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
     o = options if options is not None else DanceOptions()
     if seed is not None:
         o = replace(o, seed=seed)
-    samples, sr, name = _song(song)
-    return dance_song(samples, sr, style, _grid(grid, samples, sr, name), o).motion
+    from .make.face import FaceOptions
+
+    face_options = FaceOptions(mode=face, seed=o.seed)
+    if isinstance(song, (str, os.PathLike)) and face != "off":
+        from .io.audio import load_audio_channels
+
+        samples, channels, sr = load_audio_channels(song)      # decoded once, as `gpchoreo dance` does
+        name = os.fspath(song)
+    else:
+        samples, sr, name = _song(song)
+        channels = samples
+    result = dance_song(samples, sr, style, _grid(grid, samples, sr, name), o)
+    motion = result.motion
+    if face != "off":
+        from .learn.face_stats import face_stats_of
+        from .make.face import face_for_dance
+
+        motion.morph_keys = face_for_dance(result, channels, sr, face_stats_of(style), face_options)
+    return motion
 
 
 def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_frame: int = 0, seed: int = 0,

@@ -17,11 +17,16 @@ for (const m of vmd.motions) {
   posSum += m.position[0] + m.position[1] + m.position[2];
   rotSum += m.rotation[0] + m.rotation[1] + m.rotation[2] + m.rotation[3];
 }
+let morphFrameSum = 0, morphWeightSum = 0;
+for (const m of vmd.morphs) {
+  morphFrameSum += m.frameNum;
+  morphWeightSum += m.weight;
+}
 const md = vmd.metadata;
 process.stdout.write(JSON.stringify({
   magic: md.magic, name: md.name,
   motionCount: md.motionCount, morphCount: md.morphCount, cameraCount: md.cameraCount,
   firstMotion: key(vmd.motions[0]), lastMotion: key(vmd.motions[vmd.motions.length - 1]),
   firstMorph: morph(vmd.morphs[0]), lastMorph: morph(vmd.morphs[vmd.morphs.length - 1]),
-  frameSum, posSum, rotSum,
+  frameSum, posSum, rotSum, morphFrameSum, morphWeightSum,
 }));

@@ -42,6 +42,8 @@ class Motion:
         The model name to write into a VMD header.
     start_frame : int
         The VMD frame number of ``positions[0]`` (normally 0).
+    morph_keys : ndarray of MORPH_DTYPE, optional
+        The motion's face as VMD morph keys (:func:`gpchoreo.dance` makes one), written by :meth:`to_vmd`.
     """
 
     bone_names: list[str]
@@ -50,6 +52,7 @@ class Motion:
     fps: float = VMD_FPS
     model_name: str = ""
     start_frame: int = 0
+    morph_keys: np.ndarray | None = None
     _index: dict = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -93,7 +96,8 @@ class Motion:
 
     def copy(self) -> "Motion":
         return Motion(list(self.bone_names), self.positions.copy(), self.quaternions.copy(),
-                      self.fps, self.model_name, self.start_frame)
+                      self.fps, self.model_name, self.start_frame,
+                      None if self.morph_keys is None else self.morph_keys.copy())
 
     def to_vmd(self, path, *, keys: str = "full", model_name: str | None = None, inputs=(), morphs=None) -> None:
         """Write this motion as a .vmd that plays on any standard MMD model (leg IK on), atomically.
@@ -109,12 +113,14 @@ class Motion:
         inputs : iterable of paths
             Files the caller read, which must not be overwritten.
         morphs : ndarray of MORPH_DTYPE, optional
-            Morph keys to write beside the bones (a face: :func:`gpchoreo.make.face.make_face`).
+            Morph keys to write beside the bones (a face: :func:`gpchoreo.make.face.make_face`); default the
+            motion's own ``morph_keys``.
         """
         from ..io.vmd import write_vmd
         from .export import dance_to_vmd
 
         name = self.model_name if model_name is None else model_name
+        morphs = self.morph_keys if morphs is None else morphs
         write_vmd(dance_to_vmd(self, name, keys, morphs=morphs), path, inputs=inputs)
 
     def frames(self, start: int, stop: int) -> "Motion":

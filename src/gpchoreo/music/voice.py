@@ -179,7 +179,7 @@ def analyse_voice(samples, sr: int) -> VoiceAnalysis:
         The song at :data:`SR` Hz; two channels (left, right) let the centre be found, one (or a mono array) falls
         back to the peaky energy alone; more than two: the first two.
     sr : int
-        Sample rate, Hz; must be :data:`SR`.
+        Sample rate, Hz (other rates than :data:`SR` are resampled to it first).
 
     Returns
     -------
@@ -187,13 +187,19 @@ def analyse_voice(samples, sr: int) -> VoiceAnalysis:
     """
     from ..errors import ParameterError
 
-    if int(sr) != SR:
-        raise ParameterError(f"the voice analysis runs at {SR} Hz, got samples at {sr} Hz")
     x = np.asarray(samples, dtype=np.float32)
     if x.ndim == 1:
         x = x[:, None]
     if x.ndim != 2 or x.shape[0] == 0:
         raise ParameterError(f"samples must be shaped (n,) or (n, channels), got {np.shape(samples)}")
+    if not (isinstance(sr, (int, np.integer)) and sr > 0):
+        raise ParameterError(f"the sample rate must be a positive whole number of Hz, got {sr!r}")
+    if int(sr) != SR:
+        from math import gcd
+
+        from scipy.signal import resample_poly
+        g = gcd(int(sr), SR)
+        x = resample_poly(x, SR // g, int(sr) // g, axis=0).astype(np.float32)
     stereo = x.shape[1] >= 2 and not np.array_equal(x[:, 0], x[:, 1])
     x = x[:, :2] if stereo else x[:, :1] if x.shape[1] == 1 else x.mean(axis=1, keepdims=True)
     fps = SR / HOP
