@@ -11,9 +11,11 @@
    (also panned off-centre with a little stereo echo, and mixed to mono); the truth is where the clean voice
    sounds. Skipped without espeak-ng (`apt-get install espeak-ng`).
 3. Blinks a minute and their CV, top vowel share, open share, morph keys: of the WAVEFILE face.
-4. Cost on a 4-minute stereo mp3 (WAVEFILE's song three times, cut at 240 s): decoding the song again with its
-   channels + the voice + the keys, what `dance --face full` adds to `--face off`; in this process (median of 3)
-   and in a fresh process (first run, empty NUMBA_CACHE_DIR: nothing of the face uses numba). Target <= 3 s.
+4. Cost on a 4-minute stereo mp3 (WAVEFILE's song three times, cut at 240 s), target <= 3 s on top of the dance:
+   decoding the song with its channels + the voice + the keys, in this process (median of 3) and in a fresh
+   process (first run, empty NUMBA_CACHE_DIR: nothing of the face uses numba); and end to end, `gpchoreo dance`
+   with `--face full` against `--face off`, each twice in fresh processes (the dance decodes the song once for
+   both, so its face costs less than the first figures).
 
 Run: python benchmarks/face.py [--no-synthetic]
 """
@@ -213,6 +215,14 @@ def cost(stereo, sr):
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
         face_s, import_s = out.stdout.split()
         print(f"  in a fresh process, first run: {face_s} s (after {import_s} s of imports the dance has made anyway)")
+        walls = {}
+        for mode in ("off", "full", "off", "full"):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "dance", str(song), "-o",
+                            str(Path(tmp) / f"{mode}.vmd"), "--face", mode], env=env, check=True)
+            walls.setdefault(mode, []).append(time.perf_counter() - t0)
+        print(f"  gpchoreo dance, fresh processes: --face off {min(walls['off']):.1f} s, --face full "
+              f"{min(walls['full']):.1f} s (best of 2 each): the face adds {min(walls['full']) - min(walls['off']):.1f} s")
 
 
 def main(argv=None) -> int:
