@@ -17,7 +17,7 @@ from gpchoreo.io.morphs import make_morph_keys, morph_key_names, sample_morphs
 from gpchoreo.io.vmd import VmdMotion, read_vmd, read_vmd_bytes, vmd_to_bytes
 from gpchoreo.learn.face_stats import NEUTRAL, FaceStats, face_stats_of, learn_face_stats
 from gpchoreo.learn.style import load_default_style, load_style, save_style
-from gpchoreo.make.face import FaceOptions, face_for_song, make_face
+from gpchoreo.make.face import FaceCues, FaceOptions, big_move_ends, face_for_song, make_face
 from gpchoreo.make.timeline import output_times
 from gpchoreo.measure.face_metrics import (balanced_accuracy, compare_mouths, face_measures, mouth_correlation,
                                            open_windows)
@@ -126,6 +126,26 @@ def test_blinks_at_a_dancers_rate_irregular_and_shaped_like_real_ones(wavefile_f
     assert set(morph_key_names(a)) == {"まばたき"}
 
 
+def test_blinks_come_when_a_big_move_ends():
+    from gpchoreo.body.motion import Motion
+    n = 300
+    q = np.zeros((n, 1, 4))
+    q[:, 0, 3] = 1.0
+    angle = np.zeros(n)
+    angle[100:130] = np.linspace(0, 1.5, 30)        # a big turn of the upper body, frames 100-129
+    angle[130:] = 1.5
+    q[:, 0, 1], q[:, 0, 3] = np.sin(angle / 2), np.cos(angle / 2)
+    ends = big_move_ends(Motion(["上半身"], np.zeros((n, 1, 3)), q))
+    assert len(ends) == 1 and 128 <= ends[0] <= 136, ends
+    times = output_times(60.0, 0, 30.0)
+    va = analyse_voice(np.zeros((60 * SR, 2), np.float32) + 1e-4, SR)
+    moves = np.arange(45, len(times) - 10, 75)
+    onsets = blink_onsets(make_face(times, va, NEUTRAL, FaceCues(move_ends=moves), FaceOptions(mode="eyes")),
+                          len(times))
+    at_moves = np.isin(onsets - 2, moves).mean()      # a blink passes 0.5 two frames after it starts
+    assert at_moves > 0.6, at_moves
+
+
 def test_vowels_vary_and_keys_sit_where_shapes_change(wavefile_face):
     keys, n = wavefile_face
     assert top_vowel_share(keys, n) <= 0.5
@@ -145,11 +165,11 @@ def test_expressions_follow_the_style_and_the_loud_bars():
     loud = np.zeros(len(bars))
     loud[[3, 4, 12]] = 10.0
     stats = FaceStats(expressions=({"name": "笑い", "share": 0.15, "weight": 0.8, "energy_corr": 0.3},))
-    keys = make_face(times, va, stats, bars=bars, bar_loudness=loud, repeats={13: 3})
+    keys = make_face(times, va, stats, FaceCues(bars=bars, bar_loudness=loud, repeats={13: 3}))
     smile = sample_morphs(keys, ["笑い"], len(times))[:, 0]
     on_bars = [b for b in range(len(bars)) if smile[int(bars[b, 0] * 30) + 15] > 0.5]
     assert on_bars == [3, 4, 12, 13]           # the three loudest, and the bar that repeats bar 3
-    neutral = make_face(times, va, NEUTRAL, bars=bars, bar_loudness=loud)
+    neutral = make_face(times, va, NEUTRAL, FaceCues(bars=bars, bar_loudness=loud))
     assert "笑い" not in morph_key_names(neutral)
 
 
@@ -263,7 +283,10 @@ def test_face_off_writes_no_morph_keys_and_the_face_command_agrees_with_dance(ca
     n = v_full.n_frames
     share = [open_windows(mouth_curve(v, n)).mean() for v in (v_full, v_face)]
     assert abs(share[0] - share[1]) <= 0.05 and share[0] > 0.5
-    np.testing.assert_array_equal(blink_onsets(v_full, n), blink_onsets(v_face, n))
+    # the same mouth; the dance's blinks also wait for its body's big moves, which the face alone has not
+    np.testing.assert_array_equal(mouth_curve(v_full, n), mouth_curve(v_face, n))
+    rates = [blink_stats(blink_onsets(v, n), n)[0] for v in (v_full, v_face)]
+    assert abs(rates[0] - rates[1]) < 8, rates
     # nothing sings before the song starts at frame 30
     assert mouth_curve(v_full, n)[:30].max() == 0.0
     eyes = tmp_path / "eyes.vmd"

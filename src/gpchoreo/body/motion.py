@@ -52,7 +52,7 @@ class Motion:
     fps: float = VMD_FPS
     model_name: str = ""
     start_frame: int = 0
-    morph_keys: np.ndarray | None = None
+    morph_keys: np.ndarray | None = field(default=None, compare=False)
     _index: dict = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):

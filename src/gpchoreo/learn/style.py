@@ -464,6 +464,11 @@ def describe_style(path, style: Style | None = None) -> str:
     credits = meta.get("credits") or []
     if credits:
         lines.append(f"  credits:    {', '.join(credits)}")
+    from .face_stats import face_stats_of
+    face = face_stats_of(style)
+    expressions = ", ".join(f"{e['name']} {100 * e['share']:.0f} %" for e in face.expressions) or "none"
+    lines.append(f"  face:       {'from %d dances' % face.n_dances if face.n_dances else 'neutral (none learned)'}: "
+                 f"{face.blinks_per_min:.1f} blinks a minute (CV {face.blink_cv:.2f}), expressions {expressions}")
     lines.append("  sources:")
     for s in sources:
         lines.append(f"    {s.get('path')} ({s.get('dance_id')}, {s.get('tempo_bpm', 0):.1f} BPM, grid from {s.get('grid')})")

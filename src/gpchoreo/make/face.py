@@ -19,7 +19,7 @@ and writes keys only where a shape changes:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,7 +28,8 @@ from ..errors import ParameterError
 from ..io.morphs import make_morph_keys
 from ..learn.face_stats import NEUTRAL, FaceStats
 
-__all__ = ["FACE_MODES", "FaceOptions", "make_face", "face_for_dance", "face_for_song", "song_face"]
+__all__ = ["FACE_MODES", "FaceOptions", "FaceCues", "make_face", "face_for_dance", "face_for_song", "song_face",
+           "big_move_ends"]
 
 FACE_MODES = ("off", "eyes", "full")
 #: Each vowel's place in (first-formant, second-formant) balance, in the song's own standard units: あ opens
@@ -68,6 +69,28 @@ class FaceOptions:
             raise ParameterError(f"the face's seed must be a whole number in 0 .. 2**63 - 1, got {self.seed!r}")
 
 
+@dataclass(frozen=True)
+class FaceCues:
+    """What a face follows besides the voice: the music's bars and the body's big moves.
+
+    Attributes
+    ----------
+    bars : ndarray, shape (n_bars, 2), or None
+        The grid's bars, audio seconds (the expressions follow them; none without).
+    bar_loudness : ndarray, shape (n_bars,), or None
+        The song's loudness in every bar, dB (:func:`gpchoreo.music.voice.bar_loudness`).
+    repeats : dict of int -> int
+        Bar j -> the earlier bar whose music it repeats.
+    move_ends : ndarray of int, shape (n,)
+        Output frames where a big move of the body ends (blinks come there too); empty without a body.
+    """
+
+    bars: np.ndarray | None = None
+    bar_loudness: np.ndarray | None = None
+    repeats: dict = field(default_factory=dict)
+    move_ends: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
 class _Keys:
     """Morph keys being collected: (name, frame, weight), the last one written for a (name, frame) wins."""
 
@@ -84,8 +107,8 @@ class _Keys:
         return make_morph_keys([k[0] for k, _ in items], [k[1] for k, _ in items], [w for _, w in items])
 
 
-def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, *, bars=None, bar_loudness=None,
-              repeats: dict | None = None, options: FaceOptions | None = None) -> np.ndarray:
+def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, cues: FaceCues | None = None,
+              options: FaceOptions | None = None) -> np.ndarray:
     """Morph keys of a face for the frames of a dance.
 
     Parameters
@@ -96,12 +119,8 @@ def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, *, bars=
         The song's voice (:func:`gpchoreo.music.voice.analyse_voice`).
     stats : FaceStats, optional
         The style's face (default :data:`~gpchoreo.learn.face_stats.NEUTRAL`).
-    bars : ndarray, shape (n_bars, 2), optional
-        The grid's bars, audio seconds (expressions follow them; none without).
-    bar_loudness : ndarray, shape (n_bars,), optional
-        The song's loudness in every bar, dB (:func:`gpchoreo.music.voice.bar_loudness`).
-    repeats : dict of int -> int, optional
-        Bar j -> the earlier bar whose music it repeats.
+    cues : FaceCues, optional
+        Bars, their loudness and repeats (for the expressions), the body's big moves (for blinks).
     options : FaceOptions, optional
 
     Returns
@@ -111,6 +130,7 @@ def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, *, bars=
     """
     o = options if options is not None else FaceOptions()
     stats = stats if stats is not None else NEUTRAL
+    cues = cues if cues is not None else FaceCues()
     times = np.asarray(times, dtype=np.float64)
     keys = _Keys(len(times))
     if o.mode == "off" or not len(times):
@@ -121,19 +141,19 @@ def make_face(times: np.ndarray, voice, stats: FaceStats | None = None, *, bars=
     def frame_of(t):
         return np.rint(np.asarray(t, dtype=np.float64) * fps + frame0).astype(np.int64)
 
-    rests = _rest_starts(voice, frame_of)
-    _blinks(keys, stats, rests, fps, np.random.default_rng(o.seed))
+    moments = np.union1d(_rest_starts(voice, frame_of), np.asarray(cues.move_ends, dtype=np.int64))
+    _blinks(keys, stats, moments, fps, np.random.default_rng(o.seed))
     keys.add("まばたき", len(times) - 1, 0.0)      # the face spans the dance's frames, as its body does
     if o.mode == "full":
         _mouth(keys, voice, stats, frame_of)
-        if bars is not None and bar_loudness is not None and stats.expressions:
-            _expressions(keys, stats, frame_of(np.asarray(bars, dtype=np.float64).reshape(-1, 2)),
-                         np.asarray(bar_loudness, dtype=np.float64), repeats or {})
+        if cues.bars is not None and cues.bar_loudness is not None and stats.expressions:
+            _expressions(keys, stats, frame_of(np.asarray(cues.bars, dtype=np.float64).reshape(-1, 2)),
+                         np.asarray(cues.bar_loudness, dtype=np.float64), cues.repeats)
     return keys.array()
 
 
 def face_for_song(stereo, sr: int, times, grid=None, repeats: dict | None = None, stats: FaceStats | None = None,
-                  options: FaceOptions | None = None) -> np.ndarray:
+                  options: FaceOptions | None = None, move_ends=None) -> np.ndarray:
     """:func:`make_face` from the song's samples: its voice found, its bars' loudness measured.
 
     Parameters
@@ -141,13 +161,15 @@ def face_for_song(stereo, sr: int, times, grid=None, repeats: dict | None = None
     stereo : ndarray of float32, shape (n, channels) or (n,)
         The song (two channels let the voice be found in the centre of the mix).
     sr : int
-        Sample rate, Hz (:data:`gpchoreo.music.voice.SR`).
+        Sample rate, Hz.
     times : ndarray, shape (n_frames,)
         Audio time of every output frame, seconds.
     grid : BeatGrid, optional
         The song's grid (for the expressions).
     repeats, stats, options
-        As :func:`make_face`.
+        As :class:`FaceCues` and :func:`make_face`.
+    move_ends : ndarray of int, optional
+        Frames where the body's big moves end (:func:`big_move_ends`).
     """
     from ..music.voice import analyse_voice, bar_loudness
 
@@ -156,14 +178,38 @@ def face_for_song(stereo, sr: int, times, grid=None, repeats: dict | None = None
         return make_face(times, None, stats, options=o)
     voice = analyse_voice(stereo, sr)
     bars = np.asarray(grid.bars, dtype=np.float64).reshape(-1, 2) if grid is not None else None
-    loud = bar_loudness(stereo, sr, bars) if bars is not None else None
-    return make_face(times, voice, stats, bars=bars, bar_loudness=loud, repeats=repeats, options=o)
+    cues = FaceCues(bars=bars, bar_loudness=bar_loudness(stereo, sr, bars) if bars is not None else None,
+                    repeats=dict(repeats or {}),
+                    move_ends=np.zeros(0, np.int64) if move_ends is None else np.asarray(move_ends, np.int64))
+    return make_face(times, voice, stats, cues, o)
 
 
 def face_for_dance(dance, stereo, sr: int, stats: FaceStats | None = None,
                    options: FaceOptions | None = None) -> np.ndarray:
-    """The face of a :class:`~gpchoreo.make.pipeline.Dance`: on its plan's frames, bars and the music's repeats."""
-    return face_for_song(stereo, sr, dance.plan.times, dance.grid, dance.repeats, stats, options)
+    """The face of a :class:`~gpchoreo.make.pipeline.Dance`: on its plan's frames, bars and the music's repeats,
+    blinking also where its body's big moves end."""
+    return face_for_song(stereo, sr, dance.plan.times, dance.grid, dance.repeats, stats, options,
+                         move_ends=big_move_ends(dance.motion))
+
+
+#: Bones whose turning makes a move big, and the share of the dance's frames that count as moving big.
+MOVE_BONES = ("上半身", "下半身", "頭", "左腕", "右腕", "左ひじ", "右ひじ")
+BIG_MOVE_QUANTILE = 0.9
+
+
+def big_move_ends(motion) -> np.ndarray:
+    """Frames (indices of the motion) where a big move ends: the body's turning speed, smoothed over 0.3 s,
+    falls back below its 90th percentile. Dancers blink as a big move settles."""
+    idx = [i for i in (motion.bone_index(b) for b in MOVE_BONES) if i is not None]
+    if not idx or motion.n_frames < 3:
+        return np.zeros(0, dtype=np.int64)
+    from ..body.face import smooth
+
+    q = motion.quaternions[:, idx]
+    turn = 1.0 - np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=-1)), 0.0, 1.0)
+    speed = smooth(np.r_[0.0, turn.sum(axis=1)], max(1, int(round(0.3 * motion.fps))))
+    big = speed > np.quantile(speed, BIG_MOVE_QUANTILE)
+    return (np.nonzero(big[:-1] & ~big[1:])[0] + 1).astype(np.int64)
 
 
 def song_face(samples, stereo, sr: int, grid, *, audio_start_frame: int = 0, fps: float = 30.0,
@@ -268,7 +314,8 @@ def _mouth(keys: _Keys, voice, stats: FaceStats, frame_of) -> None:
 
 
 def _blinks(keys: _Keys, stats: FaceStats, rests: np.ndarray, fps: float, rng: np.random.Generator) -> None:
-    """まばたき keys: a gamma renewal process at the style's rate and irregularity, drawn to the voice's rests."""
+    """まばたき keys: a gamma renewal process at the style's rate and irregularity, drawn to ``rests`` (frames
+    where the voice rests or a big move ends)."""
     n = keys.n_frames
     rate = max(stats.blinks_per_min, 1.0) / 60.0          # blinks a second
     cv = float(np.clip(stats.blink_cv, 0.2, 1.5))
