@@ -10,7 +10,9 @@
    instrumental (vibe_ace, brahms from songs_more), the voice in the centre at 0 and -4 dB against the backing
    (also panned off-centre with a little stereo echo, and mixed to mono); the truth is where the clean voice
    sounds. Skipped without espeak-ng (`apt-get install espeak-ng`).
-3. Blinks a minute and their CV, top vowel share, open share, morph keys: of the WAVEFILE face.
+3. Blinks a minute and their CV, top vowel share, open share, morph keys: of the WAVEFILE face; and how often its
+   vowel is the real track's, on the frames both have the mouth open, against chance (the product of the two
+   tracks' vowel shares), over the whole track and its held-out half.
 4. Cost on a 4-minute stereo mp3 (WAVEFILE's song three times, cut at 240 s), target <= 3 s on top of the dance:
    decoding the song with its channels + the voice + the keys, in this process (median of 3) and in a fresh
    process (first run, empty NUMBA_CACHE_DIR: nothing of the face uses numba); and end to end, `gpchoreo dance`
@@ -98,9 +100,25 @@ def wavefile(stereo, sr):
     print("3. the WAVEFILE face (stereo):")
     print(f"  blinks {rate:.1f} a minute, CV {cv:.2f}; top vowel share {top_vowel_share(keys, n):.2f}; "
           f"open share {open_windows(mouth_curve(keys, n)).mean():.2f}; {len(keys)} morph keys over {n} frames")
+    for label, a in (("whole", 0), ("held-out half", HALF)):
+        agree, chance = vowel_agreement(keys, real_vmd, a)
+        print(f"  vowel as the real track's ({label}): {agree:.2f} of the frames both open (chance {chance:.2f})")
     rr, rcv = blink_stats(blink_onsets(real_vmd, real_vmd.n_frames), real_vmd.n_frames)
     print(f"  (the real track: blinks {rr:.1f} a minute, CV {rcv:.2f}, top vowel share "
           f"{top_vowel_share(real_vmd, real_vmd.n_frames):.2f}, open share {open_windows(real).mean():.2f})")
+
+
+def vowel_agreement(keys, real_vmd, start=0):
+    """(share of frames where both mouths are open with the same largest vowel, the share chance would give)."""
+    from gpchoreo.body.face import VOWELS
+    from gpchoreo.io.morphs import sample_morphs
+
+    n = real_vmd.n_frames
+    a, r = sample_morphs(keys, VOWELS, n)[start:], sample_morphs(real_vmd, VOWELS, n)[start:]
+    both = (a.max(axis=1) > 0.2) & (r.max(axis=1) > 0.2)
+    va, vr = a.argmax(axis=1)[both], r.argmax(axis=1)[both]
+    chance = float((np.bincount(va, minlength=5) / len(va) * np.bincount(vr, minlength=5) / len(vr)).sum())
+    return float((va == vr).mean()), chance
 
 
 PHRASES = ["the night is bright and we are dancing", "hold my hand and sing along with me",
