@@ -340,3 +340,19 @@ def test_bad_input_is_one_line_exit_2(capsys, clip, tmp_path, data_dir, case):
     rc, _, err = run(capsys, *argv)
     assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err, err
     assert not out.exists() and not (tmp_path / "f.txt").exists()
+
+
+def test_the_api_dance_has_the_face_and_evaluate_measures_it(clip, tmp_path):
+    import gpchoreo
+
+    m = gpchoreo.dance(clip)
+    assert m.morph_keys is not None and len(m.morph_keys) > 100
+    m.to_vmd(tmp_path / "api.vmd")
+    assert len(read_vmd(tmp_path / "api.vmd").morph_keys) == len(m.morph_keys)
+    result = gpchoreo.evaluate(m, song=clip, ref=tmp_path / "api.vmd")
+    assert result["face_open_balanced_accuracy"] == pytest.approx(1.0)
+    assert 0.5 < result["face_open_share"] <= 1.0
+    bare = gpchoreo.dance(clip, face="off")
+    assert bare.morph_keys is None and "face_open_share" not in gpchoreo.evaluate(bare, song=clip)
+    with pytest.raises(ParameterError, match="face"):
+        gpchoreo.dance(clip, face="mouth")

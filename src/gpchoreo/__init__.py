@@ -222,7 +222,7 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
     return style
 
 
-def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=None) -> dict:
+def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=None, ref=None) -> dict:
     """Dance metrics of a motion against its song: beat alignment, join smoothness, foot contact, ...
 
     Parameters
@@ -237,16 +237,32 @@ def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=Non
         The motion frame that plays at audio time 0.
     skeleton : Skeleton, optional
         The model to measure on (default: the standard skeleton).
+    ref : str or PathLike, optional
+        A real face track (.vmd) for the same song and start frame: the face measures then compare the
+        dance's mouth with it.
 
     Returns
     -------
     dict
-        Metric name -> value (:data:`gpchoreo.measure.evaluate.METRICS` describes each).
+        Metric name -> value (:data:`gpchoreo.measure.evaluate.METRICS` describes each; the ``face_*``
+        measures of :data:`gpchoreo.measure.face_metrics.FACE_METRICS` too when the dance has a face).
     """
     from .body.motion import Motion, load_motion
+    from .io.vmd import VmdMotion, read_vmd
     from .measure.evaluate import evaluate_motion
+    from .measure.face_metrics import face_measures
 
-    motion = dance if isinstance(dance, Motion) else load_motion(dance)
+    if isinstance(dance, Motion):
+        motion = dance
+        face = VmdMotion(morph_keys=motion.morph_keys) if motion.morph_keys is not None else VmdMotion()
+        n_frames = motion.start_frame + motion.n_frames
+    else:
+        face = read_vmd(dance)
+        motion = load_motion(dance)
+        n_frames = max(face.n_frames, motion.n_frames)
     samples, sr, name = _song(song)
-    return evaluate_motion(motion, _grid(grid, samples, sr, name), audio_start_frame, skeleton=skeleton,
-                           duration=len(samples) / sr)
+    result = evaluate_motion(motion, _grid(grid, samples, sr, name), audio_start_frame, skeleton=skeleton,
+                             duration=len(samples) / sr)
+    if len(face.morph_keys) or ref is not None:
+        result.update(face_measures(face, read_vmd(ref) if ref is not None else None, n_frames=n_frames))
+    return result
