@@ -167,7 +167,7 @@ def relative_join_scale(spread_a: np.ndarray, spread_b: np.ndarray, median: floa
     A join's cost is the squared pose distance over the blended beat; between two big moves it is large
     for no fault of the join, as the moves themselves sweep far in a beat, and with absolute costs the
     choice drifts to small moves (a generated dance moved 18 % less than its training bars through the
-    cluster choice and 11 % more through the member choice; ``benchmarks/energy_loss.py``). ``power = 1``
+    cluster choice and 11 % more through the member choice; docs/variety.md). ``power = 1``
     scores the join against the size of the moves it joins (as the joins metric scores joins against
     the inside of the bars); 0 is the absolute cost.
     """
