@@ -6,6 +6,7 @@ joins / inside", "... feet below floor", "... motion energy, seeds 0-2" and "...
 ::
 
     python benchmarks/dance.py
+    python benchmarks/dance.py --face [--no-synthetic]    # the face's figures only (benchmarks/_face.py)
 
 1. A 4-minute song end to end (decode + beats + synthesis + write), target < 15 s; the synthesis
    step alone, target < 2 s; peak memory (ru_maxrss). The song is real music: WAVEFILE's song,
@@ -15,6 +16,10 @@ joins / inside", "... feet below floor", "... motion energy, seeds 0-2" and "...
    the floor / sliding while planted, motion energy — each against the real WAVEFILE dance — and
    the distinct clusters used.
 3. Members (default) vs sharp / medoid / centroid rendering: motion energy of each against the real dances'.
+
+With ``--face``: the README's table "the face, measured" (section "The face") instead, from benchmarks/_face.py:
+the lip sync against WAVEFILE's real track (tuned and held-out halves) and against espeak-ng mixes with a known
+vocal timeline, blinks, vowels, and the face's cost on a 4-minute song.
 
 """
 
@@ -98,7 +103,12 @@ def slide_share(motion) -> tuple[float, float]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--retrain", action="store_true", help="retrain the cached leave-one-out style")
+    ap.add_argument("--face", action="store_true", help="the face's figures only (benchmarks/_face.py)")
+    ap.add_argument("--no-synthetic", action="store_true", help="with --face: skip the espeak-ng mixes")
     args = ap.parse_args(argv)
+    if args.face:
+        import _face
+        return _face.run(synthetic_mixes=not args.no_synthetic)
     Q.cached_style(args.retrain)
     style_path = Q.STYLE_CACHE
 

@@ -15,7 +15,7 @@ The vowel colour is the centred spectrum's balance of the first-formant region (
 (1000-3000 Hz), each as an energy-weighted mean frequency.
 
 All thresholds were tuned on the first half of WAVEFILE's song against its creator's lip track and checked on
-the second half and on a synthetic mix whose vocal timeline is known (``benchmarks/face.py``).
+the second half and on a synthetic mix whose vocal timeline is known (``python benchmarks/dance.py --face``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""Figures of the face (issue 23): lip sync against real and known vocal timelines, blinks, vowels, cost.
+"""The face's figures (issue 23), run by ``python benchmarks/dance.py --face``: lip sync against real and known
+vocal timelines, blinks, vowels, cost. A helper of benchmarks/dance.py (the face is part of the dance; the folder
+keeps to twelve scripts). Makes: README, "The face": the table "the face, measured".
 
 1. WAVEFILE's song against its creator's lip track (wavefile_v2.vmd, audio frame 155): balanced accuracy of the
    8-frame open windows and the 15-frame smoothed mouth correlation over the whole track (what
@@ -19,12 +21,11 @@
    with `--face full` against `--face off`, each twice in fresh processes (the dance decodes the song once for
    both, so its face costs less than the first figures).
 
-Run: python benchmarks/face.py [--no-synthetic]
+Run: python benchmarks/dance.py --face [--no-synthetic]
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import subprocess
@@ -226,7 +227,7 @@ def cost(stereo, sr):
             runs.append(time.perf_counter() - t0)
         print(f"  in this process: median {np.median(runs):.2f} s (runs {', '.join(f'{r:.2f}' for r in runs)})")
         env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba"))
-        code = ("import time, sys; t0 = time.perf_counter(); sys.path.insert(0, %r); import face as F; "
+        code = ("import time, sys; t0 = time.perf_counter(); sys.path.insert(0, %r); import _face as F; "
                 "from gpchoreo.io.audio import load_audio; t1 = time.perf_counter(); "
                 "x, sr = load_audio(%r, sr=22050, mono=False); F.face_of(x, sr, 0); "
                 "print(f'{time.perf_counter() - t1:.2f} {t1 - t0:.2f}')") % (str(Path(__file__).parent), str(song))
@@ -243,20 +244,14 @@ def cost(stereo, sr):
               f"{min(walls['full']):.1f} s (best of 2 each): the face adds {min(walls['full']) - min(walls['off']):.1f} s")
 
 
-def main(argv=None) -> int:
+def run(synthetic_mixes: bool = True) -> int:
+    """Every face figure (``benchmarks/dance.py --face``; ``synthetic_mixes=False``: ``--no-synthetic``)."""
     from gpchoreo.io.audio import load_audio
     from gpchoreo.music.voice import SR
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--no-synthetic", action="store_true", help="skip the espeak-ng mixes")
-    args = ap.parse_args(argv)
     stereo, sr = load_audio(SONG, sr=SR, mono=False)
     wavefile(stereo, sr)
-    if not args.no_synthetic:
+    if synthetic_mixes:
         synthetic(sr)
     cost(stereo, sr)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
