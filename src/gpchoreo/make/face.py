@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..body.face import VOWELS
+from ..body.face import VOWELS, smooth
 from ..errors import ParameterError
 from ..io.morphs import make_morph_keys
 from ..learn.face_stats import NEUTRAL, FaceStats
@@ -203,8 +203,6 @@ def big_move_ends(motion) -> np.ndarray:
     idx = [i for i in (motion.bone_index(b) for b in MOVE_BONES) if i is not None]
     if not idx or motion.n_frames < 3:
         return np.zeros(0, dtype=np.int64)
-    from ..body.face import smooth
-
     q = motion.quaternions[:, idx]
     turn = 1.0 - np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=-1)), 0.0, 1.0)
     speed = smooth(np.r_[0.0, turn.sum(axis=1)], max(1, int(round(0.3 * motion.fps))))

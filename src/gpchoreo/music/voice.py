@@ -176,8 +176,8 @@ def analyse_voice(samples, sr: int) -> VoiceAnalysis:
     Parameters
     ----------
     samples : ndarray of float32, shape (n,) or (n, channels)
-        The song at :data:`SR` Hz; two channels (left, right) let the centre be found, one (or a mono array) falls
-        back to the peaky energy alone; more than two: the first two.
+        The song; two channels (left, right) let the centre be found, one (or a mono array, or two equal ones)
+        falls back to the peaky energy alone; more than two: the first two.
     sr : int
         Sample rate, Hz (other rates than :data:`SR` are resampled to it first).
 
