@@ -14,6 +14,12 @@ Syllables start where the energy rises steeply (:data:`ONSET_DB` dB in :data:`ON
 The vowel colour is the centred spectrum's balance of the first-formant region (250-1000 Hz) against the second
 (1000-3000 Hz), each as an energy-weighted mean frequency.
 
+Tried and not kept: a minimum rest (rests under 0.1-0.4 s ignored) moved WAVEFILE's first half by -0.02..+0.01 in
+balanced accuracy and cost the held-out half up to 0.06; a learned classifier (logistic regression on loudness,
+MFCC and their variances, trained on the first half) fit it perfectly and scored 0.59 on the second; the
+frame-to-frame pitch movement of spectral peaks (vibrato, glides) and the voice's ratio to the side channel told
+sung from unsung no better than the energy itself (AUC 0.52-0.63).
+
 All thresholds were tuned on the first half of WAVEFILE's song against its creator's lip track and checked on
 the second half and on a synthetic mix whose vocal timeline is known (``python benchmarks/dance.py --face``).
 """
