@@ -43,8 +43,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed for --system")
     p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
     p.add_argument("--ref", metavar="REAL.vmd",
-                   help="a real face track for the same song and audio start frame: also the mouth's balanced "
-                        "accuracy and correlation against it")
+                   help="a real dance for the same song and audio start frame to set the dance beside: its stage "
+                        "figures (span, turned-away share, head height, path) and, when it has a face, the "
+                        "mouth's balanced accuracy and correlation against it")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -116,8 +117,6 @@ def run(args) -> int:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
     if args.output and not str(args.output).lower().endswith(".vmd"):
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
-    if args.ref and not args.dance:
-        raise ParameterError("--ref compares a DANCE.vmd's face with a real one; give the DANCE.vmd")
     if args.audio is None and args.system:
         raise ParameterError(f"--system {args.system} makes a dance for a song; give --audio SONG")
     if args.dance and (args.audio is None or _face_only(args.dance)):
@@ -153,14 +152,15 @@ def run(args) -> int:
             from ..io.vmd import write_vmd
             from ..body.export import dance_to_vmd
             write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=inputs)
-    face = face_report(args.dance, args.ref) if args.dance else None
+    face = face_report(args.dance, args.ref, ref_needs_face=False) if args.dance else None
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
+    stage = stage_comparison(result, args, skeleton)
     if args.json:
         doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
                "audio_start_frame": args.audio_start_frame, "metrics": result,
-               "descriptions": {k: METRICS[k][0] for k in result}}
+               "descriptions": {k: METRICS[k][0] for k in result}, "stage": stage}
         if face is not None:
             from ..measure.face_metrics import FACE_METRICS
             doc["face"] = {k: (None if isinstance(v, float) and v != v else v) for k, v in face.items()}
@@ -173,6 +173,7 @@ def run(args) -> int:
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
         print(lag_note(result["beat_lag"], motion.fps))
+        print(format_stage(stage))
         if face is not None:
             print(format_face(face))
     return 0
@@ -204,17 +205,22 @@ def _print_face_only(args) -> int:
     return 0
 
 
-def face_report(dance, ref) -> dict | None:
-    """The face measures of a dance file (None when it has no morph keys and no --ref is given)."""
+def face_report(dance, ref, ref_needs_face: bool = True) -> dict | None:
+    """The face measures of a dance file (None when neither it nor --ref has morph keys).
+
+    A --ref without morph keys is refused when the face is all there is to compare (``ref_needs_face``);
+    beside the body's metrics it still gives its stage figures, and the face is measured alone."""
     from ..io.vmd import read_vmd
     from ..measure.face_metrics import face_measures
 
     vmd = read_vmd(dance)
     real = read_vmd(ref) if ref else None
+    if real is not None and not len(real.morph_keys):
+        if ref_needs_face:
+            raise ParameterError(f"{ref}: --ref has no morph keys (no face to compare with)")
+        real = None
     if not len(vmd.morph_keys) and real is None:
         return None
-    if real is not None and not len(real.morph_keys):
-        raise ParameterError(f"{ref}: --ref has no morph keys (no face to compare with)")
     return face_measures(vmd, real)
 
 
@@ -227,6 +233,36 @@ def format_face(face: dict) -> str:
         value = "n/a" if isinstance(v, float) and v != v else f"{v:.3f}" if isinstance(v, float) else str(v)
         lines.append(f"  {k:28s} {value:>8s}  {FACE_METRICS[k][0]}")
     return "\n".join(lines)
+
+
+def stage_comparison(result: dict, args, skeleton) -> dict:
+    """The dance's stage figures beside its style's dancers' (their median; the built-in style unless --style)
+    and a real dance's (--ref): ``{"dance": {...}, "style_dancers": {...}, "ref": {...}}``."""
+    import numpy as np
+
+    from ..body.stage import KEYS, motion_stage_measures
+    from ..learn.style import load_default_style, load_style
+    from ..make.stage import style_dance_figures
+
+    out = {"dance": {k: result[f"stage_{k}"] for k in KEYS}}
+    style = load_style(args.style) if args.style else load_default_style()
+    dancers = style_dance_figures(style)
+    if dancers:
+        out["style_dancers"] = {k: float(np.median([d[k] for d in dancers if k in d])) for k in KEYS}
+    if args.ref:
+        from ..body.motion import load_motion
+        out["ref"] = motion_stage_measures(load_motion(args.ref), skeleton)
+    return out
+
+
+def format_stage(stage: dict) -> str:
+    """The stage figures as a small table: one row per figure, a column per dance."""
+    from ..body.stage import KEYS
+
+    cols = [c for c in ("dance", "style_dancers", "ref") if c in stage]
+    head = "stage        " + "".join(f"{c:>15}" for c in cols)
+    rows = [head] + [f"{k:<13}" + "".join(f"{stage[c][k]:>15.2f}" for c in cols) for k in KEYS]
+    return "\n".join(rows)
 
 
 def lag_note(lag: int, fps: float) -> str:
