@@ -270,7 +270,7 @@ def test_a_style_with_a_broken_face_is_refused(tmp_path):
 
 # -- the commands and the file ------------------------------------------------------------------------------
 
-def test_face_off_writes_no_morph_keys_and_the_face_command_agrees_with_dance(capsys, clip, tmp_path):
+def test_face_off_writes_no_morph_keys_and_the_face_command_agrees_with_dance(capsys, clip, tmp_path, data_dir):
     full, off, face = tmp_path / "full.vmd", tmp_path / "off.vmd", tmp_path / "face.vmd"
     assert run(capsys, "-q", "dance", clip, "-o", full, "--audio-start-frame", 30)[0] == 0
     assert run(capsys, "-q", "dance", clip, "-o", off, "--audio-start-frame", 30, "--face", "off")[0] == 0
@@ -295,6 +295,12 @@ def test_face_off_writes_no_morph_keys_and_the_face_command_agrees_with_dance(ca
     rc, out, _ = run(capsys, "evaluate", face, "--ref", full, "--json")
     doc = json.loads(out)
     assert rc == 0 and doc["face"]["face_open_balanced_accuracy"] == pytest.approx(1.0)
+    # beside the body's metrics, a real dance without a face is still a --ref (its stage): the face is measured alone
+    loop = data_dir / "dances/dance_loops/02_dance_loop.vmd"
+    rc, out, err = run(capsys, "evaluate", full, "--audio", clip, "--audio-start-frame", 30, "--ref", loop, "--json")
+    doc = json.loads(out)
+    assert rc == 0, err
+    assert "face_open_balanced_accuracy" not in doc["face"] and doc["face"]["face_open_share"] > 0.5
 
 
 def test_a_dance_with_a_face_reads_back_byte_exact(clip, tmp_path, capsys):
