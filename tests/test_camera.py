@@ -256,6 +256,7 @@ def test_dance_with_a_camera_is_reproducible(capsys, tmp_path):
     (["camera", str(REAL), "--bpm", 120, "-o", str(REAL)], "input"),
     (["camera", str(REAL), "--bpm", 120, "-o", "{tmp}/c.vmd", "--seed", -1], "--seed"),
     (["evaluate", str(REAL), "--audio", str(SONG), "--bpm", 150, "--camera", str(REAL)], "no camera keys"),
+    (["evaluate", str(REAL), "--camera", "{cam}"], "--camera needs --audio"),
     (["dance", str(SONG), "-o", "{tmp}/d.vmd", "--camera", "{tmp}/d.vmd"], "same file"),
     (["preview", str(REAL), "-o", "{tmp}/p.png", "--camera", "{cam}"], "--look model"),
 ])

@@ -122,7 +122,8 @@ def track_beats(song, *, options: GridOptions | None = None) -> BeatGrid:
     return _grid(options, samples, sr, name)
 
 
-def dance(song, *, style=None, seed: int | None = None, grid=None, options: DanceOptions | None = None) -> Motion:
+def dance(song, *, style=None, seed: int | None = None, grid=None, options: DanceOptions | None = None,
+          face: str = "full") -> Motion:
     """A new MMD dance for a song.
 
     Parameters
@@ -137,11 +138,15 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
         The song's beats: a grid, how to get one, or a beat file (default: track the song).
     options : DanceOptions, optional
         Variety, pins, speed warp ("zip"), render mode, music-structure repeats, ...
+    face : {"full", "eyes", "off"}
+        The model's face as morph keys (``Motion.morph_keys``): lip sync from the song's voice, blinks and the
+        style's expressions (full); blinks only (eyes); none (off). A song given as samples is mono: its voice
+        is found less well than in a stereo file's centre.
 
     Returns
     -------
     Motion
-        Dense 30 fps motion; :meth:`Motion.to_vmd` writes it.
+        Dense 30 fps motion with its face; :meth:`Motion.to_vmd` writes both.
     """
     from .learn.style import Style, load_default_style, load_style
     from .make.options import DanceOptions
@@ -154,8 +159,25 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
     o = options if options is not None else DanceOptions()
     if seed is not None:
         o = replace(o, seed=seed)
-    samples, sr, name = _song(song)
-    return dance_song(samples, sr, style, _grid(grid, samples, sr, name), o).motion
+    from .make.face import FaceOptions
+
+    face_options = FaceOptions(mode=face, seed=o.seed)
+    if isinstance(song, (str, os.PathLike)) and face != "off":
+        from .io.audio import load_audio_channels
+
+        samples, channels, sr = load_audio_channels(song)      # decoded once, as `gpchoreo dance` does
+        name = os.fspath(song)
+    else:
+        samples, sr, name = _song(song)
+        channels = samples
+    result = dance_song(samples, sr, style, _grid(grid, samples, sr, name), o)
+    motion = result.motion
+    if face != "off":
+        from .learn.face_stats import face_stats_of
+        from .make.face import face_for_dance
+
+        motion.morph_keys = face_for_dance(result, channels, sr, face_stats_of(style), face_options)
+    return motion
 
 
 def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_frame: int = 0, seed: int = 0,
@@ -200,7 +222,7 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
     return style
 
 
-def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=None) -> dict:
+def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=None, ref=None) -> dict:
     """Dance metrics of a motion against its song: beat alignment, join smoothness, foot contact, ...
 
     Parameters
@@ -215,16 +237,32 @@ def evaluate(dance, *, song, grid=None, audio_start_frame: int = 0, skeleton=Non
         The motion frame that plays at audio time 0.
     skeleton : Skeleton, optional
         The model to measure on (default: the standard skeleton).
+    ref : str or PathLike, optional
+        A real face track (.vmd) for the same song and start frame: the face measures then compare the
+        dance's mouth with it.
 
     Returns
     -------
     dict
-        Metric name -> value (:data:`gpchoreo.measure.evaluate.METRICS` describes each).
+        Metric name -> value (:data:`gpchoreo.measure.evaluate.METRICS` describes each; the ``face_*``
+        measures of :data:`gpchoreo.measure.face_metrics.FACE_METRICS` too when the dance has a face).
     """
     from .body.motion import Motion, load_motion
+    from .io.vmd import VmdMotion, read_vmd
     from .measure.evaluate import evaluate_motion
+    from .measure.face_metrics import face_measures
 
-    motion = dance if isinstance(dance, Motion) else load_motion(dance)
+    if isinstance(dance, Motion):
+        motion = dance
+        face = VmdMotion(morph_keys=motion.morph_keys) if motion.morph_keys is not None else VmdMotion()
+        n_frames = motion.start_frame + motion.n_frames
+    else:
+        face = read_vmd(dance)
+        motion = load_motion(dance)
+        n_frames = max(face.n_frames, motion.n_frames)
     samples, sr, name = _song(song)
-    return evaluate_motion(motion, _grid(grid, samples, sr, name), audio_start_frame, skeleton=skeleton,
-                           duration=len(samples) / sr)
+    result = evaluate_motion(motion, _grid(grid, samples, sr, name), audio_start_frame, skeleton=skeleton,
+                             duration=len(samples) / sr)
+    if len(face.morph_keys) or ref is not None:
+        result.update(face_measures(face, read_vmd(ref) if ref is not None else None, n_frames=n_frames))
+    return result

@@ -26,6 +26,11 @@ for (const c of vmd.cameras || []) {
   for (let i = 0; i < 3; i++) camSum += c.position[i] + c.rotation[i];
   for (const b of c.interpolation) camSum += b;
 }
+let morphFrameSum = 0, morphWeightSum = 0;
+for (const m of vmd.morphs) {
+  morphFrameSum += m.frameNum;
+  morphWeightSum += m.weight;
+}
 const md = vmd.metadata;
 process.stdout.write(JSON.stringify({
   magic: md.magic, name: md.name,
@@ -33,5 +38,5 @@ process.stdout.write(JSON.stringify({
   firstMotion: key(vmd.motions[0]), lastMotion: key(vmd.motions[vmd.motions.length - 1]),
   firstMorph: morph(vmd.morphs[0]), lastMorph: morph(vmd.morphs[vmd.morphs.length - 1]),
   firstCamera: cam((vmd.cameras || [])[0]), lastCamera: cam((vmd.cameras || [])[(vmd.cameras || []).length - 1]),
-  frameSum, posSum, rotSum, camSum,
+  frameSum, posSum, rotSum, camSum, morphFrameSum, morphWeightSum,
 }));
