@@ -18,6 +18,12 @@ from . import __version__
 from .io import interrupts, progress
 from .errors import GpchoreoError
 
+#: The arguments (``dest`` names) that are file or folder names: their length is checked before any work.
+PATH_ARGUMENTS = ("input", "inputs", "song", "motion", "dance", "file", "output", "plot", "style", "beats",
+                  "audio", "model", "preview", "preview_model", "view", "export", "corpus", "browser")
+#: Errors of the system around a command (not bugs): one line, exit code 2.
+_SYSTEM_ERRNOS = {"ENAMETOOLONG", "ENOSPC", "EDQUOT", "EROFS", "EFBIG", "ELOOP", "EMFILE", "ENXIO"}
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse, with a mistake reported in one line (the usage text is one ``--help`` away)."""
@@ -86,23 +92,46 @@ def entry() -> int:
     return rc
 
 
+def check_path_arguments(args) -> None:
+    """InvalidFileError "file name too long" for any file argument no filesystem here can hold."""
+    from .io.paths import check_name_length
+
+    for dest in PATH_ARGUMENTS:
+        value = getattr(args, dest, None)
+        for v in value if isinstance(value, list) else [value]:
+            if isinstance(v, str):
+                check_name_length(v)
+
+
+def _system_error(exc: OSError) -> bool:
+    import errno
+
+    return isinstance(exc, (FileNotFoundError, IsADirectoryError, PermissionError, NotADirectoryError)) or \
+        errno.errorcode.get(exc.errno) in _SYSTEM_ERRNOS
+
+
 def _run(args) -> int:
     """Run the chosen command; user mistakes become one line on stderr and exit code 2."""
+    from .io.paths import printable
+
     try:
+        check_path_arguments(args)
         rc = args.func(args)
         interrupts.raise_if_interrupted()  # a signal whose exception a library swallowed
     except GpchoreoError as exc:
-        print(f"gpchoreo: error: {exc}", file=sys.stderr)
-        return 2
-    except (FileNotFoundError, IsADirectoryError, PermissionError, NotADirectoryError) as exc:
-        name = exc.filename if exc.filename is not None else ""
-        print(f"gpchoreo: error: {name}: {exc.strerror}", file=sys.stderr)
+        print(f"gpchoreo: error: {printable(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         # `gpchoreo info X | head`: the reader left; stop quietly (and keep Python's exit flush quiet too)
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:
+        if not _system_error(exc):
+            raise
+        name = printable(exc.filename) + ": " if exc.filename is not None else ""
+        print(f"gpchoreo: error: {name}{printable(exc.strerror or exc)}", file=sys.stderr)
+        return 2
     return int(rc or 0)
 
 

@@ -52,3 +52,8 @@ class NotFittedError(GpchoreoError, RuntimeError):
 
 class NoBeatError(GpchoreoError):
     """No steady beat could be found in a song or a motion."""
+
+
+class OutputError(GpchoreoError):
+    """An output that could not be written (disk full, quota, read-only filesystem, ...); the earlier
+    file, if any, is left as it was."""

@@ -104,15 +104,17 @@ def run(args) -> int:
     from ..io.audio import load_audio
     from ..music.beatgrid import write_grid
     from ..io.progress import info, warn
+    from ..io.paths import printable
 
     path = args.input
     opts = grid_options(args)  # checked also for a .vmd, whose grid does not go through grid_for_song
     inputs = [path] + ([args.beats] if getattr(args, "beats", None) else [])
+    from ..io.atomic import check_distinct_outputs, check_output_path, summary_file
+
     for out in (args.output, args.plot):
         if out is not None:
-            from ..io.atomic import check_output_path
-
-            check_output_path(out, inputs)
+            check_output_path(out, inputs, binary=out is args.plot)
+    check_distinct_outputs([("-o", args.output), ("--plot", args.plot)])
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ParameterError(f"{args.plot}: --plot writes a PNG file (name it .png)")
     name = os.path.basename(path)
@@ -133,9 +135,10 @@ def run(args) -> int:
         _plot(args.plot, grid, curve, name, inputs, conf=confidence_of(grid))
     conf = confidence_of(grid)
     sure = f", {conf.describe()}" if conf is not None else ""
-    print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, {grid.n_bars} bars, {len(grid)} beats, "
-          f"first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
-          f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar")
+    print(printable(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, {grid.n_bars} bars, "
+                    f"{len(grid)} beats, first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
+                    f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar"),
+          file=summary_file(args.output))   # after `-o -` the grid has standard output to itself
     warning = doubt_warning(conf, path)
     if warning:
         warn(warning)

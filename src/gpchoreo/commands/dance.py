@@ -106,7 +106,7 @@ def warn_if_doubtful(grid, song) -> bool:
 
 
 def run(args) -> int:
-    from ..io.atomic import check_output_path, is_special_file
+    from ..io.atomic import check_distinct_outputs, check_output_path, is_stream
     from ..io.audio import load_audio
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
@@ -115,10 +115,13 @@ def run(args) -> int:
 
     options = dance_options(args)
     grid_opts = grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):  # -o dance.mp4 meant as the video
+    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):  # -o dance.mp4 meant as the video
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
     inputs = [f for f in (args.song, args.style, args.beats, args.preview_model, args.view) if f is not None]
-    check_output_path(args.output, inputs)
+    check_output_path(args.output, inputs, binary=True)
+    check_distinct_outputs([("-o", args.output), ("--preview", args.preview)])
+    if args.view and is_stream(args.output):
+        raise ParameterError(f"--view plays the dance from its file: give -o DANCE.vmd, not {args.output}")
     preview_skeleton = None
     if args.preview:
         # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either

@@ -109,7 +109,8 @@ def run(args) -> int:
         raise ParameterError("--reference needs --corpus MANIFEST (the real dances to compare with)")
     if args.system == "random-bars" and not args.corpus:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
-    if args.output and not str(args.output).lower().endswith(".vmd"):
+    from ..io.atomic import is_stream, summary_file
+    if args.output and not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
     entries = _corpus(args)
     if args.output:
@@ -117,7 +118,7 @@ def run(args) -> int:
         from ..learn.corpus import files_read
         inputs = [f for f in (args.dance, args.audio, args.style, args.beats, args.model, args.corpus) if f]
         inputs += files_read(entries or [])
-        check_output_path(args.output, inputs)
+        check_output_path(args.output, inputs, binary=True)
     skeleton = None
     if args.model:
         from ..body.skeleton import load_skeleton
@@ -145,18 +146,20 @@ def run(args) -> int:
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
+    out = summary_file(args.output)   # after `-o -` the dance has standard output to itself
     if args.json:
-        doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
-               "audio_start_frame": args.audio_start_frame, "metrics": result,
+        from ..io.paths import printable
+        doc = {"dance": args.dance and printable(args.dance), "system": args.system,
+               "audio": printable(args.audio), "audio_start_frame": args.audio_start_frame, "metrics": result,
                "descriptions": {k: METRICS[k][0] for k in result}}
-        json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
-        sys.stdout.write("\n")
+        json.dump(doc, out, indent=1, ensure_ascii=False)
+        out.write("\n")
     else:
         name = args.system or "dance"
         table = format_table({name: result}).splitlines()
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
-        print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
-        print(lag_note(result["beat_lag"], motion.fps))
+        print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)), file=out)
+        print(lag_note(result["beat_lag"], motion.fps), file=out)
     return 0
 
 

@@ -17,6 +17,11 @@ from ..errors import InvalidFileError, ParameterError
 
 SOUNDFILE_EXTS = {".wav", ".wave", ".flac", ".ogg", ".oga", ".aif", ".aiff"}
 _BLOCK = 1 << 16  # input frames per block
+#: Sample rates a song may have, in Hz: telephone quality to the highest studio rate. A header outside this
+#: is forged or broken (a 1 Hz WAV "holds" 12 hours in 88 KB, and resampling it would fill the memory).
+MIN_RATE, MAX_RATE = 8000, 384000
+#: The longest song, in seconds (4 hours: ~1.3 GB of samples at 22050 Hz).
+MAX_SONG_SECONDS = 4 * 3600.0
 
 
 class _Collector:
@@ -31,8 +36,8 @@ class _Collector:
         self.n = 0
         self.limit = limit
         self._tail = () if channels == 1 else (channels,)
-        # a header may promise anything: trust it up to 4 hours, grow beyond
-        size = min(expected, 4 * 3600 * 48000) if expected and expected > 0 else 1 << 20
+        # a header may promise anything: trust it up to the song limit at 48 kHz, grow beyond
+        size = min(expected, int(MAX_SONG_SECONDS) * 48000) if expected and expected > 0 else 1 << 20
         size = int(size * 1.01) + 8192  # resampler/decoder delay and rounding
         if limit is not None:
             size = min(size, limit)
@@ -73,6 +78,9 @@ class _Collector:
 
 
 def _check_path(path: str) -> None:
+    from .paths import check_name_length
+
+    check_name_length(path)
     if os.path.isdir(path):
         raise InvalidFileError(path, "is a directory, not an audio file")
     if not os.path.exists(path):
@@ -83,6 +91,17 @@ def _check_path(path: str) -> None:
         raise InvalidFileError(path, "empty file (0 bytes)")
 
 
+def _check_header(path: str, rate: float | None, seconds: float | None) -> None:
+    """InvalidFileError for a sample rate outside :data:`MIN_RATE`..:data:`MAX_RATE` or a claimed length
+    past :data:`MAX_SONG_SECONDS`: checked from the header, before anything is decoded."""
+    if rate is not None and not MIN_RATE <= rate <= MAX_RATE:
+        raise InvalidFileError(path, f"sample rate {rate:.0f} Hz in its header is outside "
+                                     f"{MIN_RATE // 1000}-{MAX_RATE // 1000} kHz (a broken or forged header)")
+    if seconds is not None and seconds > MAX_SONG_SECONDS:
+        raise InvalidFileError(path, f"its header claims {seconds / 3600:.1f} hours of audio; songs up to "
+                                     f"{MAX_SONG_SECONDS / 3600:g} hours are read")
+
+
 def _load_soundfile(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
     import soundfile as sf
     import soxr
@@ -90,6 +109,7 @@ def _load_soundfile(path: str, sr: int, mono: bool, limit: int | None) -> np.nda
     with sf.SoundFile(path) as f:
         in_sr = int(f.samplerate)
         channels = int(f.channels)
+        _check_header(path, in_sr, f.frames / in_sr if in_sr > 0 else None)
         out_ch = 1 if mono else channels
         coll = _Collector(limit, expected=int(np.ceil(f.frames * sr / in_sr)), channels=out_ch)
         stream = None if in_sr == sr else soxr.ResampleStream(in_sr, sr, out_ch, dtype="float32")
@@ -120,25 +140,35 @@ def _bytes_per_sample(subtype: str) -> int:
             "DOUBLE": 8, "ULAW": 1, "ALAW": 1}.get(subtype, 0)
 
 
-def _wav_data_bytes(path: str) -> int | None:
-    """The size a RIFF/WAVE file's header gives its data chunk, or None (not a WAV, or unknown).
+def _wav_header(path: str) -> tuple[int | None, int | None]:
+    """The sample rate (fmt chunk) and the data chunk's size a RIFF/WAVE file's header gives (None for
+    what is missing, unset or not a WAV).
 
     libsndfile trusts the file's length over the header, so a truncated download reads without a word;
-    the header still says how much there should have been.
+    the header still says how much there should have been. And libsndfile refuses a rate over 2**31 Hz
+    with only "SF_INFO struct incomplete": the rate is checked here first.
     """
     import struct
 
     with open(path, "rb") as f:
         head = f.read(1 << 16)
     if head[:4] != b"RIFF" or head[8:12] != b"WAVE":
-        return None
+        return None, None
+    rate = None
     pos = 12
     while pos + 8 <= len(head):
         cid, size = head[pos:pos + 4], struct.unpack("<I", head[pos + 4:pos + 8])[0]
+        if cid == b"fmt " and pos + 16 <= len(head):
+            rate = struct.unpack("<I", head[pos + 12:pos + 16])[0]
         if cid == b"data":
-            return None if size in (0, 0xFFFFFFFF) else size  # streamed WAVs leave it unset
+            return rate, None if size in (0, 0xFFFFFFFF) else size  # streamed WAVs leave it unset
         pos += 8 + size + (size & 1)
-    return None
+    return rate, None
+
+
+def _wav_data_bytes(path: str) -> int | None:
+    """The size a RIFF/WAVE file's header gives its data chunk, or None (not a WAV, or unknown)."""
+    return _wav_header(path)[1]
 
 
 def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
@@ -155,11 +185,13 @@ def _load_av(path: str, sr: int, mono: bool, limit: int | None) -> np.ndarray:
         stream = streams[0]
         if stream.codec_context is None:
             raise InvalidFileError(path, "no decoder for this file's audio codec")
-        expected = None
+        seconds = None
         if stream.duration is not None and stream.time_base is not None:
-            expected = int(float(stream.duration * stream.time_base) * sr)
+            seconds = float(stream.duration * stream.time_base)
         elif container.duration is not None:
-            expected = int(container.duration / 1e6 * sr)  # microseconds
+            seconds = container.duration / 1e6  # microseconds
+        _check_header(path, stream.codec_context.sample_rate or None, seconds)
+        expected = None if seconds is None else int(seconds * sr)
         coll = _Collector(limit, expected=expected, channels=1 if mono else 2)
         # keep the source layout and mix down here: FFmpeg's stereo->mono downmix scales by 1/sqrt(2),
         # which would make the level depend on the decoder; the mean matches the soundfile path
@@ -227,9 +259,12 @@ def load_audio(path, sr: int = 22050, mono: bool = True, max_duration: float | N
         raise ParameterError(f"sample rate must be positive, got {sr}")
     if max_duration is not None and not max_duration > 0:
         raise ParameterError(f"max_duration must be positive, got {max_duration}")
-    limit = None if max_duration is None else int(round(max_duration * sr))
+    # a header that lies about the length is still stopped at the song limit: memory stays bounded
+    longest = int(MAX_SONG_SECONDS * sr) + sr
+    limit = longest if max_duration is None else min(longest, int(round(max_duration * sr)))
     _check_path(path)
     ext = Path(path).suffix.lower()
+    _check_header(path, _wav_header(path)[0], None)
     samples = None
     first_error = None
     if ext in SOUNDFILE_EXTS:
@@ -247,6 +282,8 @@ def load_audio(path, sr: int = 22050, mono: bool = True, max_duration: float | N
             raise exc from None
     if samples.shape[0] == 0:
         raise InvalidFileError(path, "no audio samples in file")
+    if samples.shape[0] >= longest:
+        raise InvalidFileError(path, f"longer than {MAX_SONG_SECONDS / 3600:g} hours; songs up to that are read")
     if not np.all(np.isfinite(samples)):
         raise InvalidFileError(path, "audio contains NaN or infinite samples")
     return samples, sr

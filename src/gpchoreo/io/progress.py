@@ -17,12 +17,19 @@ def progress(iterable=None, total=None, desc: str = "", quiet: bool | None = Non
     return tqdm(iterable, total=total, desc=desc, disable=disable, unit=unit, leave=False)
 
 
+def _shown(msg: str) -> str:
+    """``msg`` with the file names in it readable: undecodable bytes and control characters escaped."""
+    from .paths import printable
+
+    return "\n".join(printable(line) for line in str(msg).split("\n"))
+
+
 def info(msg: str, quiet: bool | None = None) -> None:
     """Print a status line on stderr unless quiet."""
     if not (QUIET if quiet is None else quiet):
-        print(msg, file=sys.stderr)
+        print(_shown(msg), file=sys.stderr)
 
 
 def warn(msg: str) -> None:
     """Print a warning on stderr, even under ``--quiet``: the result is made, but the user should look."""
-    print(f"gpchoreo: warning: {msg}", file=sys.stderr)
+    print(f"gpchoreo: warning: {_shown(msg)}", file=sys.stderr)

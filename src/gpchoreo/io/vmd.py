@@ -469,4 +469,6 @@ def motion_to_vmd(motion, model_name: str | None = None, bones=None) -> VmdMotio
     keys = make_bone_keys(np.tile(np.array(raw, dtype="S15"), n_f),
                           np.repeat(frames, n_b), pos, quat)
     name = motion.model_name if model_name is None else model_name
+    if name and not name.isprintable():
+        raise ParameterError(f"model name {name!r}: printable characters only (no control characters)")
     return VmdMotion(model_name_raw=encode_name(name or "", 20, "model name"), bone_keys=keys)

@@ -114,8 +114,12 @@ def check_song_offset(entry: CorpusEntry, motion, grid: BeatGrid) -> str | None:
     lag, n = grid_lag(motion, grid)
     if n == 0 or abs(lag) <= MAX_SONG_LAG:
         return None
+    fit = entry.audio_start_frame + lag
+    if fit < 0:   # offsets start at frame 0: name the first one a whole number of beats later
+        beat = motion.fps * 60.0 / grid.tempo
+        fit = int(round(fit + np.ceil(-fit / beat) * beat))
     return (f"its pauses fall {abs(lag)} frames {'before' if lag < 0 else 'after'} its song's beats at "
-            f"audio_start_frame = {entry.audio_start_frame}; audio_start_frame = {entry.audio_start_frame + lag} "
+            f"audio_start_frame = {entry.audio_start_frame}; audio_start_frame = {fit} "
             f"would fit, or a whole number of beats from it (the offset was used as given; check it)")
 
 

@@ -136,6 +136,9 @@ class DanceOptions:
         if not 0 <= self.audio_start_frame <= MAX_AUDIO_START_FRAME:
             raise ParameterError(f"--audio-start-frame must be 0..{MAX_AUDIO_START_FRAME} (one hour), "
                                  f"got {self.audio_start_frame}")
+        if not self.model_name.isprintable():   # a newline or \x01 would go raw into the .vmd header
+            raise ParameterError(f"--model-name {self.model_name!r}: printable characters only (no control "
+                                 f"characters)")
         try:
             n_bytes = len(self.model_name.encode("cp932"))
         except UnicodeEncodeError:
