@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..io.vmd import ShowIkKey, VmdMotion, encode_name, motion_to_vmd
 
 #: IK bones of the standard set that a generated dance relies on (feet follow the 足ＩＫ targets).
@@ -28,10 +30,48 @@ def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
     keys : {"full", "reduced"}
         One linear key per frame and bone, or reduced keys with fitted Bezier curves.
     """
+    held = held_frames(motion)
     if keys == "reduced":
-        from .keyreduce import reduce_keys
-        vmd = reduce_keys(motion)
+        vmd = _reduced_between_holds(motion, held)
         vmd.model_name_raw = encode_name(model_name or "", 20, "model name")
     else:
-        vmd = motion_to_vmd(motion, model_name=model_name)
+        vmd = motion_to_vmd(motion, model_name=model_name, keep=None if not held.any() else ~held)
     return enable_ik(vmd)
+
+
+def held_frames(motion) -> np.ndarray:
+    """Frames inside a held pose: every bone exactly as on the frame before and the frame after.
+
+    A key there adds nothing (the keys at the hold's ends replay it under any interpolation), and a
+    silent lead-in (``--audio-start-frame 108000``: an hour before the song) would otherwise cost a key
+    per frame and bone. A dance that moves on every frame has none, so its keys stay as they were.
+
+    Returns
+    -------
+    ndarray of bool, shape (n_frames,)
+    """
+    n = motion.n_frames
+    same = np.zeros(max(n - 1, 0), dtype=bool)   # frame i+1 equals frame i
+    if n > 1:
+        same = np.all(motion.positions[1:] == motion.positions[:-1], axis=(1, 2)) & \
+            np.all(motion.quaternions[1:] == motion.quaternions[:-1], axis=(1, 2))
+    held = np.zeros(n, dtype=bool)
+    if n > 2:
+        held[1:-1] = same[:-1] & same[1:]
+    return held
+
+
+def _reduced_between_holds(motion, held: np.ndarray):
+    """Reduced keys of each moving stretch between held poses (the holds need no keys inside)."""
+    from .keyreduce import reduce_keys
+
+    if not held.any():
+        return reduce_keys(motion)
+    # a moving stretch runs from a hold's last frame to the next hold's first frame, both keyed
+    edges = np.flatnonzero(np.diff(np.r_[False, held, False].astype(np.int8)))
+    starts = np.r_[0, edges[1::2]]                 # frame 0 and each hold's last frame
+    stops = np.r_[edges[0::2], motion.n_frames]    # after each hold's first frame, and the end
+    parts = [reduce_keys(motion.frames(a, b)) for a, b in zip(starts, stops)]
+    vmd = parts[0]
+    vmd.bone_keys = np.concatenate([v.bone_keys for v in parts])
+    return vmd

@@ -18,3 +18,14 @@ def check_seed(n: int) -> int:
     if not 0 <= n < 2 ** 63:
         raise ParameterError(f"--seed must be a whole number >= 0, got {n}")
     return n
+
+
+def refuse_ignored(winner: str | None, others) -> None:
+    """ParameterError naming the first option of ``others`` (pairs of option and value, None when not
+    given) that ``winner`` (the option that decides, or None) would make the command ignore."""
+    if winner is None:
+        return
+    for option, value in others:
+        if value is not None:
+            raise ParameterError(f"{option} would be ignored: the beats come from {winner}; drop {option} "
+                                 f"(or {winner})")

@@ -40,8 +40,12 @@ def run(args) -> int:
 
     # --beats/--bpm/--offset/--meter checked as the other commands check them
     GridOptions(beats=args.beats, bpm=args.bpm, offset=args.offset, meter=args.meter)
-    from ._checks import check_audio_start_frame
+    from ._checks import check_audio_start_frame, refuse_ignored
     check_audio_start_frame(args.audio_start_frame)
+    # a grid comes from the first of --beats, --audio, --bpm: the options after the winner would be ignored
+    winner = "--beats" if args.beats else "--audio" if args.audio else None
+    refuse_ignored(winner, [("--audio", args.audio if args.beats else None), ("--bpm", args.bpm),
+                            ("--offset", args.offset), ("--meter", args.meter)])
     if args.audio_start_frame and not (args.audio or args.beats):
         raise ParameterError("--audio-start-frame places the song of --audio or --beats; give one of them")
     if not str(args.output).lower().endswith(".npz"):

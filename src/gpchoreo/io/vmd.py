@@ -433,7 +433,7 @@ def make_bone_keys(names, frames, positions, quaternions, interpolation=None) ->
     return keys
 
 
-def motion_to_vmd(motion, model_name: str | None = None, bones=None) -> VmdMotion:
+def motion_to_vmd(motion, model_name: str | None = None, bones=None, keep=None) -> VmdMotion:
     """A VMD with one linear key per frame and bone of a dense :class:`~gpchoreo.body.motion.Motion`.
 
     Parameters
@@ -444,6 +444,8 @@ def motion_to_vmd(motion, model_name: str | None = None, bones=None) -> VmdMotio
         default ``motion.model_name``.
     bones : sequence of str, optional
         The bones to write (default all of ``motion.bone_names``).
+    keep : ndarray of bool, shape (n_frames,), optional
+        The frames to key (default all).
 
     Returns
     -------
@@ -463,9 +465,11 @@ def motion_to_vmd(motion, model_name: str | None = None, bones=None) -> VmdMotio
     frames = np.rint(motion.times * 30.0).astype(np.int64)
     if frames.size and frames.min() < 0:
         raise ParameterError("motion starts before VMD frame 0")
+    rows = slice(None) if keep is None else np.asarray(keep, dtype=bool)
+    frames = frames[rows]
     n_f, n_b = len(frames), len(idx)
-    pos = motion.positions[:, idx].reshape(-1, 3)
-    quat = motion.quaternions[:, idx].reshape(-1, 4)
+    pos = motion.positions[rows][:, idx].reshape(-1, 3)
+    quat = motion.quaternions[rows][:, idx].reshape(-1, 4)
     keys = make_bone_keys(np.tile(np.array(raw, dtype="S15"), n_f),
                           np.repeat(frames, n_b), pos, quat)
     name = motion.model_name if model_name is None else model_name
