@@ -16,11 +16,16 @@ def _corpus():
         return tomllib.load(f)
 
 
+def require_data() -> Path:
+    """The real data folder, or the one clear failure (also when called at collection, by a module)."""
+    if not DATA.is_dir():
+        pytest.fail(f"real data not found at {DATA}: CI must place shared/ beside the repository", pytrace=False)
+    return DATA
+
+
 @pytest.fixture(scope="session")
 def data_dir() -> Path:
-    if not DATA.is_dir():
-        pytest.fail(f"real data not found at {DATA}: CI must place shared/ beside the repository")
-    return DATA
+    return require_data()
 
 
 @pytest.fixture(scope="session")
@@ -30,7 +35,7 @@ def corpus() -> dict:
 
 def all_vmd_files() -> list[Path]:
     """Every real .vmd under ../shared/data (dances and non-dances), sorted."""
-    return sorted(DATA.rglob("*.vmd"))
+    return sorted(require_data().rglob("*.vmd"))
 
 
 #: The real models: the MMD-bundled PMD (standard bones) and a PMX 2.0 with the full standard set.

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import all_vmd_files
+from conftest import require_data
 from gpchoreo.body import quat as Q
 from gpchoreo.errors import ParameterError
 from gpchoreo.io.bezier import curves_from_interpolation, interpolation_block
@@ -13,7 +13,7 @@ from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
 from gpchoreo.body.keyreduce import reduce_keys
 from gpchoreo.body.motion import Motion, load_motion, sample_vmd
 
-WAVEFILE = [f for f in all_vmd_files() if f.name == "wavefile_v2.vmd"][0]
+WAVEFILE = require_data() / "dances" / "wavefile" / "wavefile_v2.vmd"
 
 
 @pytest.fixture(scope="module")

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from conftest import all_vmd_files
+from conftest import require_data
 from gpchoreo.body import quat as Q
 from gpchoreo.io.bezier import bezier_progress, curves_from_interpolation
 from gpchoreo.io.vmd import LINEAR_INTERPOLATION, VmdMotion, make_bone_keys, motion_to_vmd, read_vmd
 from gpchoreo.body.motion import load_motion, sample_vmd
 
-WAVEFILE = [f for f in all_vmd_files() if f.name == "wavefile_v2.vmd"][0]
+WAVEFILE = require_data() / "dances" / "wavefile" / "wavefile_v2.vmd"
 
 
 def block(x=(20, 20, 107, 107), y=(20, 20, 107, 107), z=(20, 20, 107, 107), r=(20, 20, 107, 107),

@@ -218,7 +218,8 @@ def _check(path, inputs, binary: bool) -> _Target:
     if not parent.is_dir():
         raise ParameterError(f"{t.shown}: output folder {printable(parent)} does not exist")
     if not os.access(parent, os.W_OK):
-        raise ParameterError(f"{t.shown}: output folder {printable(parent)} is not writable")
+        why = "Read-only file system" if os.statvfs(parent).f_flag & os.ST_RDONLY else "Permission denied"
+        raise ParameterError(f"{t.shown}: output folder {printable(parent)} is not writable ({why})")
     _probe_writable(t, parent)
     return t
 
@@ -318,6 +319,15 @@ def _open_in_place(t: _Target, mode: str):
         if t.fd in (1, 2):
             (sys.stdout if t.fd == 1 else sys.stderr).flush()   # what was printed comes first
         return os.fdopen(os.dup(t.fd), mode)
+    if stat.S_ISSOCK(os.stat(t.stream).st_mode):   # open() cannot: connect to the listener
+        import socket
+
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            sock.connect(t.stream)
+            return sock.makefile(mode)
+        finally:
+            sock.close()   # the file object keeps the connection until it is closed
     return open(t.stream, mode)
 
 
