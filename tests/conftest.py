@@ -53,3 +53,16 @@ def miku():
 def tsumi():
     from gpchoreo.body.skeleton import load_skeleton
     return load_skeleton(PMX)
+
+
+@pytest.fixture(scope="session")
+def click_song(tmp_path_factory) -> Path:
+    """A 6-s click track at 120 BPM (a 30-ms 880 Hz tone every 0.5 s), 22050 Hz mono WAV."""
+    import numpy as np
+    import soundfile as sf
+
+    path = tmp_path_factory.mktemp("clicks") / "song.wav"
+    sr = 22050
+    t = np.arange(sr * 6) / sr
+    sf.write(path, (np.sin(2 * np.pi * 880 * t) * (np.mod(t, 0.5) < 0.03)).astype(np.float32), sr)
+    return path

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import soundfile as sf
 
 from gpchoreo.cli import main
 
@@ -37,12 +36,8 @@ def _wav(path: Path, rate: int, n_samples: int = 44100, sparse_bytes: int = 0) -
 
 
 @pytest.fixture(scope="module")
-def song(tmp_path_factory):
-    path = tmp_path_factory.mktemp("song") / "song.wav"
-    sr = 22050
-    t = np.arange(sr * 6) / sr
-    sf.write(path, (np.sin(2 * np.pi * 880 * t) * (np.mod(t, 0.5) < 0.03)).astype(np.float32), sr)
-    return path
+def song(click_song):
+    return click_song
 
 
 # ------------------------------------------------------------------ audio headers

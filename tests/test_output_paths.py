@@ -12,9 +12,7 @@ import subprocess
 import sys
 import threading
 
-import numpy as np
 import pytest
-import soundfile as sf
 
 from gpchoreo.cli import main
 from gpchoreo import errors
@@ -22,12 +20,8 @@ from gpchoreo.io.atomic import atomic_write
 
 
 @pytest.fixture(scope="module")
-def song(tmp_path_factory):
-    path = tmp_path_factory.mktemp("song") / "song.wav"
-    sr = 22050
-    t = np.arange(sr * 6) / sr
-    sf.write(path, (np.sin(2 * np.pi * 880 * t) * (np.mod(t, 0.5) < 0.03)).astype(np.float32), sr)
-    return path
+def song(click_song):
+    return click_song
 
 
 @pytest.fixture(scope="module")
