@@ -47,6 +47,16 @@ class _Target:
     file: Path | None = None   # the regular file (existing or new) written atomically
 
 
+def in_system_folder(path) -> bool:
+    """True for a path in /dev, /proc or /sys (resolved), where nothing new is created."""
+    return _in_system_dir(os.path.realpath(path))
+
+
+def temp_prefix(out) -> str:
+    """A short prefix for a temporary file or folder beside ``out`` (so every legal name leaves room)."""
+    return _temp_affixes(Path(out), "")[0]
+
+
 def _in_system_dir(path: str) -> bool:
     if path == "/dev/shm" or path.startswith("/dev/shm/"):   # a plain tmpfs for files
         return False

@@ -317,8 +317,14 @@ def check_export_target(page: ViewerPage, folder) -> Path:
     Path
         The folder, resolved.
     """
+    from ..io.atomic import STDOUT, in_system_folder
+
     check_page(page)
     out = Path(folder)
+    if os.fspath(folder) == STDOUT:
+        raise ParameterError("--export writes a folder of files; it cannot go to standard output (name a folder)")
+    if out.is_symlink():   # the folder would be renamed over the link
+        raise ParameterError(f"{out}: --export needs a new or empty folder, not a link (name the folder itself)")
     if out.exists():
         if not out.is_dir():
             raise ParameterError(f"{out}: --export needs a folder, and this is a file")
@@ -333,6 +339,9 @@ def check_export_target(page: ViewerPage, folder) -> Path:
             raise ParameterError(f"{out}: --export folder holds an input file ({inp.name})")
     if not real.parent.is_dir():
         raise ParameterError(f"{out}: folder {real.parent} does not exist")
+    if in_system_folder(real.parent):
+        raise ParameterError(f"{out}: cannot write in folder {real.parent} (a system folder: no new files are "
+                             f"made there)")
     if not os.access(real.parent, os.W_OK):
         raise ParameterError(f"{out}: folder {real.parent} is not writable")
     return real
@@ -353,7 +362,9 @@ def export(page: ViewerPage, folder) -> Path:
     real = check_export_target(page, out)
     parent = real.parent
     table = page_files(page)
-    stage = Path(tempfile.mkdtemp(prefix=f".{real.name}.", dir=parent))
+    from ..io.atomic import temp_prefix
+
+    stage = Path(tempfile.mkdtemp(prefix=temp_prefix(real), dir=parent))
     try:
         for rel, src in table.items():
             dst = stage.joinpath(*PurePosixPath(rel).parts)
