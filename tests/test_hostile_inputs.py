@@ -154,16 +154,19 @@ def test_without_the_real_data_collection_says_so(tmp_path):
 
 
 # ------------------------------------------------------------------ a silent lead-in
+LEAD_IN = 27000
+
 @pytest.fixture(scope="module")
 def lead_in_dance(song):
-    """The same dance with no lead-in and with an hour of it (108000 frames before the song)."""
+    """The same dance with no lead-in and with 15 minutes of it (27000 frames before the song; the keys of
+    the hold do not depend on its length, an hour's 108000 frames only take longer to test)."""
     import gpchoreo
     from gpchoreo.make.options import DanceOptions
     from gpchoreo.music.beatgrid import BeatGrid
 
     grid = BeatGrid.from_bpm(120, 0.0, 4, 6.0)
     return {asf: gpchoreo.dance(str(song), grid=grid, options=DanceOptions(audio_start_frame=asf))
-            for asf in (0, 108000)}
+            for asf in (0, LEAD_IN)}
 
 
 @pytest.mark.parametrize("keys", ["full", "reduced"])
@@ -172,14 +175,14 @@ def test_a_silent_lead_in_costs_no_keys(lead_in_dance, keys):
     from gpchoreo.body.motion import sample_vmd
     from gpchoreo.io.vmd import read_vmd_bytes, vmd_to_bytes
 
-    plain, led = lead_in_dance[0], lead_in_dance[108000]
+    plain, led = lead_in_dance[0], lead_in_dance[LEAD_IN]
     small, big = (dance_to_vmd(m, "gpchoreo", keys) for m in (plain, led))
-    # the hold, then a half-second ramp into the first move: a few hundred keys more, not 108000 x 16
+    # the hold, then a half-second ramp into the first move: a few hundred keys more, not 27000 x 16
     assert len(big.bone_keys) < len(small.bone_keys) + 30 * plain.n_bones
     assert len(vmd_to_bytes(big)) < 1.2 * len(vmd_to_bytes(small)) + 10_000
     # what MMD plays is the dense motion: the hold included (sampled at its start, middle and end)
     back = sample_vmd(read_vmd_bytes(vmd_to_bytes(big)), bones=led.bone_names, n_frames=led.n_frames)
-    for f in (0, 54000, 107990, 108000, led.n_frames - 1):
+    for f in (0, LEAD_IN // 2, LEAD_IN - 10, LEAD_IN, led.n_frames - 1):
         assert np.abs(back.positions[f] - led.positions[f]).max() < 0.011
         dots = np.abs(np.sum(back.quaternions[f] * led.quaternions[f], axis=-1))
         assert np.degrees(2 * np.arccos(np.clip(dots, -1, 1))).max() < 0.51

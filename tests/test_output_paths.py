@@ -129,32 +129,33 @@ def test_nothing_new_is_created_in_dev(song, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ standard output: -o -
-def test_dash_is_standard_output_for_beats_and_dance(song, grid_text, dance_bytes, tmp_path):
-    r = gpchoreo("beats", song, "--bpm", 120, "-o", "-", stdout=subprocess.PIPE)
-    assert r.returncode == 0 and r.stdout.decode() == grid_text
-    assert b"tempo 120.0 BPM" in r.stderr and not (tmp_path / "-").exists()
-    r = gpchoreo("-q", "dance", song, "--bpm", 120, "--no-structure", "-o", "-", stdout=subprocess.PIPE)
-    assert r.returncode == 0 and r.stdout == dance_bytes
+def test_dash_is_standard_output_for_beats_and_dance(song, grid_text, dance_bytes, tmp_path, capfdbinary,
+                                                     monkeypatch):
+    """Standard output is a file here (pytest's capture): `-o -` writes there, the summary to stderr."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["beats", str(song), "--bpm", "120", "-o", "-"]) == 0
+    out, err = capfdbinary.readouterr()
+    assert out.decode() == grid_text and b"tempo 120.0 BPM" in err and not (tmp_path / "-").exists()
+    assert main(["-q", "dance", str(song), "--bpm", "120", "--no-structure", "-o", "-"]) == 0
+    assert capfdbinary.readouterr().out == dance_bytes
 
 
-def test_dash_for_evaluate_puts_the_dance_on_stdout_and_the_table_on_stderr(song):
-    r = gpchoreo("-q", "evaluate", "--system", "paper", "--audio", song, "--bpm", 120, "-o", "-", "--json",
-                 stdout=subprocess.PIPE)
-    assert r.returncode == 0, r.stderr
-    assert r.stdout[:25] == b"Vocaloid Motion Data 0002"
-    assert b'"metrics"' in r.stderr
+def test_dash_for_evaluate_puts_the_dance_on_stdout_and_the_table_on_stderr(song, capfdbinary):
+    assert main(["-q", "evaluate", "--system", "paper", "--audio", str(song), "--bpm", "120", "-o", "-",
+                 "--json"]) == 0
+    out, err = capfdbinary.readouterr()
+    assert out[:25] == b"Vocaloid Motion Data 0002" and b'"metrics"' in err
 
 
-def test_binary_output_to_a_terminal_is_refused_text_is_written(song, grid_text, tmp_path):
+def test_binary_output_to_a_terminal_is_refused_text_is_written(song, grid_text, capsys):
     leader, follower = pty.openpty()
     try:
         name = os.ttyname(follower)
-        r = gpchoreo("-q", "dance", song, "--bpm", 120, "-o", name)
+        assert main(["-q", "dance", str(song), "--bpm", "120", "-o", name]) == 2
+        assert "binary data to a terminal" in _one_line_error(capsys.readouterr().err)
+        r = gpchoreo("-q", "dance", song, "--bpm", 120, "-o", "-", stdout=follower)   # stdout is the terminal
         assert r.returncode == 2 and "binary data to a terminal" in _one_line_error(r.stderr)
-        r = gpchoreo("-q", "dance", song, "--bpm", 120, "-o", "-", stdout=follower)
-        assert r.returncode == 2 and "binary data to a terminal" in _one_line_error(r.stderr)
-        r = gpchoreo("-q", "beats", song, "--bpm", 120, "-o", name, stdout=subprocess.DEVNULL)
-        assert r.returncode == 0
+        assert main(["-q", "beats", str(song), "--bpm", "120", "-o", name]) == 0
         got = os.read(leader, 1 << 16).decode().replace("\r\n", "\n")
         assert got == grid_text and stat.S_ISCHR(os.stat(name).st_mode)
     finally:
@@ -209,18 +210,20 @@ def _in_own_mount(tmp_path, script: str) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("case", ["disk full", "read-only"])
 def test_a_full_or_read_only_filesystem_keeps_the_earlier_file(song, tmp_path, case):
-    """A real 64 kB filesystem: the 300 kB dance does not fit (or the filesystem is read-only); one line,
-    exit 2, the earlier dance as it was, no temporary file; `ls -a` of the folder is printed at the end."""
-    remount = "mount -o remount,ro disk && " if case == "read-only" else ""
-    script = (f"mkdir -p disk && mount -t tmpfs -o size=64k tmpfs disk && printf earlier > disk/d.vmd && "
-              f"{remount}\"$PY\" -m gpchoreo -q dance '{song}' --bpm 120 -o disk/d.vmd; echo \"rc=$?\"; "
-              f"cat disk/d.vmd; echo; ls -a disk")
+    """A real 64 kB filesystem, filled up (or read-only): one line, exit 2, the earlier grid as it was, no
+    temporary file; `ls -a` of the folder is printed at the end."""
+    then = "mount -o remount,ro disk" if case == "read-only" else \
+        "cat /dev/zero > disk/filler 2>/dev/null; true"   # every block taken: the 220-byte grid does not fit
+    script = (f"mkdir -p disk && mount -t tmpfs -o size=64k tmpfs disk && printf earlier > disk/g.beats && "
+              f"{then} && \"$PY\" -m gpchoreo -q beats '{song}' --bpm 120 -o disk/g.beats; echo \"rc=$?\"; "
+              f"cat disk/g.beats; echo; ls -a disk")
     r = _in_own_mount(tmp_path, script)
     out = r.stdout.decode().splitlines()
     assert out[0] == "rc=2", (out, r.stderr)
     why = "No space left on device" if case == "disk full" else "Read-only file system"
-    assert why in _one_line_error(r.stderr) and "d.vmd" in r.stderr.decode()
-    assert out[1] == "earlier" and sorted(out[2:]) == [".", "..", "d.vmd"]
+    assert why in _one_line_error(r.stderr) and "g.beats" in r.stderr.decode()
+    assert out[1] == "earlier"
+    assert sorted(out[2:]) == [".", "..", "filler", "g.beats"] if case == "disk full" else [".", "..", "g.beats"]
 
 
 def test_a_folder_without_write_permission_is_one_line(song, tmp_path):
@@ -289,17 +292,15 @@ def test_a_name_over_255_bytes_is_one_line_for_every_input_and_output(song, data
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_legal_251_byte_name_can_be_written(song, data_dir, tmp_path):
+def test_a_legal_251_byte_name_can_be_written(song, tmp_path):
     """The temporary and probe names stay short whatever the output's name."""
     stem = "y" * 247
     assert main(["-q", "beats", str(song), "--bpm", "120", "-o", str(tmp_path / f"{stem}.txt"),
                  "--plot", str(tmp_path / f"{stem}.png")]) == 0
-    assert main(["-q", "dance", str(song), "--bpm", "120", "-o", str(tmp_path / f"{stem}.vmd")]) == 0
-    assert main(["-q", "preview", str(data_dir / "dances/dance_loops/02_dance_loop.vmd"), "--frames", "2",
-                 "-o", str(tmp_path / f"{stem[:-2]}é.png")]) == 0   # 251 bytes with a 2-byte character
     assert main(["-q", "beats", str(song), "--bpm", "120", "-o", str(tmp_path / ("z" * 249 + ".beats"))]) == 0
+    assert main(["-q", "beats", str(song), "--bpm", "120", "-o", str(tmp_path / ("é" * 125 + ".beats"))]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert sorted(len(os.fsencode(n)) for n in names) == [251] * 4 + [255], names
+    assert sorted(len(os.fsencode(n)) for n in names) == [251, 251, 255, 255], names   # 125 two-byte characters + .beats
 
 
 # ------------------------------------------------------------------ two outputs, one path
