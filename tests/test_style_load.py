@@ -23,11 +23,11 @@ def _parts():
     return arrays, meta
 
 
-def _write(path, arrays, meta):
+def _write(path, arrays, meta, compress: bool = True):
     buf = io.BytesIO()
     payload = dict(arrays)
     payload["metadata"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
-    np.savez_compressed(buf, **payload)
+    (np.savez_compressed if compress else np.savez)(buf, **payload)
     path.write_bytes(buf.getvalue())
     return path
 
@@ -95,7 +95,7 @@ def test_the_dance_command_refuses_it_before_decoding_the_song(tmp_path, capsys)
 _JSON = st.recursive(st.none() | st.booleans() | st.integers(-10 ** 20, 10 ** 20) | st.floats() | st.text(max_size=5),
                      lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=5), c, max_size=3),
                      max_leaves=6)
-_GRID = BeatGrid.from_bpm(120, offset=0.5, meter=4, duration=8.0)
+_GRID = BeatGrid.from_bpm(120, offset=0.5, meter=4, duration=4.5)   # two bars: the fuzzed values get played
 _ARRAYS, _META = _parts()
 
 
@@ -119,14 +119,14 @@ def test_fuzzed_styles_load_or_refuse_and_a_loaded_one_dances(tmp_path, target, 
             with np.errstate(over="ignore"):
                 flat[index % flat.size] = value
             arrays[target] = flat.reshape(a.shape)
-    path = _write(tmp_path / "fuzz.npz", arrays, meta)
+    path = _write(tmp_path / "fuzz.npz", arrays, meta, compress=False)   # the values are fuzzed, not the zip
     try:
         style = load_style(path)
     except InvalidFileError as exc:
         assert str(exc).startswith(str(path))
         return
     try:
-        synthesize(style, _GRID, 8.0, DanceOptions(seed=1))
+        synthesize(style, _GRID, 4.5, DanceOptions(seed=1))
     except GpchoreoError:
         pass   # a one-line user error is fine; anything else would be a crash
 
