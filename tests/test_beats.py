@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from functools import lru_cache
 
@@ -246,21 +245,22 @@ def test_grid_for_song_sources(tmp_path):
             GridOptions(**bad)
 
 
-def test_beats_command(tmp_path):
+def test_beats_command(tmp_path, capsys):
+    from gpchoreo.cli import main
+
     out, png = tmp_path / "g.beats", tmp_path / "g.png"
     song = DATA / CLIPS["waltz"][0]
-    r = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(song), "-o", str(out),
-                        "--plot", str(png)], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert "meter 3" in r.stdout and "BPM" in r.stdout
+    assert main(["-q", "beats", str(song), "-o", str(out), "--plot", str(png)]) == 0
+    stdout = capsys.readouterr().out
+    assert "meter 3" in stdout and "BPM" in stdout
     g = read_grid(out)
     assert g.meter == 3 and png.stat().st_size > 10_000
     # a bad file: one line, exit 2, no output written
     bad = tmp_path / "bad.mp3"
     bad.write_bytes(b"\x00" * 1000)
-    r = subprocess.run([sys.executable, "-m", "gpchoreo", "beats", str(bad), "-o", str(tmp_path / "o.beats")],
-                       capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "bad.mp3" in r.stderr
+    assert main(["beats", str(bad), "-o", str(tmp_path / "o.beats")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "bad.mp3" in err
     assert not (tmp_path / "o.beats").exists()
 
 

@@ -3,8 +3,6 @@ checked against scipy, refusal of non-music only, the confidence on the grid, an
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from functools import lru_cache
 
 import numpy as np
@@ -181,15 +179,16 @@ def test_downbeat_shift_settles_the_phase_doubt():
     assert confidence_of(grid_for_song(DATA / rel, GridOptions(bpm=90), samples=y, sr=sr)) is None
 
 
-def test_beats_command_prints_confidence_and_warns(tmp_path):
+def test_beats_command_prints_confidence_and_warns(tmp_path, capsys):
     """The Brahms (tempo changes from ~150 to ~115 BPM) is tracked, not refused, and called doubtful."""
+    from gpchoreo.cli import main
+
     song = DATA / "songs_more/brahms_hungarian_dance_5.ogg"
     png = tmp_path / "b.png"
-    r = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(song), "--plot", str(png)],
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
-    assert "confidence" in r.stdout and "meter" in r.stdout and "BPM" in r.stdout
-    assert "doubtful" in r.stderr and "--bpm" in r.stderr and "--beats" in r.stderr
+    assert main(["-q", "beats", str(song), "--plot", str(png)]) == 0
+    out, err = capsys.readouterr()
+    assert "confidence" in out and "meter" in out and "BPM" in out
+    assert "doubtful" in err and "--bpm" in err and "--beats" in err
     assert png.stat().st_size > 10_000
 
 
