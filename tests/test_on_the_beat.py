@@ -8,6 +8,7 @@ list of songs, and a style trained on the whole corpus, are in benchmarks/lag.py
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 
@@ -24,15 +25,17 @@ def _period_frames(data_dir, name):
 
 
 def _lags(data_dir, name, seeds):
+    return [_lag(data_dir, name, seed) for seed in seeds]
+
+
+@functools.lru_cache(maxsize=None)
+def _lag(data_dir, name, seed):
+    """Beat lag and alignment of the built-in style's dance on a reference grid (shared by the tests)."""
     grid = read_grid(data_dir / "reference_beats" / f"{name}.beats")
     duration = float(grid.times[-1]) + 0.5
-    style = load_default_style()
-    out = []
-    for seed in seeds:
-        motion, _ = synthesize(style, grid, duration, DanceOptions(seed=seed))
-        r = evaluate_motion(motion, grid, 0, duration=duration)
-        out.append((r["beat_lag"], r["beat_align"]))
-    return out
+    motion, _ = synthesize(load_default_style(), grid, duration, DanceOptions(seed=seed))
+    r = evaluate_motion(motion, grid, 0, duration=duration)
+    return r["beat_lag"], r["beat_align"]
 
 
 def test_wavefile_short_dance_is_on_the_beat(data_dir):
