@@ -124,6 +124,17 @@ def test_train_refuses_the_options_its_song_would_override(data_dir, tmp_path, c
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("extra, option", [(["--seed", "3"], "--seed"), (["--style", "{style}"], "--style")])
+def test_evaluate_refuses_the_system_options_for_a_given_dance(data_dir, song, capsys, extra, option):
+    from gpchoreo.learn.style import default_style_path
+
+    vmd = data_dir / "dances/dance_loops/02_dance_loop.vmd"
+    extra = [e.format(style=default_style_path()) for e in extra]
+    assert main(["-q", "evaluate", str(vmd), "--audio", str(song), "--bpm", "120", *extra]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert f"{option} would be ignored" in line and "02_dance_loop.vmd wins" in line
+
+
 def test_the_song_offset_hint_is_a_value_the_option_takes(data_dir):
     """At offset 0 the dance's pauses fit 4 frames earlier: the hint names 9 (a beat later), not -4."""
     from gpchoreo.body.motion import load_motion

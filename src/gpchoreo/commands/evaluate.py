@@ -105,6 +105,9 @@ def run(args) -> int:
         raise ParameterError("give a DANCE.vmd to evaluate, or --system random-bars|paper|gpchoreo")
     if args.output and not args.system:
         raise ParameterError("-o/--output writes the dance made by --system; there is none to write")
+    if args.dance and (args.seed or args.style):   # they make the --system dance; a DANCE.vmd is taken as is
+        option = "--style" if args.style else "--seed"
+        raise ParameterError(f"{option} would be ignored: it makes the --system dance, and {args.dance} wins")
     if args.reference and not args.corpus:
         raise ParameterError("--reference needs --corpus MANIFEST (the real dances to compare with)")
     if args.system == "random-bars" and not args.corpus:
