@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ..errors import ParameterError
+from pathlib import Path
+
+from ..errors import InvalidFileError, ParameterError
 from ..body.motion import MAX_AUDIO_START_FRAME
 
 
@@ -29,3 +31,13 @@ def refuse_ignored(winner: str | None, others) -> None:
         if value is not None:
             raise ParameterError(f"{option} would be ignored: the beats come from {winner}; drop {option} "
                                  f"(or {winner})")
+
+
+def check_file(path, what: str) -> Path:
+    """A named input (``what``: "motion", "model", ...) that must be an existing file."""
+    p = Path(path)
+    if not p.exists():
+        raise InvalidFileError(p, f"{what} not found")
+    if not p.is_file():
+        raise InvalidFileError(p, f"{what} is not a file")
+    return p

@@ -18,6 +18,8 @@ def register(subparsers) -> None:
                                           "dance motion (.vmd); write them as time<TAB>beat_number lines.")
     p.add_argument("input", metavar="SONG_OR_VMD", help="audio file (wav, flac, ogg, mp3, m4a, ...) or .vmd")
     p.add_argument("-o", "--output", metavar="FILE", help="write the grid here (time<TAB>beat_number)")
+    p.add_argument("--explain", action="store_true", help="say how sure the tracker is of each part of the grid "
+                   "and every option that fixes it, the one to try first marked")
     p.add_argument("--plot", metavar="PNG", help="plot the onset envelope (or motion speed) with the grid")
     add_grid_arguments(p)
     p.set_defaults(func=run)
@@ -97,9 +99,10 @@ def _plot(png: str, grid, curve, title: str, inputs, conf=None) -> None:
 
 
 def run(args) -> int:
-    from ..music.confidence import doubt_warning
+    from ..music.confidence import doubt_explanation, doubt_warning
     from ..music.grid_options import grid_for_song
-    from ..music.tracking import compute_features, confidence_of
+    from ..music.features import compute_features
+    from ..music.tracking import confidence_of
     from ._grid import grid_options
     from ..io.audio import load_audio
     from ..music.beatgrid import write_grid
@@ -135,10 +138,13 @@ def run(args) -> int:
         _plot(args.plot, grid, curve, name, inputs, conf=confidence_of(grid))
     conf = confidence_of(grid)
     sure = f", {conf.describe()}" if conf is not None else ""
+    out = summary_file(args.output)   # after `-o -` the grid has standard output to itself
     print(printable(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, {grid.n_bars} bars, "
                     f"{len(grid)} beats, first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
-                    f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar"),
-          file=summary_file(args.output))   # after `-o -` the grid has standard output to itself
+                    f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar"), file=out)
+    if args.explain:
+        print("\n".join(printable(line) for line in doubt_explanation(conf, path)), file=out)
+        return 0
     warning = doubt_warning(conf, path)
     if warning:
         warn(warning)

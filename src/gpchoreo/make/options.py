@@ -78,7 +78,7 @@ class DanceOptions:
         With ``render="members"``: join costs (cluster sequence and member choice) are divided by the
         joined moves' size to this power (:func:`gpchoreo.make.members.relative_join_scale`). 0 =
         absolute costs (before): they favour small moves, and the dance moved 24 % less than its
-        style's bars (``benchmarks/energy_loss.py``); 1 over-corrects (112 %). 0.5 (default) was
+        style's bars (docs/variety.md); 1 over-corrects (112 %). 0.5 (default) was
         chosen on the 4 tuning dances (docs/variety.md, "Energy").
     member_options : MemberOptions, optional
         Weights of the member choice (:class:`gpchoreo.make.members.MemberOptions`).

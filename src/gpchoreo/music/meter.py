@@ -45,7 +45,7 @@ PUSHED = 0.5
 #: Weight of each of the two bar-level cues (:func:`bar_unity` of the chroma and of the bass chroma): the
 #: chord and the bass note hold through the bar that starts on beat 1 and change across its bar line, so
 #: a bar drawn from the wrong beat mixes two of them. Chosen on the TUNE part, whole songs and excerpts,
-#: leave one song out (``benchmarks/bar_phase.py --table``).
+#: leave one song out (``benchmarks/studies/bar_phase.py --table``).
 BAR_WEIGHT = 0.1
 PHASE_WEIGHTS = {"low": 1.0, "high": -1.0, "change": 1.0 - PUSHED, "change_pushed": PUSHED,
                  "bass_change": 1.0 - PUSHED, "bass_change_pushed": PUSHED, "loud": 0.25,
@@ -120,7 +120,7 @@ def beat_sync(feat, t: np.ndarray) -> dict:
 
     Parameters
     ----------
-    feat : tracking.Features
+    feat : features.Features
         Frame features.
     t : ndarray (n_beats,)
         Beat times, seconds.
@@ -222,7 +222,7 @@ def bar_novelty(chroma: np.ndarray, meter: int) -> np.ndarray:
     Cosine distance between the summed beat chroma of beats ``[i, i + 2 meter)`` and ``[i - 2 meter, i)``
     (0 where a window would leave the song). Phrases and chord progressions start on a bar line, so this
     was meant to be larger on beat 1 than on beat 3. No longer used by :func:`infer_meter_phase` (see the
-    module docstring); ``benchmarks/bar_phase.py`` still compares against it.
+    module docstring); ``benchmarks/studies/bar_phase.py`` still compares against it.
     """
     n = chroma.shape[0]
     span = 2 * meter
