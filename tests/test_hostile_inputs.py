@@ -124,6 +124,22 @@ def test_train_refuses_the_options_its_song_would_override(data_dir, tmp_path, c
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("extra, expected", [
+    ("-o {d}/a.mp4 --fps 1e-9", "--fps (the video's frame rate) must be 1..120 frames a second, got 1e-09"),
+    ("-o {d}/a.mp4 --fps 0.5", "must be 1..120"),
+    ("-o {d}/a.png --start 5 --end 5", "--end 5 s must be after --start 5 s"),
+    ("-o {d}/a.mp4 --start 5 --end 4.5", "--end 4.5 s must be after --start 5 s"),
+    ("-o {d}/a.png --start 500", "--start 500 s is past the end of the motion (87.83 s)"),
+    ("-o {d}/a.png --fps 15", "--fps would be ignored"),
+])
+def test_preview_ranges_mean_what_they_say_and_quote_the_users_values(data_dir, tmp_path, capsys, extra,
+                                                                      expected):
+    vmd = data_dir / "dances/galaxias/galaxias_miku_v2.vmd"    # its first key is past frame 0
+    assert main(["-q", "preview", str(vmd), *extra.format(d=tmp_path).split()]) == 2
+    assert expected in _one_line_error(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("extra, option", [(["--seed", "3"], "--seed"), (["--style", "{style}"], "--style")])
 def test_evaluate_refuses_the_system_options_for_a_given_dance(data_dir, song, capsys, extra, option):
     from gpchoreo.learn.style import default_style_path

@@ -94,6 +94,11 @@ def run(args) -> int:
     size = _parse_size(args.size)
     views = tuple(v.strip() for v in args.views.split(",") if v.strip())
     preview.check_options(views, size, VMD_FPS if args.fps is None else args.fps)
+    if kind == "png" and args.fps is not None:
+        raise ParameterError(f"--fps would be ignored: {out.name} is a sheet of still frames (--frames N sets "
+                             f"how many); name a .mp4 or .gif for a video")
+    if args.start is not None and args.end is not None and not args.end > args.start:   # both looks
+        raise ParameterError(f"--end {args.end:g} s must be after --start {args.start:g} s")
     from ._grid import grid_options
     grid_options(args)  # checked before any work, and also without a song (no grid_for_song then)
     if not 1 <= args.frames <= MAX_SHEET_FRAMES:  # each frame is a ~470x270 px cell of one PNG in memory

@@ -178,8 +178,8 @@ def check_options(views=("front", "side"), size=(960, 540), out_fps: float = 30.
     if not views or any(v not in VIEWS for v in views):
         raise ParameterError(f"views must be some of {', '.join(VIEWS)}, got {', '.join(views) or 'none'}")
     out_fps = float(out_fps)
-    if not (np.isfinite(out_fps) and 0 < out_fps <= 120):
-        raise ParameterError(f"frame rate must be in (0, 120] fps, got {out_fps}")
+    if not (np.isfinite(out_fps) and 1 <= out_fps <= 120):   # below 1 fps ffmpeg fails with its own words
+        raise ParameterError(f"--fps (the video's frame rate) must be 1..120 frames a second, got {out_fps:g}")
     w, h = _even(size[0]), _even(size[1])
     if not (64 <= w <= 7680 and 64 <= h <= 4320):
         raise ParameterError(f"size must be between 64x64 and 7680x4320 pixels, got {size[0]}x{size[1]}")
@@ -243,12 +243,14 @@ def render_dance_preview(motion, out_path, audio_path=None, audio_start_frame: i
     for name, value in (("--start", start), ("--end", end)):
         if value is not None and not (math.isfinite(value) and value >= 0):
             raise ParameterError(f"{name} must be finite seconds >= 0, got {value}")
+    if start is not None and end is not None and not end > start:   # in the user's values, before rounding
+        raise ParameterError(f"--end {end:g} s must be after --start {start:g} s")
     f0 = 0 if start is None else int(np.floor(max(0.0, float(start)) * motion.fps))
     f1 = n if end is None else int(min(n, np.ceil(float(end) * motion.fps) + 1))
     if f0 >= n:
-        raise ParameterError(f"start {start} s is past the end of the motion ({motion.duration:.2f} s)")
+        raise ParameterError(f"--start {start:g} s is past the end of the motion ({motion.duration:.2f} s)")
     if f1 <= f0:
-        raise ParameterError(f"end {end} s must be after start {start} s")
+        raise ParameterError(f"--end {end:g} s must be after --start {start:g} s")
     # Solve the kinematics of the clip only: IK is the slow part of a long dance.
     world, _ = forward_kinematics(motion.frames(f0, f1), skeleton, ik=ik)
     if title is None:
