@@ -308,8 +308,12 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     reduce = (lambda x, axis: np.max(x, axis=axis)) if variety == 0 else logsumexp
     beta = [None] * n_bars
     beta[-1] = np.zeros(len(rows[-1]))
+    pair = {}   # a song plays the same cluster pairs many times: each pair's member costs once
     for t in range(n_bars - 2, -1, -1):
-        s = (-pair_cost(rows[t], rows[t + 1]) - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
+        key = (int(clusters[t]), int(clusters[t + 1]))
+        if key not in pair:
+            pair[key] = pair_cost(rows[t], rows[t + 1])
+        s = (-pair[key] - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
         beta[t] = reduce(s, axis=1)
 
     chosen = np.empty(n_bars, dtype=np.int64)          # rows into pool
