@@ -226,8 +226,8 @@ def test_model_preview_mp4_has_video_and_audio(browser, session, dance, tmp_path
 
     out = tmp_path / "model.mp4"
     page = ViewerPage(motion=dance, model=PMX, audio=SONG)
-    render_model_preview(page, out, browser, start=3.0, end=5.0, out_fps=10, size=(320, 180), quiet=True,
-                         session=session)
+    render_model_preview(page, out, browser, start=3.0, end=5.0, out_fps=5, size=(320, 180), quiet=True,
+                         session=session)   # 10 frames: each is a SwiftShader render of the model
     with av.open(str(out)) as f:
         kinds = sorted(s.type for s in f.streams)
         video = f.streams.video[0]
@@ -235,7 +235,7 @@ def test_model_preview_mp4_has_video_and_audio(browser, session, dance, tmp_path
         assert (video.width, video.height) == (320, 180)
         duration = float(f.duration) / 1e6
     assert kinds == ["audio", "video"]
-    assert len(frames) == 20 and abs(duration - 2.0) < 0.15
+    assert len(frames) == 10 and abs(duration - 2.0) < 0.25
     assert np.abs(frames[0].astype(int) - frames[-1]).max(axis=2).mean() > 1  # the dance moved
 
 
