@@ -37,7 +37,8 @@ def _value(v) -> str:
     return repr(v) if isinstance(v, float) else str(v)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])   # test_cli_fuzz draws dance options too
+# 15 examples: test_cli_fuzz draws dance options (and output paths) as well
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(chosen=st.dictionaries(st.sampled_from(sorted(_OPTIONS)), st.none(), max_size=5), data=st.data(),
        flags=st.lists(st.sampled_from(_FLAGS), max_size=1, unique=True))
 def test_any_dance_options(song, tmp_path_factory, capsys, chosen, data, flags):
