@@ -20,8 +20,8 @@ _NUMBER = (st.integers(-10 ** 12, 10 ** 12) | st.floats(allow_nan=True, allow_in
 _PATH_KINDS = ["plain", "link to a file", "dangling link", "link to stdout", "-", "/dev/null", "/dev/full",
                "new in /dev", "folder", "too long", "251 bytes", "control characters", "not utf-8"]
 
-#: argv of each subcommand ({song}, {loop}, {galaxias}, {model}, {style} filled in), its outputs (option, suffix) and the
-#: options whose values are drawn.
+#: argv of each subcommand ({song}, {loop}, {galaxias}, {model}, {style} filled in), its outputs (option,
+#: suffix) and the options whose values are drawn.
 COMMANDS = {
     "beats": ("beats {song} --bpm 120", [("-o", ".beats"), ("--plot", ".png")],
               {"--meter": _NUMBER, "--offset": _NUMBER, "--downbeat-shift": _NUMBER, "--bpm-hint": _NUMBER}),

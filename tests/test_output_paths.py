@@ -300,7 +300,8 @@ def test_a_legal_251_byte_name_can_be_written(song, tmp_path):
     assert main(["-q", "beats", str(song), "--bpm", "120", "-o", str(tmp_path / ("z" * 249 + ".beats"))]) == 0
     assert main(["-q", "beats", str(song), "--bpm", "120", "-o", str(tmp_path / ("é" * 124 + "z.beats"))]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert sorted(len(os.fsencode(n)) for n in names) == [251, 251, 255, 255], names   # 124 two-byte characters + z.beats
+    # 124 two-byte characters + z.beats is 255 bytes too
+    assert sorted(len(os.fsencode(n)) for n in names) == [251, 251, 255, 255], names
 
 
 # ------------------------------------------------------------------ two outputs, one path
