@@ -113,11 +113,6 @@ def is_stream(path) -> bool:
         return False
 
 
-def is_special_file(path) -> bool:
-    """Alias of :func:`is_stream` (its old name)."""
-    return is_stream(path)
-
-
 def writes_to_stdout(*paths) -> bool:
     """True when one of ``paths`` (None for no output) ends up on standard output: then a command's
     summary goes to standard error instead."""
