@@ -12,12 +12,15 @@ from gpchoreo.learn.style import default_style_path, load_default_style, load_st
 from gpchoreo.learn.training import train_style
 
 
+def _small_corpus(data_dir):
+    return [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias"),
+            CorpusEntry(data_dir / "dances/magic_of_xyz/magic_of_xyz.vmd", dance_id="magic_of_xyz"),
+            CorpusEntry(data_dir / "non_dance/Realistic Standing.vmd", dance_id="standing")]
+
+
 @pytest.fixture(scope="session")
 def small_style(data_dir):
-    entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias"),
-               CorpusEntry(data_dir / "dances/magic_of_xyz/magic_of_xyz.vmd", dance_id="magic_of_xyz"),
-               CorpusEntry(data_dir / "non_dance/Realistic Standing.vmd", dance_id="standing")]
-    return train_style(entries, seed=0)
+    return train_style(_small_corpus(data_dir), seed=0)
 
 
 def test_training_on_real_dances_reports_what_it_used(small_style):
@@ -39,10 +42,8 @@ def test_training_on_real_dances_reports_what_it_used(small_style):
 
 
 def test_training_is_deterministic(small_style, data_dir):
-    entries = [CorpusEntry(data_dir / "dances/galaxias/galaxias_miku_v2.vmd", dance_id="galaxias"),
-               CorpusEntry(data_dir / "dances/magic_of_xyz/magic_of_xyz.vmd", dance_id="magic_of_xyz")]
-    a, _ = train_style(entries, seed=0)
-    b, _ = train_style(entries, seed=0)
+    a, _ = small_style                       # trained once for the module already: train again, compare
+    b, _ = train_style(_small_corpus(data_dir), seed=0)
     assert np.array_equal(a.member_cluster, b.member_cluster)
     assert np.allclose(a.medoids, b.medoids)
 
