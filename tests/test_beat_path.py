@@ -24,8 +24,8 @@ def _librosa_frames(env, bpm, fps, trim=True):
                                          ("songs_more/ballroom_W_4.mp3", 40.0),
                                          ("songs_more/vibe_ace.ogg", 21.3)])
 def test_same_frames_as_librosa_on_real_songs(data_dir, song, start):
-    y, sr = load_audio(str(data_dir / song))
-    y = y[int(start * sr): int((start + 30.0) * sr)]
+    y, sr = load_audio(str(data_dir / song), max_duration=start + 30.0)   # decode only the excerpt
+    y = y[int(start * sr):]
     feat = features.compute_features(y, sr)
     env = feat.onset + feat.low
     bpm, _ = tempo.estimate_tempo(env, feat.fps)
