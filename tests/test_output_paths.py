@@ -314,3 +314,18 @@ def test_two_outputs_of_one_command_never_share_a_path(song, tmp_path, capsys, a
     assert main(["-q", *argv.format(song=song, d=tmp_path).split()]) == 2
     assert "name the same file" in _one_line_error(capsys.readouterr().err)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["l.png", "l.vmd"]
+
+
+def test_every_file_argument_has_its_name_checked():
+    """A new text option must be named a file (cli.PATH_ARGUMENTS: its length is checked before any work)
+    or listed here as text."""
+    import argparse
+
+    from gpchoreo.cli import PATH_ARGUMENTS, build_parser
+
+    text_options = {"leave_out", "model_name", "pin", "size", "title", "views"}
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    dests = {a.dest for p in sub.choices.values() for a in p._actions
+             if isinstance(a, (argparse._StoreAction, argparse._AppendAction)) and a.type in (None, str)
+             and not a.choices}
+    assert dests - text_options <= set(PATH_ARGUMENTS), sorted(dests - text_options - set(PATH_ARGUMENTS))
