@@ -119,8 +119,8 @@ def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: 
 
     render = style.member_renderer()
     ph = 1.0 - blend_fraction + blend_fraction * (np.arange(n_samples) + 0.5) / n_samples
-    ends = np.stack([render(int(m), ph) for m in members])             # (n, w, d)
-    leads = np.stack([render(int(m), ph - 1.0) for m in members])
+    both = np.stack([render(int(m), np.r_[ph, ph - 1.0]) for m in members])   # one call per member
+    ends, leads = both[:, :n_samples], both[:, n_samples:]                  # (n, w, d) each
     g = pose_ops.quat_groups(style.encoder())
     sc = pose_ops.pooled_scale(style.feature_scale, g)
     if len(g):
