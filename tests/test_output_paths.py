@@ -280,6 +280,7 @@ LONG_NAME_CASES = {
     "evaluate --audio": "evaluate {vmd} --audio {d}/{L}.wav",
     "evaluate -o": "evaluate --system paper --audio {song} -o {d}/{L}.vmd",
     "evaluate --corpus": "evaluate {vmd} --audio {song} --corpus {d}/{L}.toml --reference",
+    "evaluate --ref": "evaluate {vmd} --audio {song} --ref {d}/{L}.vmd",
 }
 
 
@@ -323,7 +324,8 @@ def test_every_file_argument_has_its_name_checked():
 
     from gpchoreo.cli import PATH_ARGUMENTS, build_parser
 
-    text_options = {"leave_out", "model_name", "pin", "size", "title", "views", "downbeat_shift"}   # K@SECONDS
+    text_options = {"leave_out", "model_name", "pin", "size", "title", "views", "stage",
+                    "downbeat_shift"}   # K@SECONDS
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     dests = {a.dest for p in sub.choices.values() for a in p._actions
              if isinstance(a, (argparse._StoreAction, argparse._AppendAction)) and a.type in (None, str)

@@ -20,7 +20,7 @@ from .errors import GpchoreoError
 
 #: The arguments (``dest`` names) that are file or folder names: their length is checked before any work.
 PATH_ARGUMENTS = ("input", "inputs", "song", "motion", "dance", "file", "output", "plot", "style", "beats",
-                  "audio", "model", "preview", "preview_model", "view", "export", "corpus", "browser")
+                  "audio", "model", "preview", "preview_model", "view", "export", "corpus", "browser", "ref")
 #: Errors of the system around a command (not bugs): one line, exit code 2.
 _SYSTEM_ERRNOS = {"ENAMETOOLONG", "ENOSPC", "EDQUOT", "EROFS", "EFBIG", "ELOOP", "EMFILE", "ENXIO"}
 
