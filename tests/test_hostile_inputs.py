@@ -207,12 +207,13 @@ def test_a_silent_lead_in_costs_no_keys(lead_in_dance, keys):
     # the hold, then a half-second ramp into the first move: a few hundred keys more, not 27000 x 16
     assert len(big.bone_keys) < len(small.bone_keys) + 30 * plain.n_bones
     assert len(vmd_to_bytes(big)) < 1.2 * len(vmd_to_bytes(small)) + 10_000
-    # what MMD plays is the dense motion: the hold included (sampled at its start, middle and end)
+    # what MMD plays is the dense motion, the hold included: exactly with full keys (up to float32),
+    # within the reduction's tolerance with reduced ones
     back = sample_vmd(read_vmd_bytes(vmd_to_bytes(big)), bones=led.bone_names, n_frames=led.n_frames)
-    for f in (0, LEAD_IN // 2, LEAD_IN - 10, LEAD_IN, led.n_frames - 1):
-        assert np.abs(back.positions[f] - led.positions[f]).max() < 0.011
-        dots = np.abs(np.sum(back.quaternions[f] * led.quaternions[f], axis=-1))
-        assert np.degrees(2 * np.arccos(np.clip(dots, -1, 1))).max() < 0.51
+    pos_tol, rot_tol = (1e-4, 0.01) if keys == "full" else (0.011, 0.51)
+    assert np.abs(back.positions - led.positions).max() < pos_tol
+    dots = np.abs(np.sum(back.quaternions * led.quaternions, axis=-1))
+    assert np.degrees(2 * np.arccos(np.clip(dots, -1, 1))).max() < rot_tol
 
 
 def test_a_dance_that_moves_every_frame_keeps_a_key_per_frame(lead_in_dance):

@@ -42,9 +42,11 @@ def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
 def held_frames(motion) -> np.ndarray:
     """Frames inside a held pose: every bone exactly as on the frame before and the frame after.
 
-    A key there adds nothing (the keys at the hold's ends replay it under any interpolation), and a
-    silent lead-in (``--audio-start-frame 108000``: an hour before the song) would otherwise cost a key
-    per frame and bone. A dance that moves on every frame has none, so its keys stay as they were.
+    A key there adds nothing (the keys at the hold's ends replay it exactly under any interpolation),
+    and a silent lead-in (``--audio-start-frame 108000``: an hour before the song) would otherwise cost
+    a key per frame and bone. Full keys drop them all (a dance's held intro before its first downbeat
+    and outro after its last bar too: the same replay from fewer keys); a dance that moves on every
+    frame has none, so its keys stay as they were.
 
     Returns
     -------
@@ -62,15 +64,22 @@ def held_frames(motion) -> np.ndarray:
 
 
 def _reduced_between_holds(motion, held: np.ndarray):
-    """Reduced keys of each moving stretch between held poses (the holds need no keys inside)."""
-    from .keyreduce import reduce_keys
+    """Reduced keys of each moving stretch between long held poses (the holds need no keys inside).
 
-    if not held.any():
+    Only holds longer than the reduction's longest segment (``MAX_SPAN`` frames) are cut out: the
+    reduction keys a shorter hold at its ends already, and cutting there too would only move the fit's
+    keys (a dance's held intro and outro keep their bytes).
+    """
+    from .keyreduce import MAX_SPAN, reduce_keys
+
+    edges = np.flatnonzero(np.diff(np.r_[False, held, False].astype(np.int8)))
+    runs = edges.reshape(-1, 2)                                  # [first held frame, after the last)
+    runs = runs[runs[:, 1] - runs[:, 0] >= MAX_SPAN]
+    if not len(runs):
         return reduce_keys(motion)
     # a moving stretch runs from a hold's last frame to the next hold's first frame, both keyed
-    edges = np.flatnonzero(np.diff(np.r_[False, held, False].astype(np.int8)))
-    starts = np.r_[0, edges[1::2]]                 # frame 0 and each hold's last frame
-    stops = np.r_[edges[0::2], motion.n_frames]    # after each hold's first frame, and the end
+    starts = np.r_[0, runs[:, 1]]                  # frame 0 and each hold's last frame
+    stops = np.r_[runs[:, 0], motion.n_frames]     # after each hold's first frame, and the end
     parts = [reduce_keys(motion.frames(a, b)) for a, b in zip(starts, stops)]
     vmd = parts[0]
     vmd.bone_keys = np.concatenate([v.bone_keys for v in parts])

@@ -20,6 +20,8 @@ from ..io.bezier import bezier_progress, interpolation_block
 from ..io.vmd import VmdMotion, encode_name, make_bone_keys
 
 _X1, _X2 = 42, 85            # x handles: x(s) ~ s
+#: Longest segment between two keys of a bone, frames (keeps each fit small).
+MAX_SPAN = 300
 _LINEAR = np.array([20, 20, 107, 107])
 
 
@@ -142,7 +144,7 @@ def _reduce_bone(p, q, pos_tol, rot_tol, max_span):
 
 
 def reduce_keys(motion, pos_tol: float = 0.01, rot_tol_deg: float = 0.5, model_name: str | None = None,
-                max_span: int = 300) -> VmdMotion:
+                max_span: int = MAX_SPAN) -> VmdMotion:
     """Sparse VMD keys with Bezier curves that replay ``motion`` within tolerance.
 
     Parameters

@@ -94,7 +94,8 @@ def register(sub) -> None:
                    help="VMD frame at which the song starts (default 0)")
     p.add_argument("--keys", choices=("full", "reduced"), default="full",
                    help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD; in "
-                        "both, a held pose (the lead-in before --audio-start-frame) is keyed at its ends only")
+                        "both, a held pose (the lead-in before --audio-start-frame, a still intro or outro) "
+                        "is keyed at its ends only")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
     p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
     p.add_argument("--view", metavar="MODEL", help="then watch the new dance on this .pmx/.pmd model with the "
