@@ -1,6 +1,8 @@
 """The second sign of music (held pitches, :mod:`gpchoreo.music.tonality`): a weakly periodic tonal
 recording is danced with a warning, while noise, clicks, speech-like sound and a hum are still refused."""
 
+import functools
+
 import numpy as np
 import pytest
 from pathlib import Path
@@ -23,6 +25,7 @@ def _tone(f0, n, rng):
     return sum(0.6 ** k * np.sin(2 * np.pi * f0 * (k + 1) * t + rng.uniform(0, 6.3)) for k in range(4))
 
 
+@functools.lru_cache(maxsize=None)   # the same signals for several tests (read only)
 def _legato(seconds=30.0, seed=0):
     """Chords and a melody with slow attacks and no drums, every duration random (rubato): tonal, with no
     periodicity in its onsets."""
@@ -67,6 +70,7 @@ def _speech_like(seconds, seed):
     return (0.2 * out / np.abs(out).max()).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=None)
 def _non_music():
     rng = np.random.default_rng(3)
     out = {}
