@@ -248,11 +248,12 @@ def test_every_warning_line_fits_120_characters_and_the_first_names_one_fix(song
     assert first_fix in lines[0]
 
 
-def test_beats_explain_prints_every_fix():
+def test_beats_explain_prints_every_fix(capsys):
+    from gpchoreo.cli import main
+
     song = DATA / "songs_more" / "ballroom_R_1.mp3"
-    r = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "beats", str(song), "--explain"],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    out = r.stdout.splitlines()
-    assert out[1].startswith("ballroom_R_1.mp3: confidence ") and "try first:" in r.stdout
-    assert sum(x.startswith("  else:") for x in out) == 5 and r.stderr == ""
+    assert main(["-q", "beats", str(song), "--explain"]) == 0
+    stdout, stderr = capsys.readouterr()
+    out = stdout.splitlines()
+    assert out[1].startswith("ballroom_R_1.mp3: confidence ") and "try first:" in stdout
+    assert sum(x.startswith("  else:") for x in out) == 5 and stderr == ""
