@@ -1,11 +1,13 @@
 """Fuzzing every subcommand's option values and output paths: plain names, links to files and to
-/proc/self/fd/1, ``-``, /dev/null, /dev/full, new names in /dev, folders, names over 255 bytes, legal
+/proc/self/fd/1, ``-``, /dev/null, /dev/full, a FIFO with a reader, new names in /dev, folders, names over 255 bytes, legal
 251-byte names, control characters and bytes that are not UTF-8. Whatever is drawn: exit code 0 or 2, never
 a traceback, one line when refused, links stay links, devices stay devices, no temporary file left."""
 
+import contextlib
 import os
 import shutil
 import stat
+import threading
 
 import pytest
 from hypothesis import HealthCheck, event, given, settings
@@ -17,7 +19,7 @@ _TEXT = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=["Cs"])
     st.sampled_from(["a\nb", "\x01", "\x1b[2J", "\t", "é", "-", "", " "])
 _NUMBER = (st.integers(-10 ** 12, 10 ** 12) | st.floats(allow_nan=True, allow_infinity=True)
            | st.sampled_from([0, 1, 4, 120, -1, 1e-9, 1e308]))
-_PATH_KINDS = ["plain", "link to a file", "dangling link", "link to stdout", "-", "/dev/null", "/dev/full",
+_PATH_KINDS = ["plain", "link to a file", "dangling link", "link to stdout", "-", "/dev/null", "/dev/full", "fifo",
                "new in /dev", "folder", "too long", "251 bytes", "control characters", "not utf-8"]
 
 #: argv of each subcommand ({song}, {loop}, {galaxias}, {model}, {style} filled in), its outputs (option,
@@ -50,10 +52,31 @@ def inputs(click_song, data_dir, tmp_path_factory):
             "style": __import__("gpchoreo.learn.style", fromlist=["x"]).default_style_path()}
 
 
+def _fifo_with_reader(path) -> None:
+    """A FIFO at ``path`` and a thread that reads it to the end (once a writer opens it)."""
+    os.mkfifo(path)
+
+    def drain():
+        with open(path, "rb") as f:
+            f.read()
+
+    threading.Thread(target=drain, daemon=True).start()
+
+
+def _release(path) -> None:
+    """Let the reader of a FIFO nobody wrote to finish: open and close its writing end."""
+    with contextlib.suppress(OSError):   # ENXIO: the reader is gone already
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+
+
 def _output(kind: str, folder, suffix: str) -> str:
-    """An output path of ``kind`` in ``folder`` (links made there)."""
+    """An output path of ``kind`` in ``folder`` (links and FIFOs made there)."""
     if kind in ("-", "/dev/null", "/dev/full"):
         return kind
+    if kind == "fifo":
+        path = folder / f"pipe{suffix}"
+        _fifo_with_reader(path)
+        return str(path)
     if kind == "new in /dev":
         return f"/dev/gpchoreo-fuzz{suffix}"
     names = {"plain": "out", "too long": "x" * 256, "251 bytes": "y" * (251 - len(suffix)),
@@ -117,6 +140,9 @@ def test_any_option_values_and_output_paths(inputs, tmp_path_factory, capsys, co
         assert os.readlink(link) == target, f"{link} was replaced"
     for dev in ("/dev/null", "/dev/full"):
         assert stat.S_ISCHR(os.stat(dev).st_mode)
+    for fifo in folder.rglob("pipe*"):
+        assert stat.S_ISFIFO(os.lstat(fifo).st_mode), f"{fifo} was replaced"
+        _release(fifo)
     assert not [n for n in os.listdir("/dev") if n.startswith("gpchoreo-fuzz")], "a file was made in /dev"
     assert not os.path.lexists(folder / "-"), "`-` was taken for a file name"
     left = [p for p in folder.rglob(".*")]
