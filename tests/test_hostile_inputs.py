@@ -67,9 +67,10 @@ def test_rates_at_the_ends_of_the_range_are_read(tmp_path):
 
 
 # ------------------------------------------------------------------ text in headers and on the screen
+@pytest.mark.parametrize("command", ["dance", "face"])
 @pytest.mark.parametrize("name", ["two\nlines", "bell\x01", "tab\there", "nul\x00"])
-def test_a_model_name_with_control_characters_is_refused(song, tmp_path, capsys, name):
-    rc = main(["-q", "dance", str(song), "--bpm", "120", "-o", str(tmp_path / "d.vmd"), "--model-name", name])
+def test_a_model_name_with_control_characters_is_refused(song, tmp_path, capsys, name, command):
+    rc = main(["-q", command, str(song), "--bpm", "120", "-o", str(tmp_path / "d.vmd"), "--model-name", name])
     assert rc == 2 and "--model-name" in _one_line_error(capsys.readouterr().err)
     assert list(tmp_path.iterdir()) == []
 

@@ -262,6 +262,8 @@ LONG_NAME_CASES = {
     "dance -o": "dance {song} -o {d}/{L}.vmd",
     "dance --style": "dance {song} --style {d}/{L}.npz -o {d}/a.vmd",
     "dance --preview": "dance {song} -o {d}/a.vmd --preview {d}/{L}.png",
+    "face song": "face {d}/{L}.wav -o {d}/f.vmd",
+    "face -o": "face {song} -o {d}/{L}.vmd",
     "beats input": "beats {d}/{L}.wav",
     "beats -o": "beats {song} --bpm 120 -o {d}/{L}.beats",
     "beats --plot": "beats {song} --bpm 120 --plot {d}/{L}.png",

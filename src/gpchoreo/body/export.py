@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io.vmd import ShowIkKey, VmdMotion, encode_name, motion_to_vmd
+from ..io.vmd import ShowIkKey, VmdMotion, encode_model_name, encode_name, motion_to_vmd
 
 #: IK bones of the standard set that a generated dance relies on (feet follow the 足ＩＫ targets).
 IK_BONES = ("左足ＩＫ", "右足ＩＫ", "左つま先ＩＫ", "右つま先ＩＫ")
@@ -19,8 +19,8 @@ def enable_ik(vmd: VmdMotion) -> VmdMotion:
     return vmd
 
 
-def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
-    """A VMD for a generated motion: every bone of the motion, leg IK on at frame 0.
+def dance_to_vmd(motion, model_name: str, keys: str = "full", morphs=None) -> VmdMotion:
+    """A VMD for a generated motion: every bone of the motion, leg IK on at frame 0, and its face if given.
 
     Parameters
     ----------
@@ -29,13 +29,17 @@ def dance_to_vmd(motion, model_name: str, keys: str = "full") -> VmdMotion:
         Written into the header (cut to 20 Shift-JIS bytes).
     keys : {"full", "reduced"}
         One linear key per frame and bone, or reduced keys with fitted Bezier curves.
+    morphs : ndarray of MORPH_DTYPE, optional
+        Morph keys (a face, :func:`gpchoreo.make.face.make_face`) for the morph section.
     """
     held = held_frames(motion)
     if keys == "reduced":
         vmd = _reduced_between_holds(motion, held)
-        vmd.model_name_raw = encode_name(model_name or "", 20, "model name")
+        vmd.model_name_raw = encode_model_name(model_name)
     else:
         vmd = motion_to_vmd(motion, model_name=model_name, keep=None if not held.any() else ~held)
+    if morphs is not None:
+        vmd.morph_keys = morphs
     return enable_ik(vmd)
 
 

@@ -92,6 +92,9 @@ def register(sub) -> None:
     p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="VMD frame at which the song starts (default 0)")
+    p.add_argument("--face", choices=("off", "eyes", "full"), default="full",
+                   help="morph keys for the model's face: lip sync from the song's voice, blinks and the style's "
+                        "expressions (full, default), blinks only (eyes), or none (off)")
     p.add_argument("--keys", choices=("full", "reduced"), default="full",
                    help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD; in "
                         "both, a held pose (the lead-in before --audio-start-frame, a still intro or outro) "
@@ -116,9 +119,19 @@ def warn_if_doubtful(grid, song) -> bool:
     return warning is not None
 
 
+def dance_face(result, style, channels, sr: int, mode: str, seed: int):
+    """The morph keys of a dance's face (None for ``--face off``) from the song's channels."""
+    if mode == "off":
+        return None
+    from ..learn.face_stats import face_stats_of
+    from ..make.face import FaceOptions, face_for_dance
+
+    return face_for_dance(result, channels, sr, face_stats_of(style), FaceOptions(mode=mode, seed=seed))
+
+
 def run(args) -> int:
     from ..io.atomic import check_distinct_outputs, check_output_path, is_stream
-    from ..io.audio import load_audio
+    from ..io.audio import load_audio, load_audio_channels
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
     from ..music.grid_options import grid_for_song
@@ -148,7 +161,11 @@ def run(args) -> int:
         from ..body.skeleton import load_skeleton
         load_skeleton(args.view)  # a bad model fails before the dance is made
     style = load_style(args.style) if args.style else load_default_style()
-    samples, sr = load_audio(args.song)
+    channels = None
+    if args.face == "off":
+        samples, sr = load_audio(args.song)
+    else:   # decoded once: the dance hears the mix, the face looks for the voice in its centre
+        samples, channels, sr = load_audio_channels(args.song)
     tracked = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)
     warn_if_doubtful(tracked, args.song)
     result = dance_song(samples, sr, style, tracked, options)
@@ -159,7 +176,8 @@ def run(args) -> int:
                 f"{result.song_duration:.1f}-s song; the rest holds still")
         head = "the beat grid ("
         warn(head + shorten(source, LINE_WIDTH - len(WARN_PREFIX) - len(head) - len(rest)) + rest)
-    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
+    morphs = dance_face(result, style, channels, sr, args.face, args.seed)
+    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs, morphs=morphs)
     info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
          f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
     if repeats:

@@ -473,6 +473,12 @@ def motion_to_vmd(motion, model_name: str | None = None, bones=None, keep=None) 
     keys = make_bone_keys(np.tile(np.array(raw, dtype="S15"), n_f),
                           np.repeat(frames, n_b), pos, quat)
     name = motion.model_name if model_name is None else model_name
+    return VmdMotion(model_name_raw=encode_model_name(name), bone_keys=keys)
+
+
+def encode_model_name(name: str | None, what: str = "model name") -> bytes:
+    """The header's 20-byte model name: printable characters only (a newline or ``\x01`` would go raw into
+    the header and out through every tool that shows it), cut on a character boundary."""
     if name and not name.isprintable():
-        raise ParameterError(f"model name {name!r}: printable characters only (no control characters)")
-    return VmdMotion(model_name_raw=encode_name(name or "", 20, "model name"), bone_keys=keys)
+        raise ParameterError(f"{what} {name!r}: printable characters only (no control characters)")
+    return encode_name(name or "", 20, what)
