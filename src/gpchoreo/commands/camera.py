@@ -52,7 +52,7 @@ def camera_grid(args, motion, samples=None, sr=None):
 
 def run(args) -> int:
     from ..body.motion import load_motion
-    from ..io.atomic import check_output_path, is_special_file
+    from ..io.atomic import check_output_path, is_stream
     from ..make.camera import CameraOptions, MusicCues, film, music_cues
     from ..measure.camera import camera_statistics
     from ._checks import check_audio_start_frame, check_seed
@@ -62,13 +62,13 @@ def run(args) -> int:
     check_seed(args.seed)
     check_audio_start_frame(args.audio_start_frame)
     grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):
+    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
         raise ParameterError(f"{args.output}: -o writes an MMD camera motion; name it .vmd")
     dance = check_file(args.dance, "dance")
     inputs = [f for f in (args.dance, args.audio, args.beats, args.model) if f is not None]
     for f in inputs[1:]:
         check_file(f, "input")
-    check_output_path(args.output, inputs)
+    check_output_path(args.output, inputs, binary=True)
     skeleton = None
     if args.model:
         from ..body.skeleton import load_skeleton
