@@ -1,4 +1,5 @@
-"""What a dance carries around the body: the stage figures (issue 28), per song, with the cases that miss.
+"""What a dance carries around the body: the stage figures (issue 28), per song, with the cases that miss; the
+camera's cost and its statistics on real dances (issue 24, ``--part camera``, from ``benchmarks/_camera.py``).
 
 Makes: README, "A dancer who uses the stage": the table of the hips' span, turned-away share, head p5, path and
 planted-foot speed on the songs nobody tuned on (and on the tuning songs, apart), the cases outside each target,
@@ -9,6 +10,8 @@ planted-foot speed on the songs nobody tuned on (and on the tuning songs, apart)
     python benchmarks/outputs.py --part stage                 # REPORT songs, seeds 0-2
     python benchmarks/outputs.py --part stage --set tune      # the songs the stage constants were tuned on
     python benchmarks/outputs.py --part stage --plot docs/stage_paths.png --seeds 0   # + README's path picture
+    python benchmarks/outputs.py --part camera            # README "Filming a dance": a 4-minute camera's cost
+    python benchmarks/outputs.py --part camera --table    # ... and the table of real dances filmed by it
 
 Grids are madmom's reference grids (``../shared/data/reference_beats``), so the figures measure the dance, not the
 beat tracker. Figures are measured as the issue defines them: forward kinematics on つみ式みくさんv4, the hips are
@@ -156,11 +159,15 @@ def plot_paths(png: Path) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=("stage",), default="stage")
+    ap.add_argument("--part", choices=("stage", "camera"), default="stage")
+    ap.add_argument("--table", action="store_true", help="--part camera: the real-dance table instead of the cost")
     ap.add_argument("--set", choices=("report", "tune"), default="report")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--plot", metavar="PNG", type=Path, help="also draw the hips' paths (README picture)")
     args = ap.parse_args(argv)
+    if args.part == "camera":
+        import _camera
+        return _camera.main(["--table"] if args.table else [])
     if args.plot:
         plot_paths(args.plot)
     seeds = [int(s) for s in args.seeds.split(",")]

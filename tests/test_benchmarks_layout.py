@@ -8,7 +8,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 BENCH = REPO / "benchmarks"
-MAX_SCRIPTS = 13  # the twelve of issue 26 and the camera's (issue 24 asks for benchmarks/camera.py by name)
+MAX_SCRIPTS = 12
 #: a command as the README and the docstrings spell it: ``python benchmarks/NAME.py`` (or under studies/)
 COMMAND = re.compile(r"python3? (benchmarks/(?:[\w-]+/)*[\w-]+\.py)")
 #: any path to a benchmark script, except one in a ``git show COMMIT:benchmarks/...`` (a script of the past)

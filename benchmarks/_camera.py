@@ -1,7 +1,9 @@
 """What a camera costs on top of a 4-minute dance, and how `gpchoreo camera` films real dances.
 
-    python benchmarks/camera.py            # the cost: seconds of film_dance for a 240-s dance (target <= 2 s)
-    python benchmarks/camera.py --table    # the README's table: real dances of ../shared filmed by `gpchoreo camera`
+    python benchmarks/outputs.py --part camera            # the cost: seconds of film_dance for a 240-s dance (<= 2 s)
+    python benchmarks/outputs.py --part camera --table    # the README's table: real dances filmed by `gpchoreo camera`
+
+(A helper of ``benchmarks/outputs.py``, which runs it; benchmarks/ keeps one top-level script per README group.)
 
 The cost: the WAVEFILE song (90 s) looped to 240 s is danced once with the built-in style (``dance_song``, not
 timed), then :func:`gpchoreo.make.camera.film_dance` (forward kinematics with leg IK, the shot plan, the framing
@@ -106,8 +108,13 @@ def table() -> None:
               f"{s['fov_min']}-{s['fov_max']} | {s['in_frame']:.3f} | {s['head_in_frame']:.3f} |")
 
 
-if __name__ == "__main__":
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--table", action="store_true", help="the real-dance statistics instead of the cost")
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     table() if a.table else cost()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
