@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import re
 import signal
 import sys
 
@@ -21,6 +22,12 @@ from .errors import GpchoreoError
 
 class _Parser(argparse.ArgumentParser):
     """argparse, with a mistake reported in one line (the usage text is one ``--help`` away)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # `--downbeat-shift -1@105` is a value, not an unknown option: argparse only lets plain negative
+        # numbers through, so K@SECONDS with a negative K is let through the same way.
+        self._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-\d+@[\d.eE+-]+$")
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

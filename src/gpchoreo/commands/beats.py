@@ -19,6 +19,13 @@ def register(subparsers) -> None:
     p.add_argument("input", metavar="SONG_OR_VMD", help="audio file (wav, flac, ogg, mp3, m4a, ...) or .vmd")
     p.add_argument("-o", "--output", metavar="FILE", help="write the grid here (time<TAB>beat_number)")
     p.add_argument("--plot", metavar="PNG", help="plot the onset envelope (or motion speed) with the grid")
+    v = p.add_argument_group("hear and fix the grid in the browser (a song only)")
+    v.add_argument("--view", action="store_true", help="open the song with its grid over its onset strength: "
+                   "a metronome (m), grid edits from the playhead on, Save beats downloads SONG.beats")
+    v.add_argument("--model", metavar="MODEL", help="with --view: a .pmx/.pmd model standing beside the grid")
+    v.add_argument("--export", metavar="DIR", help="with --view: write the page as a folder for any static web "
+                   "server instead of serving it (DIR must be new or empty)")
+    v.add_argument("--no-open", action="store_true", help="with --view: print the URL, do not open a browser")
     add_grid_arguments(p)
     p.set_defaults(func=run)
 
@@ -45,6 +52,37 @@ def _grid_from_vmd(path: str, args, opts):
     speed, fps = motion_beats.motion_speed(motion)
     curve = (np.arange(speed.size) / float(fps), np.asarray(speed, dtype=float), "motion speed")
     return grid, curve
+
+
+def _check_view(args, path: str):
+    """The --view options, checked before any tracking; the page to fill in, or None without --view."""
+    from ..show.viewer import ViewerPage, check_export_target
+
+    if not args.view:
+        for flag, value in (("--model", args.model), ("--export", args.export), ("--no-open", args.no_open)):
+            if value:
+                raise ParameterError(f"{flag} is an option of --view: give --view too")
+        return None
+    if Path(path).suffix.lower() == ".vmd":
+        raise ParameterError(f"{path}: --view shows a song with its grid; watch a dance with `gpchoreo view`")
+    model = None
+    if args.model is not None:
+        from ..body.skeleton import load_skeleton
+        from .preview import _check_file
+
+        model = Path(_check_file(args.model, "model"))
+        load_skeleton(model)  # a bad model fails here, in one line, not in the browser
+    page = ViewerPage(motion=None, model=model, audio=Path(path), title=os.path.basename(path))
+    if args.export is not None:
+        check_export_target(page, args.export)
+    return page
+
+
+def _onset_for_page(feat) -> tuple:
+    """(frames per second, onset strength scaled to [0, 1]) for the page's close-up of the grid."""
+    env = np.asarray(feat.onset + feat.low, dtype=float)
+    top = float(np.percentile(env, 99.5)) if env.size else 0.0
+    return float(feat.fps), np.clip(env / top if top > 0 else env, 0.0, 1.0)
 
 
 def _plot(png: str, grid, curve, title: str, inputs, conf=None) -> None:
@@ -115,6 +153,7 @@ def run(args) -> int:
             check_output_path(out, inputs)
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ParameterError(f"{args.plot}: --plot writes a PNG file (name it .png)")
+    page = _check_view(args, path)
     name = os.path.basename(path)
     if Path(path).suffix.lower() == ".vmd":
         grid, curve = _grid_from_vmd(path, args, opts)
@@ -123,10 +162,15 @@ def run(args) -> int:
         info(f"{name}: {samples.shape[0] / sr:.1f} s of audio")
         grid = grid_for_song(path, opts, samples=samples, sr=sr)
         curve = None
-        if args.plot is not None:
+        if args.plot is not None or page is not None:
             feat = compute_features(samples, sr)
             env = feat.onset + feat.low
             curve = (np.arange(env.size) / feat.fps, env, "onset envelope")
+        if page is not None:
+            from ..show.viewer import beats_for_page, grid_for_page
+
+            page.grid, page.beats = grid_for_page(grid), beats_for_page(grid)
+            page.onset, page.duration = _onset_for_page(feat), samples.shape[0] / sr
     if args.output is not None:
         write_grid(grid, args.output, inputs=inputs)
     if args.plot is not None:
@@ -139,4 +183,8 @@ def run(args) -> int:
     warning = doubt_warning(conf, path)
     if warning:
         warn(warning)
+    if page is not None:
+        from .view import show
+
+        return show(page, args.export, open_browser=not args.no_open)
     return 0

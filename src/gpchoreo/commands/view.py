@@ -16,7 +16,7 @@ def register(subparsers) -> None:
         "view", help="watch a dance on an MMD model with its song, in the browser",
         description="Serve a page on 127.0.0.1 (random port, random token in the URL) that plays the dance on "
                     "the model with the song: leg IK, hair/skirt physics (toggle), play/pause/seek, the beats "
-                    "and bars on the time bar. Only the files named here and the model's own textures are "
+                    "and bars on the time bar, a metronome (m) and grid edits saved as SONG.beats. Only the files named here and the model's own textures are "
                     "served. Ctrl-C stops it. URL parameters: t=SECONDS, paused=1, physics=0|1, ui=0.")
     p.add_argument("motion", metavar="DANCE.vmd", help="the dance")
     p.add_argument("--model", required=True, metavar="MODEL", help="the .pmx or .pmd model (its textures "
@@ -35,13 +35,13 @@ def register(subparsers) -> None:
 def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None):
     """A :class:`~gpchoreo.show.viewer.ViewerPage` for these files (the model is read to check it)."""
     from ..body.skeleton import load_skeleton
-    from ..show.viewer import ViewerPage, beats_for_page
+    from ..show.viewer import ViewerPage, beats_for_page, grid_for_page
 
     motion_path = Path(motion_path)
     load_skeleton(model_path)  # a bad model fails here, in one line, not in the browser
     return ViewerPage(motion=motion_path, model=Path(model_path), audio=None if audio is None else Path(audio),
                       audio_start_frame=audio_start_frame, beats=beats_for_page(grid, audio_start_frame),
-                      title=title or f"{motion_path.name} on {Path(model_path).name}")
+                      grid=grid_for_page(grid), title=title or f"{motion_path.name} on {Path(model_path).name}")
 
 
 def show(page, export_dir=None, open_browser: bool = True) -> int:
@@ -62,7 +62,7 @@ def warn_missing_textures(page) -> None:
     """One line per texture the model names that is not beside it (or would leave its folder)."""
     from ..show.viewer import model_textures
 
-    for m in model_textures(page.model)[1]:
+    for m in ([] if page.model is None else model_textures(page.model)[1]):
         info(f"{page.model}: texture {m} not found beside the model; the page shows that material's colour")
 
 

@@ -25,6 +25,26 @@ def _label_at(numbers: np.ndarray, j: int, meter: int) -> int:
     return int((numbers[-1] - 1 + (j - n + 1)) % meter) + 1
 
 
+def numbers_from_downbeats(n: int, downbeats: np.ndarray, meter: int) -> np.ndarray:
+    """Beat numbers (n,) for ``n`` beats whose downbeats are at indices ``downbeats`` (sorted, non-empty).
+
+    A beat is numbered from its bar's downbeat (1, 2, ...); beats before the first downbeat count back
+    from it at the grid's meter (the commonest bar length, ties to the longer; ``meter`` with one bar line).
+    The viewer page (``show/web/grid.js``) numbers edited grids by the same rule.
+    """
+    d = np.asarray(downbeats, dtype=np.int64)
+    if d.size >= 2:
+        values, counts = np.unique(np.diff(d), return_counts=True)
+        meter = int(values[np.flatnonzero(counts == counts.max())[-1]])
+    i = np.arange(n)
+    last = np.searchsorted(d, i, side="right") - 1
+    return np.where(last >= 0, i - d[np.maximum(last, 0)] + 1, (i - d[0]) % int(meter) + 1).astype(np.int64)
+
+
+#: Two times closer than this (seconds) are one time: a beat "at" the playhead is from it on.
+SAME_TIME_S = 1e-6
+
+
 @dataclass(frozen=True, eq=False)
 class BeatGrid:
     """Beats of a song with their position in the bar.
@@ -229,19 +249,43 @@ class BeatGrid:
         return bar, phase
 
     # ------------------------------------------------------------------ edits
-    def shift_downbeat(self, k: int) -> "BeatGrid":
+    def shift_downbeat(self, k: int, start: float | None = None) -> "BeatGrid":
         """Move the bar lines ``k`` beats later (negative: earlier); the beat times stay.
 
-        Beat ``i`` takes the number beat ``i - k`` had; numbers before the start / past the end of the
-        grid are counted on at :attr:`meter`, so irregular bars inside the grid keep their lengths.
+        Parameters
+        ----------
+        k : int
+            Beats to move the bar lines by.
+        start : float, optional
+            Only the bar lines at or after this time (seconds) move, so ``shift_downbeat(-1, 105.0)`` undoes
+            a bar line that slipped one beat late at 105 s. The bar lines before it stay, the bar the seam
+            falls in grows or shrinks by ``k`` beats, and every beat is numbered again from its bar's
+            downbeat (the viewer's grid edits number them the same way). A start at or before the first
+            beat is the whole grid. Default: the whole grid, numbered as below.
+
+        Notes
+        -----
+        Without ``start``, beat ``i`` takes the number beat ``i - k`` had; numbers before the start / past the
+        end of the grid are counted on at :attr:`meter`, so irregular bars inside the grid keep their lengths.
         """
         k = int(k)
+        n = len(self)
         if k == 0:
             return self
         m = self.meter
-        n = len(self)
-        new = np.array([_label_at(self.beat_numbers, i - k, m) for i in range(n)], dtype=np.int64)
-        return BeatGrid(self.times, new)
+        if start is None:
+            new = np.array([_label_at(self.beat_numbers, i - k, m) for i in range(n)], dtype=np.int64)
+            return BeatGrid(self.times, new)
+        j0 = int(np.searchsorted(self.times, float(start) - SAME_TIME_S, side="left"))
+        # Bar lines just outside the grid count too (numbers counted on at the meter): moved in, they
+        # become the first or last bar line.
+        span = range(-abs(k), n + abs(k))
+        downs = [i for i in span if _label_at(self.beat_numbers, i, m) == 1]
+        moved = {i + k if (i >= j0 or j0 == 0) else i for i in downs}
+        kept = np.array(sorted(i for i in moved if 0 <= i < n), dtype=np.int64)
+        if kept.size == 0:
+            raise ParameterError(f"moving the bar lines {k} beats leaves no bar line in the grid")
+        return BeatGrid(self.times, numbers_from_downbeats(n, kept, m))
 
     def offset(self, seconds: float) -> "BeatGrid":
         """The same grid with every beat ``seconds`` later (negative: earlier)."""

@@ -50,6 +50,10 @@ class GridOptions:
         Beats per bar (default: inferred by the tracker; 4 for ``bpm`` and for a beat file of times only).
     downbeat_shift : int
         Move the bar lines this many beats later (negative: earlier).
+    bar_line_shifts : tuple of (int, float)
+        ``(k, seconds)`` pairs, applied in order after ``downbeat_shift``: the bar lines from that time on
+        move ``k`` beats later (``--downbeat-shift K@SECONDS``; see
+        :meth:`~gpchoreo.music.beatgrid.BeatGrid.shift_downbeat`).
     offbeat : bool
         The tracker's beats fall between the song's beats (a dance on them hits off the beat): move every
         tracked beat half a beat, to the half-way point to the next, and infer the bar lines on those.
@@ -69,6 +73,7 @@ class GridOptions:
     bpm_hint: float | None = None
     meter: int | None = None
     downbeat_shift: int = 0
+    bar_line_shifts: tuple = ()
     tracker: str = "default"
     offbeat: bool = False
 
@@ -100,6 +105,19 @@ class GridOptions:
         if not -MAX_DOWNBEAT_SHIFT <= self.downbeat_shift <= MAX_DOWNBEAT_SHIFT:
             raise ParameterError(f"--downbeat-shift must be within ±{MAX_DOWNBEAT_SHIFT} beats, "
                                  f"got {self.downbeat_shift}")
+        shifts = tuple(self.bar_line_shifts)
+        for item in shifts:
+            if not (isinstance(item, (tuple, list)) and len(item) == 2):
+                raise ParameterError(f"--downbeat-shift K@SECONDS: expected (beats, seconds) pairs, got {item!r}")
+            k, t = item
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or \
+                    not -MAX_DOWNBEAT_SHIFT <= k <= MAX_DOWNBEAT_SHIFT:
+                raise ParameterError(f"--downbeat-shift {k}@{t}: K must be a whole number of beats within "
+                                     f"±{MAX_DOWNBEAT_SHIFT}")
+            if isinstance(t, bool) or not isinstance(t, (int, float, np.number)) or \
+                    not (math.isfinite(t) and 0 <= t <= MAX_OFFSET_S):
+                raise ParameterError(f"--downbeat-shift {k}@{t}: SECONDS must be a time of 0..{MAX_OFFSET_S:g} s")
+        object.__setattr__(self, "bar_line_shifts", tuple((int(k), float(t)) for k, t in shifts))
         if self.tracker not in TRACKERS:
             raise ParameterError(f"--tracker must be one of {', '.join(TRACKERS)}, got {self.tracker!r}")
 
@@ -116,18 +134,20 @@ class GridOptions:
         return self.shifted(grid)
 
     def shifted(self, grid: BeatGrid) -> BeatGrid:
-        """``grid`` with its bar lines moved by ``downbeat_shift`` beats.
+        """``grid`` with its bar lines moved by ``downbeat_shift`` beats, then by ``bar_line_shifts``.
 
         A tracked grid keeps its confidence, with the bar phase counted as sure: the user placed it (and
         the tracker's other bar lines, counted from the old ones, are dropped).
         """
-        if not self.downbeat_shift:
+        if not self.downbeat_shift and not self.bar_line_shifts:
             return grid
         from dataclasses import replace
 
         from .tracking import attach_confidence, confidence_of
 
         out = grid.shift_downbeat(self.downbeat_shift)
+        for k, start in self.bar_line_shifts:
+            out = out.shift_downbeat(k, start)
         conf = confidence_of(grid)
         if conf is not None:
             attach_confidence(out, replace(conf, phase=1.0, downbeat_shifts=()))

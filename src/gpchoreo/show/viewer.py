@@ -1,7 +1,8 @@
 """The web viewer's files: which files a page may read, a local server for them, and a static export.
 
 The page itself (``show/web/``: index.html, viewer.js, viewer.css and the vendored three.js r171) plays a
-.vmd dance on a .pmx/.pmd model with its song. It reads ``config.json`` beside it, which names the user's
+.vmd dance on a .pmx/.pmd model with its song, or a song and its beat grid alone (``gpchoreo beats --view``;
+grid.js, metronome.js and editor.js click, edit and save the grid in the browser). It reads ``config.json`` beside it, which names the user's
 files by URL. This module decides that table of files: the page's own files, the files named on the command
 line, and the model's own textures (the paths its texture table names, resolved inside the model's folder;
 nothing else of that folder and nothing outside it). :func:`serve` serves exactly that table on 127.0.0.1
@@ -31,7 +32,8 @@ from pathlib import Path, PurePosixPath
 
 from ..errors import InvalidFileError, ParameterError
 
-__all__ = ["ViewerPage", "beats_for_page", "check_export_target", "export", "model_textures", "page_files",
+__all__ = ["ViewerPage", "beats_for_page", "check_export_target", "export", "grid_for_page", "model_textures",
+           "page_files",
            "serve", "start_server", "WEB_DIR"]
 
 WEB_DIR = Path(__file__).resolve().parent / "web"
@@ -50,8 +52,9 @@ class ViewerPage:
 
     Attributes
     ----------
-    motion, model : Path
-        The .vmd dance and the .pmx/.pmd model.
+    motion, model : Path or None
+        The .vmd dance and the .pmx/.pmd model. Without a dance the page shows the song and its grid (and
+        the model standing, if one is given); a dance needs a model.
     audio : Path or None
         The song.
     audio_start_frame : int
@@ -61,24 +64,43 @@ class ViewerPage:
         bar (1-based), beats in that bar. Drawn on the time bar and counted on the page.
     title : str
         Shown in the page's title.
+    grid : list of (float, int)
+        The grid the page clicks, edits and saves: per beat, song time in seconds and beat number
+        (:func:`grid_for_page`).
+    onset : (float, list of float) or None
+        ``(frames per second, values in [0, 1])``: the song's onset strength, drawn under the grid.
+    duration : float
+        The song's length in seconds (the page's length when there is no dance).
     """
 
-    motion: Path
-    model: Path
+    motion: Path | None
+    model: Path | None
     audio: Path | None = None
     audio_start_frame: int = 0
     beats: list = field(default_factory=list)
     title: str = ""
+    grid: list = field(default_factory=list)
+    onset: tuple | None = None
+    duration: float = 0.0
 
     def config(self) -> dict:
         """The page's config.json: URLs relative to index.html, percent-encoded."""
         q = urllib.parse.quote
+        onset = None
+        if self.onset is not None:
+            fps, values = self.onset
+            onset = {"fps": float(fps), "values": [round(float(v), 3) for v in values]}
         return {
-            "model": "files/model/" + q(self.model.name),
-            "motion": "files/" + q(self.motion.name),
+            "model": None if self.model is None else "files/model/" + q(self.model.name),
+            "motion": None if self.motion is None else "files/" + q(self.motion.name),
             "audio": None if self.audio is None else "files/" + q(self.audio.name),
             "audioStartFrame": int(self.audio_start_frame),
             "beats": [[round(float(t), 6), int(bar), int(b), int(n)] for t, bar, b, n in self.beats],
+            # full precision (JSON floats round-trip): the page's beatsText() must be write_grid's bytes
+            "grid": [[float(t), int(n)] for t, n in self.grid],
+            "songName": None if self.audio is None else self.audio.name,
+            "duration": float(self.duration),
+            "onset": onset,
             "title": self.title,
         }
 
@@ -92,6 +114,13 @@ def beats_for_page(grid, audio_start_frame: int = 0) -> list:
     beat, bar, _, n = beat_labels(grid.times, grid.times, grid.downbeats)
     offset = audio_start_frame / VMD_FPS
     return [(float(t) + offset, int(a), int(b), int(c)) for t, a, b, c in zip(grid.times, bar, beat, n)]
+
+
+def grid_for_page(grid) -> list:
+    """:class:`ViewerPage`.grid from a BeatGrid (song time, seconds): ``[(time, beat number), ...]``."""
+    if grid is None or len(grid.times) == 0:
+        return []
+    return [(float(t), int(n)) for t, n in zip(grid.times, grid.beat_numbers)]
 
 
 def _find_in(folder: Path, rel: PurePosixPath) -> Path | None:
@@ -145,14 +174,16 @@ def page_files(page: ViewerPage) -> dict:
     for p in sorted(WEB_DIR.rglob("*")):
         if p.is_file() and "__pycache__" not in p.parts:
             table[p.relative_to(WEB_DIR).as_posix()] = p
-    table["files/" + page.motion.name] = page.motion.resolve()
+    if page.motion is not None:
+        table["files/" + page.motion.name] = page.motion.resolve()
     if page.audio is not None:
         table["files/" + page.audio.name] = page.audio.resolve()
-    textures, _ = model_textures(page.model)
-    for rel, path in textures.items():
-        table["files/model/" + rel] = path
-    # The model last: a texture named like the model must not replace it.
-    table["files/model/" + page.model.name] = page.model.resolve()
+    if page.model is not None:
+        textures, _ = model_textures(page.model)
+        for rel, path in textures.items():
+            table["files/model/" + rel] = path
+        # The model last: a texture named like the model must not replace it.
+        table["files/model/" + page.model.name] = page.model.resolve()
     return table
 
 
@@ -165,7 +196,11 @@ def check_page(page: ViewerPage) -> None:
             raise InvalidFileError(p, f"{what} not found")
         if not p.is_file():
             raise InvalidFileError(p, f"{what} is not a file")
-    if page.audio is not None and page.audio.name == page.motion.name:
+    if page.motion is not None and page.model is None:
+        raise ParameterError(f"{page.motion}: a dance needs a model to play on")
+    if page.motion is None and page.audio is None:
+        raise ParameterError("the page needs a dance or a song")
+    if page.audio is not None and page.motion is not None and page.audio.name == page.motion.name:
         raise ParameterError(f"{page.audio}: the song and the dance have the same file name")
 
 

@@ -1,21 +1,26 @@
-// gpchoreo's dance viewer: a .vmd dance on an MMD model with its song, in three.js r171.
+// gpchoreo's dance viewer: a .vmd dance on an MMD model with its song, in three.js r171; or a song and its
+// beat grid alone (`gpchoreo beats SONG --view`), with the model standing or no model at all.
 //
-// The page reads ./config.json (written by `gpchoreo view` or `--export`):
-//   {model, motion, audio|null, audioStartFrame, beats: [[motion seconds, bar, beat, beats in bar], ...],
-//    title}
+// The page reads ./config.json (written by `gpchoreo view`, `gpchoreo beats --view` or `--export`):
+//   {model|null, motion|null, audio|null, audioStartFrame, beats: [[motion seconds, bar, beat, beats in bar], ...],
+//    grid: [[song seconds, beat number], ...]|null, songName, duration, onset: {fps, values}|null, title}
+// The grid is what the page edits, clicks and saves (grid.js, metronome.js, editor.js).
 // URL parameters (for links to a moment, and for tests and video rendering):
 //   t=SECONDS   start at this time of the motion (frame t*30), shown exactly
 //   paused=1    start paused
 //   physics=0|1 hair/skirt physics off or on (default on)
 //   ui=0        hide the controls (video frames); hud=0 hides the time/beat caption
 // window.gpchoreo is a small API for scripts: ready (a promise), renderAt(t), boneWorldPositions(names),
-// setPhysics(on), setModelVisible(on), state.
+// setPhysics(on), setModelVisible(on), state, grid (the edits, in song seconds: editor.js), metronome.
 
 import * as THREE from 'three';
 import { MMDLoader } from 'three/addons/loaders/MMDLoader.js';
 import { MMDAnimationHelper } from 'three/addons/animation/MMDAnimationHelper.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { OutlineEffect } from 'three/addons/effects/OutlineEffect.js';
+import { GridEditor, beatRows } from './grid.js';
+import { Metronome } from './metronome.js';
+import { gridApi, setUpEditor, drawOnset } from './editor.js';
 
 const VMD_FPS = 30;
 // Sequential renders closer than this step the physics forward; a larger jump resets it (a seek).
@@ -85,7 +90,7 @@ window.addEventListener('resize', () => {
 });
 
 let helper = null, mesh = null, mixer = null, audio = null, audioOffset = 0, beats = [];
-let dirty = true;
+let dirty = true, loaded = false, cfg = null, editor = null;
 
 // ------------------------------------------------------------------ time
 function clampT(t) { return Math.min(Math.max(t, 0), state.duration); }
@@ -95,6 +100,7 @@ function clampT(t) { return Math.min(Math.max(t, 0), state.duration); }
 // render closely, reset and settled on a seek.
 function poseAt(t) {
   t = clampT(t);
+  if (!mixer) { state.t = t; state.lastRenderedT = t; return; }   // no dance: a standing model or none
   const prev = state.lastRenderedT;
   const step = prev === null ? -1 : t - prev;
   const sequential = step > 0 && step <= MAX_PHYSICS_STEP;
@@ -123,13 +129,14 @@ function poseAt(t) {
 }
 
 function render() {
-  effect.render(scene, camera);
+  if (mesh) effect.render(scene, camera);
+  drawOnset(cfg, editor, state.t - audioOffset);
   state.renders += 1;
   dirty = false;
 }
 
 function renderAt(t) {
-  if (!mesh) throw new Error('the model is not loaded yet');
+  if (!loaded) throw new Error('the page is not loaded yet');
   poseAt(t);
   updateUi();
   render();
@@ -213,7 +220,7 @@ function syncAudio(t) {
 }
 
 function play() {
-  if (!mesh) return;
+  if (!loaded) return;
   if (state.t >= state.duration) state.t = 0;
   state.playing = true;
   clockBase = state.t; clockStart = performance.now();
@@ -229,7 +236,7 @@ function pause() {
 }
 
 function seek(t) {
-  if (!mesh) return;
+  if (!loaded) return;
   state.t = clampT(t);
   clockBase = state.t; clockStart = performance.now();
   if (audio && !audio.paused) audio.pause();
@@ -252,7 +259,7 @@ function barSeek(direction) {
 
 function tick() {
   requestAnimationFrame(tick);
-  if (!mesh) return;
+  if (!loaded) return;
   if (state.playing) {
     let t;
     if (audio && !audio.paused && !audio.ended) {
@@ -275,8 +282,8 @@ function setPhysics(on) {
   physicsOn = !!on;
   state.physics = physicsOn;
   state.lastRenderedT = null; // the next render resets the physics at the current pose
-  if (helper && helper.objects.get(mesh).physics) helper.enable('physics', physicsOn);
-  if (mesh) renderAt(state.t);
+  if (mixer && helper.objects.get(mesh).physics) helper.enable('physics', physicsOn);
+  if (loaded) renderAt(state.t);
 }
 
 document.addEventListener('keydown', (e) => {
@@ -289,7 +296,7 @@ document.addEventListener('keydown', (e) => {
   else if (e.key === ',') seek(state.t - frame);
   else if (e.key === 'Home') seek(0);
   else if (e.key === 'p') setPhysics(!physicsOn);
-  else return;
+  else if (!editorKey(e)) return;
   e.preventDefault();
 });
 
@@ -364,8 +371,9 @@ function loadModelAndMotion(cfg) {
     const manager = new THREE.LoadingManager();
     const loader = new MMDLoader(manager);
     const finish = () => {
-      if (settled || !mesh || !vmd || !texturesDone) return;
+      if (settled || !mesh || vmd === null || !texturesDone) return;
       settled = true;
+      if (!vmd) { resolve({ mesh, animation: null, failedUrls, repaired: 0 }); return; }
       const repaired = repairCurves(vmd);
       resolve({ mesh, animation: loader.animationBuilder.build(vmd, mesh), failedUrls, repaired });
     };
@@ -380,7 +388,8 @@ function loadModelAndMotion(cfg) {
     manager.onError = (url) => { failedUrls.push(url); };
     manager.onLoad = () => { texturesDone = true; finish(); };
     loader.load(cfg.model, (m) => { mesh = m; finish(); }, undefined, fatal(cfg.model));
-    loader.loadVMD(cfg.motion, (v) => { vmd = v; finish(); }, undefined, fatal(cfg.motion));
+    if (cfg.motion) loader.loadVMD(cfg.motion, (v) => { vmd = v; finish(); }, undefined, fatal(cfg.motion));
+    else vmd = false;   // the model alone
   });
 }
 
@@ -390,11 +399,52 @@ async function initAmmo() {
   return true;
 }
 
+// The song time now (seconds): the <audio> element's clock while it plays, else the page's.
+function songNow() {
+  if (state.playing && audio && !audio.paused && !audio.ended) return audio.currentTime;
+  const t = state.playing ? clockBase + (performance.now() - clockStart) / 1000 : state.t;
+  return t - audioOffset;
+}
+
+function setUpGrid() {
+  const rows = Array.isArray(cfg.grid) ? cfg.grid : [];
+  const grid = { times: rows.map((r) => r[0]), numbers: rows.map((r) => r[1]) };
+  const gridChanged = (g) => {
+    beats = beatRows(g, audioOffset);
+    metronome.reset();
+    drawTicks();
+    updateUi();
+    dirty = true;
+    render();
+  };
+  editor = new GridEditor(grid, cfg.duration || state.duration, gridChanged);
+  if (rows.length) beats = beatRows(grid, audioOffset);
+  window.gpchoreo.grid = gridApi(editor, cfg);
+  setUpEditor({ editor, cfg, metronome, songNow, isPlaying: () => state.playing });
+}
+
+const metronome = new Metronome(() => ({ playing: state.playing, song: songNow() }),
+  () => (editor ? editor.grid : { times: [], numbers: [] }));
+let editorKey = () => false;
+
 async function main() {
-  const cfg = await loadConfig();
+  cfg = await loadConfig();
   document.title = cfg.title ? `${cfg.title} · gpchoreo` : 'gpchoreo';
   beats = Array.isArray(cfg.beats) ? cfg.beats : [];
   audioOffset = (cfg.audioStartFrame || 0) / VMD_FPS;
+  setUpGrid();
+  editorKey = window.gpchoreo.grid._key;
+  if (cfg.audio) {
+    audio = new Audio(cfg.audio);
+    audio.preload = 'auto';
+  }
+  if (!cfg.model) {
+    document.body.classList.add('nomodel');
+    state.duration = cfg.duration || 0;
+    state.physics = physicsOn = false;
+    $('physics').disabled = true;
+    return finishLoading();
+  }
   const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg)]);
   mesh = mmd.mesh;
   const dropped = dropFailedTextures(mmd.failedUrls);
@@ -407,6 +457,12 @@ async function main() {
   }
   scene.add(mesh);
   helper = new MMDAnimationHelper({ afterglow: 0.0, resetPhysicsOnLoop: false });
+  if (!mmd.animation) {   // a model standing still beside the song's grid
+    state.duration = cfg.duration || 0;
+    state.physics = physicsOn = false;
+    $('physics').disabled = true;
+    return finishLoading();
+  }
   helper.add(mesh, { animation: mmd.animation, physics: haveAmmo });
   if (haveAmmo) helper.enable('physics', physicsOn);
   else { physicsOn = false; state.physics = false; $('physics').disabled = true; }
@@ -416,10 +472,12 @@ async function main() {
   // MMD plants the foot. Ten times the iterations converge (CCD stops early once nothing moves).
   for (const ik of helper.objects.get(mesh).ikSolver.iks) ik.iteration = IK_ITERATION_FACTOR * (ik.iteration || 1);
   state.duration = mmd.animation.duration;
-  if (cfg.audio) {
-    audio = new Audio(cfg.audio);
-    audio.preload = 'auto';
-  }
+  return finishLoading();
+}
+
+function finishLoading() {
+  loaded = true;
+  if (!editor.duration) editor.duration = Math.max(0, state.duration - audioOffset);
   drawTicks();
   renderAt(startT);
   window.gpchoreo.mesh = mesh;
@@ -445,7 +503,7 @@ function boneWorldPositions(names) {
 }
 
 window.gpchoreo = {
-  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek,
+  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek, metronome,
   setModelVisible(on) { if (mesh) { mesh.visible = !!on; render(); } },
   audio() { return audio ? { playing: !audio.paused && !audio.ended, time: audio.currentTime } : null; },
   loaded: false,
