@@ -76,6 +76,9 @@ export class Metronome {
     return this.on;
   }
 
+  // The clicks of the grid now, song time `start` to `end`, rendered offline (renderClicks).
+  render(start, end, sampleRate = 44100) { return renderClicks(this.getGrid(), start, end, sampleRate); }
+
   // The grid changed, or the song was paused or seeked: forget what was scheduled ahead.
   reset() {
     const now = this.ctx ? this.ctx.currentTime : 0;
