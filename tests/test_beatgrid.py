@@ -46,6 +46,23 @@ def test_shift_downbeat_moves_bar_lines():
     assert g.shift_downbeat(4) == g
 
 
+def test_shift_downbeat_from_a_time_moves_only_the_bar_lines_after_it():
+    g = BeatGrid.from_bpm(120, 0.5, 4, 20.0)   # bar lines at 0.5, 2.5, 4.5, ...
+    late = g.shift_downbeat(1, 9.0)
+    np.testing.assert_allclose(late.downbeats, np.where(g.downbeats >= 9.0, g.downbeats + 0.5, g.downbeats))
+    np.testing.assert_array_equal(late.beat_numbers[17:23], [1, 2, 3, 4, 5, 1])  # the seam bar: five beats
+    early = g.shift_downbeat(-1, 9.0)
+    d = np.append(g.downbeats, 20.5)          # the bar line past the end comes in on the last beat
+    np.testing.assert_allclose(early.downbeats, np.where(d >= 9.0, d - 0.5, d))
+    assert early.shift_downbeat(1, 8.9) == g   # undone from the moved bar line on
+    # from a time at or before the first beat: the whole song's bar lines
+    for k in (-5, -1, 1, 2, 7):
+        assert np.array_equal(g.shift_downbeat(k, 0.0).downbeat_indices, g.shift_downbeat(k).downbeat_indices)
+    # a bar line exactly at the time moves
+    assert g.shift_downbeat(1, 8.5).downbeats[4] == pytest.approx(9.0)
+    assert g.shift_downbeat(3, 99.0) == g
+
+
 def test_from_bpm_and_offset():
     g = BeatGrid.from_bpm(100, 1.0, 3, 10.0)
     assert g.times[0] == pytest.approx(0.4) and g.beat_numbers[0] == 3  # pickup before the offset

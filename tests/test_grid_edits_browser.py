@@ -349,3 +349,33 @@ def test_the_model_page_edits_and_clicks_too(session, tmp_path):  # noqa: F811
     finally:
         server.shutdown()
         server.server_close()
+
+
+def test_dance_on_a_saved_file_is_the_dance_on_the_same_grid_given_any_other_way(session, broken_wavefile,  # noqa: F811
+                                                                                 tmp_path):
+    import gpchoreo
+
+    server, url = _serve_dir(broken_wavefile / "site")
+    try:
+        with open_page(url, t=62.0, physics=False, size=(320, 180), session=session) as page:
+            _call(page, "shiftBarLine", -1, 62.0)
+            (tmp_path / "saved.beats").write_text(page.evaluate("window.gpchoreo.grid.beatsText()"), encoding="utf-8")
+            in_page = np.array(page.evaluate("window.gpchoreo.grid.beats()"))
+    finally:
+        server.shutdown()
+        server.server_close()
+
+    def dance(name, *grid_args):
+        out = tmp_path / f"{name}.vmd"
+        res = subprocess.run([sys.executable, "-m", "gpchoreo", "-q", "dance", str(SONG), "-o", str(out), *grid_args],
+                             capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stderr
+        return out.read_bytes()
+
+    saved = dance("saved", "--beats", str(tmp_path / "saved.beats"))
+    assert saved == dance("options", "--beats", str(REFERENCE), "--downbeat-shift", "1@60",
+                          "--downbeat-shift", "-1@62")
+    assert saved == dance("on_top", "--beats", str(broken_wavefile / "broken.beats"), "--downbeat-shift", "-1@62")
+    gpchoreo.dance(SONG, grid=BeatGrid(in_page[:, 0], in_page[:, 1].astype(int))).to_vmd(tmp_path / "api.vmd")
+    assert saved == (tmp_path / "api.vmd").read_bytes()
+    assert saved != dance("broken", "--beats", str(broken_wavefile / "broken.beats"))  # the edit mattered

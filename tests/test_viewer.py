@@ -18,7 +18,7 @@ import pytest
 from conftest import PMX, REPO
 from gpchoreo.cli import main
 from gpchoreo.io.pmx import read_texture_paths
-from gpchoreo.music.beatgrid import BeatGrid
+from gpchoreo.music.beatgrid import BeatGrid, read_grid
 from gpchoreo.show.viewer import (ViewerPage, beats_for_page, export, model_textures, page_files,
                                   start_server)
 from test_pmx import _text, build_pmx
@@ -275,3 +275,50 @@ def test_cli_view_serves_until_ctrl_c(tmp_path):
     assert "viewer stopped" in out and "Traceback" not in err
     with pytest.raises(urllib.error.URLError):  # the port is closed
         urllib.request.urlopen(url, timeout=5)
+
+
+def test_cli_beats_view_export_has_the_song_its_grid_and_its_onsets(tmp_path):
+    """`beats SONG --view --export`: no dance, no model; the grid as --beats gives it, K@SECONDS on top."""
+    ref = PMX.parents[2] / "reference_beats" / "songs__wavefile_short.beats"
+    assert main(["-q", "beats", str(SONG), "--beats", str(ref), "--downbeat-shift", "-1@40.2", "--view",
+                 "--export", str(tmp_path / "site")]) == 0
+    site = tmp_path / "site"
+    cfg = json.loads((site / "config.json").read_text(encoding="utf-8"))
+    assert cfg["model"] is None and cfg["motion"] is None and cfg["songName"] == "wavefile_short.mp3"
+    want = read_grid(ref).shift_downbeat(-1, 40.2)
+    got = np.array(cfg["grid"])
+    np.testing.assert_array_equal(got[:, 0], want.times)  # full precision: the page writes write_grid's text
+    np.testing.assert_array_equal(got[:, 1], want.beat_numbers)
+    assert cfg["duration"] == pytest.approx(90.04, abs=0.05)
+    onset = np.array(cfg["onset"]["values"])
+    assert onset.size == pytest.approx(cfg["duration"] * cfg["onset"]["fps"], abs=2)
+    assert 0 <= onset.min() and onset.max() <= 1 and onset.std() > 0.05
+    assert sorted(p.name for p in (site / "files").iterdir()) == ["wavefile_short.mp3"]
+
+
+def test_cli_view_takes_a_beat_file_and_bar_line_shifts(tmp_path):
+    ref = PMX.parents[2] / "reference_beats" / "songs__wavefile_short.beats"
+    vmd = tmp_path / "d.vmd"
+    vmd.write_bytes(REAL_DANCE.read_bytes())
+    assert main(["view", str(vmd), "--model", str(PMX), "--audio", str(SONG), "--beats", str(ref),
+                 "--downbeat-shift", "1@60", "--downbeat-shift", "-1@70", "--export", str(tmp_path / "e")]) == 0
+    cfg = json.loads((tmp_path / "e" / "config.json").read_text(encoding="utf-8"))
+    want = read_grid(ref).shift_downbeat(1, 60).shift_downbeat(-1, 70)
+    assert [tuple(r) for r in cfg["grid"]] == [(float(t), int(n)) for t, n in zip(want.times, want.beat_numbers)]
+
+
+def test_the_server_is_read_only(tmp_path):
+    page = ViewerPage(motion=None, model=None, audio=SONG, grid=[(0.5, 1), (1.0, 2)], duration=90.0)
+    server, url = start_server(page)
+    try:
+        base = url.rsplit("/", 1)[0] + "/"
+        for method in ("PUT", "POST", "DELETE"):
+            req = urllib.request.Request(base + "files/wavefile_short.beats", data=b"0.5\t1\n", method=method)
+            with pytest.raises(urllib.error.HTTPError) as err:
+                urllib.request.urlopen(req, timeout=10)
+            assert err.value.code == 501, method
+        assert _get(base + "files/wavefile_short.mp3")[0] == 200
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert not (SONG.parent / "wavefile_short.beats").exists()

@@ -27,7 +27,7 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         # `--downbeat-shift -1@105` is a value, not an unknown option: argparse only lets plain negative
         # numbers through, so K@SECONDS with a negative K is let through the same way.
-        self._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-\d+@[\d.eE+-]+$")
+        self._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-\d+@\S*$")
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
