@@ -170,7 +170,7 @@ function updateUi() {
   const frame = Math.round(state.t * VMD_FPS);
   $('clock').textContent = `${fmtTime(state.t)} / ${fmtTime(state.duration)}`;
   $('beat').textContent = beatText(state.t);
-  $('hud-time').textContent = `${fmtTime(state.t)}  frame ${frame}`;
+  $('hud-time').textContent = mixer ? `${fmtTime(state.t)}  frame ${frame}` : fmtTime(state.t);
   $('hud-beat').textContent = beatText(state.t);
   const w = $('timebar').clientWidth;
   $('playhead').style.left = `${state.duration ? (state.t / state.duration) * w : 0}px`;
