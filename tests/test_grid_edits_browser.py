@@ -183,13 +183,15 @@ def test_eight_taps_half_a_second_apart_give_120_bpm_in_phase(page, tmp_path, ji
     assert _call(page, "undo") is True and page.evaluate("window.gpchoreo.grid.edited()") is False
 
 
-def test_taps_from_a_time_keep_the_beats_before_it(page, tmp_path):
+@pytest.mark.parametrize("start", [15.0, 15.2], ids=["from a time", "from the first tap (the t key)"])
+def test_taps_from_a_time_keep_the_beats_before_it(page, tmp_path, start):
     taps = 15.2 + 0.4 * np.arange(9)   # 150 BPM from 15 s on
     for t in taps:
-        _call(page, "tap", float(t), 15.0)
+        _call(page, "tap", float(t), start)
     got = _saved(page, tmp_path)
-    np.testing.assert_allclose(got.times[got.times < 15.0], GRID.times[GRID.times < 15.0])
-    late = got.times[got.times >= 15.0]
+    np.testing.assert_allclose(got.times[got.times < 14.9], GRID.times[GRID.times < 14.9])
+    late = got.times[got.times >= 14.9]
+    assert late[0] == pytest.approx(15.2, abs=0.002)
     np.testing.assert_allclose(np.diff(late), 0.4, atol=1e-6)
     assert np.abs(late[:, None] - taps[None, :]).min(axis=0).max() < 0.010
 

@@ -75,7 +75,7 @@ function edit(name, whole) {
 }
 
 function onKey(e) {
-  if (!page) return false;
+  if (!page || !page.editor.grid.times.length) return false;
   const whole = e.shiftKey || $('whole').checked;
   const keys = { BracketLeft: 'bar-1', BracketRight: 'bar+1', Minus: 'nudge-', Equal: 'nudge+', KeyH: 'half',
     KeyD: 'double', KeyB: 'down', KeyT: 'tap', KeyZ: 'undo' };

@@ -200,7 +200,8 @@ export function fromTaps(g, taps, from, duration) {
   const period = sxy / sxx, t0 = tm - period * km;
   if (!(period >= MIN_BEAT_INTERVAL_S && period <= 3)) throw new Error('taps: no steady beat in them');
   const m = meterOf(g.numbers);
-  const start = from === undefined || from === null ? 0 : Math.max(0, from);
+  // a quarter beat of slack: from the first tap itself, the fitted beat may land a little before it
+  const start = from === undefined || from === null ? 0 : Math.max(0, from - period / 4);
   const end = Math.max(duration || 0, g.times[g.times.length - 1], taps[taps.length - 1]);
   const j0 = firstFrom(g.times, start);
   const times = g.times.slice(0, j0);

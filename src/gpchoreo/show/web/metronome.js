@@ -82,9 +82,12 @@ export class Metronome {
   // The grid changed, or the song was paused or seeked: forget what was scheduled ahead.
   reset() {
     const now = this.ctx ? this.ctx.currentTime : 0;
-    for (const [, src, when] of this.pending) if (when > now) { try { src.stop(); } catch (e) { /* played */ } }
+    const played = new Set();   // kept, or a beat that clicked a moment ago would click again
+    for (const [t, src, when] of this.pending) {
+      if (when > now) { try { src.stop(); } catch (e) { /* already ended */ } } else played.add(t);
+    }
     this.pending = [];
-    this.done = new Set();
+    this.done = played;
     this.anchor = null;
   }
 
