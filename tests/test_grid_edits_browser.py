@@ -189,8 +189,9 @@ def test_taps_from_a_time_keep_the_beats_before_it(page, tmp_path, start):
     for t in taps:
         _call(page, "tap", float(t), start)
     got = _saved(page, tmp_path)
-    np.testing.assert_allclose(got.times[got.times < 14.9], GRID.times[GRID.times < 14.9])
-    late = got.times[got.times >= 14.9]
+    cut = start - 0.1   # the old beats before the start stay (a quarter beat of slack)
+    np.testing.assert_allclose(got.times[got.times < cut], GRID.times[GRID.times < cut])
+    late = got.times[got.times >= cut]
     assert late[0] == pytest.approx(15.2, abs=0.002)
     np.testing.assert_allclose(np.diff(late), 0.4, atol=1e-6)
     assert np.abs(late[:, None] - taps[None, :]).min(axis=0).max() < 0.010
