@@ -9,7 +9,9 @@ from gpchoreo.errors import NoBeatError
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.confidence import Z_REFUSE, doubt_warning
 from gpchoreo.music.tonality import held_pitches, sounds_tonal
-from gpchoreo.music.tracking import compute_features, confidence_of, estimate_tempo, track_beats
+from gpchoreo.music.features import compute_features
+from gpchoreo.music.tempo import estimate_tempo
+from gpchoreo.music.tracking import confidence_of, track_beats
 
 SR = 22050
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -124,7 +126,7 @@ def test_weak_tonal_music_is_danced_with_a_warning():
     conf = confidence_of(grid)
     assert len(grid.times) > 20 and conf.tempo == 0.0 and conf.doubtful
     line = doubt_warning(conf, "legato.wav")
-    assert "tempo is the least sure" in line and "--bpm" in line
+    assert "(tempo 0.00); try --bpm BPM --offset SECONDS" in line.splitlines()[0]
 
 
 @pytest.mark.skipif(not (DATA / "songs_more/ballroom_W_11.mp3").exists(), reason="needs ../shared/data")

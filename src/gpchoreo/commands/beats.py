@@ -18,6 +18,8 @@ def register(subparsers) -> None:
                                           "dance motion (.vmd); write them as time<TAB>beat_number lines.")
     p.add_argument("input", metavar="SONG_OR_VMD", help="audio file (wav, flac, ogg, mp3, m4a, ...) or .vmd")
     p.add_argument("-o", "--output", metavar="FILE", help="write the grid here (time<TAB>beat_number)")
+    p.add_argument("--explain", action="store_true", help="say how sure the tracker is of each part of the grid "
+                   "and every option that fixes it, the one to try first marked")
     p.add_argument("--plot", metavar="PNG", help="plot the onset envelope (or motion speed) with the grid")
     v = p.add_argument_group("hear and fix the grid in the browser (a song only)")
     v.add_argument("--view", action="store_true", help="open the song with its grid over its onset strength: "
@@ -68,9 +70,9 @@ def _check_view(args, path: str):
     model = None
     if args.model is not None:
         from ..body.skeleton import load_skeleton
-        from .preview import _check_file
+        from ._checks import check_file
 
-        model = Path(_check_file(args.model, "model"))
+        model = Path(check_file(args.model, "model"))
         load_skeleton(model)  # a bad model fails here, in one line, not in the browser
     page = ViewerPage(motion=None, model=model, audio=Path(path), title=os.path.basename(path))
     if args.export is not None:
@@ -135,9 +137,10 @@ def _plot(png: str, grid, curve, title: str, inputs, conf=None) -> None:
 
 
 def run(args) -> int:
-    from ..music.confidence import doubt_warning
+    from ..music.confidence import doubt_explanation, doubt_warning
     from ..music.grid_options import grid_for_song
-    from ..music.tracking import compute_features, confidence_of
+    from ..music.features import compute_features
+    from ..music.tracking import confidence_of
     from ._grid import grid_options
     from ..io.audio import load_audio
     from ..music.beatgrid import write_grid
@@ -180,11 +183,14 @@ def run(args) -> int:
     print(f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, {grid.n_bars} bars, {len(grid)} beats, "
           f"first downbeat at {grid.downbeats[0]:.3f} s" if grid.downbeats.size else
           f"{name}: tempo {grid.tempo:.1f} BPM, meter {grid.meter}{sure}, no complete bar")
+    if args.explain:
+        print("\n".join(doubt_explanation(conf, path)))
+        return 0
     warning = doubt_warning(conf, path)
     if warning:
         warn(warning)
     if page is not None:
-        from .view import show
+        from ._viewing import show
 
         return show(page, args.export, open_browser=not args.no_open)
     return 0

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..io.atomic import atomic_write
 from ..errors import InvalidFileError, ParameterError
+from .style_checks import check_metadata, check_values
 
 SCHEMA = "gpchoreo-style"
 SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level rendering)
@@ -180,7 +181,7 @@ class Style:
         ``gain`` (N,), optional: each member's periodic part is scaled by it about its mean over the
         bar (bigger moves; quaternions are renormalised when the poses are decoded).
         """
-        from .gp import predict_from_grid
+        from .gp_model import predict_from_grid
         drift_ = self.member_drift if drift else np.zeros_like(self.member_drift)
 
         def render_member(m: int, phases) -> np.ndarray:
@@ -226,7 +227,7 @@ class Style:
         ``f(k, φ - 1)`` is how bar k's move leads into its own downbeat. ``drift=False``
         renders the periodic part alone (the paper's purely circular model).
         """
-        from .gp import predict_from_grid
+        from .gp_model import predict_from_grid
         curves, lam, noise, drift_ = self.model(render)
         if not drift:
             drift_ = np.zeros_like(drift_)
@@ -255,8 +256,7 @@ class Style:
                 raise InvalidFileError(path, f"array '{name}' has shape {got}, expected {shape}", "style arrays")
         if K < 1 or P < 4:
             raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
-        from .style_checks import check_metadata, check_values
-        check_values(self, path)
+        check_values(self, path, ARRAYS)
         if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
             raise InvalidFileError(path, "member_cluster refers to a cluster that does not exist", "style arrays")
         for name in ("medoid_member", "sharp_member"):
@@ -434,7 +434,8 @@ def cluster_poses(style: Style, cluster: int, phases, render: str = "sharp", ske
     The bar-normalised poses are decoded to a Motion and run through forward kinematics with
     leg IK (the standard skeleton unless ``skeleton`` is given).
     """
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
 
     sk = skeleton or standard_skeleton()
     poses = style.renderer(render)(cluster, phases)
