@@ -234,6 +234,11 @@ def test_grid_for_song_sources(tmp_path):
     ref = read_grid(DATA / CLIPS["country"][1])
     g2 = grid_for_song(song, _args(["--beats", str(DATA / CLIPS["country"][1]), "--downbeat-shift", "1"]))
     np.testing.assert_allclose(g2.downbeats[:2], ref.times[[1, 5]])
+    g4 = grid_for_song(song, _args(["--beats", str(DATA / CLIPS["country"][1]), "--downbeat-shift", "1",
+                                    "--downbeat-shift=-1@10", "--downbeat-shift", "2@20.5"]))
+    assert g4 == ref.shift_downbeat(1).shift_downbeat(-1, 10.0).shift_downbeat(2, 20.5)
+    assert g4 == grid_for_song(song, GridOptions(beats=DATA / CLIPS["country"][1], downbeat_shift=1,
+                                                 bar_line_shifts=[(-1, 10), (2, 20.5)]))
     g3 = grid_for_song(song, _args(["--downbeat-shift", "-1"]), samples=y, sr=sr)
     assert g3 == _tracked(CLIPS["country"][0]).shift_downbeat(-1)
     with pytest.raises(ParameterError, match="--offset needs --bpm"):
@@ -241,7 +246,8 @@ def test_grid_for_song_sources(tmp_path):
     with pytest.raises(ParameterError, match="either --beats or --bpm"):
         _args(["--bpm", "100", "--beats", "x.beats"])
     for bad in (dict(bpm=1e9), dict(bpm=120, offset=1e308), dict(meter=1), dict(downbeat_shift=10 ** 20),
-                dict(tracker="x")):
+                dict(tracker="x"), dict(bar_line_shifts=((1.5, 3.0),)), dict(bar_line_shifts=((1, float("nan")),)),
+                dict(bar_line_shifts=(1,)), dict(bar_line_shifts=((True, 3.0),)), dict(bar_line_shifts=((1, -2.0),))):
         with pytest.raises(ParameterError):
             GridOptions(**bad)
 

@@ -342,6 +342,11 @@ def test_the_model_page_edits_and_clicks_too(session, tmp_path):  # noqa: F811
     server, url = start_server(page_def)
     try:
         with open_page(url, t=3.0, physics=False, ui=True, size=(640, 360), session=session) as page:
+            # the counter numbers the page's grid (in song time) as beats_for_page numbers the motion's
+            for t, bar, beat, n in beats_for_page(grid, 15)[3:17:3]:   # (the dance ends at 8 s)
+                page.evaluate("t => window.gpchoreo.seek(t)", t)
+                assert page.inner_text("#beat") == f"bar {bar} · beat {beat}/{n}"
+            page.evaluate("t => window.gpchoreo.seek(t)", 3.0)
             # the playhead is motion time; the edit takes the song time under it (0.5 s earlier)
             page.keyboard.press("b")
             got = np.array(page.evaluate("window.gpchoreo.grid.beats()"))
