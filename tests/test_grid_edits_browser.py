@@ -161,7 +161,8 @@ def test_undo_steps_back_through_every_edit(page, tmp_path):
 
 def test_bad_edits_are_refused_with_a_reason(page):
     for js, args, message in [("scaleTempo", (3,), "2 or 0.5"), ("setMeter", (13,), "2..12"),
-                              ("nudge", (-0.47, 10.0), "ms apart")]:
+                              ("nudge", (-0.47, 10.0), "ms apart"),
+                              ("shiftBarLine", (9, 10.0), "bars of 2..12 beats")]:
         with pytest.raises(Exception, match=message):
             _call(page, js, *args)
     assert page.evaluate("window.gpchoreo.grid.edited()") is False

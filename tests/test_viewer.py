@@ -250,21 +250,30 @@ def test_dance_view_checks_the_model_before_dancing(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_cli_view_serves_until_ctrl_c(tmp_path):
+@pytest.mark.parametrize("command", ["view", "beats --view"])
+def test_cli_view_serves_until_ctrl_c(tmp_path, command):
     import signal
 
     vmd = tmp_path / "d.vmd"
     vmd.write_bytes(REAL_DANCE.read_bytes())
-    proc = subprocess.Popen([sys.executable, "-u", "-m", "gpchoreo", "view", str(vmd), "--model", str(PMX),
-                             "--no-open"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    argv = (["view", str(vmd), "--model", str(PMX)] if command == "view" else
+            ["-q", "beats", str(SONG), "--bpm", "120", "--view"])
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "gpchoreo", *argv, "--no-open"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stdout.readline()
+        while command != "view" and line and not line.startswith("viewer at"):
+            line = proc.stdout.readline()   # beats prints the grid first
         assert line.startswith("viewer at http://127.0.0.1:"), line
         url = line.split()[2]
         status, body, _ = _get(url)
         assert status == 200 and b"viewer.js" in body
         cfg = json.loads(_get(url.rsplit("/", 1)[0] + "/config.json")[1])
-        assert cfg["motion"] == "files/d.vmd" and cfg["audio"] is None and cfg["beats"] == []
+        if command == "view":
+            assert cfg["motion"] == "files/d.vmd" and cfg["audio"] is None and cfg["beats"] == []
+        else:
+            assert cfg["motion"] is None and cfg["audio"] == "files/wavefile_short.mp3"
+            assert len(cfg["grid"]) == len(cfg["beats"]) > 150 and cfg["grid"][1] == [0.5, 2]
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=20)
     finally:

@@ -7,7 +7,8 @@
 
 export const SAME_TIME_S = 1e-6;       // two times closer than this are one time (beatgrid.SAME_TIME_S)
 export const MIN_BEAT_INTERVAL_S = 60 / 800;   // read_grid refuses beats closer than this
-export const METER_RANGE = [2, 12];
+export const METER_RANGE = [2, 12];     // beatgrid.GRID_METER_RANGE
+export const BPM_RANGE = [20, 400];     // beatgrid.GRID_BPM_RANGE
 export const NUDGE_S = 0.01;
 export const TAPS_NEEDED = 8;
 const TAP_GAP_S = 2.0;                 // a tap this long after the last one starts a new run of taps
@@ -76,6 +77,15 @@ export function checkGrid(g) {
       throw new Error(`beats ${Math.round(1000 * (times[i] - times[i - 1]))} ms apart at ${times[i].toFixed(3)} s `
         + `(no music has beats under ${Math.round(1000 * MIN_BEAT_INTERVAL_S)} ms apart)`);
     }
+  }
+  const bpm = 60 / median(times.slice(1).map((t, i) => t - times[i]));
+  if (!(bpm >= BPM_RANGE[0] && bpm <= BPM_RANGE[1])) {
+    throw new Error(`a tempo of ${Math.round(bpm)} BPM (grids of ${BPM_RANGE[0]}..${BPM_RANGE[1]} BPM are accepted)`);
+  }
+  const longest = Math.max(...numbers);
+  if (longest > METER_RANGE[1]) {
+    throw new Error(`beat ${longest} of a bar at ${times[numbers.indexOf(longest)].toFixed(3)} s `
+      + `(bars of ${METER_RANGE[0]}..${METER_RANGE[1]} beats are accepted)`);
   }
   const d = downbeatIndices(numbers);
   for (let i = 1; i < d.length; i++) {
