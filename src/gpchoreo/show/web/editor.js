@@ -9,7 +9,7 @@ import { NUDGE_S, beatsText, downbeatIndices } from './grid.js';
 
 const WINDOW_S = 4;           // the close-up shows this long either side of the playhead
 const $ = (id) => document.getElementById(id);
-let page = null;              // {editor, cfg, metronome, songNow, isPlaying}, from setUpEditor
+let page = null;              // {editor, cfg, metronome, songNow}, from setUpEditor
 
 export function beatsFileName(cfg) {
   const song = cfg.songName || 'song';

@@ -420,7 +420,7 @@ function setUpGrid() {
   editor = new GridEditor(grid, cfg.duration || state.duration, gridChanged);
   if (rows.length) beats = beatRows(grid, audioOffset);
   window.gpchoreo.grid = gridApi(editor, cfg);
-  setUpEditor({ editor, cfg, metronome, songNow, isPlaying: () => state.playing });
+  setUpEditor({ editor, cfg, metronome, songNow });
 }
 
 const metronome = new Metronome(() => ({ playing: state.playing, song: songNow() }),
@@ -440,10 +440,7 @@ async function main() {
   }
   if (!cfg.model) {
     document.body.classList.add('nomodel');
-    state.duration = cfg.duration || 0;
-    state.physics = physicsOn = false;
-    $('physics').disabled = true;
-    return finishLoading();
+    return finishLoading(false);
   }
   const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg)]);
   mesh = mmd.mesh;
@@ -457,12 +454,7 @@ async function main() {
   }
   scene.add(mesh);
   helper = new MMDAnimationHelper({ afterglow: 0.0, resetPhysicsOnLoop: false });
-  if (!mmd.animation) {   // a model standing still beside the song's grid
-    state.duration = cfg.duration || 0;
-    state.physics = physicsOn = false;
-    $('physics').disabled = true;
-    return finishLoading();
-  }
+  if (!mmd.animation) return finishLoading(false);   // a model standing still beside the song's grid
   helper.add(mesh, { animation: mmd.animation, physics: haveAmmo });
   if (haveAmmo) helper.enable('physics', physicsOn);
   else { physicsOn = false; state.physics = false; $('physics').disabled = true; }
@@ -472,10 +464,16 @@ async function main() {
   // MMD plants the foot. Ten times the iterations converge (CCD stops early once nothing moves).
   for (const ik of helper.objects.get(mesh).ikSolver.iks) ik.iteration = IK_ITERATION_FACTOR * (ik.iteration || 1);
   state.duration = mmd.animation.duration;
-  return finishLoading();
+  return finishLoading(true);
 }
 
-function finishLoading() {
+// dance: false when the page has no motion (its length is the song's, and there is nothing to simulate).
+function finishLoading(dance) {
+  if (!dance) {
+    state.duration = cfg.duration || 0;
+    state.physics = physicsOn = false;
+    $('physics').disabled = true;
+  }
   loaded = true;
   if (!editor.duration) editor.duration = Math.max(0, state.duration - audioOffset);
   drawTicks();
