@@ -2,8 +2,8 @@
 
 The page itself (``show/web/``: index.html, viewer.js, viewer.css and the vendored three.js r171) plays a
 .vmd dance on a .pmx/.pmd model with its song, or a song and its beat grid alone (``gpchoreo beats --view``;
-grid.js, metronome.js and editor.js click, edit and save the grid in the browser). It reads ``config.json`` beside it, which names the user's
-files by URL. This module decides that table of files: the page's own files, the files named on the command
+grid.js, metronome.js and editor.js click, edit and save the grid in the browser, never on the server). It
+reads ``config.json`` beside it, which names the user's files by URL. This module decides that table of files: the page's own files, the files named on the command
 line, and the model's own textures (the paths its texture table names, resolved inside the model's folder;
 nothing else of that folder and nothing outside it). :func:`serve` serves exactly that table on 127.0.0.1
 behind a random token; :func:`export` copies it into a folder any static server can serve.
