@@ -17,7 +17,7 @@ step and damping; bars are independent, so the summed objective separates). The 
     A bar whose frames are not equally spaced over one cycle (a bar that is not a whole number of frames
     long, the normal case at 30 fps) is first RESAMPLED to ``n = number of its frames`` equal phase steps
     starting at its first frame's phase, by a periodic cubic spline (the model treats the bar as a
-    cycle anyway). The fitted optimum then moves a little; ``benchmarks/gp.py`` measures by how much
+    cycle anyway). The fitted optimum then moves a little; ``benchmarks/train.py --part gp`` measures by how much
     (real 56.25-frame bars: the 16-phase curves the two paths generate differ by a median 0.7 % of the
     bar's range, 90th percentile 3 %).
 ``exact``
@@ -138,7 +138,7 @@ def resample_equal_steps(phases, Y, n=None):
     Periodic cubic spline through the frames, closed by the first frame one cycle later (the model
     treats the bar as a cycle anyway). Cubic, not linear: linear interpolation averages neighbouring
     frames, which removes noise and biases the fitted noise variance down (measured on real 56.25-frame
-    bars: median shift of log σ² 0.35 with linear, 0.15 with cubic; see ``benchmarks/gp.py``).
+    bars: median shift of log σ² 0.35 with linear, 0.15 with cubic; see ``benchmarks/train.py --part gp``).
 
     Parameters
     ----------

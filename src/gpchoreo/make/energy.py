@@ -66,7 +66,7 @@ def style_dancer_energy(style: Style, fps: float = 30.0) -> float:
     old style files need no new field. Mirror images are left out (they move as fast as their
     originals); a source without a tempo is left out; several sources of one dance (same
     ``dance_id``) are one dancer. The stored curves are GP posterior means with the horizontal trend
-    removed, which moves about 3.5 % slower than the real bars (``benchmarks/energy_loss.py``, steps
+    removed, which moves about 3.5 % slower than the real bars (docs/variety.md, steps
     1-3); the median over dances keeps one long dance from standing for the whole style.
 
     Parameters

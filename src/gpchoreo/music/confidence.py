@@ -35,7 +35,7 @@ WEAK_PART = 0.25
 #: right but with a small lead (the cha-cha C_2 0.41, the tango T_5 0.31). Thresholds 0.25 / 0.35 / 0.5 / 0.6
 #: warn on 0 / 3 / 5 / 5 of the 10 and on 1 / 1 / 1 / 2 of the 14 (the 1: chipdisko, phase 0.20); on their
 #: 30-s excerpts on 5 / 7 / 11 / 12 of 26 wrong and 2 / 5 / 6 / 7 of 30 right; on TUNE excerpts 1 / 2 / 3 / 4
-#: of 43, all right (``benchmarks/phase_study.py CACHE --warn``).
+#: of 43, all right (``git show 0128e36:benchmarks/phase_study.py``, run with ``CACHE --warn``).
 PHASE_WEAK = 0.5
 #: tempo steadiness: z = comb autocorrelation x sqrt(frames); noise of any length gives z of about 1,
 #: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
@@ -44,7 +44,7 @@ Z_SURE = 8.0
 #: The metrical level: confidence grows linearly with the distance of the level check's ratio
 #: (``tempo._metrical_level``) from its threshold (``tempo.SUBDIVISION``), full at ``LEVEL_BAND``.
 #: Below ``LEVEL_WEAK`` (the ratio within 0.15 of the threshold) the grid is doubtful and the warning names
-#: the other level's tempo. Chosen on fresh part A (``benchmarks/hints_study.py a``): of its 10 songs at
+#: the other level's tempo. Chosen on fresh part A (``benchmarks/hints.py a``): of its 10 songs at
 #: another level than madmom's, 5 have no other level weighed at all and 3 are far from the threshold; the
 #: band warns 2 of them (airship_2, voc-night, both naming madmom's tempo), 2 songs wrong otherwise, and
 #: 1 right song (jewels, whose ratio sits on the threshold: a coin flip, honestly reported). TUNE's songs
