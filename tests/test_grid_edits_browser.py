@@ -311,6 +311,11 @@ def test_save_beats_downloads_the_file_and_shows_the_command(session, broken_wav
     try:
         with open_page(url, t=61.0, physics=False, ui=True, size=(1280, 720), session=session) as page:
             page.keyboard.press("BracketLeft")   # bar lines one beat earlier from the playhead (61 s) on
+            assert "1 edit" in page.inner_text("#gridinfo")
+            page.evaluate("window.gpchoreo.grid.nudge(0.01, 80)")   # a script's edit shows in the bar too
+            assert "2 edits" in page.inner_text("#gridinfo")
+            page.keyboard.press("z")
+            assert "1 edit" in page.inner_text("#gridinfo")
             with page.expect_download() as info:
                 page.click("#save")
             download = info.value

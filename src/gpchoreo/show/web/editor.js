@@ -63,7 +63,7 @@ function edit(name, whole) {
     else if (name === 'double') editor.scaleTempo(2, from);
     else if (name === 'down') editor.downbeatAt(at);
     else if (name === 'meter') editor.setMeter(+$('meter').value, from);
-    else if (name === 'undo') { if (!editor.undo()) say('nothing to undo'); }
+    else if (name === 'undo') { if (!editor.undo()) say('nothing to undo', false); }
     else if (name === 'tap') {
       const n = editor.tap(at, whole ? undefined : at);
       $('taps').textContent = n < 8 ? `${n}/8` : `${n} taps`;
@@ -71,7 +71,6 @@ function edit(name, whole) {
   } catch (err) {
     say(`not changed: ${err.message}`, true);
   }
-  showState();
 }
 
 function onKey(e) {
@@ -114,6 +113,8 @@ function showState() {
 export function setUpEditor(context) {
   page = context;
   if (!page.editor.grid.times.length) { $('editbar').hidden = true; return; }
+  const changed = page.editor.onChange;   // edits from scripts show in the bar too
+  page.editor.onChange = (g) => { changed(g); showState(); };
   for (const b of document.querySelectorAll('#editbar [data-edit]')) {
     b.addEventListener('click', (e) => edit(b.dataset.edit, e.shiftKey || $('whole').checked));
   }
