@@ -393,3 +393,27 @@ def test_dance_on_a_saved_file_is_the_dance_on_the_same_grid_given_any_other_way
     gpchoreo.dance(SONG, grid=BeatGrid(in_page[:, 0], in_page[:, 1].astype(int))).to_vmd(tmp_path / "api.vmd")
     assert saved == (tmp_path / "api.vmd").read_bytes()
     assert saved != dance("broken", "--beats", str(broken_wavefile / "broken.beats"))  # the edit mattered
+
+
+def test_bar_line_shifts_agree_with_the_command_line_on_irregular_grids(page):
+    """grid.js against BeatGrid.shift_downbeat on random grids with pickups and bars of 3 to 5 beats."""
+    rng = np.random.default_rng(7)
+    cases, want = [], []
+    for _ in range(60):
+        lengths = rng.integers(3, 6, size=rng.integers(3, 9))
+        pickup = np.arange(rng.integers(2, 6), 5)   # none, or beats (2) 3 4 before the first bar line
+        numbers = np.concatenate([pickup] + [np.arange(1, n + 1) for n in lengths])
+        times = 0.3 + np.cumsum(rng.uniform(0.35, 0.6, numbers.size))
+        grid = BeatGrid(times, numbers)
+        k = int(rng.choice([-3, -2, -1, 1, 2, 3]))
+        t = float(rng.uniform(times[0] - 0.5, times[-1] + 0.2))
+        expected = grid.shift_downbeat(k, t).beat_numbers.tolist()
+        cases.append([times.tolist(), numbers.tolist(), k, t])
+        want.append(expected)
+    got = page.evaluate("""async (cases) => {
+        const g = await import('./grid.js');
+        return cases.map(([times, numbers, k, t]) => {
+            try { return g.shiftBarLine({times, numbers}, k, t).numbers; } catch (e) { return 'error: ' + e.message; }
+        }); }""", cases)
+    for case, a, b in zip(cases, got, want):
+        assert a == b, case
