@@ -162,7 +162,9 @@ def test_undo_steps_back_through_every_edit(page, tmp_path):
 def test_bad_edits_are_refused_with_a_reason(page):
     for js, args, message in [("scaleTempo", (3,), "2 or 0.5"), ("setMeter", (13,), "2..12"),
                               ("nudge", (-0.47, 10.0), "ms apart"),
-                              ("shiftBarLine", (9, 10.0), "bars of 2..12 beats")]:
+                              ("shiftBarLine", (9, 10.0), "bars of 2..12 beats"),
+                              ("shiftBarLine", (0.5,), "whole number"), ("nudge", (0.01, "x"), "a time in seconds"),
+                              ("downbeatAt", (None,), "a time in seconds"), ("tap", (None,), "a time in seconds")]:
         with pytest.raises(Exception, match=message):
             _call(page, js, *args)
     assert page.evaluate("window.gpchoreo.grid.edited()") is False
@@ -417,3 +419,11 @@ def test_bar_line_shifts_agree_with_the_command_line_on_irregular_grids(page):
         }); }""", cases)
     for case, a, b in zip(cases, got, want):
         assert a == b, case
+
+
+def test_tempo_x2_in_the_last_bar_goes_on_with_its_bars(page, tmp_path):
+    _call(page, "scaleTempo", 2, 29.2)   # after the last bar line (28.5 s)
+    got = _saved(page, tmp_path)
+    np.testing.assert_allclose(got.times[got.times > 29.2], [29.5, 29.75, 30.0])
+    # the bar from 28.5 s keeps four beats (28.5, 29, 29.5, 29.75), and the next one starts on 30 s
+    np.testing.assert_allclose(got.downbeats[-2:], [28.5, 30.0])

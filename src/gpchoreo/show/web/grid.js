@@ -15,9 +15,10 @@ const TAP_GAP_S = 2.0;                 // a tap this long after the last one sta
 
 const mod = (a, m) => ((a % m) + m) % m;
 
-// The first beat at or after t (times.length if none); -Infinity / undefined: 0.
+// The first beat at or after t (times.length if none); undefined / null (the whole song): 0.
 export function firstFrom(times, t) {
-  if (t === undefined || t === null || !(t > -Infinity)) return 0;
+  if (t === undefined || t === null) return 0;
+  if (typeof t !== 'number' || Number.isNaN(t)) throw new Error(`a time in seconds, got ${t}`);
   let lo = 0, hi = times.length;
   while (lo < hi) {
     const mid = (lo + hi) >> 1;
@@ -108,7 +109,7 @@ function withDownbeats(times, downs, meter) {
 // ------------------------------------------------------------------ the edits (each returns a new grid)
 // Bar lines at or after `from` move k beats later (k < 0: earlier); BeatGrid.shift_downbeat(k, start).
 export function shiftBarLine(g, k, from) {
-  k = Math.trunc(k);
+  if (!Number.isInteger(k)) throw new Error(`shiftBarLine: a whole number of beats, got ${k}`);
   if (!k) return g;
   const { times, numbers } = g, n = times.length, m = meterOf(numbers);
   const j0 = firstFrom(times, from);
@@ -121,6 +122,7 @@ export function shiftBarLine(g, k, from) {
 
 // Every beat at or after `from` `seconds` later (negative: earlier); a beat moved before 0 s is dropped.
 export function nudge(g, seconds, from) {
+  if (!Number.isFinite(seconds)) throw new Error(`nudge: seconds must be a number, got ${seconds}`);
   const j0 = firstFrom(g.times, from);
   const times = g.times.map((t, i) => (i >= j0 ? t + seconds : t));
   const keep = times.map((t) => t >= 0);
@@ -155,6 +157,9 @@ export function scaleTempo(g, factor, from) {
     }
   }
   const after = [];
+  if (anchor < 0 && before.length) {   // no bar line after `from`: the bar before it goes on at the new tempo
+    for (let i = before[before.length - 1] + m; i < newTimes.length; i += m) if (i >= j0) after.push(i);
+  }
   if (anchor >= 0) {
     for (let i = anchor; i >= j0; i -= m) after.push(i);
     for (let i = anchor + m; i < newTimes.length; i += m) after.push(i);
@@ -172,6 +177,7 @@ function nearestBeat(times, t) {
 // "Beat 1 is here": the beat nearest t becomes a downbeat; the nearest bar line moves there and the
 // bar lines after it follow (those before it stay).
 export function downbeatAt(g, t) {
+  if (!Number.isFinite(t)) throw new Error(`downbeatAt: a time in seconds, got ${t}`);
   const a = nearestBeat(g.times, t);
   const downs = downbeatIndices(g.numbers);
   if (!downs.length) return withDownbeats(g.times.slice(), [a], meterOf(g.numbers));
@@ -182,8 +188,7 @@ export function downbeatAt(g, t) {
 
 // Meter n from the first bar line at or after `from` on (every n beats a bar line).
 export function setMeter(g, n, from) {
-  n = Math.trunc(n);
-  if (!(n >= METER_RANGE[0] && n <= METER_RANGE[1])) {
+  if (!(Number.isInteger(n) && n >= METER_RANGE[0] && n <= METER_RANGE[1])) {
     throw new Error(`setMeter: a bar of ${METER_RANGE[0]}..${METER_RANGE[1]} beats, got ${n}`);
   }
   const { times, numbers } = g;
@@ -301,6 +306,7 @@ export class GridEditor {
   // One tap; from the eighth tap of a run on, the grid follows the taps (one undo returns to the grid
   // before the run). Returns the number of taps in the run.
   tap(t, from) {
+    if (!Number.isFinite(t)) throw new Error(`tap: a time in seconds, got ${t}`);
     const last = this.taps[this.taps.length - 1];
     if (last !== undefined && !(t > last && t - last < TAP_GAP_S)) this.taps = [];
     if (!this.taps.length) this.tapBase = { grid: this.grid, from, applied: false };
