@@ -248,7 +248,7 @@ export function beatsText(g) {
 }
 
 // Per beat for the time bar and the counter: [seconds, bar (1-based, 0 in a pickup), beat in bar, beats in
-// that bar] (show/viewer.beats_for_page, from show/preview.beat_labels).
+// that bar] (show/viewer.beats_for_page, from show/labels.beat_labels).
 export function beatRows(g, offset = 0) {
   const { times, numbers } = g;
   const d = downbeatIndices(numbers);
