@@ -20,7 +20,9 @@ from ..errors import InvalidFileError, ParameterError
 from .style_checks import check_metadata, check_values
 
 SCHEMA = "gpchoreo-style"
-SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level rendering)
+SCHEMA_VERSION = 3   # 2: member curves and mirrored members (two-level rendering); 3: the face (metadata "face")
+#: Versions this gpchoreo reads: a version-2 file has no face and dances with the neutral one.
+READABLE_VERSIONS = (2, 3)
 
 #: array name -> (dtype kind, number of dimensions)
 ARRAYS = {
@@ -376,10 +378,10 @@ def load_style(path) -> Style:
         raise InvalidFileError(path, f"metadata is not valid JSON: {exc}", "metadata") from None
     if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
         raise InvalidFileError(path, "not a gpchoreo style (wrong schema)", "metadata")
-    if meta.get("schema_version") != SCHEMA_VERSION:
+    if meta.get("schema_version") not in READABLE_VERSIONS:
         raise InvalidFileError(
-            path, f"style schema version {meta.get('schema_version')!r}; this gpchoreo reads version "
-                  f"{SCHEMA_VERSION}", "metadata")
+            path, f"style schema version {meta.get('schema_version')!r}; this gpchoreo reads versions "
+                  f"{', '.join(map(str, READABLE_VERSIONS))}", "metadata")
     arrays = {}
     for name, (kind, ndim) in ARRAYS.items():
         if name in DERIVED or name not in raw:
@@ -473,6 +475,11 @@ def describe_style(path, style: Style | None = None) -> str:
     credits = meta.get("credits") or []
     if credits:
         lines.append(f"  credits:    {', '.join(credits)}")
+    from .face_stats import face_stats_of
+    face = face_stats_of(style)
+    expressions = ", ".join(f"{e['name']} {100 * e['share']:.0f} %" for e in face.expressions) or "none"
+    lines.append(f"  face:       {'from %d dances' % face.n_dances if face.n_dances else 'neutral (none learned)'}: "
+                 f"{face.blinks_per_min:.1f} blinks a minute (CV {face.blink_cv:.2f}), expressions {expressions}")
     lines.append("  sources:")
     for s in sources:
         lines.append(f"    {s.get('path')} ({s.get('dance_id')}, {s.get('tempo_bpm', 0):.1f} BPM, grid from {s.get('grid')})")
