@@ -30,10 +30,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..io.atomic import check_output_path, is_special_file
+    from ..io.atomic import check_output_path, is_stream
     from ..io.audio import load_audio_channels
     from ..io.morphs import merge_morph_keys
-    from ..io.vmd import VmdMotion, encode_name, write_vmd
+    from ..io.vmd import VmdMotion, encode_model_name, write_vmd
     from ..learn.face_stats import face_stats_of
     from ..learn.style import load_default_style, load_style
     from ..make.face import FaceOptions, song_face
@@ -46,11 +46,11 @@ def run(args) -> int:
     check_seed(args.seed)
     options = FaceOptions(mode=args.face, seed=args.seed)
     grid_opts = grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):
+    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
         raise ParameterError(f"{args.output}: -o writes an MMD motion (morph keys); name it .vmd")
-    header = encode_name(args.model_name, 20, "--model-name")
+    header = encode_model_name(args.model_name, "--model-name")
     inputs = [f for f in (args.song, args.style, args.beats) if f is not None]
-    check_output_path(args.output, inputs)
+    check_output_path(args.output, inputs, binary=True)
     style = load_style(args.style) if args.style else load_default_style()
     samples, stereo, sr = load_audio_channels(args.song, sr=SR)
     grid = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)

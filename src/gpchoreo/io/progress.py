@@ -17,10 +17,17 @@ def progress(iterable=None, total=None, desc: str = "", quiet: bool | None = Non
     return tqdm(iterable, total=total, desc=desc, disable=disable, unit=unit, leave=False)
 
 
+def _shown(msg: str) -> str:
+    """``msg`` with the file names in it readable: undecodable bytes and control characters escaped."""
+    from .paths import printable
+
+    return "\n".join(printable(line) for line in str(msg).split("\n"))
+
+
 def info(msg: str, quiet: bool | None = None) -> None:
     """Print a status line on stderr unless quiet."""
     if not (QUIET if quiet is None else quiet):
-        print(msg, file=sys.stderr)
+        print(_shown(msg), file=sys.stderr)
 
 
 #: Longest line a command writes to stderr, counting its prefix (what a user reads of a terminal line).
@@ -39,4 +46,4 @@ def shorten(text: str, width: int) -> str:
 
 def warn(msg: str) -> None:
     """Print a warning on stderr, even under ``--quiet``: the result is made, but the user should look."""
-    print(f"{WARN_PREFIX}{msg}", file=sys.stderr)
+    print(f"{WARN_PREFIX}{_shown(msg)}", file=sys.stderr)
