@@ -244,8 +244,9 @@ def sample_vmd(vmd, fps: float = VMD_FPS, bones=None, n_frames: int | None = Non
         k = k_all[a:b]
         tt = t[a:b, None]
         if full:
-            p_out = np.take(kpos, k, axis=0, out=pos[a:b])
-            q_out = np.take(kq, k, axis=0, out=qua[a:b])
+            # mode="clip" (k is always in range) lets take write into ``out`` without a buffer copy
+            p_out = np.take(kpos, k, axis=0, out=pos[a:b], mode="clip")
+            q_out = np.take(kq, k, axis=0, out=qua[a:b], mode="clip")
         else:
             p_out = kpos[k]
             q_out = kq[k]

@@ -74,6 +74,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.ndimage import median_filter, uniform_filter1d
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy.spatial.distance import cdist
 
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
@@ -217,12 +219,30 @@ def _coarse_period(hits: np.ndarray, fps: float, bpm_range) -> float:
 
 
 def _periodogram(hits: np.ndarray, t: np.ndarray, periods: np.ndarray, harmonics: int = 3) -> np.ndarray:
+    """Power of ``hits`` at the first ``harmonics`` multiples of ``1 / periods``, shape (n_periods,).
+
+    ``t`` (frames) is a run of consecutive frames, so ``exp(-2πi f t)`` factors into a phasor per
+    block of :data:`_BLOCK` frames times one within the block: a few thousand complex exponentials
+    per call instead of one per frame, period and harmonic (the cost of the direct sum).
+    """
     x = hits - hits.mean()
-    power = np.zeros(periods.size)
-    for h in range(1, harmonics + 1):
-        z = np.exp(-2j * np.pi * h * t[None, :] / periods[:, None]) @ x
-        power += np.abs(z) ** 2 / h
-    return power
+    freq = (np.arange(1, harmonics + 1)[:, None] / periods[None, :]).ravel()     # (harmonics * n,)
+    n = x.size
+    if n > 1 and not np.all(np.diff(t) == 1.0):
+        z = np.exp(-2j * np.pi * freq[:, None] * t[None, :]) @ x
+    else:
+        nb = -(-n // _BLOCK)
+        xb = np.zeros(nb * _BLOCK)
+        xb[:n] = x
+        inner = np.exp(-2j * np.pi * freq[:, None] * np.arange(_BLOCK)[None, :])          # (F, B)
+        outer = np.exp(-2j * np.pi * freq[:, None] * (t[0] + _BLOCK * np.arange(nb))[None, :])  # (F, nb)
+        z = np.einsum("fk,fk->f", outer, inner @ xb.reshape(nb, _BLOCK).T)
+    z = z.reshape(harmonics, periods.size)
+    return np.sum(np.abs(z) ** 2 / np.arange(1, harmonics + 1)[:, None], axis=0)
+
+
+#: Frames per block of the factored periodogram sum.
+_BLOCK = 64
 
 
 def _refine(hits: np.ndarray, frames: np.ndarray, period: float, span: float = 0.03) -> float:
@@ -396,14 +416,15 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
     rel = p - p[:, :1]
     pose = np.stack([rel[int(round(f))].ravel() for f in bf])
     nb = pose.shape[0]
-    d = np.linalg.norm(pose[:, None] - pose[None], axis=2)
+    d = cdist(pose, pose)   # (nb, nb) Euclidean, without an (nb, nb, dims) temporary
     nov = np.zeros(nb)
     L = meter
-    for b in range(L, nb - L + 1):
-        before = slice(b - L, b)
-        after = slice(b, b + L)
-        cross = d[before, after].mean()
-        within = 0.5 * (d[before, before].mean() + d[after, after].mean())
+    if nb >= 2 * L:
+        # every L x L block of d at once (a view, no copy); each block's mean as d[rows, cols].mean()
+        blocks = sliding_window_view(d, (L, L))
+        b = np.arange(L, nb - L + 1)
+        cross = blocks[b - L, b].mean(axis=(1, 2))
+        within = 0.5 * (blocks[b - L, b - L].mean(axis=(1, 2)) + blocks[b, b].mean(axis=(1, 2)))
         nov[b] = cross - within
     valid = np.zeros(nb, bool)
     valid[L:nb - L + 1] = True
@@ -424,11 +445,11 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
     per_bar = np.array([c[i * meter:(i + 1) * meter] for i in bars]).reshape(-1, meter)
     # a bar whose key poses repeat an earlier bar's (a copy-pasted move, a tiled loop) is no new sample
     tiny = 0.01 * np.median(d[np.triu_indices(nb, 1)]) if nb > 1 else 0.0
+    beats_of = np.asarray(bars, dtype=np.int64)[:, None] * meter + np.arange(meter)     # (n_bars, meter)
+    same = np.all(d[beats_of[:, None, :], beats_of[None, :, :]] <= tiny, axis=2)         # (n_bars, n_bars)
     keep = []
-    for n_i, i in enumerate(bars):
-        same = [np.all(np.diagonal(d[i * meter:(i + 1) * meter, bars[q] * meter:(bars[q] + 1) * meter]) <= tiny)
-                for q in keep]
-        if not any(same):
+    for n_i in range(len(bars)):
+        if not same[n_i, keep].any():
             keep.append(n_i)
     return scores, per_bar[keep]
 
