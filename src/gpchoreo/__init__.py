@@ -159,7 +159,8 @@ def dance(song, *, style=None, seed: int | None = None, grid=None, options: Danc
 
 
 def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_frame: int = 0, seed: int = 0,
-          max_clusters: int = 64, mirror: bool = False) -> Style:
+          max_clusters: int = 64, mirror: bool = False, jobs: int | None = None, cache: bool = True,
+          client=None) -> Style:
     """Learn a dance style from .vmd motions.
 
     Parameters
@@ -180,6 +181,13 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
         Upper bound on the number of clusters.
     mirror : bool
         Also learn the left-right mirror image of every bar (twice the moves, for a small corpus).
+    jobs : int, optional
+        Worker processes for the per-motion analysis and GP fits (default: all cores; 1 = this process).
+    cache : bool
+        Reuse per-motion results from the user's cache folder (deleting that folder is always safe).
+    client : dask.distributed.Client, optional
+        Run the per-motion work as tasks on this Dask cluster (``pip install gpchoreo[dask]``).
+        The style is the same, byte for byte, whichever of the three runs it.
 
     Returns
     -------
@@ -196,7 +204,9 @@ def train(inputs, *, grid: GridOptions | None = None, audio=None, audio_start_fr
     g = grid if grid is not None else GridOptions()
     entries = collect_entries(list(inputs), audio=audio, beats=g.beats, bpm=g.bpm, offset=g.offset,
                               meter=g.meter, audio_start_frame=audio_start_frame)
-    style, _ = train_style(entries, seed=seed, max_clusters=max_clusters, mirror=mirror)
+    from .learn.compute import ComputeOptions
+    style, _ = train_style(entries, seed=seed, max_clusters=max_clusters, mirror=mirror,
+                           compute=ComputeOptions(jobs=jobs, cache=cache, client=client))
     return style
 
 

@@ -27,6 +27,13 @@ def register(sub) -> None:
     p.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=False,
                    help="also learn the left-right mirror image of every bar: twice the moves, for a very small "
                         "corpus (default: off)")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes for the per-motion analysis and GP fits (default: all cores)")
+    p.add_argument("--no-cache", dest="cache", action="store_false",
+                   help="recompute every motion instead of reusing results from the cache folder")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run the per-motion work on a running Dask scheduler, e.g. tcp://host:8786 "
+                        "(needs gpchoreo[dask]; workers need gpchoreo installed)")
     p.set_defaults(func=run)
 
 
@@ -56,8 +63,16 @@ def run(args) -> int:
     inputs = files_read(entries) + list(args.inputs) + [f for f in (args.audio, args.beats) if f]
     from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
-    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
-                                mirror=args.mirror)
+    from ..learn.compute import ComputeOptions, connect_dask
+    compute = ComputeOptions(jobs=args.jobs, cache=args.cache)
+    if args.dask:
+        compute = ComputeOptions(cache=args.cache, client=connect_dask(args.dask))
+    try:
+        style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
+                                    mirror=args.mirror, compute=compute)
+    finally:
+        if compute.client is not None:
+            compute.client.close()
     save_style(style, args.output, inputs=inputs)
     info(report.summary())
     from ..io import progress

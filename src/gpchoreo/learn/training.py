@@ -7,7 +7,6 @@ poses it generates on a fixed phase grid; X-means with BIC (:mod:`gpchoreo.learn
 
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import dataclass, field
 
@@ -17,6 +16,7 @@ from ..body import pose_ops
 from .bars import Bar, segment_bars
 from ..music.beatgrid import BeatGrid
 from .corpus import CorpusEntry
+from .grids import MAX_SONG_LAG, check_song_offset, grid_for_entry  # noqa: F401 (their home until 0.1)
 from ..errors import GpchoreoError, ParameterError
 from ..io.progress import progress
 from .style import Style
@@ -57,66 +57,6 @@ class TrainReport:
         lines.append(f"bars: {self.n_bars}{mirrored} (dropped {self.n_still} still bars and {self.n_unfaithful} whose "
                      f"turns a bar model cannot follow), clusters: {self.n_clusters}, time: {self.seconds:.1f} s")
         return "\n".join(lines)
-
-
-@functools.lru_cache(maxsize=8)
-def _song_grid(path: str) -> BeatGrid:
-    """Tracked beats of a song, cached: several motions (model fits, dancers) often share one."""
-    from ..music.tracking import track_beats
-    from ..io.audio import load_audio
-    samples, sr = load_audio(path)
-    return track_beats(samples, sr, name=path)
-
-
-def grid_for_entry(entry: CorpusEntry, motion) -> tuple[BeatGrid, str]:
-    """The beat grid of a training motion in motion time (seconds from VMD frame 0).
-
-    Priority: a beats file, the song audio (tracked), a fixed bpm + offset, a bpm with the
-    bar phase from the motion, and finally tempo and phase from the motion alone.
-    """
-    shift = entry.audio_start_frame / motion.fps
-    if entry.beats is not None:
-        from ..music.beatgrid import read_grid
-        return read_grid(entry.beats).offset(shift), "beats file"
-    if entry.audio is not None:
-        return _song_grid(str(entry.audio)).offset(shift), "audio"
-    if entry.bpm is not None and entry.offset is not None:
-        return BeatGrid.from_bpm(entry.bpm, entry.offset, entry.meter or 4, motion.duration), "fixed bpm"
-    from ..errors import NoBeatError
-    from ..music.motion_beats import grid_from_motion
-    if entry.bpm is not None:
-        try:
-            return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm, name=str(entry.motion)), \
-                "bpm + motion phase"
-        except NoBeatError:
-            meter = entry.meter or 4
-            if motion.duration + 0.5 / motion.fps < meter * 60.0 / entry.bpm:
-                raise
-            # Too short to find a bar phase (a one-bar loop): loops and clips start on a downbeat.
-            return BeatGrid.from_bpm(entry.bpm, 0.0, meter, motion.duration + 1.0 / motion.fps), \
-                "bpm, starting on a downbeat"
-    return grid_from_motion(motion, meter=entry.meter or 4, name=str(entry.motion)), "motion"
-
-
-#: A dance whose pauses sit more than this many frames off its song's beats gets a warning.
-MAX_SONG_LAG = 2
-
-
-def check_song_offset(entry: CorpusEntry, motion, grid: BeatGrid) -> str | None:
-    """A warning when a dance's kinematic beats disagree with its song's grid, else None.
-
-    A real dance made for its song pauses on the song's beats; when its pauses sit more than
-    :data:`MAX_SONG_LAG` frames off them, the song offset (``audio_start_frame``) is probably wrong.
-    The message names the offset that would fit. The grid is used as given: a user's offset is
-    never corrected silently.
-    """
-    from ..music.motion_beats import grid_lag
-    lag, n = grid_lag(motion, grid)
-    if n == 0 or abs(lag) <= MAX_SONG_LAG:
-        return None
-    return (f"its pauses fall {abs(lag)} frames {'before' if lag < 0 else 'after'} its song's beats at "
-            f"audio_start_frame = {entry.audio_start_frame}; audio_start_frame = {entry.audio_start_frame + lag} "
-            f"would fit, or a whole number of beats from it (the offset was used as given; check it)")
 
 
 def corpus_bars(entries, encoder, report: TrainReport):
@@ -167,6 +107,37 @@ def corpus_bars(entries, encoder, report: TrainReport):
     return all_bars, np.asarray(owners, dtype=np.int64), tempos, sources
 
 
+def _sources(entries, models, report: TrainReport):
+    """The report's lines and the style's sources from per-motion results, in corpus order.
+
+    Returns
+    -------
+    owners : ndarray of int, shape (n_bars,)
+        Index into ``sources`` of each bar's motion.
+    tempos : list of float
+    sources : list of dict
+        Per usable motion: ``path`` (file name), ``dance_id``, ``grid``, ``tempo_bpm`` and credits.
+    used : list of MotionBars
+    """
+    from .motion_bars import LeftOut
+
+    owners, tempos, sources, used = [], [], [], []
+    for entry, m in zip(entries, models):
+        if isinstance(m, LeftOut):
+            report.left_out.append((str(entry.motion), m.reason))
+            continue
+        if m.warning:
+            report.warnings.append((str(entry.motion), m.warning))
+        owners.extend([len(sources)] * len(m.curves))
+        sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": m.grid_source,
+                        "tempo_bpm": round(float(m.tempo), 3), **entry.credit})
+        tempos.append(float(m.tempo))
+        used.append(m)
+        report.used.append((str(entry.motion), len(m.curves), float(m.tempo), m.grid_source))
+        report.n_still += m.n_still
+    return np.asarray(owners, dtype=np.int64), tempos, sources, used
+
+
 def drift_columns(encoder) -> np.ndarray:
     """Pose columns that get a drift term: all but the horizontal (X, Z) positions.
 
@@ -206,12 +177,23 @@ def activity(curves: np.ndarray, scale: np.ndarray) -> np.ndarray:
     return np.mean(np.linalg.norm(np.roll(c, -1, axis=1) - c, axis=-1), axis=1)
 
 
+#: Up to this size of the eigenproblem (bars or curve samples, the fewer) the principal axes are exact;
+#: beyond it they come from a randomised subspace iteration (see :func:`_pca`).
+PCA_EXACT_SIZE = 2000
+#: X-means runs on a seeded sample of at most this many bars; the others join their nearest cluster.
+CLUSTER_SAMPLE = 20_000
+
+
 def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.ndarray:
     """Scores of the rows of X on the principal axes that keep ``var_kept`` of the variance.
 
-    Computed from the eigendecomposition of the smaller Gram/covariance matrix, which gives
-    the same scores as an SVD of the centred data at a fraction of the cost for wide X
-    (thousands of bars x thousands of curve samples).
+    Only the ``max_components`` leading axes are ever kept, so only they are computed; the total
+    variance is the trace. When the smaller of the Gram matrix ``Xc Xcᵀ`` and the covariance ``Xcᵀ Xc``
+    has at most :data:`PCA_EXACT_SIZE` rows: its leading eigenpairs (LAPACK's MRRR driver), which give
+    the scores of an SVD of the centred data. Beyond it (twice the shared corpus, the paper's corpus):
+    a seeded randomised subspace iteration (Halko, Martinsson & Tropp 2011: 16 extra directions, four
+    power iterations), O(N D k) instead of O(min(N, D)³); ``benchmarks/train.py`` measures what it
+    costs against the exact axes.
 
     Parameters
     ----------
@@ -221,24 +203,56 @@ def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.
     -------
     ndarray, shape (N, k)
     """
+    import scipy.linalg
+
     Xc = X - X.mean(axis=0)
     N, D = Xc.shape
-    if N <= D:
-        evals, evecs = np.linalg.eigh(Xc @ Xc.T)          # G = U S² Uᵀ, scores = U S
+    total = max(float(np.einsum("ij,ij->", Xc, Xc)), 1e-300)
+    m = min(max_components, N, D)
+    if min(N, D) <= PCA_EXACT_SIZE:
+        gram = N <= D
+        M = Xc @ Xc.T if gram else Xc.T @ Xc
+        n = M.shape[0]
+        evals, evecs = scipy.linalg.eigh(M, subset_by_index=[n - m, n - 1], driver="evr")
+        evals, evecs = np.clip(evals[::-1], 0.0, None), evecs[:, ::-1]
+        scores = evecs * np.sqrt(evals) if gram else Xc @ evecs
     else:
-        evals, evecs = np.linalg.eigh(Xc.T @ Xc)          # C = V S² Vᵀ, scores = Xc V
-    order = np.argsort(evals)[::-1]
-    evals = np.clip(evals[order], 0.0, None)
-    evecs = evecs[:, order]
-    ratio = np.cumsum(evals) / max(float(np.sum(evals)), 1e-300)
-    k = int(min(max_components, np.searchsorted(ratio, var_kept) + 1, len(evals)))
-    if N <= D:
-        return evecs[:, :k] * np.sqrt(evals[:k])
-    return Xc @ evecs[:, :k]
+        scores, evals = _randomised_scores(Xc, m)
+    ratio = np.cumsum(evals) / total
+    k = int(min(m, np.searchsorted(ratio, var_kept) + 1))
+    return scores[:, :k]
+
+
+def _randomised_scores(Xc: np.ndarray, m: int, oversample: int = 16, power: int = 4):
+    """Leading ``m`` principal scores (N, m) and variances (m,) of centred ``Xc`` by subspace iteration."""
+    N, D = Xc.shape
+    rng = np.random.default_rng(0)
+    Q = np.linalg.qr(Xc @ rng.standard_normal((D, min(D, m + oversample))))[0]
+    for _ in range(power):
+        Q = np.linalg.qr(Xc @ (Xc.T @ Q))[0]
+    U, s, _ = np.linalg.svd(Q.T @ Xc, full_matrices=False)
+    return (Q @ U[:, :m]) * s[:m], s[:m] ** 2
+
+
+def _cluster(reduced: np.ndarray, max_clusters: int, seed: int):
+    """Labels (N,) from X-means, and the fitted XMeans; on a seeded sample when N > CLUSTER_SAMPLE.
+
+    A corpus beyond :data:`CLUSTER_SAMPLE` bars (ten times the paper's) is clustered on a seeded
+    sample; every other bar joins its nearest cluster centre in the same space.
+    """
+    from .cluster import XMeans
+
+    N = len(reduced)
+    km = XMeans(max_clusters=min(max_clusters, max(1, N // 2)), seed=seed)
+    if N <= CLUSTER_SAMPLE:
+        return np.asarray(km.fit(reduced).labels_, dtype=np.int64), km
+    sample = np.sort(np.random.default_rng(seed).choice(N, CLUSTER_SAMPLE, replace=False))
+    km.fit(reduced[sample])
+    return np.asarray(km.predict(reduced), dtype=np.int64), km
 
 
 def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHASES, seed: int = 0,
-                max_clusters: int = 64, mirror: bool = False) -> tuple[Style, TrainReport]:
+                max_clusters: int = 64, mirror: bool = False, compute=None) -> tuple[Style, TrainReport]:
     """Learn a Style from corpus entries.
 
     Parameters
@@ -257,6 +271,10 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         the original's with its outputs mirrored (the likelihood does not change when output columns are
         swapped and negated), so nothing is fitted twice. Off by default: with the member level, it
         adds no measured variety and made joins slightly rougher (``benchmarks/variety.py``).
+    compute : ComputeOptions, optional
+        Where the per-motion analysis and GP fits run and whether they are cached
+        (:class:`gpchoreo.learn.compute.ComputeOptions`; default: all cores, the user's cache folder).
+        The style's bytes are the same for every choice.
 
     Returns
     -------
@@ -268,41 +286,41 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     ParameterError
         When no dance yields a usable bar (the report's reasons are in the message).
     """
-    from .cluster import XMeans
-    from .gp import BarGP
     from ..body.pose import PoseEncoder
 
     t0 = time.perf_counter()
     encoder = encoder or PoseEncoder()
     report = TrainReport()
-    bars, owners, tempos, sources = corpus_bars(entries, encoder, report)
-    if len(bars) < 2:
+    from .compute import ComputeOptions
+    from .motion_bars import corpus_models
+    models = corpus_models(entries, encoder, n_phases, compute if compute is not None else ComputeOptions())
+    owners, tempos, sources, used = _sources(entries, models, report)
+    if len(owners) < 2:
         reasons = "; ".join(f"{p}: {why}" for p, why in report.left_out[:5]) or "no input"
         raise ParameterError(f"no dance with a usable beat grid ({reasons})")
 
     drift_cols = drift_columns(encoder)
-    drifts = np.stack([bar_drift(b, drift_cols) for b in bars])                      # (N, d)
-    # Every column is detrended before the GP, horizontal positions too: a dancer who travels
-    # during a bar ends it away from where it started, and a periodic fit of that would jump back
-    # at the downbeat (a seam the joins then show). The horizontal trend is not stored
-    # (``drifts``), so a generated dancer keeps to their spot: the travel is spread over the bar.
-    trends = np.stack([b.change for b in bars])
-    periodic = [b.poses - (b.phases - 0.5)[:, None] * tr[None, :] for b, tr in zip(bars, trends)]
-    gp = BarGP().fit([b.phases for b in bars], periodic)
+    # Every column is detrended before the GP (motion_bars.motion_bars), horizontal positions too: a
+    # dancer who travels during a bar ends it away from where it started, and a periodic fit of that
+    # would jump back at the downbeat (a seam the joins then show). The horizontal trend is not
+    # stored (``drifts``), so a generated dancer keeps to their spot: the travel is spread over the bar.
+    drifts = np.where(drift_cols, np.concatenate([m.change for m in used]), 0.0)      # (N, d)
     phases = np.arange(n_phases) / n_phases
-    curves = np.asarray(gp.predict(phases))                      # (N, P, d)
-    bar_lam, bar_noise = np.asarray(gp.lam_), np.asarray(gp.noise_var_)
-    bar_index = np.array([b.index for b in bars])
-    mirrored = np.zeros(len(bars), dtype=np.int64)
-    twin = np.full(len(bars), -1, dtype=np.int64)
+    curves = np.concatenate([m.curves for m in used])                                 # (N, P, d)
+    bar_lam = np.concatenate([m.lam for m in used])
+    bar_noise = np.concatenate([m.noise_var for m in used])
+    bar_index = np.concatenate([m.index for m in used])
+    n_bars = len(curves)
+    mirrored = np.zeros(n_bars, dtype=np.int64)
+    twin = np.full(n_bars, -1, dtype=np.int64)
     if mirror:
         from ..body.mirror import mirror_poses
         curves = np.concatenate([curves, mirror_poses(encoder, curves)])
         drifts = np.concatenate([drifts, mirror_poses(encoder, drifts)])
         bar_lam, bar_noise = np.tile(bar_lam, 2), np.tile(bar_noise, 2)
         owners, bar_index = np.tile(owners, 2), np.tile(bar_index, 2)
-        mirrored = np.repeat([0, 1], len(bars))
-        twin = np.concatenate([twin, np.arange(len(bars))])
+        mirrored = np.repeat([0, 1], n_bars)
+        twin = np.concatenate([twin, np.arange(n_bars)])
     N, P, d = curves.shape
     scale = curves.reshape(-1, d).std(axis=0)
     scale = np.where(scale > 1e-6, scale, 1.0)
@@ -320,7 +338,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     report.n_unfaithful = int(np.count_nonzero(moving & ~faithful & (mirrored == 0)))
     ok = moving & faithful
     if mirror:   # a bar and its mirror image move alike; keep both or neither
-        n0 = len(bars)
+        n0 = n_bars
         ok[:n0] &= ok[n0:]
         ok[n0:] = ok[:n0]
     keep = np.nonzero(ok)[0]
@@ -334,8 +352,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     N = len(keep)
     feats = (curves / scale).reshape(N, P * d)
     reduced = _pca(feats)
-    km = XMeans(max_clusters=min(max_clusters, max(1, N // 2)), seed=seed).fit(reduced)
-    labels = np.asarray(km.labels_, dtype=np.int64)
+    labels, km = _cluster(reduced, max_clusters, seed)
     # Clusters are renumbered by size (largest first) so that `info` lists the main moves first.
     order = np.argsort(-np.bincount(labels), kind="stable")
     order = order[np.bincount(labels)[order] > 0]

@@ -1,0 +1,198 @@
+"""Where training's per-motion tasks run: in this process, a pool of processes, or a Dask cluster.
+
+Every task is a plain function of plain data (:mod:`gpchoreo.learn.motion_bars`), so the three give
+the same results; they are gathered in corpus order, so the style's bytes do not depend on which
+task finished first or on how many workers there were.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+from ..errors import ParameterError
+
+#: A task whose worker process died is run again this many times before training gives up.
+RETRIES = 2
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity where the system tells it)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class ComputeOptions:
+    """How training runs its per-motion work.
+
+    Parameters
+    ----------
+    jobs : int, optional
+        Worker processes for the per-motion analysis and GP fits (default: all cores; 1 = in this
+        process). Ignored with ``client``.
+    cache : bool
+        Reuse per-motion results from the user's cache folder, and keep new ones there.
+    cache_dir : str or PathLike, optional
+        Another cache folder (default: :func:`gpchoreo.io.cache.default_folder`).
+    client : dask.distributed.Client, optional
+        Send the tasks to this Dask cluster instead (the workers need gpchoreo installed; they are
+        sent the motions' bytes, so they need not see the files).
+    """
+
+    jobs: int | None = None
+    cache: bool = True
+    cache_dir: object = None
+    client: object = None
+
+    def __post_init__(self):
+        if self.jobs is not None and (isinstance(self.jobs, bool) or not isinstance(self.jobs, int)
+                                      or self.jobs < 1):
+            raise ParameterError(f"jobs must be a whole number >= 1, got {self.jobs!r}")
+        if self.client is not None and not callable(getattr(self.client, "submit", None)):
+            raise ParameterError(f"client must be a dask.distributed.Client, got {type(self.client).__name__}")
+
+    @property
+    def n_jobs(self) -> int:
+        """Worker processes a pool would get."""
+        return self.jobs if self.jobs is not None else available_cores()
+
+
+class InlineRunner:
+    """Runs each task in this process when its result is asked for."""
+
+    def __init__(self):
+        self._todo = []
+
+    def submit(self, fn, *args):
+        handle = object()
+        self._todo.append((handle, fn, args))
+        return handle
+
+    def next_done(self):
+        """``(handle, result)`` of the next task (its exception propagates)."""
+        handle, fn, args = self._todo.pop(0)
+        return handle, fn(*args)
+
+    def pending(self) -> int:
+        return len(self._todo)
+
+    def close(self):
+        self._todo.clear()
+
+
+def _limit_threads():
+    """One BLAS thread per worker: the pool's processes already use every core."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return
+    threadpool_limits(1)
+
+
+class PoolRunner:
+    """A process pool; a task whose worker died (killed, out of memory) runs again in a new pool."""
+
+    def __init__(self, jobs: int):
+        import multiprocessing as mp
+        self.jobs = jobs
+        # fork where there is one: a worker starts with the modules already imported
+        self._ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        self._pool = self._new_pool()
+        self._tasks = {}     # future -> (handle, fn, args, tries)
+
+    def _new_pool(self):
+        return ProcessPoolExecutor(max_workers=self.jobs, mp_context=self._ctx, initializer=_limit_threads)
+
+    def submit(self, fn, *args):
+        handle = object()
+        self._tasks[self._pool.submit(fn, *args)] = (handle, fn, args, 0)
+        return handle
+
+    def pending(self) -> int:
+        return len(self._tasks)
+
+    def next_done(self):
+        while True:
+            done, _ = wait(list(self._tasks), return_when=FIRST_COMPLETED)
+            fut = next(iter(done))
+            handle, fn, args, tries = self._tasks.pop(fut)
+            try:
+                return handle, fut.result()
+            except BrokenProcessPool:
+                if tries >= RETRIES:
+                    raise
+                self._restart([(handle, fn, args, tries)])
+
+    def _restart(self, failed):
+        """A worker died: every unfinished task (and the failed one) goes to a fresh pool."""
+        again = failed + [t for f, t in self._tasks.items() if not (f.done() and f.exception() is None)]
+        finished = {f: t for f, t in self._tasks.items() if f.done() and f.exception() is None}
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+        self._tasks = dict(finished)
+        for handle, fn, args, tries in again:
+            self._tasks[self._pool.submit(fn, *args)] = (handle, fn, args, tries + 1)
+
+    def close(self):
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskRunner:
+    """Tasks on a Dask cluster; the scheduler reruns those of a worker that died."""
+
+    def __init__(self, client):
+        from distributed import as_completed
+        self.client = client
+        self._done = as_completed()
+        self._handles = {}
+
+    def submit(self, fn, *args):
+        fut = self.client.submit(fn, *args, pure=False, retries=RETRIES)
+        self._done.add(fut)
+        handle = object()
+        self._handles[fut.key] = handle
+        return handle
+
+    def pending(self) -> int:
+        return self._done.count()
+
+    def next_done(self):
+        fut = next(self._done)
+        handle = self._handles.pop(fut.key)
+        result = fut.result()
+        fut.release()
+        return handle, result
+
+    def close(self):
+        self._done.clear()
+
+
+def connect_dask(address: str, timeout: float = 10.0):
+    """A Dask client for the scheduler at ``address`` (``tcp://host:8786``).
+
+    Raises
+    ------
+    ParameterError
+        When dask.distributed is not installed (``pip install gpchoreo[dask]``) or no scheduler answers.
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ParameterError("--dask needs dask.distributed: pip install 'gpchoreo[dask]'") from None
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ParameterError(f"no Dask scheduler answers at {address}: {exc}") from None
+
+
+def runner_for(options: ComputeOptions, n_tasks: int):
+    """The runner ``options`` ask for (a pool only when there are tasks for more than one worker)."""
+    if options.client is not None:
+        return DaskRunner(options.client)
+    jobs = min(options.n_jobs, n_tasks)
+    return PoolRunner(jobs) if jobs > 1 else InlineRunner()
