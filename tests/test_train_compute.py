@@ -1,0 +1,141 @@
+"""Training's per-motion work in a pool and from the cache: the same style bytes, whatever ran it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gpchoreo.learn.compute import ComputeOptions, PoolRunner
+from gpchoreo.learn.corpus import CorpusEntry
+from gpchoreo.learn.style import save_style
+from gpchoreo.learn.training import train_style
+
+from conftest import DATA
+
+MOZUYA = sorted((DATA / "dances" / "mozuya").glob("*.vmd"))
+
+
+def _entries(paths):
+    return [CorpusEntry(motion=p, dance_id=p.stem) for p in paths]
+
+
+def _bytes(style, tmp_path, name) -> bytes:
+    path = tmp_path / name
+    save_style(style, path)
+    return path.read_bytes()
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The style of the mozuya motions trained in this process, without a cache."""
+    style, report = train_style(_entries(MOZUYA[:3]), compute=ComputeOptions(jobs=1, cache=False))
+    return _bytes(style, tmp_path_factory.mktemp("ref"), "ref.npz"), report
+
+
+def test_a_pool_gives_the_same_bytes_as_one_process(reference, tmp_path):
+    style, _ = train_style(_entries(MOZUYA[:3]), compute=ComputeOptions(jobs=2, cache=False))
+    assert _bytes(style, tmp_path, "pool.npz") == reference[0]
+
+
+def _cached(folder) -> list[Path]:
+    return sorted((Path(folder) / "motion-bars").rglob("*.npz"))
+
+
+def test_the_cache_is_reused_and_adding_a_dance_computes_that_dance_only(reference, tmp_path, monkeypatch):
+    import gpchoreo.learn.motion_bars as mb
+
+    calls = []
+    real = mb.motion_bars
+    monkeypatch.setattr(mb, "motion_bars", lambda entry, *a: calls.append(entry.motion.name) or real(entry, *a))
+    opts = ComputeOptions(jobs=1, cache_dir=tmp_path / "cache")
+    cold, _ = train_style(_entries(MOZUYA[:2]), compute=opts)
+    assert len(calls) == 2 and len(_cached(tmp_path / "cache")) == 2
+    calls.clear()
+    warm, _ = train_style(_entries(MOZUYA[:3]), compute=opts)
+    assert calls == [MOZUYA[2].name]                      # the two cached motions were not recomputed
+    assert _bytes(warm, tmp_path, "warm.npz") == reference[0]
+    calls.clear()
+    again, _ = train_style(_entries(MOZUYA[:3]), compute=opts)
+    assert calls == [] and _bytes(again, tmp_path, "again.npz") == reference[0]
+
+
+def test_damaged_or_stale_entries_are_recomputed_never_trusted(reference, tmp_path):
+    opts = ComputeOptions(jobs=1, cache_dir=tmp_path / "cache")
+    train_style(_entries(MOZUYA[:3]), compute=opts)
+    files = _cached(tmp_path / "cache")
+    assert len(files) == 3
+    files[0].write_bytes(files[0].read_bytes()[: 1000])               # cut short by a crash
+    with np.load(files[1], allow_pickle=False) as z:                 # a valid file with NaN curves
+        arrays = {k: z[k] for k in z.files}
+    arrays["curves"] = np.full_like(arrays["curves"], np.nan)
+    np.savez(files[1], **arrays)
+    files[2].write_bytes(b"not a zip at all")
+    style, report = train_style(_entries(MOZUYA[:3]), compute=opts)
+    assert _bytes(style, tmp_path, "redone.npz") == reference[0]
+    assert len(report.used) == 3
+    for f in files:                                                   # rewritten whole
+        with np.load(f, allow_pickle=False) as z:
+            assert np.isfinite(z["curves"]).all()
+
+
+def test_an_entry_of_another_key_is_a_miss(tmp_path):
+    from gpchoreo.io.cache import ArrayCache
+
+    cache = ArrayCache(tmp_path)
+    cache.put("k", "ab" * 32, {"x": np.arange(3.0)}, {})
+    assert cache.get("k", "ab" * 32)[0]["x"].tolist() == [0.0, 1.0, 2.0]
+    os.replace(cache.path("k", "ab" * 32), cache.path("k", "ab" * 31 + "cd"))
+    assert cache.get("k", "ab" * 31 + "cd") is None
+
+
+def test_the_cache_lives_in_the_user_cache_folder(tmp_path, monkeypatch):
+    from gpchoreo.io.cache import default_folder
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default_folder() == tmp_path / "xdg" / "gpchoreo"
+    train_style(_entries(MOZUYA[:2]), compute=ComputeOptions(jobs=1))
+    assert len(_cached(tmp_path / "xdg" / "gpchoreo")) == 2
+
+
+def test_no_cache_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    train_style(_entries(MOZUYA[:2]), compute=ComputeOptions(jobs=1, cache=False))
+    assert not (tmp_path / "xdg").exists()
+
+
+def test_a_bad_motion_is_left_out_by_name_in_a_pool(tmp_path):
+    bad = tmp_path / "broken.vmd"
+    bad.write_bytes(MOZUYA[0].read_bytes()[:700])
+    _, report = train_style(_entries([bad] + MOZUYA[:2]), compute=ComputeOptions(jobs=2, cache=False))
+    assert [p for p, _ in report.left_out] == [str(bad)]
+    assert str(bad) in report.left_out[0][1]
+    assert len(report.used) == 2
+
+
+def _die_once(marker: str) -> int:
+    """Kill the worker process the first time (a worker lost to the OOM killer), then answer."""
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(9)
+    return os.getpid()
+
+
+def test_a_task_whose_worker_died_runs_again(tmp_path):
+    runner = PoolRunner(2)
+    try:
+        runner.submit(_die_once, str(tmp_path / "died"))
+        _, pid = runner.next_done()
+    finally:
+        runner.close()
+    assert (tmp_path / "died").exists() and pid != os.getpid()
+
+
+def test_jobs_must_be_a_whole_number():
+    from gpchoreo.errors import ParameterError
+
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ParameterError):
+            ComputeOptions(jobs=bad)
