@@ -76,13 +76,14 @@ class Structure:
 
 def _frame_features(y: np.ndarray, sr: int) -> tuple[np.ndarray, np.ndarray]:
     """Chroma (n_frames, 12) and MFCC 1..N_MFCC (n_frames, N_MFCC) per frame, chunk by chunk."""
-    import librosa
     import scipy.fft
+
+    from . import filterbanks   # librosa's banks without importing librosa (numba compiles on import)
 
     n = y.shape[0]
     n_frames = 1 + n // HOP
-    chroma_fb = librosa.filters.chroma(sr=sr, n_fft=N_FFT).astype(np.float32)
-    mel_fb = librosa.filters.mel(sr=sr, n_fft=N_FFT, n_mels=N_MELS, fmax=min(8000.0, sr / 2)).astype(np.float32)
+    chroma_fb = filterbanks.chroma(sr, N_FFT).astype(np.float32)
+    mel_fb = filterbanks.mel(sr, N_FFT, N_MELS, min(8000.0, sr / 2)).astype(np.float32)
     chroma = np.empty((n_frames, 12), dtype=np.float32)
     mfcc = np.empty((n_frames, N_MFCC), dtype=np.float32)
     for f0, f1, spec in power_chunks(y, sr, N_FFT, HOP, CHUNK_SECONDS):

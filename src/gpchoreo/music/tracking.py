@@ -133,14 +133,14 @@ def compute_features(samples: np.ndarray, sr: int) -> Features:
     sr : int
         Sample rate in Hz.
     """
-    import librosa
+    from . import filterbanks   # librosa's banks without importing librosa (numba compiles on import)
 
     y = np.asarray(samples, dtype=np.float32).reshape(-1)
     n = y.shape[0]
     n_frames = 1 + n // HOP
-    mel_fb = librosa.filters.mel(sr=sr, n_fft=N_FFT, n_mels=N_MELS, fmax=min(8000.0, sr / 2))
-    chroma_fb = librosa.filters.chroma(sr=sr, n_fft=N_FFT)
-    mel_freqs = librosa.mel_frequencies(n_mels=N_MELS + 2, fmax=min(8000.0, sr / 2))[1:-1]
+    mel_fb = filterbanks.mel(sr, N_FFT, N_MELS, min(8000.0, sr / 2))
+    chroma_fb = filterbanks.chroma(sr, N_FFT)
+    mel_freqs = filterbanks.mel_frequencies(sr, N_FFT, N_MELS, min(8000.0, sr / 2))[1:-1]
     low_bands = mel_freqs < LOW_HZ
     # the bass note: FFT bins from 30 Hz (below, rumble) up to LOW_HZ folded onto pitch classes
     fft_freqs = np.fft.rfftfreq(N_FFT, 1.0 / sr)
