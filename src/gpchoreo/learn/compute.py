@@ -190,9 +190,17 @@ def connect_dask(address: str, timeout: float = 10.0):
         raise ParameterError(f"no Dask scheduler answers at {address}: {exc}") from None
 
 
-def runner_for(options: ComputeOptions, n_tasks: int):
-    """The runner ``options`` ask for (a pool only when there are tasks for more than one worker)."""
+def runner_for(options: ComputeOptions, n_tasks: int, preload=None):
+    """The runner ``options`` ask for (a pool only when there are tasks for more than one worker).
+
+    ``preload()`` runs here before a pool forks, so that its workers start with the tasks' modules
+    imported (each would import them again otherwise).
+    """
     if options.client is not None:
         return DaskRunner(options.client)
     jobs = min(options.n_jobs, n_tasks)
-    return PoolRunner(jobs) if jobs > 1 else InlineRunner()
+    if jobs <= 1:
+        return InlineRunner()
+    if preload is not None:
+        preload()
+    return PoolRunner(jobs)

@@ -241,6 +241,17 @@ def _usable(n_phases: int, d: int):
     return check
 
 
+def _preload():
+    """Import what a motion task uses (a forked worker then starts with it) and build the skeleton."""
+    from ..body import motion, pose  # noqa: F401
+    from ..body.skeleton import standard_skeleton
+    from ..music import motion_beats  # noqa: F401
+    from . import bars, gp  # noqa: F401
+    import scipy.interpolate  # noqa: F401
+    import scipy.signal  # noqa: F401
+    standard_skeleton()
+
+
 def _song_usable(arrays, record):
     t, b = arrays.get("times"), arrays.get("beat_numbers")
     return (t is not None and b is not None and t.dtype == np.float64 and b.dtype == np.int64
@@ -320,7 +331,7 @@ def corpus_models(entries, encoder, n_phases: int, compute) -> list:
     n_tasks = len(ready) + sum(len(s[2]) for s in songs.values())
     if n_tasks == 0:
         return results
-    runner = runner_for(compute, n_tasks)
+    runner = runner_for(compute, n_tasks, preload=_preload)
     started = {}
     try:
         for audio, s in songs.items():

@@ -179,7 +179,7 @@ def activity(curves: np.ndarray, scale: np.ndarray) -> np.ndarray:
 
 #: Up to this size of the eigenproblem (bars or curve samples, the fewer) the principal axes are exact;
 #: beyond it they come from a randomised subspace iteration (see :func:`_pca`).
-PCA_EXACT_SIZE = 2000
+PCA_EXACT_SIZE = 3000
 #: X-means runs on a seeded sample of at most this many bars; the others join their nearest cluster.
 CLUSTER_SAMPLE = 20_000
 
@@ -190,10 +190,11 @@ def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.
     Only the ``max_components`` leading axes are ever kept, so only they are computed; the total
     variance is the trace. When the smaller of the Gram matrix ``Xc Xcᵀ`` and the covariance ``Xcᵀ Xc``
     has at most :data:`PCA_EXACT_SIZE` rows: its leading eigenpairs (LAPACK's MRRR driver), which give
-    the scores of an SVD of the centred data. Beyond it (twice the shared corpus, the paper's corpus):
-    a seeded randomised subspace iteration (Halko, Martinsson & Tropp 2011: 16 extra directions, four
-    power iterations), O(N D k) instead of O(min(N, D)³); ``benchmarks/train.py`` measures what it
-    costs against the exact axes.
+    the scores of an SVD of the centred data. Beyond it (more than 3,000 bars of more than 3,000 curve
+    samples): a seeded randomised subspace iteration (Halko, Martinsson & Tropp 2011: 96 extra
+    directions, four power iterations; with 16 the 48th axis was off by a third of its spread on the
+    shared corpus and X-means found other clusters, ARI 0.72; with 96 the same 50), O(N D k) instead of
+    O(min(N, D)³); ``benchmarks/train.py`` measures what it costs against the exact axes.
 
     Parameters
     ----------
@@ -223,7 +224,7 @@ def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.
     return scores[:, :k]
 
 
-def _randomised_scores(Xc: np.ndarray, m: int, oversample: int = 16, power: int = 4):
+def _randomised_scores(Xc: np.ndarray, m: int, oversample: int = 96, power: int = 4):
     """Leading ``m`` principal scores (N, m) and variances (m,) of centred ``Xc`` by subspace iteration."""
     N, D = Xc.shape
     rng = np.random.default_rng(0)
