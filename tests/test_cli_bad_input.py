@@ -114,6 +114,9 @@ CASES = {
     "train max-clusters 0": ("train {vmd} -o {out}/s.npz --max-clusters 0", "--max-clusters"),
     "train seed -1": ("train {vmd} -o {out}/s.npz --seed -1", "--seed"),
     "train -o not .npz": ("train {vmd} -o {out}/s.vmd", ".npz"),
+    "train jobs 0": ("train {vmd} -o {out}/s.npz --jobs 0", "--jobs"),
+    "train dask and jobs": ("train {vmd} -o {out}/s.npz --dask tcp://127.0.0.1:1 --jobs 2", "--dask"),
+    "train dask nowhere": ("train {vmd} -o {out}/s.npz --dask tcp://127.0.0.1:1", "no Dask scheduler"),
     "train audio-start-frame -3": ("train {vmd} -o {out}/s.npz --audio {song} --audio-start-frame -3",
                                    "--audio-start-frame"),
     # preview without a song: the fixed grid's options are still checked

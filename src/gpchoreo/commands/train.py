@@ -57,6 +57,10 @@ def run(args) -> int:
         raise ParameterError(f"--max-clusters must be >= 1, got {args.max_clusters}")
     from ._checks import check_seed
     check_seed(args.seed)
+    if args.jobs is not None and args.jobs < 1:
+        raise ParameterError(f"--jobs must be >= 1 (worker processes), got {args.jobs}")
+    if args.dask and args.jobs is not None:
+        raise ParameterError("--jobs sets the local pool; with --dask the cluster's workers do the work")
     entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
                               offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
     from ..learn.corpus import files_read
@@ -64,9 +68,8 @@ def run(args) -> int:
     from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
     from ..learn.compute import ComputeOptions, connect_dask
-    compute = ComputeOptions(jobs=args.jobs, cache=args.cache)
-    if args.dask:
-        compute = ComputeOptions(cache=args.cache, client=connect_dask(args.dask))
+    client = connect_dask(args.dask) if args.dask else None   # fails before the long work, not after
+    compute = ComputeOptions(jobs=args.jobs, cache=args.cache, client=client)
     try:
         style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
                                     mirror=args.mirror, compute=compute)

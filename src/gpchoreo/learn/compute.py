@@ -78,15 +78,14 @@ class InlineRunner:
         handle, fn, args = self._todo.pop(0)
         return handle, fn(*args)
 
-    def pending(self) -> int:
-        return len(self._todo)
-
-    def close(self):
+    def close(self, wait: bool = True):
         self._todo.clear()
 
 
 def _limit_threads():
-    """One BLAS thread per worker: the pool's processes already use every core."""
+    """One BLAS thread per worker (the pool's processes already use every core); Ctrl-C is the parent's."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent stops the pool; a worker must not die of it
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:
@@ -97,10 +96,14 @@ def _limit_threads():
 class PoolRunner:
     """A process pool; a task whose worker died (killed, out of memory) runs again in a new pool."""
 
-    def __init__(self, jobs: int):
+    def __init__(self, jobs: int, preload=()):
+        import importlib
         import multiprocessing as mp
         self.jobs = jobs
-        # fork where there is one: a worker starts with the modules already imported
+        # fork where there is one: the workers start with the tasks' modules imported here (``preload``)
+        # and a user's script is not run again in each of them, as spawn and forkserver would
+        for name in preload:
+            importlib.import_module(name)
         self._ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
         self._pool = self._new_pool()
         self._tasks = {}     # future -> (handle, fn, args, tries)
@@ -112,9 +115,6 @@ class PoolRunner:
         handle = object()
         self._tasks[self._pool.submit(fn, *args)] = (handle, fn, args, 0)
         return handle
-
-    def pending(self) -> int:
-        return len(self._tasks)
 
     def next_done(self):
         while True:
@@ -132,14 +132,16 @@ class PoolRunner:
         """A worker died: every unfinished task (and the failed one) goes to a fresh pool."""
         again = failed + [t for f, t in self._tasks.items() if not (f.done() and f.exception() is None)]
         finished = {f: t for f, t in self._tasks.items() if f.done() and f.exception() is None}
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        # the broken pool's threads are joined before the next fork: a thread that holds a lock
+        # while the process forks leaves the child waiting on it forever
+        self._pool.shutdown(wait=True, cancel_futures=True)
         self._pool = self._new_pool()
         self._tasks = dict(finished)
         for handle, fn, args, tries in again:
             self._tasks[self._pool.submit(fn, *args)] = (handle, fn, args, tries + 1)
 
-    def close(self):
-        self._pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, wait: bool = True):
+        self._pool.shutdown(wait=wait, cancel_futures=True)
 
 
 class DaskRunner:
@@ -148,27 +150,27 @@ class DaskRunner:
     def __init__(self, client):
         from distributed import as_completed
         self.client = client
-        self._done = as_completed()
-        self._handles = {}
+        self._done = as_completed(loop=client.loop)
+        self._handles = {}      # future key -> (handle, future)
 
     def submit(self, fn, *args):
         fut = self.client.submit(fn, *args, pure=False, retries=RETRIES)
-        self._done.add(fut)
         handle = object()
-        self._handles[fut.key] = handle
+        self._handles[fut.key] = (handle, fut)
+        self._done.add(fut)
         return handle
-
-    def pending(self) -> int:
-        return self._done.count()
 
     def next_done(self):
         fut = next(self._done)
-        handle = self._handles.pop(fut.key)
+        handle, _ = self._handles.pop(fut.key)
         result = fut.result()
         fut.release()
         return handle, result
 
-    def close(self):
+    def close(self, wait: bool = True):
+        for _, fut in self._handles.values():
+            fut.cancel()
+        self._handles.clear()
         self._done.clear()
 
 
@@ -190,17 +192,12 @@ def connect_dask(address: str, timeout: float = 10.0):
         raise ParameterError(f"no Dask scheduler answers at {address}: {exc}") from None
 
 
-def runner_for(options: ComputeOptions, n_tasks: int, preload=None):
+def runner_for(options: ComputeOptions, n_tasks: int, preload=()):
     """The runner ``options`` ask for (a pool only when there are tasks for more than one worker).
 
-    ``preload()`` runs here before a pool forks, so that its workers start with the tasks' modules
-    imported (each would import them again otherwise).
+    ``preload`` names the modules a pool's workers start with (imported here before they fork).
     """
     if options.client is not None:
         return DaskRunner(options.client)
     jobs = min(options.n_jobs, n_tasks)
-    if jobs <= 1:
-        return InlineRunner()
-    if preload is not None:
-        preload()
-    return PoolRunner(jobs)
+    return PoolRunner(jobs, preload) if jobs > 1 else InlineRunner()

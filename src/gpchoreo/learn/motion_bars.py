@@ -241,15 +241,9 @@ def _usable(n_phases: int, d: int):
     return check
 
 
-def _preload():
-    """Import what a motion task uses (a forked worker then starts with it) and build the skeleton."""
-    from ..body import motion, pose  # noqa: F401
-    from ..body.skeleton import standard_skeleton
-    from ..music import motion_beats  # noqa: F401
-    from . import bars, gp  # noqa: F401
-    import scipy.interpolate  # noqa: F401
-    import scipy.signal  # noqa: F401
-    standard_skeleton()
+#: Modules a pool's workers import before their first task (see compute.PoolRunner).
+PRELOAD = ("gpchoreo.learn.motion_bars", "gpchoreo.learn.gp", "gpchoreo.learn.bars", "gpchoreo.music.motion_beats",
+           "gpchoreo.body.skeleton", "gpchoreo.body.pose", "scipy.interpolate", "scipy.signal", "scipy.spatial")
 
 
 def _song_usable(arrays, record):
@@ -331,7 +325,7 @@ def corpus_models(entries, encoder, n_phases: int, compute) -> list:
     n_tasks = len(ready) + sum(len(s[2]) for s in songs.values())
     if n_tasks == 0:
         return results
-    runner = runner_for(compute, n_tasks, preload=_preload)
+    runner = runner_for(compute, n_tasks, preload=PRELOAD)
     started = {}
     try:
         for audio, s in songs.items():
@@ -371,8 +365,10 @@ def corpus_models(entries, encoder, n_phases: int, compute) -> list:
             if cache is not None and keys[what] is not None:
                 cache.put(MOTION_KIND, keys[what], *_to_entry(out, entries[what], n_phases, d))
         bar.close()
-    finally:
-        runner.close()
+    except BaseException:
+        runner.close(wait=False)     # an interrupt or an error: do not wait for the other motions
+        raise
+    runner.close()
     return results
 
 

@@ -14,9 +14,8 @@ import numpy as np
 
 from ..body import pose_ops
 from .bars import Bar, segment_bars
-from ..music.beatgrid import BeatGrid
 from .corpus import CorpusEntry
-from .grids import MAX_SONG_LAG, check_song_offset, grid_for_entry  # noqa: F401 (their home until 0.1)
+from .grids import MAX_SONG_LAG, check_song_offset, grid_for_entry  # noqa: F401 (callers import them from here too)
 from ..errors import GpchoreoError, ParameterError
 from ..io.progress import progress
 from .style import Style
