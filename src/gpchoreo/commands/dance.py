@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from ..errors import ParameterError
 from ..io.progress import info, warn
 
@@ -42,9 +44,13 @@ def dance_options(args):
         if args.structure not in (None, "off"):
             raise ParameterError(f"--no-structure and --structure {args.structure} contradict each other; give one")
         structure = "off"
+    from ..make.stage import parse_stage
+
+    stage = parse_stage(args.stage) if args.stage is not None else None
     return DanceOptions(seed=args.seed, variety=args.variety, pins=parse_pins(args.pin), zip=args.zip,
                         render=args.render, max_repeat=args.max_repeat, structure=structure,
-                        audio_start_frame=args.audio_start_frame, model_name=args.model_name, energy=args.energy)
+                        audio_start_frame=args.audio_start_frame, model_name=args.model_name, energy=args.energy,
+                        stage=stage, in_place=args.in_place)
 
 
 def register(sub) -> None:
@@ -62,6 +68,9 @@ def register(sub) -> None:
     p.add_argument("--pin", metavar="BAR=CLUSTER,...",
                    help="force bars to clusters, e.g. 12=5,13=5 (bars count from 1 as the preview shows them; "
                         "clusters as `gpchoreo info STYLE` lists them)")
+    p.add_argument("--stage", metavar="WxD", help="the stage the dancer travels on, width x depth in MMD units "
+                   "(e.g. 24x16; default: as the style's own dancers used it)")
+    p.add_argument("--in-place", action="store_true", help="no travel: the dancer keeps to one spot")
     p.add_argument("--zip", type=float, default=0.0, metavar="Z",
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
     p.add_argument("--render", choices=("members", "sharp", "medoid", "centroid"), default="members",
@@ -144,10 +153,11 @@ def run(args) -> int:
         warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
              f"{result.song_duration:.1f}-s song; the rest holds still")
     motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
-    info(f"{args.song}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars"
-         + (f" ({len(repeats)} repeat earlier music and "
-            f"{'their moves exactly' if options.structure == 'exact' else 'its move families'})" if repeats else "")
-         + f"; {len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
+    info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
+         f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
+    if repeats:
+        info(f"  {len(repeats)} bars repeat earlier music and "
+             f"{'their moves exactly' if options.structure == 'exact' else 'its move families'}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
     if args.preview:
         from ..show.preview import render_dance_preview
@@ -156,6 +166,6 @@ def run(args) -> int:
                              model_path=args.preview_model, skeleton=preview_skeleton, inputs=inputs)
         info(f"wrote {args.preview}")
     if args.view:
-        from .view import build_page, show
+        from ._viewing import build_page, show
         return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
     return 0

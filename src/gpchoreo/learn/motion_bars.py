@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +43,8 @@ class MotionBars:
         Where the grid came from ("motion", "audio", ...).
     warning : str
         A song offset the dance contradicts (empty when none).
+    stage : dict
+        How the dance used the stage (:func:`dance_stage_figures`).
     """
 
     curves: np.ndarray
@@ -54,6 +56,7 @@ class MotionBars:
     tempo: float
     grid_source: str
     warning: str = ""
+    stage: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,20 @@ class LeftOut:
     """A motion that gives no bars, and why (one line that names the file)."""
 
     reason: str
+
+
+def dance_stage_figures(motion) -> dict:
+    """How a training dance used the stage (:func:`gpchoreo.body.stage.motion_stage_measures` on the standard
+    skeleton, rounded), stored with its source so a new dance can be set beside its style's dancers; empty
+    for a motion too short or without the bones."""
+    from ..body.stage import motion_stage_measures
+    from ..errors import GpchoreoError
+
+    try:
+        figures = motion_stage_measures(motion, ik=False)   # the hips and the head hang above the leg IK
+    except GpchoreoError:
+        return {}
+    return {k: round(float(v), 4) for k, v in figures.items()} | {"seconds": round(float(motion.duration), 2)}
 
 
 def training_bones(vmd, encoder) -> list:
@@ -130,7 +147,8 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
     return MotionBars(curves=curves, change=np.stack([b.change for b in bars]),
                       lam=np.asarray(gp.lam_, dtype=np.float64), noise_var=np.asarray(gp.noise_var_, dtype=np.float64),
                       index=np.array([b.index for b in bars], dtype=np.int64), n_still=int(n_still),
-                      tempo=float(grid.tempo), grid_source=src, warning=warning)
+                      tempo=float(grid.tempo), grid_source=src, warning=warning,
+                      stage=dance_stage_figures(motion))
 
 
 def song_grid(audio) -> "BeatGrid":  # noqa: F821 (imported lazily)
@@ -206,7 +224,7 @@ def _to_entry(result, entry: CorpusEntry, n_phases: int, d: int) -> tuple[dict, 
     arrays = {"curves": result.curves, "change": result.change, "lam": result.lam,
               "noise_var": result.noise_var, "index": result.index}
     record = {"n_still": result.n_still, "tempo": result.tempo, "grid_source": result.grid_source,
-              "warning": result.warning.replace(name, _NAME), "n_phases": n_phases, "d": d}
+              "warning": result.warning.replace(name, _NAME), "stage": result.stage, "n_phases": n_phases, "d": d}
     return arrays, record
 
 
@@ -217,7 +235,7 @@ def _from_entry(arrays: dict, record: dict, entry: CorpusEntry):
     return MotionBars(curves=arrays["curves"], change=arrays["change"], lam=arrays["lam"],
                       noise_var=arrays["noise_var"], index=arrays["index"], n_still=int(record["n_still"]),
                       tempo=float(record["tempo"]), grid_source=str(record["grid_source"]),
-                      warning=str(record["warning"]).replace(_NAME, name))
+                      warning=str(record["warning"]).replace(_NAME, name), stage=dict(record["stage"]))
 
 
 def _usable(n_phases: int, d: int):
@@ -236,8 +254,10 @@ def _usable(n_phases: int, d: int):
             return False
         if not all(np.isfinite(arrays[k]).all() for k in ("curves", "change", "lam", "noise_var")):
             return False
+        stage = record.get("stage")
         return (isinstance(record.get("tempo"), float) and isinstance(record.get("n_still"), int)
-                and isinstance(record.get("grid_source"), str) and isinstance(record.get("warning"), str))
+                and isinstance(record.get("grid_source"), str) and isinstance(record.get("warning"), str)
+                and isinstance(stage, dict) and all(isinstance(v, (int, float)) for v in stage.values()))
     return check
 
 

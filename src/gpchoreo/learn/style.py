@@ -17,6 +17,7 @@ import numpy as np
 
 from ..io.atomic import atomic_write
 from ..errors import InvalidFileError, ParameterError
+from .style_checks import check_metadata, check_values
 
 SCHEMA = "gpchoreo-style"
 SCHEMA_VERSION = 2   # 2: member curves and mirrored members (two-level rendering)
@@ -44,7 +45,10 @@ ARRAYS = {
     "tempo_range": ("f", 1),       # (2,) slowest and fastest training tempo, BPM
     "member_curves": ("h", 3),     # (N0, P, d) GP curve of each member that is no mirror image (float16: 0.6 mm, 0.05°)
     "member_twin": ("i", 1),       # (N,) -1 for a bar as danced, else the member it is the left-right mirror image of
+    "member_travel": ("h", 2),     # (N, d) float16: each bar's horizontal travel (X, Z of its position bones), else 0
 }
+#: Arrays a style file may lack (written by an older gpchoreo): loaded as zeros (no travel: a dancer on the spot).
+OPTIONAL = {"member_travel"}
 
 
 @dataclass
@@ -78,6 +82,11 @@ class Style:
         keeps to the spot (styles trained before issue 11's second round fitted them undetrended).
     transitions : ndarray, shape (K, K)
         Counts of cluster j following cluster i in consecutive real bars.
+    member_travel : ndarray, shape (N, d)
+        Each bar's horizontal travel: the change of the X and Z columns of its position bones (センター,
+        足ＩＫ) from downbeat to downbeat, 0 in every other column. The periodic part and ``member_drift``
+        leave it out, so a bar renders on the spot; :mod:`gpchoreo.make.stage` adds it back along a path.
+        Zeros for a style file without it.
     metadata : dict
         JSON-able: ``encoder`` (PoseEncoder config), ``sources`` (list of dicts with ``path``,
         ``dance_id``), ``credits``, training summary.
@@ -105,6 +114,7 @@ class Style:
     member_curves: np.ndarray = None
     member_twin: np.ndarray = None
     metadata: dict = field(default_factory=dict)
+    member_travel: np.ndarray = None
 
     def __post_init__(self):
         # Styles built in code before members were stored: the representatives are the only curves known.
@@ -115,6 +125,8 @@ class Style:
             self.member_curves = curves
         if self.member_twin is None:
             self.member_twin = np.full(N, -1, dtype=np.int64)
+        if self.member_travel is None:
+            self.member_travel = np.zeros((N, d))
 
     @property
     def member_mirrored(self) -> np.ndarray:
@@ -180,7 +192,7 @@ class Style:
         ``gain`` (N,), optional: each member's periodic part is scaled by it about its mean over the
         bar (bigger moves; quaternions are renormalised when the poses are decoded).
         """
-        from .gp import predict_from_grid
+        from .gp_model import predict_from_grid
         drift_ = self.member_drift if drift else np.zeros_like(self.member_drift)
 
         def render_member(m: int, phases) -> np.ndarray:
@@ -226,7 +238,7 @@ class Style:
         ``f(k, φ - 1)`` is how bar k's move leads into its own downbeat. ``drift=False``
         renders the periodic part alone (the paper's purely circular model).
         """
-        from .gp import predict_from_grid
+        from .gp_model import predict_from_grid
         curves, lam, noise, drift_ = self.model(render)
         if not drift:
             drift_ = np.zeros_like(drift_)
@@ -247,7 +259,7 @@ class Style:
             "sharp_member": (K,), "lam": (K,), "noise_var": (K,),
             "spread": (K,), "member_source": (N,), "member_bar": (N,), "member_lam": (N,),
             "member_noise_var": (N,), "member_drift": (N, d), "centroid_drift": (K, d), "transitions": (K, K), "feature_scale": (d,), "tempo_range": (2,),
-            "member_curves": (N, P, d), "member_twin": (N,),
+            "member_curves": (N, P, d), "member_twin": (N,), "member_travel": (N, d),
         }
         for name, shape in want.items():
             got = getattr(self, name).shape
@@ -255,8 +267,7 @@ class Style:
                 raise InvalidFileError(path, f"array '{name}' has shape {got}, expected {shape}", "style arrays")
         if K < 1 or P < 4:
             raise InvalidFileError(path, f"style has {K} clusters on {P} phases", "style arrays")
-        from .style_checks import check_metadata, check_values
-        check_values(self, path)
+        check_values(self, path, ARRAYS)
         if N and (self.member_cluster.min() < 0 or self.member_cluster.max() >= K):
             raise InvalidFileError(path, "member_cluster refers to a cluster that does not exist", "style arrays")
         for name in ("medoid_member", "sharp_member"):
@@ -350,7 +361,7 @@ def load_style(path) -> Style:
     try:
         with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
-            stored = [name for name in ARRAYS if name not in DERIVED]
+            stored = [name for name in ARRAYS if name not in DERIVED and (name in names or name not in OPTIONAL)]
             missing = (set(stored) | {"metadata"}) - names
             if missing:
                 raise InvalidFileError(path, f"not a gpchoreo style: missing {', '.join(sorted(missing))}")
@@ -371,7 +382,7 @@ def load_style(path) -> Style:
                   f"{SCHEMA_VERSION}", "metadata")
     arrays = {}
     for name, (kind, ndim) in ARRAYS.items():
-        if name in DERIVED:
+        if name in DERIVED or name not in raw:
             continue
         a = raw[name]
         if a.dtype.kind not in ("f" if kind in "fh" else "iu") or a.ndim != ndim:
@@ -434,7 +445,8 @@ def cluster_poses(style: Style, cluster: int, phases, render: str = "sharp", ske
     The bar-normalised poses are decoded to a Motion and run through forward kinematics with
     leg IK (the standard skeleton unless ``skeleton`` is given).
     """
-    from ..body.skeleton import forward_kinematics, standard_skeleton
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
 
     sk = skeleton or standard_skeleton()
     poses = style.renderer(render)(cluster, phases)

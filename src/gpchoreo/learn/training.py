@@ -16,6 +16,7 @@ from ..body import pose_ops
 from .bars import Bar, segment_bars
 from .corpus import CorpusEntry
 from .grids import MAX_SONG_LAG, check_song_offset, grid_for_entry  # noqa: F401 (callers import them from here too)
+from .motion_bars import dance_stage_figures
 from ..errors import GpchoreoError, ParameterError
 from ..io.progress import progress
 from .style import Style
@@ -97,7 +98,8 @@ def corpus_bars(entries, encoder, report: TrainReport):
                 report.warnings.append((str(entry.motion), note))
         si = len(sources)
         sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": src,
-                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit})
+                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit,
+                        "stage": dance_stage_figures(motion)})
         all_bars.extend(bars)
         owners.extend([si] * len(bars))
         tempos.append(float(grid.tempo))
@@ -115,7 +117,7 @@ def _sources(entries, models, report: TrainReport):
         Index into ``sources`` of each bar's motion.
     tempos : list of float
     sources : list of dict
-        Per usable motion: ``path`` (file name), ``dance_id``, ``grid``, ``tempo_bpm`` and credits.
+        Per usable motion: ``path`` (file name), ``dance_id``, ``grid``, ``tempo_bpm``, credits and ``stage``.
     used : list of MotionBars
     """
     from .motion_bars import LeftOut
@@ -129,7 +131,7 @@ def _sources(entries, models, report: TrainReport):
             report.warnings.append((str(entry.motion), m.warning))
         owners.extend([len(sources)] * len(m.curves))
         sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": m.grid_source,
-                        "tempo_bpm": round(float(m.tempo), 3), **entry.credit})
+                        "tempo_bpm": round(float(m.tempo), 3), **entry.credit, "stage": m.stage})
         tempos.append(float(m.tempo))
         used.append(m)
         report.used.append((str(entry.motion), len(m.curves), float(m.tempo), m.grid_source))
@@ -303,8 +305,10 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     # Every column is detrended before the GP (motion_bars.motion_bars), horizontal positions too: a
     # dancer who travels during a bar ends it away from where it started, and a periodic fit of that
     # would jump back at the downbeat (a seam the joins then show). The horizontal trend is not
-    # stored (``drifts``), so a generated dancer keeps to their spot: the travel is spread over the bar.
-    drifts = np.where(drift_cols, np.concatenate([m.change for m in used]), 0.0)      # (N, d)
+    # stored in ``drifts``, so a generated dancer keeps to their spot unless it follows ``travel``.
+    trends = np.concatenate([m.change for m in used])                                 # (N, d)
+    drifts = np.where(drift_cols, trends, 0.0)
+    travel = np.where(drift_cols, 0.0, trends)                                        # (N, d) horizontal only
     phases = np.arange(n_phases) / n_phases
     curves = np.concatenate([m.curves for m in used])                                 # (N, P, d)
     bar_lam = np.concatenate([m.lam for m in used])
@@ -317,6 +321,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         from ..body.mirror import mirror_poses
         curves = np.concatenate([curves, mirror_poses(encoder, curves)])
         drifts = np.concatenate([drifts, mirror_poses(encoder, drifts)])
+        travel = np.concatenate([travel, mirror_poses(encoder, travel)])
         bar_lam, bar_noise = np.tile(bar_lam, 2), np.tile(bar_noise, 2)
         owners, bar_index = np.tile(owners, 2), np.tile(bar_index, 2)
         mirrored = np.repeat([0, 1], n_bars)
@@ -348,7 +353,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     bar_index, mirrored = bar_index[keep], mirrored[keep]
     twin = np.where(twin[keep] >= 0, new_index[np.maximum(twin[keep], 0)], -1)
     bar_lam, bar_noise = bar_lam[keep], bar_noise[keep]
-    drifts = drifts[keep]
+    drifts, travel = drifts[keep], travel[keep]
     N = len(keep)
     feats = (curves / scale).reshape(N, P * d)
     reduced = _pca(feats)
@@ -401,7 +406,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         member_lam=bar_lam, member_noise_var=bar_noise, member_drift=drifts, centroid_drift=centroid_drift,
         transitions=transitions, feature_scale=scale,
         tempo_range=np.array([min(tempos), max(tempos)]),
-        member_curves=curves, member_twin=twin,
+        member_curves=curves, member_twin=twin, member_travel=travel,
         metadata={"mirror": bool(mirror), "encoder": encoder.get_config(), "sources": sources, "credits": credits,
                   "n_bars": N, "seed": seed, "bic_history": [float(b) for b in getattr(km, "bic_history_", [])]},
     )
