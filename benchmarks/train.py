@@ -361,8 +361,13 @@ def clustering_cost(style_path: Path, seed: int = 0) -> dict:
 
 
 def _differ(a: Path, b: Path) -> list:
+    """Arrays (and metadata fields) of two style files that differ."""
     with np.load(a, allow_pickle=False) as x, np.load(b, allow_pickle=False) as y:
-        return [k for k in x.files if k not in y.files or x[k].shape != y[k].shape or not np.array_equal(x[k], y[k])]
+        out = [k for k in x.files if k not in y.files or x[k].shape != y[k].shape or not np.array_equal(x[k], y[k])]
+        if "metadata" in out:
+            mx, my = (json.loads(z["metadata"].tobytes()) for z in (x, y))
+            out += [f"metadata.{k}: {str(mx.get(k))[:200]} vs {str(my.get(k))[:200]}" for k in mx if mx.get(k) != my.get(k)]
+    return out
 
 
 def first_dance(folder: Path) -> tuple[float, float]:
