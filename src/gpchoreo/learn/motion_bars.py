@@ -304,12 +304,12 @@ def corpus_models(entries, encoder, n_phases: int, compute) -> list:
     ready = []       # entry indices whose task can start
     for i, e in enumerate(entries):
         song_digest = None
+        s = songs.setdefault(str(e.audio), [None, None, []]) if e.beats is None and e.audio is not None else None
         try:
             motion_digest = _file_digest(e.motion) if cache is not None else None
             if e.beats is not None:
                 song_digest = _file_digest(e.beats) if cache is not None else None
-            elif e.audio is not None:
-                s = songs.setdefault(str(e.audio), [None, None, []])
+            elif s is not None:
                 if s[0] is None and cache is not None:
                     s[0] = _file_digest(e.audio)
                 song_digest = s[0]
@@ -321,8 +321,8 @@ def corpus_models(entries, encoder, n_phases: int, compute) -> list:
             if hit is not None:
                 results[i] = _from_entry(*hit, e)
                 continue
-        if e.beats is None and e.audio is not None:
-            songs[str(e.audio)][2].append(i)
+        if s is not None:
+            s[2].append(i)
         else:
             ready.append(i)
 
