@@ -263,7 +263,7 @@ def _usable(n_phases: int, d: int):
 
 #: Modules a pool's workers import before their first task (see compute.PoolRunner).
 PRELOAD = ("gpchoreo.learn.motion_bars", "gpchoreo.learn.gp", "gpchoreo.learn.bars", "gpchoreo.music.motion_beats",
-           "gpchoreo.body.skeleton", "gpchoreo.body.pose", "scipy.interpolate", "scipy.signal", "scipy.spatial")
+           "gpchoreo.body.skeleton", "gpchoreo.body.pose", "scipy.interpolate", "scipy.spatial")
 
 
 def _song_usable(arrays, record):

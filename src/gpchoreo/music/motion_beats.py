@@ -287,6 +287,15 @@ PAUSE_KERNEL = 1.0
 PHASE_SEARCH = 0.4
 
 
+def _strict_minima(x: np.ndarray) -> np.ndarray:
+    """Indices of samples below both neighbours (the ends never count), as ``scipy.signal.argrelmin(x)[0]``.
+
+    Here in numpy because importing scipy.signal costs a second or more: the whole of a re-training
+    that finds every other motion in the cache.
+    """
+    return np.flatnonzero((x[1:-1] < x[:-2]) & (x[1:-1] < x[2:])) + 1
+
+
 def pauses(speed: np.ndarray, smoothing: float = PAUSE_SMOOTHING) -> np.ndarray:
     """Where the dance pauses: local minima of the smoothed speed, in (sub-)frames, shape (n,).
 
@@ -295,10 +304,9 @@ def pauses(speed: np.ndarray, smoothing: float = PAUSE_SMOOTHING) -> np.ndarray:
     and its two neighbours places it between samples.
     """
     from scipy.ndimage import gaussian_filter1d
-    from scipy.signal import argrelmin
 
     s = gaussian_filter1d(np.asarray(speed, dtype=np.float64), smoothing)
-    i = argrelmin(s)[0]
+    i = _strict_minima(s)
     i = i[(i > 0) & (i < s.size - 1)]
     a, b, c = s[i - 1], s[i], s[i + 1]
     den = a - 2 * b + c
@@ -642,13 +650,12 @@ def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tupl
         Grid beats inside the motion that were compared (0: no lag could be measured).
     """
     from scipy.ndimage import gaussian_filter1d
-    from scipy.signal import argrelmin
 
     fps = float(motion.fps)
     if motion.n_frames < 3:
         return 0, 0
     speed = gaussian_filter1d(joint_speed(world_joints(motion, skeleton), fps), fps / 12.0)
-    kin = argrelmin(speed)[0] / fps
+    kin = _strict_minima(speed) / fps
     beats = np.asarray(grid.times, dtype=np.float64)
     beats = beats[(beats >= 0) & (beats <= (motion.n_frames - 1) / fps)]
     if kin.size == 0 or beats.size < 8:
