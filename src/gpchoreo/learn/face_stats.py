@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 __all__ = ["FaceStats", "NEUTRAL", "EXPRESSIONS", "learn_face_stats", "learn_face_stats_from_files", "face_stats_of",
-           "check_face_metadata"]
+           "check_face_metadata", "dance_face", "face_stats_from_dances"]
 
 #: Expression morphs of the standard MMD model set: eyes and brows (the mouth, にやり included, is the lip sync's).
 EXPRESSIONS = ("笑い", "にこり", "真面目", "困る", "怒り", "びっくり", "なごみ", "はぅ", "じと目", "上", "下")
@@ -90,8 +90,8 @@ def _body_speed(vmd, n_frames: int) -> np.ndarray:
     return speed
 
 
-def _dance_face(vmd) -> dict | None:
-    """The face numbers of one dance, or None when it has no face."""
+def dance_face(vmd) -> dict | None:
+    """The face numbers of one dance (plain data: JSON once ``vowels`` is a list), or None when it has no face."""
     from ..body import face
     from ..io.morphs import morph_key_names, sample_morphs
 
@@ -130,7 +130,16 @@ def learn_face_stats(vmds) -> FaceStats:
     FaceStats
         :data:`NEUTRAL` when no dance has a face.
     """
-    faces = [f for f in (_dance_face(v) for v in vmds) if f is not None]
+    return face_stats_from_dances(dance_face(v) for v in vmds)
+
+
+def face_stats_from_dances(faces) -> FaceStats:
+    """A style's face from its dances' :func:`dance_face` numbers (None for a dance without a face).
+
+    Training computes each dance's numbers where it reads the dance (a worker process, or the cache) and
+    combines them here, in corpus order.
+    """
+    faces = [f for f in faces if f is not None]
     if not faces:
         return NEUTRAL
     blinking = [f for f in faces if f["n_blinks"] >= 5 and np.isfinite(f["cv"])]

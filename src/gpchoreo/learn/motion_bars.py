@@ -45,6 +45,8 @@ class MotionBars:
         A song offset the dance contradicts (empty when none).
     stage : dict
         How the dance used the stage (:func:`dance_stage_figures`).
+    face : dict or None
+        Its face numbers (:func:`gpchoreo.learn.face_stats.dance_face`), None without a face.
     """
 
     curves: np.ndarray
@@ -57,13 +59,15 @@ class MotionBars:
     grid_source: str
     warning: str = ""
     stage: dict = field(default_factory=dict)
+    face: dict | None = None
 
 
 @dataclass(frozen=True)
 class LeftOut:
-    """A motion that gives no bars, and why (one line that names the file)."""
+    """A motion that gives no bars, and why (one line that names the file); its face still counts."""
 
     reason: str
+    face: dict | None = None
 
 
 def dance_stage_figures(motion) -> dict:
@@ -123,20 +127,25 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
     from ..body.pose import PoseEncoder
     from ..io.vmd import read_vmd, read_vmd_bytes
     from .bars import segment_bars
+    from .face_stats import dance_face
     from .gp import BarGP
     from .grids import check_song_offset, grid_for_entry
 
     encoder = PoseEncoder.from_config(encoder_config)
     try:
         vmd = read_vmd_bytes(data, entry.motion) if data is not None else read_vmd(entry.motion)
+    except GpchoreoError as exc:
+        return LeftOut(str(exc))
+    face = dance_face(vmd)    # a dance left out for its grid still shows the style its face
+    try:
         motion = sample_vmd(vmd, bones=training_bones(vmd, encoder))
         grid, src = grid_for_entry(entry, motion, song=song)
         poses = encoder.transform(motion)  # folds 全ての親/グルーブ into センター/足ＩＫ
         bars, n_still = segment_bars(poses, motion.fps, grid, encoder.bar_normalise)
     except GpchoreoError as exc:
-        return LeftOut(str(exc))
+        return LeftOut(str(exc), face)
     if not bars:
-        return LeftOut("no full bar with movement on its beat grid")
+        return LeftOut("no full bar with movement on its beat grid", face)
     warning = ""
     if src in ("audio", "beats file"):
         warning = check_song_offset(entry, motion, grid) or ""
@@ -148,7 +157,7 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
                       lam=np.asarray(gp.lam_, dtype=np.float64), noise_var=np.asarray(gp.noise_var_, dtype=np.float64),
                       index=np.array([b.index for b in bars], dtype=np.int64), n_still=int(n_still),
                       tempo=float(grid.tempo), grid_source=src, warning=warning,
-                      stage=dance_stage_figures(motion))
+                      stage=dance_stage_figures(motion), face=face)
 
 
 def song_grid(audio) -> "BeatGrid":  # noqa: F821 (imported lazily)
@@ -219,30 +228,47 @@ _NAME = "{motion}"   # the motion's path in a cached message, filled in for the 
 def _to_entry(result, entry: CorpusEntry, n_phases: int, d: int) -> tuple[dict, dict]:
     """A result as cache arrays and record (the file's own name taken out of messages)."""
     name = str(entry.motion)
+    face = None if result.face is None else {k: v for k, v in result.face.items() if k != "vowels"}
+    arrays = {} if result.face is None else {"face_vowels": np.asarray(result.face["vowels"])}   # its own dtype
     if isinstance(result, LeftOut):
-        return {}, {"left_out": result.reason.replace(name, _NAME)}
-    arrays = {"curves": result.curves, "change": result.change, "lam": result.lam,
-              "noise_var": result.noise_var, "index": result.index}
+        return arrays, {"left_out": result.reason.replace(name, _NAME), "face": face}
+    arrays.update({"curves": result.curves, "change": result.change, "lam": result.lam,
+                   "noise_var": result.noise_var, "index": result.index})
     record = {"n_still": result.n_still, "tempo": result.tempo, "grid_source": result.grid_source,
-              "warning": result.warning.replace(name, _NAME), "stage": result.stage, "n_phases": n_phases, "d": d}
+              "warning": result.warning.replace(name, _NAME), "stage": result.stage, "face": face,
+              "n_phases": n_phases, "d": d}
     return arrays, record
 
 
 def _from_entry(arrays: dict, record: dict, entry: CorpusEntry):
     name = str(entry.motion)
+    face = record["face"]
+    if face is not None:
+        face = dict(face, vowels=arrays["face_vowels"], expr={k: tuple(v) for k, v in face["expr"].items()})
     if "left_out" in record:
-        return LeftOut(str(record["left_out"]).replace(_NAME, name))
+        return LeftOut(str(record["left_out"]).replace(_NAME, name), face)
     return MotionBars(curves=arrays["curves"], change=arrays["change"], lam=arrays["lam"],
                       noise_var=arrays["noise_var"], index=arrays["index"], n_still=int(record["n_still"]),
                       tempo=float(record["tempo"]), grid_source=str(record["grid_source"]),
-                      warning=str(record["warning"]).replace(_NAME, name), stage=dict(record["stage"]))
+                      warning=str(record["warning"]).replace(_NAME, name), stage=dict(record["stage"]), face=face)
+
+
+def _face_usable(arrays, record) -> bool:
+    face = record.get("face", 0)
+    if face is None:
+        return "face_vowels" not in arrays
+    v = arrays.get("face_vowels")
+    return (isinstance(face, dict) and v is not None and v.shape == (5,) and isinstance(face.get("expr"), dict)
+            and all(isinstance(face.get(k), (int, float)) for k in ("rate", "cv", "n_blinks", "winks")))
 
 
 def _usable(n_phases: int, d: int):
     """The check a cached motion entry must pass: the layout this code writes, finite values."""
     def check(arrays, record):
+        if not _face_usable(arrays, record):
+            return False
         if "left_out" in record:
-            return isinstance(record["left_out"], str) and not arrays
+            return isinstance(record["left_out"], str) and set(arrays) <= {"face_vowels"}
         c = arrays.get("curves")
         if c is None or c.dtype != np.float64 or c.ndim != 3 or c.shape[1:] != (n_phases, d) or not len(c):
             return False

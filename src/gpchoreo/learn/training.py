@@ -410,8 +410,8 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         metadata={"mirror": bool(mirror), "encoder": encoder.get_config(), "sources": sources, "credits": credits,
                   "n_bars": N, "seed": seed, "bic_history": [float(b) for b in getattr(km, "bic_history_", [])]},
     )
-    from .face_stats import learn_face_stats_from_files
-    face = learn_face_stats_from_files(e.motion for e in entries)
+    from .face_stats import face_stats_from_dances
+    face = face_stats_from_dances(m.face for m in models)   # every readable dance's, as the tasks read them
     if face.n_dances:              # no face learned: the style dances with the neutral one
         style.metadata["face"] = face.to_metadata()
     return style, report
