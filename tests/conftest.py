@@ -29,11 +29,16 @@ def _corpus():
         return tomllib.load(f)
 
 
+def require_data() -> Path:
+    """The real data folder, or the one clear failure (also when called at collection, by a module)."""
+    if not DATA.is_dir():
+        pytest.fail(f"real data not found at {DATA}: CI must place shared/ beside the repository", pytrace=False)
+    return DATA
+
+
 @pytest.fixture(scope="session")
 def data_dir() -> Path:
-    if not DATA.is_dir():
-        pytest.fail(f"real data not found at {DATA}: CI must place shared/ beside the repository")
-    return DATA
+    return require_data()
 
 
 @pytest.fixture(scope="session")
@@ -43,7 +48,7 @@ def corpus() -> dict:
 
 def all_vmd_files() -> list[Path]:
     """Every real .vmd under ../shared/data (dances and non-dances), sorted."""
-    return sorted(DATA.rglob("*.vmd"))
+    return sorted(require_data().rglob("*.vmd"))
 
 
 #: The real models: the MMD-bundled PMD (standard bones) and a PMX 2.0 with the full standard set.
@@ -61,3 +66,16 @@ def miku():
 def tsumi():
     from gpchoreo.body.skeleton import load_skeleton
     return load_skeleton(PMX)
+
+
+@pytest.fixture(scope="session")
+def click_song(tmp_path_factory) -> Path:
+    """A 6-s click track at 120 BPM (a 30-ms 880 Hz tone every 0.5 s), 22050 Hz mono WAV."""
+    import numpy as np
+    import soundfile as sf
+
+    path = tmp_path_factory.mktemp("clicks") / "song.wav"
+    sr = 22050
+    t = np.arange(sr * 6) / sr
+    sf.write(path, (np.sin(2 * np.pi * 880 * t) * (np.mod(t, 0.5) < 0.03)).astype(np.float32), sr)
+    return path

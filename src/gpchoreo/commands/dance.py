@@ -96,7 +96,9 @@ def register(sub) -> None:
                    help="morph keys for the model's face: lip sync from the song's voice, blinks and the style's "
                         "expressions (full, default), blinks only (eyes), or none (off)")
     p.add_argument("--keys", choices=("full", "reduced"), default="full",
-                   help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
+                   help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD; in "
+                        "both, a held pose (the lead-in before --audio-start-frame, a still intro or outro) "
+                        "is keyed at its ends only")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
     p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
     p.add_argument("--view", metavar="MODEL", help="then watch the new dance on this .pmx/.pmd model with the "
@@ -128,7 +130,7 @@ def dance_face(result, style, channels, sr: int, mode: str, seed: int):
 
 
 def run(args) -> int:
-    from ..io.atomic import check_output_path, is_special_file
+    from ..io.atomic import check_distinct_outputs, check_output_path, is_stream
     from ..io.audio import load_audio, load_audio_channels
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
@@ -137,10 +139,13 @@ def run(args) -> int:
 
     options = dance_options(args)
     grid_opts = grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):  # -o dance.mp4 meant as the video
+    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):  # -o dance.mp4 meant as the video
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
     inputs = [f for f in (args.song, args.style, args.beats, args.preview_model, args.view) if f is not None]
-    check_output_path(args.output, inputs)
+    check_output_path(args.output, inputs, binary=True)
+    check_distinct_outputs([("-o", args.output), ("--preview", args.preview)])
+    if args.view and is_stream(args.output):
+        raise ParameterError(f"--view plays the dance from its file: give -o DANCE.vmd, not {args.output}")
     preview_skeleton = None
     if args.preview:
         # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either

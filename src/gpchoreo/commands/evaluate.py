@@ -111,11 +111,15 @@ def run(args) -> int:
         raise ParameterError("give a DANCE.vmd to evaluate, or --system random-bars|paper|gpchoreo")
     if args.output and not args.system:
         raise ParameterError("-o/--output writes the dance made by --system; there is none to write")
+    if args.dance and (args.seed or args.style):   # they make the --system dance; a DANCE.vmd is taken as is
+        option = "--style" if args.style else "--seed"
+        raise ParameterError(f"{option} would be ignored: it makes the --system dance, and {args.dance} wins")
     if args.reference and not args.corpus:
         raise ParameterError("--reference needs --corpus MANIFEST (the real dances to compare with)")
     if args.system == "random-bars" and not args.corpus:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
-    if args.output and not str(args.output).lower().endswith(".vmd"):
+    from ..io.atomic import is_stream, summary_file
+    if args.output and not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
     if args.audio is None and args.system:
         raise ParameterError(f"--system {args.system} makes a dance for a song; give --audio SONG")
@@ -127,7 +131,7 @@ def run(args) -> int:
         from ..learn.corpus import files_read
         inputs = [f for f in (args.dance, args.audio, args.style, args.beats, args.model, args.corpus) if f]
         inputs += files_read(entries or [])
-        check_output_path(args.output, inputs)
+        check_output_path(args.output, inputs, binary=True)
     skeleton = None
     if args.model:
         from ..body.skeleton import load_skeleton
@@ -156,26 +160,28 @@ def run(args) -> int:
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
+    out = summary_file(args.output)   # after `-o -` the dance has standard output to itself
     stage = stage_comparison(result, args, skeleton)
     if args.json:
-        doc = {"dance": args.dance, "system": args.system, "audio": args.audio,
-               "audio_start_frame": args.audio_start_frame, "metrics": result,
+        from ..io.paths import printable
+        doc = {"dance": args.dance and printable(args.dance), "system": args.system,
+               "audio": printable(args.audio), "audio_start_frame": args.audio_start_frame, "metrics": result,
                "descriptions": {k: METRICS[k][0] for k in result}, "stage": stage}
         if face is not None:
             from ..measure.face_metrics import FACE_METRICS
             doc["face"] = {k: (None if isinstance(v, float) and v != v else v) for k, v in face.items()}
             doc["descriptions"].update({k: FACE_METRICS[k][0] for k in face})
-        json.dump(doc, sys.stdout, indent=1, ensure_ascii=False)
-        sys.stdout.write("\n")
+        json.dump(doc, out, indent=1, ensure_ascii=False)
+        out.write("\n")
     else:
         name = args.system or "dance"
         table = format_table({name: result}).splitlines()
         desc = [""] * 2 + [METRICS[line.split()[0]][0] for line in table[2:]]
-        print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)))
-        print(lag_note(result["beat_lag"], motion.fps))
-        print(format_stage(stage))
+        print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)), file=out)
+        print(lag_note(result["beat_lag"], motion.fps), file=out)
+        print(format_stage(stage), file=out)
         if face is not None:
-            print(format_face(face))
+            print(format_face(face), file=out)
     return 0
 
 

@@ -128,8 +128,8 @@ def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: 
 
     render = style.member_renderer()
     ph = 1.0 - blend_fraction + blend_fraction * (np.arange(n_samples) + 0.5) / n_samples
-    ends = np.stack([render(int(m), ph) for m in members])             # (n, w, d)
-    leads = np.stack([render(int(m), ph - 1.0) for m in members])
+    both = np.stack([render(int(m), np.r_[ph, ph - 1.0]) for m in members])   # one call per member
+    ends, leads = both[:, :n_samples], both[:, n_samples:]                  # (n, w, d) each
     g = pose_ops.quat_groups(style.encoder())
     sc = pose_ops.pooled_scale(style.feature_scale, g)
     if len(g):
@@ -324,8 +324,12 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     reduce = (lambda x, axis: np.max(x, axis=axis)) if variety == 0 else logsumexp
     beta = [None] * n_bars
     beta[-1] = np.zeros(len(rows[-1]))
+    pair = {}   # a song plays the same cluster pairs many times: each pair's member costs once
     for t in range(n_bars - 2, -1, -1):
-        s = (-pair_cost(rows[t], rows[t + 1]) - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
+        key = (int(clusters[t]), int(clusters[t + 1]))
+        if key not in pair:
+            pair[key] = pair_cost(rows[t], rows[t + 1])
+        s = (-pair[key] - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
         beta[t] = reduce(s, axis=1)
 
     chosen = np.empty(n_bars, dtype=np.int64)          # rows into pool
