@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import re
 import signal
 import sys
 
@@ -20,13 +21,20 @@ from .errors import GpchoreoError
 
 #: The arguments (``dest`` names) that are file or folder names: their length is checked before any work.
 PATH_ARGUMENTS = ("input", "inputs", "song", "motion", "dance", "file", "output", "plot", "style", "beats",
-                  "audio", "model", "preview", "preview_model", "view", "export", "corpus", "browser", "ref")
+                  "audio", "model", "preview", "preview_model", "view", "export", "corpus", "browser", "ref",
+                  "camera")
 #: Errors of the system around a command (not bugs): one line, exit code 2.
 _SYSTEM_ERRNOS = {"ENAMETOOLONG", "ENOSPC", "EDQUOT", "EROFS", "EFBIG", "ELOOP", "EMFILE", "ENXIO"}
 
 
 class _Parser(argparse.ArgumentParser):
     """argparse, with a mistake reported in one line (the usage text is one ``--help`` away)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # `--downbeat-shift -1@105` is a value, not an unknown option: argparse only lets plain negative
+        # numbers through, so K@SECONDS with a negative K is let through the same way.
+        self._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-\d+@\S*$")
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

@@ -42,6 +42,8 @@ def register(sub) -> None:
                    help="also the Fréchet distance of the dance's bars to the --corpus dances' bars (slow)")
     p.add_argument("--seed", type=int, default=0, help="seed for --system")
     p.add_argument("-o", "--output", metavar="OUT.vmd", help="write the --system dance here")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="also the camera motion's shot statistics (cuts on the "
+                   "beats, shot lengths, fov) and in_frame: the share of frames with the dancer on screen")
     p.add_argument("--ref", metavar="REAL.vmd",
                    help="a real dance for the same song and audio start frame to set the dance beside: its stage "
                         "figures (span, turned-away share, head height, path) and, when it has a face, the "
@@ -123,6 +125,8 @@ def run(args) -> int:
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
     if args.audio is None and args.system:
         raise ParameterError(f"--system {args.system} makes a dance for a song; give --audio SONG")
+    if args.camera and args.audio is None:
+        raise ParameterError("--camera needs --audio SONG: the cuts are measured against the song's beats")
     if args.dance and (args.audio is None or _face_only(args.dance)):
         return _print_face_only(args)
     entries = _corpus(args)
@@ -160,6 +164,7 @@ def run(args) -> int:
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
+    camera = _camera_metrics(args, motion, grid, skeleton) if args.camera else None
     out = summary_file(args.output)   # after `-o -` the dance has standard output to itself
     stage = stage_comparison(result, args, skeleton)
     if args.json:
@@ -167,6 +172,10 @@ def run(args) -> int:
         doc = {"dance": args.dance and printable(args.dance), "system": args.system,
                "audio": printable(args.audio), "audio_start_frame": args.audio_start_frame, "metrics": result,
                "descriptions": {k: METRICS[k][0] for k in result}, "stage": stage}
+        if camera is not None:
+            from ..measure.camera import CAMERA_METRICS
+            doc["camera"] = {"file": printable(args.camera), "metrics": camera,
+                             "descriptions": {k: CAMERA_METRICS[k] for k in camera}}
         if face is not None:
             from ..measure.face_metrics import FACE_METRICS
             doc["face"] = {k: (None if isinstance(v, float) and v != v else v) for k, v in face.items()}
@@ -180,9 +189,30 @@ def run(args) -> int:
         print("\n".join(f"{t}  {d}" for t, d in zip(table, desc)), file=out)
         print(lag_note(result["beat_lag"], motion.fps), file=out)
         print(format_stage(stage), file=out)
+        if camera is not None:
+            from ..measure.camera import format_camera
+            print(f"camera {args.camera}:", file=out)
+            print(format_camera(camera), file=out)
         if face is not None:
             print(format_face(face), file=out)
     return 0
+
+
+def _camera_metrics(args, motion, grid, skeleton) -> dict:
+    """``--camera``: the camera's statistics against the grid, in_frame over the posed dance."""
+    from ..body.kinematics import forward_kinematics
+    from ..body.skeleton import standard_skeleton
+    from ..io.vmd import read_vmd
+    from ..measure.camera import IN_FRAME_BONES, camera_statistics
+
+    vmd = read_vmd(args.camera)
+    if len(vmd.camera_keys) == 0:
+        raise ParameterError(f"{args.camera}: no camera keys (is it a dance? --camera takes a camera motion)")
+    sk = skeleton if skeleton is not None else standard_skeleton()
+    names = [n for n in IN_FRAME_BONES if n in sk]
+    world, _ = forward_kinematics(motion, sk)
+    return camera_statistics(vmd.camera_keys, grid, args.audio_start_frame, world[:, [sk.index(n) for n in names]],
+                             names)
 
 
 def _face_only(dance) -> bool:

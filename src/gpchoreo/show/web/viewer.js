@@ -1,21 +1,28 @@
-// gpchoreo's dance viewer: a .vmd dance on an MMD model with its song, in three.js r171.
+// gpchoreo's dance viewer: a .vmd dance on an MMD model with its song, in three.js r171; or a song and its
+// beat grid alone (`gpchoreo beats SONG --view`), with the model standing or no model at all.
 //
-// The page reads ./config.json (written by `gpchoreo view` or `--export`):
-//   {model, motion, audio|null, audioStartFrame, beats: [[motion seconds, bar, beat, beats in bar], ...],
-//    title}
+// The page reads ./config.json (written by `gpchoreo view`, `gpchoreo beats --view` or `--export`):
+//   {model|null, motion|null, audio|null, audioStartFrame, beats: [[motion seconds, bar, beat, beats in bar], ...],
+//    grid: [[song seconds, beat number], ...]|null, songName, duration, onset: {fps, values}|null, title,
+//    camera|null}   camera: a camera motion .vmd the page films through (key C: free orbit view and back)
+// The grid is what the page edits, clicks and saves (grid.js, metronome.js, editor.js).
 // URL parameters (for links to a moment, and for tests and video rendering):
 //   t=SECONDS   start at this time of the motion (frame t*30), shown exactly
 //   paused=1    start paused
 //   physics=0|1 hair/skirt physics off or on (default on)
 //   ui=0        hide the controls (video frames); hud=0 hides the time/beat caption
 // window.gpchoreo is a small API for scripts: ready (a promise), renderAt(t), boneWorldPositions(names),
-// setPhysics(on), setModelVisible(on), state.
+// setPhysics(on), setModelVisible(on), setCameraMotion(on), cameraState(), projectBones(names), state,
+// grid (the edits, in song seconds: editor.js), metronome.
 
 import * as THREE from 'three';
 import { MMDLoader } from 'three/addons/loaders/MMDLoader.js';
 import { MMDAnimationHelper } from 'three/addons/animation/MMDAnimationHelper.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { OutlineEffect } from 'three/addons/effects/OutlineEffect.js';
+import { GridEditor, beatRows } from './grid.js';
+import { Metronome } from './metronome.js';
+import { gridApi, setUpEditor, drawOnset } from './editor.js';
 
 const VMD_FPS = 30;
 // Sequential renders closer than this step the physics forward; a larger jump resets it (a seek).
@@ -79,13 +86,15 @@ controls.addEventListener('change', () => { dirty = true; });
 window.addEventListener('resize', () => {
   camera.aspect = window.innerWidth / window.innerHeight;
   camera.updateProjectionMatrix();
+  mmdCamera.aspect = camera.aspect;
+  mmdCamera.updateProjectionMatrix();
   renderer.setSize(window.innerWidth, window.innerHeight);
   drawTicks();
   dirty = true;
 });
 
 let helper = null, mesh = null, mixer = null, audio = null, audioOffset = 0, beats = [];
-let dirty = true;
+let dirty = true, loaded = false, cfg = null, editor = null;
 
 // ------------------------------------------------------------------ time
 function clampT(t) { return Math.min(Math.max(t, 0), state.duration); }
@@ -95,6 +104,7 @@ function clampT(t) { return Math.min(Math.max(t, 0), state.duration); }
 // render closely, reset and settled on a seek.
 function poseAt(t) {
   t = clampT(t);
+  if (!mixer) { state.t = t; state.lastRenderedT = t; return; }   // no dance: a standing model or none
   const prev = state.lastRenderedT;
   const step = prev === null ? -1 : t - prev;
   const sequential = step > 0 && step <= MAX_PHYSICS_STEP;
@@ -118,18 +128,20 @@ function poseAt(t) {
       physics.warmup(30);
     }
   }
+  applyCameraMotion(te);
   state.t = t;
   state.lastRenderedT = t;
 }
 
 function render() {
-  effect.render(scene, camera);
+  if (mesh) effect.render(scene, activeCamera());
+  drawOnset(cfg, editor, state.t - audioOffset);
   state.renders += 1;
   dirty = false;
 }
 
 function renderAt(t) {
-  if (!mesh) throw new Error('the model is not loaded yet');
+  if (!loaded) throw new Error('the page is not loaded yet');
   poseAt(t);
   updateUi();
   render();
@@ -163,7 +175,7 @@ function updateUi() {
   const frame = Math.round(state.t * VMD_FPS);
   $('clock').textContent = `${fmtTime(state.t)} / ${fmtTime(state.duration)}`;
   $('beat').textContent = beatText(state.t);
-  $('hud-time').textContent = `${fmtTime(state.t)}  frame ${frame}`;
+  $('hud-time').textContent = mixer ? `${fmtTime(state.t)}  frame ${frame}` : fmtTime(state.t);
   $('hud-beat').textContent = beatText(state.t);
   const w = $('timebar').clientWidth;
   $('playhead').style.left = `${state.duration ? (state.t / state.duration) * w : 0}px`;
@@ -213,7 +225,7 @@ function syncAudio(t) {
 }
 
 function play() {
-  if (!mesh) return;
+  if (!loaded) return;
   if (state.t >= state.duration) state.t = 0;
   state.playing = true;
   clockBase = state.t; clockStart = performance.now();
@@ -229,7 +241,7 @@ function pause() {
 }
 
 function seek(t) {
-  if (!mesh) return;
+  if (!loaded) return;
   state.t = clampT(t);
   clockBase = state.t; clockStart = performance.now();
   if (audio && !audio.paused) audio.pause();
@@ -252,7 +264,7 @@ function barSeek(direction) {
 
 function tick() {
   requestAnimationFrame(tick);
-  if (!mesh) return;
+  if (!loaded) return;
   if (state.playing) {
     let t;
     if (audio && !audio.paused && !audio.ended) {
@@ -275,8 +287,8 @@ function setPhysics(on) {
   physicsOn = !!on;
   state.physics = physicsOn;
   state.lastRenderedT = null; // the next render resets the physics at the current pose
-  if (helper && helper.objects.get(mesh).physics) helper.enable('physics', physicsOn);
-  if (mesh) renderAt(state.t);
+  if (mixer && helper.objects.get(mesh).physics) helper.enable('physics', physicsOn);
+  if (loaded) renderAt(state.t);
 }
 
 document.addEventListener('keydown', (e) => {
@@ -289,7 +301,8 @@ document.addEventListener('keydown', (e) => {
   else if (e.key === ',') seek(state.t - frame);
   else if (e.key === 'Home') seek(0);
   else if (e.key === 'p') setPhysics(!physicsOn);
-  else return;
+  else if (e.key === 'c' && cameraMotion) setCameraMotion(!state.cameraMotion);
+  else if (!editorKey(e)) return;
   e.preventDefault();
 });
 
@@ -364,8 +377,9 @@ function loadModelAndMotion(cfg) {
     const manager = new THREE.LoadingManager();
     const loader = new MMDLoader(manager);
     const finish = () => {
-      if (settled || !mesh || !vmd || !texturesDone) return;
+      if (settled || !mesh || vmd === null || !texturesDone) return;
       settled = true;
+      if (!vmd) { resolve({ mesh, animation: null, failedUrls, repaired: 0 }); return; }
       const repaired = repairCurves(vmd);
       resolve({ mesh, animation: loader.animationBuilder.build(vmd, mesh), failedUrls, repaired });
     };
@@ -380,7 +394,8 @@ function loadModelAndMotion(cfg) {
     manager.onError = (url) => { failedUrls.push(url); };
     manager.onLoad = () => { texturesDone = true; finish(); };
     loader.load(cfg.model, (m) => { mesh = m; finish(); }, undefined, fatal(cfg.model));
-    loader.loadVMD(cfg.motion, (v) => { vmd = v; finish(); }, undefined, fatal(cfg.motion));
+    if (cfg.motion) loader.loadVMD(cfg.motion, (v) => { vmd = v; finish(); }, undefined, fatal(cfg.motion));
+    else vmd = false;   // the model alone
   });
 }
 
@@ -390,12 +405,50 @@ async function initAmmo() {
   return true;
 }
 
+// The song time now (seconds): the <audio> element's clock while it plays, else the page's.
+function songNow() {
+  if (state.playing && audio && !audio.paused && !audio.ended) return audio.currentTime;
+  const t = state.playing ? clockBase + (performance.now() - clockStart) / 1000 : state.t;
+  return t - audioOffset;
+}
+
+function setUpGrid() {
+  const rows = Array.isArray(cfg.grid) ? cfg.grid : [];
+  const grid = { times: rows.map((r) => r[0]), numbers: rows.map((r) => r[1]) };
+  const gridChanged = (g) => {
+    beats = beatRows(g, audioOffset);
+    metronome.reset();
+    drawTicks();
+    updateUi();
+    dirty = true;
+    render();
+  };
+  editor = new GridEditor(grid, cfg.duration || state.duration, gridChanged);
+  if (rows.length) beats = beatRows(grid, audioOffset);
+  window.gpchoreo.grid = gridApi(editor, cfg);
+  setUpEditor({ editor, cfg, metronome, songNow });
+}
+
+const metronome = new Metronome(() => ({ playing: state.playing, song: songNow() }),
+  () => (editor ? editor.grid : { times: [], numbers: [] }));
+let editorKey = () => false;
+
 async function main() {
-  const cfg = await loadConfig();
+  cfg = await loadConfig();
   document.title = cfg.title ? `${cfg.title} · gpchoreo` : 'gpchoreo';
   beats = Array.isArray(cfg.beats) ? cfg.beats : [];
   audioOffset = (cfg.audioStartFrame || 0) / VMD_FPS;
-  const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg)]);
+  setUpGrid();
+  editorKey = window.gpchoreo.grid._key;
+  if (cfg.audio) {
+    audio = new Audio(cfg.audio);
+    audio.preload = 'auto';
+  }
+  if (!cfg.model) {
+    document.body.classList.add('nomodel');
+    return finishLoading(false);
+  }
+  const [haveAmmo, mmd] = await Promise.all([initAmmo(), loadModelAndMotion(cfg), loadCameraMotion(cfg)]);
   mesh = mmd.mesh;
   const dropped = dropFailedTextures(mmd.failedUrls);
   state.missingTextures = dropped;
@@ -407,6 +460,7 @@ async function main() {
   }
   scene.add(mesh);
   helper = new MMDAnimationHelper({ afterglow: 0.0, resetPhysicsOnLoop: false });
+  if (!mmd.animation) return finishLoading(false);   // a model standing still beside the song's grid
   helper.add(mesh, { animation: mmd.animation, physics: haveAmmo });
   if (haveAmmo) helper.enable('physics', physicsOn);
   else { physicsOn = false; state.physics = false; $('physics').disabled = true; }
@@ -416,10 +470,18 @@ async function main() {
   // MMD plants the foot. Ten times the iterations converge (CCD stops early once nothing moves).
   for (const ik of helper.objects.get(mesh).ikSolver.iks) ik.iteration = IK_ITERATION_FACTOR * (ik.iteration || 1);
   state.duration = mmd.animation.duration;
-  if (cfg.audio) {
-    audio = new Audio(cfg.audio);
-    audio.preload = 'auto';
+  return finishLoading(true);
+}
+
+// dance: false when the page has no motion (its length is the song's, and there is nothing to simulate).
+function finishLoading(dance) {
+  if (!dance) {
+    state.duration = cfg.duration || 0;
+    state.physics = physicsOn = false;
+    $('physics').disabled = true;
   }
+  loaded = true;
+  if (!editor.duration) editor.duration = Math.max(0, state.duration - audioOffset);
   drawTicks();
   renderAt(startT);
   window.gpchoreo.mesh = mesh;
@@ -427,6 +489,115 @@ async function main() {
   window.gpchoreo.loaded = true;
   ready_resolve(state);
   if (!startPaused) play();
+}
+
+// ------------------------------------------------------------------ the camera motion (--camera)
+// MMD's camera: eye = target + R (0, 0, distance), R = Ry Rx Rz of the key's Euler angles (yaw outermost),
+// each channel on its own curve, keys one frame apart a cut (gpchoreo's body/camera.py). three.js's
+// buildCameraAnimation interpolates an eye it composes as q (target + (0, 0, -d)) with q in XYZ order, which
+// is not where MMD puts the camera once the target is off the rotation axis. So the page takes the target
+// and fov tracks three.js builds, adds rotation and distance tracks made by the same builder (three.js's
+// MMD Bezier interpolant and one-frame rule) and composes them as MMD does. Key C: free orbit view and back.
+const mmdCamera = new THREE.PerspectiveCamera(30, window.innerWidth / window.innerHeight, 0.5, 4000);
+let cameraMotion = null;
+state.cameraMotion = false;
+
+function activeCamera() { return state.cameraMotion ? mmdCamera : camera; }
+
+function loadCameraMotion(cfg) {
+  if (!cfg.camera) return Promise.resolve(null);
+  return new Promise((resolve, reject) => {
+    const loader = new MMDLoader();
+    loader.loadVMD(cfg.camera, (vmd) => {
+      try {
+        cameraMotion = buildCameraMotion(loader.animationBuilder, vmd);
+        state.cameraMotion = true;
+        resolve(cameraMotion);
+      } catch (err) { reject(err); }
+    }, undefined, (err) => reject(new Error(`could not load ${cfg.camera}: ${err && err.message ? err.message : err}`)));
+  });
+}
+
+function buildCameraMotion(builder, vmd) {
+  if (!vmd.cameras || !vmd.cameras.length) throw new Error('the camera motion has no camera keys');
+  const clip = builder.buildCameraAnimation(vmd);
+  const track = (name) => clip.tracks.find((tr) => tr.name === name);
+  const cams = vmd.cameras.slice().sort((a, b) => a.frameNum - b.frameNum);
+  const times = [], rots = [], dists = [], rCurves = [], dCurves = [];
+  for (const c of cams) {
+    times.push(c.frameNum / VMD_FPS);
+    rots.push(c.rotation[0], c.rotation[1], c.rotation[2]); // the parser's right-handed angles: (-rx, -ry, rz)
+    dists.push(c.distance);
+    const ip = c.interpolation; // six curves x (x1, x2, y1, y2): target X Y Z, rotation, distance, fov
+    for (let j = 0; j < 3; j++) for (let k = 0; k < 4; k++) rCurves.push(ip[12 + k] / 127);
+    for (let k = 0; k < 4; k++) dCurves.push(ip[16 + k] / 127);
+  }
+  const rot = builder._createTrack('.rotation', THREE.VectorKeyframeTrack, times, rots, rCurves);
+  const dist = builder._createTrack('.distance', THREE.NumberKeyframeTrack, times, dists, dCurves);
+  const at = (tr, n) => { const f = tr.createInterpolant(new Float32Array(n)); return (t) => f.evaluate(t); };
+  return { target: at(track('target.position'), 3), fov: at(track('.fov'), 1), rotation: at(rot, 3),
+    distance: at(dist, 1), threeEye: at(track('.position'), 3), keys: cams.length };
+}
+
+const _euler = new THREE.Euler(), _offset = new THREE.Vector3();
+
+function applyCameraMotion(t) {
+  if (!cameraMotion) return;
+  const c = cameraMotion.target(t), r = cameraMotion.rotation(t);
+  const d = cameraMotion.distance(t)[0];
+  // MMD R = Ry(-ry) Rx(-rx) Rz(-rz) on left-handed coordinates is Ry(ry) Rx(rx) Rz(-rz) once Z is flipped
+  _euler.set(-r[0], -r[1], -r[2], 'YXZ');
+  mmdCamera.quaternion.setFromEuler(_euler);
+  _offset.set(0, 0, -d).applyQuaternion(mmdCamera.quaternion);
+  mmdCamera.position.set(c[0], c[1], c[2]).add(_offset);
+  mmdCamera.fov = cameraMotion.fov(t)[0];
+  mmdCamera.updateProjectionMatrix();
+  mmdCamera.updateMatrixWorld(true);
+}
+
+// The camera motion's channels at motion time t (MMD coordinates and angles), for scripts and tests.
+function cameraAt(t) {
+  if (!cameraMotion) return null;
+  const c = cameraMotion.target(t), r = cameraMotion.rotation(t);
+  const e = cameraMotion.threeEye(t); // where three.js's own camera animation would put the eye
+  return { target: [c[0], c[1], -c[2]], rotation: [-r[0], -r[1], r[2]], distance: cameraMotion.distance(t)[0],
+    fov: cameraMotion.fov(t)[0], threeEye: [e[0], e[1], -e[2]] };
+}
+
+function setCameraMotion(on) {
+  state.cameraMotion = !!on && !!cameraMotion;
+  dirty = true;
+  if (mesh) renderAt(state.t);
+}
+
+// The camera drawn now, in MMD coordinates: eye, forward (unit), up, vertical fov in degrees.
+function cameraState() {
+  const cam = activeCamera();
+  cam.updateMatrixWorld(true);
+  const f = new THREE.Vector3(0, 0, -1).applyQuaternion(cam.quaternion);
+  const u = new THREE.Vector3(0, 1, 0).applyQuaternion(cam.quaternion);
+  return { motion: state.cameraMotion, position: [cam.position.x, cam.position.y, -cam.position.z],
+    forward: [f.x, f.y, -f.z], up: [u.x, u.y, -u.z], fov: cam.fov, aspect: cam.aspect };
+}
+
+// Bones through the camera drawn now: normalised device coordinates (x right, y up, -1..1 on screen) and
+// whether the bone is in front of the camera.
+function projectBones(names) {
+  if (!mesh) throw new Error('the model is not loaded yet');
+  mesh.updateMatrixWorld(true);
+  const cam = activeCamera();
+  cam.updateMatrixWorld(true);
+  const out = {};
+  const v = new THREE.Vector3();
+  for (const name of names) {
+    const bone = mesh.skeleton.bones.find((b) => b.name === name);
+    if (!bone) { out[name] = null; continue; }
+    bone.getWorldPosition(v);
+    const front = v.clone().applyMatrix4(cam.matrixWorldInverse).z < 0;
+    v.project(cam);
+    out[name] = [v.x, v.y, front];
+  }
+  return out;
 }
 
 // Bone world positions in MMD coordinates (three.js flips Z for its right-handed space; undo it).
@@ -445,7 +616,8 @@ function boneWorldPositions(names) {
 }
 
 window.gpchoreo = {
-  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek,
+  ready, state, renderAt, boneWorldPositions, setPhysics, play, pause, seek, setCameraMotion, cameraState, cameraAt,
+  projectBones, metronome,
   setModelVisible(on) { if (mesh) { mesh.visible = !!on; render(); } },
   audio() { return audio ? { playing: !audio.paused && !audio.ended, time: audio.currentTime } : null; },
   loaded: false,
