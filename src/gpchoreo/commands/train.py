@@ -27,6 +27,13 @@ def register(sub) -> None:
     p.add_argument("--mirror", action=argparse.BooleanOptionalAction, default=False,
                    help="also learn the left-right mirror image of every bar: twice the moves, for a very small "
                         "corpus (default: off)")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes for the per-motion analysis and GP fits (default: all cores)")
+    p.add_argument("--no-cache", dest="cache", action="store_false",
+                   help="recompute every motion instead of reusing results from the cache folder")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="run the per-motion work on a running Dask scheduler, e.g. tcp://host:8786 "
+                        "(needs gpchoreo[dask]; workers need gpchoreo installed)")
     p.set_defaults(func=run)
 
 
@@ -54,14 +61,25 @@ def run(args) -> int:
         raise ParameterError(f"--max-clusters must be >= 1, got {args.max_clusters}")
     from ._checks import check_seed
     check_seed(args.seed)
+    if args.jobs is not None and args.jobs < 1:
+        raise ParameterError(f"--jobs must be >= 1 (worker processes), got {args.jobs}")
+    if args.dask and args.jobs is not None:
+        raise ParameterError("--jobs sets the local pool; with --dask the cluster's workers do the work")
     entries = collect_entries(args.inputs, audio=args.audio, beats=args.beats, bpm=args.bpm,
                               offset=args.offset, meter=args.meter, audio_start_frame=args.audio_start_frame)
     from ..learn.corpus import files_read
     inputs = files_read(entries) + list(args.inputs) + [f for f in (args.audio, args.beats) if f]
     from ..io.atomic import check_output_path
     check_output_path(args.output, inputs)  # fail before the long work, not after
-    style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
-                                mirror=args.mirror)
+    from ..learn.compute import ComputeOptions, connect_dask
+    client = connect_dask(args.dask) if args.dask else None   # fails before the long work, not after
+    compute = ComputeOptions(jobs=args.jobs, cache=args.cache, client=client)
+    try:
+        style, report = train_style(entries, seed=args.seed, max_clusters=args.max_clusters,
+                                    mirror=args.mirror, compute=compute)
+    finally:
+        if compute.client is not None:
+            compute.client.close()
     save_style(style, args.output, inputs=inputs)
     info(report.summary())
     from ..io import progress
