@@ -1,6 +1,7 @@
 """Beat tracker figures on every shared song, split into a TUNE part and a REPORT part.
 
-Run: .venv/bin/python benchmarks/beats.py [--part tune|report|all] [--tracker default|madmom] [--hour] [--excerpts]
+Run: .venv/bin/python benchmarks/beats.py [--part tune|report|all] [--tracker default|madmom|net [--weights W.npz]]
+     [--hour] [--excerpts]
 
 The songs (``../shared/data``: songs_more/*, ballroom_songs/*, songs/wavefile_short.mp3 and the two annotated
 clips in beats/) are split once, here, into a part the tracker's constants may be tuned on (TUNE) and a part
@@ -420,7 +421,9 @@ def hour():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
-    ap.add_argument("--tracker", choices=("default", "madmom"), default="default")
+    ap.add_argument("--tracker", choices=("default", "madmom", "net"), default="default")
+    ap.add_argument("--weights", metavar="NPZ", help="--tracker net: the exported beat-network weights "
+                    "(scripts/train_beat_model.py --export)")
     ap.add_argument("--strict", action="store_true", help="also leave out the tempo-flagged songs")
     ap.add_argument("--hour", action="store_true", help="also measure a one-hour input (slow)")
     ap.add_argument("--grids", metavar="DIR", help="score the grids another tracker wrote to DIR (see GridFiles) "
@@ -432,6 +435,14 @@ def main():
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
     track = track_beats if a.tracker == "default" else track_beats_madmom
+    if a.tracker == "net":
+        if not a.weights:
+            sys.exit("--tracker net needs --weights W.npz")
+        from gpchoreo.music.net_tracker import track_beats_net
+        from gpchoreo.music.beat_net import load_net
+
+        net = load_net(a.weights)
+        track = lambda y, sr: track_beats_net(y, sr, net)  # noqa: E731
     parts = {"TUNE": TUNE, "REPORT": REPORT}
     if a.part != "all":
         parts = {a.part.upper(): parts[a.part.upper()]}
