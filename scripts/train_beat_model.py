@@ -68,9 +68,10 @@ class BeatTCN(nn.Module):
 class Pieces:
     """The rendered set in memory: per piece its features (float16) and its beat times and numbers."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, folders):
         self.feats, self.beats, self.nums, self.val = [], [], [], []
-        for shard in sorted(folder.glob("shard_*.npz")):
+        folders = [Path(f) for f in ([folders] if isinstance(folders, (str, Path)) else folders)]
+        for shard in [s for f in folders for s in sorted(f.glob("shard_*.npz"))]:
             with np.load(shard, allow_pickle=False) as z:
                 f, fo, bo = z["feats"], z["frame_offsets"], z["beat_offsets"]
                 for i in range(len(fo) - 1):
@@ -79,7 +80,7 @@ class Pieces:
                     self.nums.append(z["beat_numbers"][bo[i]:bo[i + 1]])
                     self.val.append(bool(z["is_val"][i]))
         if not self.feats:
-            raise SystemExit(f"no shard_*.npz in {folder}")
+            raise SystemExit(f"no shard_*.npz in {', '.join(map(str, folders))}")
         self.train_ids = [i for i, v in enumerate(self.val) if not v]
         self.val_ids = [i for i, v in enumerate(self.val) if v]
 
@@ -234,7 +235,8 @@ def export(ckpt: Path, out: Path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data", type=Path, default=Path("/work/beatdata/set"))
+    ap.add_argument("--data", type=Path, nargs="+", default=[Path("/work/beatdata/set")],
+                    help="one or more folders of shards (a set rendered later with another seed adds to it)")
     ap.add_argument("--checkpoints", type=Path, default=Path("/work/beatdata/checkpoints"))
     ap.add_argument("--log", type=Path, default=Path("/work/beatdata/train.log"))
     ap.add_argument("--steps", type=int, default=12000, help="length of the learning-rate schedule")
