@@ -8,7 +8,7 @@ from pathlib import Path
 from ..io.progress import info
 
 
-def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None):
+def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, grid=None, title=None, camera=None):
     """A :class:`~gpchoreo.show.viewer.ViewerPage` for these files (the model is read to check it)."""
     from ..body.skeleton import load_skeleton
     from ..show.viewer import ViewerPage, beats_for_page
@@ -17,7 +17,20 @@ def build_page(motion_path, model_path, audio=None, audio_start_frame: int = 0, 
     load_skeleton(model_path)  # a bad model fails here, in one line, not in the browser
     return ViewerPage(motion=motion_path, model=Path(model_path), audio=None if audio is None else Path(audio),
                       audio_start_frame=audio_start_frame, beats=beats_for_page(grid, audio_start_frame),
-                      title=title or f"{motion_path.name} on {Path(model_path).name}")
+                      title=title or f"{motion_path.name} on {Path(model_path).name}",
+                      camera=None if camera is None else check_camera(camera))
+
+
+def check_camera(path) -> Path:
+    """``--camera``: an existing .vmd with camera keys (one line naming the file otherwise)."""
+    from ..errors import ParameterError
+    from ..io.vmd import read_vmd
+    from ._checks import check_file
+
+    p = check_file(path, "camera motion")
+    if len(read_vmd(p).camera_keys) == 0:
+        raise ParameterError(f"{p}: no camera keys (is it a dance? --camera takes a camera motion)")
+    return p
 
 
 def show(page, export_dir=None, open_browser: bool = True) -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 from ..errors import ParameterError
-from ..io.progress import info, warn
+from ..io.progress import LINE_WIDTH, WARN_PREFIX, info, shorten, warn
 
 #: Below this share of the song danced, say so: the rest of the song holds still.
 MIN_DANCED_SHARE = 0.5
@@ -44,9 +44,13 @@ def dance_options(args):
         if args.structure not in (None, "off"):
             raise ParameterError(f"--no-structure and --structure {args.structure} contradict each other; give one")
         structure = "off"
+    from ..make.stage import parse_stage
+
+    stage = parse_stage(args.stage) if args.stage is not None else None
     return DanceOptions(seed=args.seed, variety=args.variety, pins=parse_pins(args.pin), zip=args.zip,
                         render=args.render, max_repeat=args.max_repeat, structure=structure,
-                        audio_start_frame=args.audio_start_frame, model_name=args.model_name, energy=args.energy)
+                        audio_start_frame=args.audio_start_frame, model_name=args.model_name, energy=args.energy,
+                        stage=stage, in_place=args.in_place)
 
 
 def register(sub) -> None:
@@ -64,6 +68,9 @@ def register(sub) -> None:
     p.add_argument("--pin", metavar="BAR=CLUSTER,...",
                    help="force bars to clusters, e.g. 12=5,13=5 (bars count from 1 as the preview shows them; "
                         "clusters as `gpchoreo info STYLE` lists them)")
+    p.add_argument("--stage", metavar="WxD", help="the stage the dancer travels on, width x depth in MMD units "
+                   "(e.g. 24x16; default: as the style's own dancers used it)")
+    p.add_argument("--in-place", action="store_true", help="no travel: the dancer keeps to one spot")
     p.add_argument("--zip", type=float, default=0.0, metavar="Z",
                    help="speed warp in [0, 1]: slower after each beat, faster before it (0 = constant)")
     p.add_argument("--render", choices=("members", "sharp", "medoid", "centroid"), default="members",
@@ -85,10 +92,17 @@ def register(sub) -> None:
     p.add_argument("--model-name", default="gpchoreo", help="model name written into the VMD header")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="VMD frame at which the song starts (default 0)")
+    p.add_argument("--face", choices=("off", "eyes", "full"), default="full",
+                   help="morph keys for the model's face: lip sync from the song's voice, blinks and the style's "
+                        "expressions (full, default), blinks only (eyes), or none (off)")
     p.add_argument("--keys", choices=("full", "reduced"), default="full",
-                   help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD")
+                   help="one key per frame (full) or fewer keys with Bezier curves, for editing in MMD; in "
+                        "both, a held pose (the lead-in before --audio-start-frame, a still intro or outro) "
+                        "is keyed at its ends only")
     p.add_argument("--preview", metavar="OUT", help="also render a preview video/image (.mp4, .gif, .png)")
     p.add_argument("--preview-model", metavar="MODEL", help=".pmx/.pmd skeleton for the preview")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="also write a camera motion that films the dance, cut to "
+                   "the song (as `gpchoreo camera`; the same --seed)")
     p.add_argument("--view", metavar="MODEL", help="then watch the new dance on this .pmx/.pmd model with the "
                    "song in the browser (as `gpchoreo view`; Ctrl-C stops it)")
     add_grid_arguments(p)
@@ -107,9 +121,19 @@ def warn_if_doubtful(grid, song) -> bool:
     return warning is not None
 
 
+def dance_face(result, style, channels, sr: int, mode: str, seed: int):
+    """The morph keys of a dance's face (None for ``--face off``) from the song's channels."""
+    if mode == "off":
+        return None
+    from ..learn.face_stats import face_stats_of
+    from ..make.face import FaceOptions, face_for_dance
+
+    return face_for_dance(result, channels, sr, face_stats_of(style), FaceOptions(mode=mode, seed=seed))
+
+
 def run(args) -> int:
-    from ..io.atomic import check_output_path, is_special_file
-    from ..io.audio import load_audio
+    from ..io.atomic import check_distinct_outputs, check_output_path, is_stream
+    from ..io.audio import load_audio, load_audio_channels
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
     from ..music.grid_options import grid_for_song
@@ -117,10 +141,15 @@ def run(args) -> int:
 
     options = dance_options(args)
     grid_opts = grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_special_file(args.output)):  # -o dance.mp4 meant as the video
+    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):  # -o dance.mp4 meant as the video
         raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
     inputs = [f for f in (args.song, args.style, args.beats, args.preview_model, args.view) if f is not None]
-    check_output_path(args.output, inputs)
+    check_output_path(args.output, inputs, binary=True)
+    check_distinct_outputs([("-o", args.output), ("--preview", args.preview), ("--camera", args.camera)])
+    if args.view and is_stream(args.output):
+        raise ParameterError(f"--view plays the dance from its file: give -o DANCE.vmd, not {args.output}")
+    if args.camera is not None:
+        _check_camera_output(args.camera, args.output, inputs)
     preview_skeleton = None
     if args.preview:
         # everything the preview needs is checked now, so a bad --preview leaves no .vmd behind either
@@ -136,22 +165,31 @@ def run(args) -> int:
         from ..body.skeleton import load_skeleton
         load_skeleton(args.view)  # a bad model fails before the dance is made
     style = load_style(args.style) if args.style else load_default_style()
-    samples, sr = load_audio(args.song)
+    channels = None
+    if args.face == "off":
+        samples, sr = load_audio(args.song)
+    else:   # decoded once: the dance hears the mix, the face looks for the voice in its centre
+        samples, channels, sr = load_audio_channels(args.song)
     tracked = grid_for_song(args.song, grid_opts, samples=samples, sr=sr)
     warn_if_doubtful(tracked, args.song)
     result = dance_song(samples, sr, style, tracked, options)
     motion, grid, repeats = result.motion, result.grid, result.repeats
     if result.danced_share < MIN_DANCED_SHARE:
-        source = args.beats or (f"--bpm {args.bpm}" if args.bpm else "the tracked grid")
-        warn(f"the beat grid ({source}) covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
-             f"{result.song_duration:.1f}-s song; the rest holds still")
-    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs)
+        source = os.path.basename(args.beats) if args.beats else (f"--bpm {args.bpm}" if args.bpm else "tracked")
+        rest = (f") covers {grid.n_bars} bar(s), {100 * result.danced_share:.0f} % of the "
+                f"{result.song_duration:.1f}-s song; the rest holds still")
+        head = "the beat grid ("
+        warn(head + shorten(source, LINE_WIDTH - len(WARN_PREFIX) - len(head) - len(rest)) + rest)
+    morphs = dance_face(result, style, channels, sr, args.face, args.seed)
+    motion.to_vmd(args.output, keys=args.keys, model_name=args.model_name, inputs=inputs, morphs=morphs)
     info(f"{os.path.basename(args.song)}: {grid.tempo:.1f} BPM, {grid.meter}/4, {grid.n_bars} bars; "
          f"{len(set(result.clusters.tolist()))} distinct moves of {style.n_clusters}")
     if repeats:
         info(f"  {len(repeats)} bars repeat earlier music and "
              f"{'their moves exactly' if options.structure == 'exact' else 'its move families'}")
     info(f"wrote {args.output} ({motion.n_frames} frames, {motion.duration:.1f} s)")
+    if args.camera is not None:
+        _write_camera(args, result, samples, sr, inputs + [args.output])
     if args.preview:
         from ..show.preview import render_dance_preview
         render_dance_preview(motion, args.preview, audio_path=args.song,
@@ -160,5 +198,22 @@ def run(args) -> int:
         info(f"wrote {args.preview}")
     if args.view:
         from ._viewing import build_page, show
-        return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid))
+        return show(build_page(args.output, args.view, args.song, args.audio_start_frame, grid, camera=args.camera))
     return 0
+
+
+def _check_camera_output(path, dance_out, inputs) -> None:
+    from ..io.atomic import check_output_path
+
+    if not str(path).lower().endswith(".vmd"):
+        raise ParameterError(f"{path}: --camera writes an MMD camera motion; name it .vmd")
+    check_output_path(path, inputs + [dance_out], binary=True)
+
+
+def _write_camera(args, result, samples, sr, inputs) -> None:
+    """``--camera``: film the dance just made (its grid, motion and repeats) and write the camera motion."""
+    from ..make.camera import CameraOptions, film_dance
+
+    cam = film_dance(result, samples, sr, CameraOptions(seed=args.seed, audio_start_frame=args.audio_start_frame))
+    cam.to_vmd(args.camera, inputs=inputs)
+    info(f"wrote {args.camera} ({len(cam.keys)} camera keys, {len(cam.shots)} shots)")

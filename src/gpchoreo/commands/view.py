@@ -21,6 +21,8 @@ def register(subparsers) -> None:
                    "its beats are tracked for the time bar unless --beats/--bpm is given")
     p.add_argument("--audio-start-frame", type=int, default=0, metavar="N",
                    help="the motion frame at which the song starts (default 0)")
+    p.add_argument("--camera", metavar="CAMERA.vmd", help="play through this camera motion (from `gpchoreo "
+                   "camera`, or any MMD camera .vmd); key C switches to the free orbit view and back")
     p.add_argument("--export", metavar="DIR", help="write a self-contained folder (index.html, scripts, your "
                    "files) for any static web server instead of serving; DIR must be new or empty")
     p.add_argument("--no-open", action="store_true", help="print the URL, do not open a browser")
@@ -31,7 +33,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ._checks import check_audio_start_frame, check_file
     from ._grid import beat_grid, grid_options
-    from ._viewing import build_page, show
+    from ._viewing import build_page, check_camera, show
 
     motion_path = check_file(args.motion, "motion")
     model = check_file(args.model, "model")
@@ -41,10 +43,11 @@ def run(args) -> int:
     if args.export is not None:
         from ..show.viewer import ViewerPage, check_export_target
 
-        check_export_target(ViewerPage(motion=motion_path, model=model, audio=audio), args.export)
+        check_export_target(ViewerPage(motion=motion_path, model=model, audio=audio,
+                                       camera=check_camera(args.camera) if args.camera else None), args.export)
     from ..body.motion import load_motion
 
     duration = load_motion(motion_path).duration
     grid = beat_grid(args, -args.audio_start_frame / VMD_FPS, duration)
-    page = build_page(motion_path, model, audio, args.audio_start_frame, grid)
+    page = build_page(motion_path, model, audio, args.audio_start_frame, grid, camera=args.camera)
     return show(page, args.export, open_browser=not args.no_open)

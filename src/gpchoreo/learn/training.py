@@ -114,8 +114,12 @@ def check_song_offset(entry: CorpusEntry, motion, grid: BeatGrid) -> str | None:
     lag, n = grid_lag(motion, grid)
     if n == 0 or abs(lag) <= MAX_SONG_LAG:
         return None
+    fit = entry.audio_start_frame + lag
+    if fit < 0:   # offsets start at frame 0: name the first one a whole number of beats later
+        beat = motion.fps * 60.0 / grid.tempo
+        fit = int(round(fit + np.ceil(-fit / beat) * beat))
     return (f"its pauses fall {abs(lag)} frames {'before' if lag < 0 else 'after'} its song's beats at "
-            f"audio_start_frame = {entry.audio_start_frame}; audio_start_frame = {entry.audio_start_frame + lag} "
+            f"audio_start_frame = {entry.audio_start_frame}; audio_start_frame = {fit} "
             f"would fit, or a whole number of beats from it (the offset was used as given; check it)")
 
 
@@ -158,13 +162,28 @@ def corpus_bars(entries, encoder, report: TrainReport):
                 report.warnings.append((str(entry.motion), note))
         si = len(sources)
         sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": src,
-                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit})
+                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit,
+                        "stage": dance_stage_figures(motion)})
         all_bars.extend(bars)
         owners.extend([si] * len(bars))
         tempos.append(float(grid.tempo))
         report.used.append((str(entry.motion), len(bars), float(grid.tempo), src))
         report.n_still += n_still
     return all_bars, np.asarray(owners, dtype=np.int64), tempos, sources
+
+
+def dance_stage_figures(motion) -> dict:
+    """How a training dance used the stage (:func:`gpchoreo.body.stage.motion_stage_measures` on the standard
+    skeleton, rounded), stored with its source so a new dance can be set beside its style's dancers; empty
+    for a motion too short or without the bones."""
+    from ..body.stage import motion_stage_measures
+    from ..errors import GpchoreoError
+
+    try:
+        figures = motion_stage_measures(motion, ik=False)   # the hips and the head hang above the leg IK
+    except GpchoreoError:
+        return {}
+    return {k: round(float(v), 4) for k, v in figures.items()} | {"seconds": round(float(motion.duration), 2)}
 
 
 def drift_columns(encoder) -> np.ndarray:
@@ -287,6 +306,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     # at the downbeat (a seam the joins then show). The horizontal trend is not stored
     # (``drifts``), so a generated dancer keeps to their spot: the travel is spread over the bar.
     trends = np.stack([b.change for b in bars])
+    travel = np.where(drift_cols, 0.0, trends)                                        # (N, d) horizontal only
     periodic = [b.poses - (b.phases - 0.5)[:, None] * tr[None, :] for b, tr in zip(bars, trends)]
     gp = BarGP().fit([b.phases for b in bars], periodic)
     phases = np.arange(n_phases) / n_phases
@@ -299,6 +319,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         from ..body.mirror import mirror_poses
         curves = np.concatenate([curves, mirror_poses(encoder, curves)])
         drifts = np.concatenate([drifts, mirror_poses(encoder, drifts)])
+        travel = np.concatenate([travel, mirror_poses(encoder, travel)])
         bar_lam, bar_noise = np.tile(bar_lam, 2), np.tile(bar_noise, 2)
         owners, bar_index = np.tile(owners, 2), np.tile(bar_index, 2)
         mirrored = np.repeat([0, 1], len(bars))
@@ -330,7 +351,7 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     bar_index, mirrored = bar_index[keep], mirrored[keep]
     twin = np.where(twin[keep] >= 0, new_index[np.maximum(twin[keep], 0)], -1)
     bar_lam, bar_noise = bar_lam[keep], bar_noise[keep]
-    drifts = drifts[keep]
+    drifts, travel = drifts[keep], travel[keep]
     N = len(keep)
     feats = (curves / scale).reshape(N, P * d)
     reduced = _pca(feats)
@@ -384,8 +405,12 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
         member_lam=bar_lam, member_noise_var=bar_noise, member_drift=drifts, centroid_drift=centroid_drift,
         transitions=transitions, feature_scale=scale,
         tempo_range=np.array([min(tempos), max(tempos)]),
-        member_curves=curves, member_twin=twin,
+        member_curves=curves, member_twin=twin, member_travel=travel,
         metadata={"mirror": bool(mirror), "encoder": encoder.get_config(), "sources": sources, "credits": credits,
                   "n_bars": N, "seed": seed, "bic_history": [float(b) for b in getattr(km, "bic_history_", [])]},
     )
+    from .face_stats import learn_face_stats_from_files
+    face = learn_face_stats_from_files(e.motion for e in entries)
+    if face.n_dances:              # no face learned: the style dances with the neutral one
+        style.metadata["face"] = face.to_metadata()
     return style, report

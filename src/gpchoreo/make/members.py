@@ -59,6 +59,13 @@ class MemberOptions:
         Where the music repeats (``repeat_mode="moves"``): bonus for playing the mirror image of the
         member the earlier bar played, when the cluster has it (a dancer answering a move with its
         mirror); in units of a median join, like the costs.
+    habit : float
+        Weight of the style's habits (:class:`gpchoreo.make.stage.Habits`: how often its dancers turn away
+        from the front, how deep they crouch): where the bars chosen so far turned or crouched less than the
+        style's dancers, members that do more are preferred, and the other way round (bonus ``habit`` x the
+        standardised shortfall x the member's standardised difference from the style's mean).
+    habit_memory : float
+        Bars over which the running mean of the chosen bars' habits fades (an exponential memory).
     """
 
     join: float = 3.0
@@ -68,9 +75,11 @@ class MemberOptions:
     tempo: float = 4.0
     beat: float = 6.0
     echo: float = 10.0
+    habit: float = 8.0
+    habit_memory: float = 8.0
 
     def __post_init__(self):
-        for name in ("join", "reuse", "recency", "floor", "tempo", "beat", "echo"):
+        for name in ("join", "reuse", "recency", "floor", "tempo", "beat", "echo", "habit", "habit_memory"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ParameterError(f"member option {name} must be a number >= 0, got {v}")
@@ -119,8 +128,8 @@ def join_features(style, members: np.ndarray, blend_fraction: float, n_samples: 
 
     render = style.member_renderer()
     ph = 1.0 - blend_fraction + blend_fraction * (np.arange(n_samples) + 0.5) / n_samples
-    ends = np.stack([render(int(m), ph) for m in members])             # (n, w, d)
-    leads = np.stack([render(int(m), ph - 1.0) for m in members])
+    both = np.stack([render(int(m), np.r_[ph, ph - 1.0]) for m in members])   # one call per member
+    ends, leads = both[:, :n_samples], both[:, n_samples:]                  # (n, w, d) each
     g = pose_ops.quat_groups(style.encoder())
     sc = pose_ops.pooled_scale(style.feature_scale, g)
     if len(g):
@@ -167,7 +176,7 @@ def relative_join_scale(spread_a: np.ndarray, spread_b: np.ndarray, median: floa
     A join's cost is the squared pose distance over the blended beat; between two big moves it is large
     for no fault of the join, as the moves themselves sweep far in a beat, and with absolute costs the
     choice drifts to small moves (a generated dance moved 18 % less than its training bars through the
-    cluster choice and 11 % more through the member choice; ``benchmarks/energy_loss.py``). ``power = 1``
+    cluster choice and 11 % more through the member choice; docs/variety.md). ``power = 1``
     scores the join against the size of the moves it joins (as the joins metric scores joins against
     the inside of the bars); 0 is the absolute cost.
     """
@@ -216,7 +225,7 @@ def member_join_costs(style, blend_fraction: float = 0.25, quantile: float = 0.1
 def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety: float = 1.0,
                    repeats: dict | None = None, options: MemberOptions | None = None,
                    blend_fraction: float = 0.25, repeat_mode: str = "moves",
-                   join_scale: float = 0.0) -> np.ndarray:
+                   join_scale: float = 0.0, stage=None, habits=None) -> np.ndarray:
     """One member per bar, from the bar's cluster.
 
     Parameters
@@ -242,6 +251,13 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     join_scale : float
         Power of :func:`relative_join_scale`: join costs read against the size of the two moves
         (1) or absolute (0).
+    stage : StageLimits, optional
+        Keep the dancer on this stage (:mod:`gpchoreo.make.stage`): the path of the members' own travel is
+        followed bar by bar, and a member whose travel would end its bar near or past an edge costs
+        :meth:`StageLimits.cost` (None: travel is not looked at).
+    habits : Habits, optional
+        Steer the chosen bars' turned-away share and crouch depth toward the style's dancers'
+        (``options.habit``; None: not looked at).
 
     Returns
     -------
@@ -308,16 +324,25 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
     reduce = (lambda x, axis: np.max(x, axis=axis)) if variety == 0 else logsumexp
     beta = [None] * n_bars
     beta[-1] = np.zeros(len(rows[-1]))
+    pair = {}   # a song plays the same cluster pairs many times: each pair's member costs once
     for t in range(n_bars - 2, -1, -1):
-        s = (-pair_cost(rows[t], rows[t + 1]) - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
+        key = (int(clusters[t]), int(clusters[t + 1]))
+        if key not in pair:
+            pair[key] = pair_cost(rows[t], rows[t + 1])
+        s = (-pair[key] - unary[t + 1][None, :]) / temp + beta[t + 1][None, :]
         beta[t] = reduce(s, axis=1)
 
     chosen = np.empty(n_bars, dtype=np.int64)          # rows into pool
     last_use: dict[int, list] = {}
+    walk = _stage_walk(style, pool, stage)
+    steer = _HabitSteer(habits, pool, opt) if habits is not None and opt.habit > 0 else None
     for t in range(n_bars):
         r = rows[t]
         if t in copies:
             chosen[t] = chosen[copies[t]]
+            for follow in (walk, steer):      # the path and the habits go on through a copied bar too
+                if follow is not None:
+                    follow.step(chosen[t])
             continue
         score = -unary[t] / temp
         if t > 0:
@@ -336,6 +361,8 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             if gaps.size:
                 pen[i] = opt.reuse * np.sum(opt.floor + np.exp(-gaps / opt.recency))
         score = score - pen / temp
+        if steer is not None:
+            score = score + steer.bonus(r) / temp
         if t in echoes:
             # the music repeats bar `src`: same family, but not the same real bar; its mirror if at hand
             src = chosen[echoes[t]]
@@ -349,6 +376,11 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
         allowed = np.isfinite(score)
         if opt.reuse > 0 and np.any(recent & allowed) and np.any(~recent & allowed):
             score = np.where(recent, -np.inf, score)
+        if walk is not None:
+            cost = walk.cost(r)
+            # past the stage's edge only where every candidate left would go there (the least far then)
+            fits = np.isfinite(score) & np.isfinite(cost)
+            score = score - (np.where(fits, cost, np.inf) if fits.any() else walk.overshoot(r)) / temp
         if variety > 0:
             p = np.exp(score - score.max())
             pick = int(rng.choice(len(r), p=p / p.sum()))
@@ -356,4 +388,54 @@ def choose_members(style, clusters, bar_tempo, rng: np.random.Generator, variety
             pick = int(np.argmax(score))
         chosen[t] = r[pick]
         last_use.setdefault(int(ident[chosen[t]]), []).append(t)
+        if walk is not None:
+            walk.step(chosen[t])
+        if steer is not None:
+            steer.step(chosen[t])
     return pool[chosen]
+
+
+class _HabitSteer:
+    """The running mean of the chosen bars' habits and the bonus that pulls it toward the style's."""
+
+    def __init__(self, habits, pool: np.ndarray, opt):
+        self.z = (np.asarray(habits.features)[pool] - habits.target) / habits.scale    # (len(pool), k)
+        self.weight = opt.habit
+        self.keep = np.exp(-1.0 / opt.habit_memory)
+        self.mean = np.zeros(self.z.shape[1])      # standardised: 0 = on the style's target
+
+    def bonus(self, rows: np.ndarray) -> np.ndarray:
+        return -self.weight * (self.z[rows] @ self.mean)
+
+    def step(self, row: int) -> None:
+        self.mean = self.keep * self.mean + (1.0 - self.keep) * self.z[row]
+
+
+class _StageWalk:
+    """Where the centre stands at each downbeat while members are chosen, and what each candidate would cost."""
+
+    def __init__(self, travel: np.ndarray, stage):
+        self.travel = travel        # (len(pool), 2) each pool member's centre travel (x, z)
+        self.stage = stage
+        self.at = np.zeros(2)
+
+    def cost(self, rows: np.ndarray) -> np.ndarray:
+        return self.stage.cost(self.at[None, :] + self.travel[rows])
+
+    def overshoot(self, rows: np.ndarray) -> np.ndarray:
+        """How far each candidate would end past the stage's edge, units (where all of them would)."""
+        return np.sum(np.maximum(np.abs(self.at[None, :] + self.travel[rows]) - self.stage.inside, 0.0), axis=-1)
+
+    def step(self, row: int) -> None:
+        self.at = self.at + self.travel[row]
+
+
+def _stage_walk(style, pool: np.ndarray, stage) -> "_StageWalk | None":
+    if stage is None:
+        return None
+    from .stage import center_columns
+
+    cc = center_columns(style.encoder())
+    if cc is None:
+        return None
+    return _StageWalk(np.asarray(style.member_travel, dtype=np.float64)[pool][:, list(cc)], stage)

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..io.progress import LINE_WIDTH, WARN_PREFIX, shorten
+
 #: below this overall confidence (or the tempo or meter below ``WEAK_PART``, or the bar phase below
 #: ``PHASE_WEAK``) the grid is called doubtful
 DOUBTFUL_BELOW = 0.5
@@ -35,7 +37,7 @@ WEAK_PART = 0.25
 #: right but with a small lead (the cha-cha C_2 0.41, the tango T_5 0.31). Thresholds 0.25 / 0.35 / 0.5 / 0.6
 #: warn on 0 / 3 / 5 / 5 of the 10 and on 1 / 1 / 1 / 2 of the 14 (the 1: chipdisko, phase 0.20); on their
 #: 30-s excerpts on 5 / 7 / 11 / 12 of 26 wrong and 2 / 5 / 6 / 7 of 30 right; on TUNE excerpts 1 / 2 / 3 / 4
-#: of 43, all right (``benchmarks/phase_study.py CACHE --warn``).
+#: of 43, all right (``git show 0128e36:benchmarks/phase_study.py``, run with ``CACHE --warn``).
 PHASE_WEAK = 0.5
 #: tempo steadiness: z = comb autocorrelation x sqrt(frames); noise of any length gives z of about 1,
 #: the quietest-beat music on the TUNE part about 5, a clear beat 10 or more
@@ -44,7 +46,7 @@ Z_SURE = 8.0
 #: The metrical level: confidence grows linearly with the distance of the level check's ratio
 #: (``tempo._metrical_level``) from its threshold (``tempo.SUBDIVISION``), full at ``LEVEL_BAND``.
 #: Below ``LEVEL_WEAK`` (the ratio within 0.15 of the threshold) the grid is doubtful and the warning names
-#: the other level's tempo. Chosen on fresh part A (``benchmarks/hints_study.py a``): of its 10 songs at
+#: the other level's tempo. Chosen on fresh part A (``benchmarks/studies/hints.py a``): of its 10 songs at
 #: another level than madmom's, 5 have no other level weighed at all and 3 are far from the threshold; the
 #: band warns 2 of them (airship_2, voc-night, both naming madmom's tempo), 2 songs wrong otherwise, and
 #: 1 right song (jewels, whose ratio sits on the threshold: a coin flip, honestly reported). TUNE's songs
@@ -198,8 +200,8 @@ def _shift_fix(shifts: tuple) -> str:
 
 #: Longest line the doubt warning writes, counting the ``gpchoreo: warning: `` prefix (a terminal's width
 #: and what a user reads of a line).
-WARNING_WIDTH = 120
-_PREFIX = len("gpchoreo: warning: ")
+WARNING_WIDTH = LINE_WIDTH
+_PREFIX = len(WARN_PREFIX)
 #: Characters of the song's name the warning keeps before it shortens the fix.
 _NAME_MIN = 24
 
@@ -236,14 +238,6 @@ def _part_value(conf: "GridConfidence", part: str) -> float:
     return {"tempo": conf.tempo, "meter": conf.meter, "bar phase": conf.phase, "tempo level": conf.level}[part]
 
 
-def _fit(text: str, width: int) -> str:
-    """``text`` cut to ``width`` characters, its middle replaced by an ellipsis (a long file name)."""
-    if len(text) <= width:
-        return text
-    keep = max(width - 1, 2)
-    return text[: keep // 2] + "\u2026" + text[len(text) - (keep - keep // 2):]
-
-
 def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
     """The warning for a doubtful grid, two lines of at most :data:`WARNING_WIDTH` characters (with the
     ``gpchoreo: warning:`` prefix); None when the grid is not doubtful (or has no tracker confidence).
@@ -261,7 +255,7 @@ def doubt_warning(conf: "GridConfidence | None", song: str) -> str | None:
         tail = f": doubtful beat grid ({weakest} {_part_value(conf, weakest):.2f}); try {fix}"
         if _PREFIX + len(tail) + min(len(name), _NAME_MIN) <= WARNING_WIDTH:
             break
-    name = _fit(name, WARNING_WIDTH - _PREFIX - len(tail))
+    name = shorten(name, WARNING_WIDTH - _PREFIX - len(tail))
     options = [o.split(" (")[0] for o in others]
     more = "; all: `gpchoreo beats SONG --explain`"
     while options and len(second := "  else " + ", ".join(options) + more) > WARNING_WIDTH:

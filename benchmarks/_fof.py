@@ -1,8 +1,8 @@
 """Beat figures on 8 real recorded songs with charted tempo maps, nobody's tuning set (issue 21, part C).
 
-Run (mido needed: the ``train`` extra, or a venv with it):
+A helper of ``benchmarks/beats.py`` (mido needed: the ``train`` extra, or a venv with it)::
 
-    python benchmarks/beats_fof.py [--weights W.npz] [--root /work/beatdata/fof]
+    python benchmarks/beats.py --fof [--weights W.npz] [--fof-root /work/beatdata/fof]
 
 The songs are Debian's ``fretsonfire-songs-sectoid`` (MIT-style licence) and ``fretsonfire-songs-muldjord``
 (CC BY-SA 3.0): metal and rock recordings made for the game Frets on Fire, each with a ``notes.mid`` chart
@@ -53,11 +53,11 @@ def levels(ref: np.ndarray):
     return [ref, double, ref[::2], ref[1::2]]
 
 
-def main():
+def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--root", type=Path, default=Path("/work/beatdata/fof"))
     ap.add_argument("--weights", help="also score the beat network with these exported weights")
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     trackers = {"dsp": track_beats}
     if a.weights:
         from gpchoreo.music.beat_net import load_net
