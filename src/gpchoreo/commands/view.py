@@ -12,8 +12,8 @@ def register(subparsers) -> None:
         "view", help="watch a dance on an MMD model with its song, in the browser",
         description="Serve a page on 127.0.0.1 (random port, random token in the URL) that plays the dance on "
                     "the model with the song: leg IK, hair/skirt physics (toggle), play/pause/seek, the beats "
-                    "and bars on the time bar. Only the files named here and the model's own textures are "
-                    "served. Ctrl-C stops it. URL parameters: t=SECONDS, paused=1, physics=0|1, ui=0.")
+                    "and bars on the time bar, a metronome (m) and grid edits saved as SONG.beats. Only the files "
+                    "named here and the model's own textures are served. Ctrl-C stops it. URL parameters: t=SECONDS, paused=1, physics=0|1, ui=0.")
     p.add_argument("motion", metavar="DANCE.vmd", help="the dance")
     p.add_argument("--model", required=True, metavar="MODEL", help="the .pmx or .pmd model (its textures "
                    "are read from beside it)")
