@@ -289,6 +289,7 @@ def main(argv=None):
     ap.add_argument("--hours", type=float, default=3.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--set", default="set", help="the set's folder under --out (another seed: another folder)")
     a = ap.parse_args(argv)
     root = fetch(a.out)
     pieces = plan(root, a.seed, a.hours)
@@ -297,7 +298,7 @@ def main(argv=None):
     types = [r["beat_type"] for r in rows if r["time_signature"] == "4-4"]
     beat_idx = [i for i, t in enumerate(types) if t == "beat"]
     fill_idx = [i for i, t in enumerate(types) if t == "fill"]
-    out = a.out / "set"
+    out = a.out / a.set
     out.mkdir(parents=True, exist_ok=True)
     manifest = {"seed": a.seed, "hours": a.hours, "fps": FPS, "sample_rate": NET_SR, "licences": LICENCES,
                 "pieces": []}
