@@ -10,6 +10,8 @@ the annotated clips, beat-tracking time), and the table "Why the DSP tracker is 
     python benchmarks/beats.py --part tune             # the TUNE row
     python benchmarks/beats.py --hour                  # also the one-hour input (slow: ~2 minutes to encode)
     python benchmarks/beats.py --grids DIR             # another tracker's grids in the same table
+    python benchmarks/beats.py --tracker net --weights W.npz   # the beat network (issue 21), exported weights
+    python benchmarks/beats.py --fof [--weights W.npz]  # DSP (and net) on 8 charted recordings (_fof.py)
 
 The songs (``../shared/data``: songs_more/*, ballroom_songs/*, songs/wavefile_short.mp3 and the two annotated
 clips in beats/) are split once, here, into a part the tracker's constants may be tuned on (TUNE) and a part
@@ -416,7 +418,9 @@ def hour():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
-    ap.add_argument("--tracker", choices=("default", "madmom"), default="default")
+    ap.add_argument("--tracker", choices=("default", "madmom", "net"), default="default")
+    ap.add_argument("--weights", metavar="NPZ", help="--tracker net: the exported beat-network weights "
+                    "(scripts/train_beat_model.py --export)")
     ap.add_argument("--strict", action="store_true", help="also leave out the tempo-flagged songs")
     ap.add_argument("--hour", action="store_true", help="also measure a one-hour input (slow)")
     ap.add_argument("--grids", metavar="DIR", help="score the grids another tracker wrote to DIR (see GridFiles) "
@@ -424,10 +428,26 @@ def main():
     ap.add_argument("--no-speed", action="store_true")
     ap.add_argument("--excerpts", action="store_true", help="only the excerpt table: every song cut into "
                     f"{EXCERPTS} seeded excerpts, each tracked alone (see excerpt_table)")
+    ap.add_argument("--fof", action="store_true", help="only the Frets on Fire recordings against their charted "
+                    "tempo maps (benchmarks/_fof.py; needs mido), the DSP tracker and, with --weights, the network")
+    ap.add_argument("--fof-root", default="/work/beatdata/fof", help="where their Debian packages were unpacked")
     a = ap.parse_args()
+    if a.fof:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import _fof
+
+        return _fof.main(["--root", a.fof_root] + (["--weights", a.weights] if a.weights else []))
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
     track = track_beats if a.tracker == "default" else track_beats_madmom
+    if a.tracker == "net":
+        if not a.weights:
+            sys.exit("--tracker net needs --weights W.npz")
+        from gpchoreo.music.net_tracker import track_beats_net
+        from gpchoreo.music.beat_net import load_net
+
+        net = load_net(a.weights)
+        track = lambda y, sr: track_beats_net(y, sr, net)  # noqa: E731
     parts = {"TUNE": TUNE, "REPORT": REPORT}
     if a.part != "all":
         parts = {a.part.upper(): parts[a.part.upper()]}
