@@ -326,7 +326,7 @@ def test_every_file_argument_has_its_name_checked():
 
     from gpchoreo.cli import PATH_ARGUMENTS, build_parser
 
-    text_options = {"leave_out", "model_name", "pin", "size", "title", "views", "stage",
+    text_options = {"leave_out", "model_name", "pin", "size", "title", "views", "stage", "dask",   # an address
                     "downbeat_shift"}   # K@SECONDS
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     dests = {a.dest for p in sub.choices.values() for a in p._actions

@@ -29,7 +29,9 @@ def _wait_until_catching(proc, sig, timeout=60.0):
 
 @pytest.mark.parametrize("sig, delay, code", [(signal.SIGTERM, 0.3, 143), (signal.SIGINT, 1.5, 130)])
 def test_a_signal_mid_dance_leaves_nothing(tmp_path, data_dir, sig, delay, code):
-    song = data_dir / "songs/wavefile_short.mp3"
+    # a 4-minute song: on a quiet machine WAVEFILE's 90 s are danced and written within the 1.5 s, and a Ctrl-C
+    # then lands in the interpreter's exit, after the output is complete
+    song = data_dir / "songs_more/ballroom_R_7.mp3"
     proc = subprocess.Popen([sys.executable, "-m", "gpchoreo", "-q", "dance", str(song), "-o", "out.vmd"],
                             cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     _wait_until_catching(proc, sig)   # before that, the signal would kill Python the default way
