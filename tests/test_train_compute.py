@@ -139,3 +139,23 @@ def test_jobs_must_be_a_whole_number():
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ParameterError):
             ComputeOptions(jobs=bad)
+
+
+def test_the_pool_never_forks_a_process_that_runs_other_threads():
+    """A thread holding a lock at fork time would leave a forked worker waiting on it forever (a Dask client's
+    loop thread did, in one test run): with another thread alive the pool's workers come from a forkserver."""
+    import threading
+
+    from gpchoreo.learn.compute import _start_context
+
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and t.is_alive()]
+    if not others:
+        assert _start_context(()).get_start_method() == "fork"
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait, daemon=True)
+    t.start()
+    try:
+        assert _start_context(()).get_start_method() == "forkserver"
+    finally:
+        stop.set()
+        t.join()

@@ -93,6 +93,29 @@ def _limit_threads():
     threadpool_limits(1)
 
 
+def _start_context(preload):
+    """fork where there is one and this process runs no other thread; else forkserver, else the default.
+
+    A thread that holds a lock while the process forks leaves the child waiting on it forever (seen: a Dask
+    client's event-loop thread left running, and the forked worker hung in its first file read). Forkserver's
+    workers fork from a clean single-threaded server instead; they import the caller's main module as
+    ``__mp_main__``, so a script that trains in a pool then needs ``if __name__ == "__main__":``, as with any
+    multiprocessing code.
+    """
+    import multiprocessing as mp
+    import threading
+
+    methods = mp.get_all_start_methods()
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and t.is_alive()]
+    if "fork" in methods and not others:
+        return mp.get_context("fork")
+    if "forkserver" in methods:
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(list(preload))
+        return ctx
+    return None
+
+
 class PoolRunner:
     """A process pool; a task whose worker died (killed, out of memory) runs again in a new pool."""
 
@@ -100,11 +123,11 @@ class PoolRunner:
         import importlib
         import multiprocessing as mp
         self.jobs = jobs
-        # fork where there is one: the workers start with the tasks' modules imported here (``preload``)
-        # and a user's script is not run again in each of them, as spawn and forkserver would
+        # fork where it is safe (:func:`_start_context`): the workers start with the tasks' modules imported
+        # here (``preload``) and a user's script is not run again in each of them, as spawn and forkserver would
         for name in preload:
             importlib.import_module(name)
-        self._ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        self._ctx = _start_context(preload)
         self._pool = self._new_pool()
         self._tasks = {}     # future -> (handle, fn, args, tries)
 
