@@ -583,36 +583,33 @@ function cameraState() {
 // Bones through the camera drawn now: normalised device coordinates (x right, y up, -1..1 on screen) and
 // whether the bone is in front of the camera.
 function projectBones(names) {
-  if (!mesh) throw new Error('the model is not loaded yet');
-  mesh.updateMatrixWorld(true);
   const cam = activeCamera();
   cam.updateMatrixWorld(true);
+  return mapBoneWorldPositions(names, (v) => {
+    const front = v.clone().applyMatrix4(cam.matrixWorldInverse).z < 0;
+    v.project(cam);
+    return [v.x, v.y, front];
+  });
+}
+
+// {name: fn(world position of the bone, a three.js Vector3 it may change)}; null for a bone the model lacks.
+function mapBoneWorldPositions(names, fn) {
+  if (!mesh) throw new Error('the model is not loaded yet');
+  mesh.updateMatrixWorld(true);
   const out = {};
   const v = new THREE.Vector3();
   for (const name of names) {
     const bone = mesh.skeleton.bones.find((b) => b.name === name);
     if (!bone) { out[name] = null; continue; }
     bone.getWorldPosition(v);
-    const front = v.clone().applyMatrix4(cam.matrixWorldInverse).z < 0;
-    v.project(cam);
-    out[name] = [v.x, v.y, front];
+    out[name] = fn(v);
   }
   return out;
 }
 
 // Bone world positions in MMD coordinates (three.js flips Z for its right-handed space; undo it).
 function boneWorldPositions(names) {
-  if (!mesh) throw new Error('the model is not loaded yet');
-  mesh.updateMatrixWorld(true);
-  const out = {};
-  const v = new THREE.Vector3();
-  for (const name of names) {
-    const bone = mesh.skeleton.bones.find((b) => b.name === name);
-    if (!bone) { out[name] = null; continue; }
-    bone.getWorldPosition(v);
-    out[name] = [v.x, v.y, -v.z];
-  }
-  return out;
+  return mapBoneWorldPositions(names, (v) => [v.x, v.y, -v.z]);
 }
 
 window.gpchoreo = {
