@@ -48,6 +48,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import DATA, REPO, WAVEFILE_SONG as SONG, manifest  # noqa: E402
+
+# This checkout's gpchoreo for this process, the commands it runs and the LocalCluster's workers (which inherit
+# os.environ): without it they ran the installed copy, and a run compared one copy's code with another's.
+sys.path.insert(0, str(REPO / "src"))
+os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO / "src"), os.environ.get("PYTHONPATH")) if p)
 from gpchoreo.body import quat  # noqa: E402
 from gpchoreo.body.motion import load_motion  # noqa: E402
 from gpchoreo.learn import gp  # noqa: E402
@@ -225,7 +230,7 @@ def gp_figures(args) -> None:
           f"(median {ang_med:.3f}), position {pos:.4f} model units")
 
 def _env(cache: Path | None = None, **extra) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(REPO / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ)
     if cache is not None:
         env["XDG_CACHE_HOME"] = str(cache)
     env.update({k: str(v) for k, v in extra.items()})

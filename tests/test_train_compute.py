@@ -159,3 +159,29 @@ def test_the_pool_never_forks_a_process_that_runs_other_threads():
     finally:
         stop.set()
         t.join()
+
+
+def test_the_style_does_not_depend_on_the_blas_thread_count(tmp_path):
+    """OpenBLAS splits a product's sums between its threads: the shared corpus's X-means BIC history (metadata)
+    differed between a process with two threads and one started with OPENBLAS_NUM_THREADS=1, as Dask's nanny
+    sets it. Both runs share a cache, so the second one is the clustering alone."""
+    import subprocess
+    import sys
+
+    out = {}
+    for threads in (2, 1):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=str(threads), XDG_CACHE_HOME=str(tmp_path / "cache"))
+        out[threads] = tmp_path / f"threads{threads}.npz"
+        subprocess.run([sys.executable, "-m", "gpchoreo", "train", str(DATA / "corpus.toml"), "-o", str(out[threads]),
+                        "-q"], env=env, check=True, capture_output=True)
+    assert out[1].read_bytes() == out[2].read_bytes()
+
+
+def test_a_worker_that_runs_other_gpchoreo_code_is_refused():
+    from gpchoreo.errors import ParameterError
+    from gpchoreo.learn.compute import _on_worker
+    from gpchoreo.learn.motion_bars import code_fingerprint
+
+    assert _on_worker(code_fingerprint(), divmod, 7, 2) == (3, 1)
+    with pytest.raises(ParameterError, match="other gpchoreo code"):
+        _on_worker("0" * 64, divmod, 7, 2)

@@ -3,6 +3,12 @@
 Every task is a plain function of plain data (:mod:`gpchoreo.learn.motion_bars`), so the three give
 the same results; they are gathered in corpus order, so the style's bytes do not depend on which
 task finished first or on how many workers there were.
+
+Every task, and the clustering after them, runs on one BLAS thread (:func:`one_blas_thread`), wherever it
+runs: OpenBLAS splits a product's sums between its threads, so the same seed gave another X-means BIC
+history in a process started with ``OPENBLAS_NUM_THREADS=1`` (as Dask's nanny sets it, for its workers
+and for the process that started them) than in one with a thread per core. One thread is also faster
+here: the products are small and the workers already use every core.
 """
 
 from __future__ import annotations
@@ -76,21 +82,29 @@ class InlineRunner:
     def next_done(self):
         """``(handle, result)`` of the next task (its exception propagates)."""
         handle, fn, args = self._todo.pop(0)
-        return handle, fn(*args)
+        with one_blas_thread():
+            return handle, fn(*args)
 
     def close(self, wait: bool = True):
         self._todo.clear()
 
 
+def one_blas_thread():
+    """A context in which numpy's and scipy's BLAS and LAPACK run on one thread (see the module's docstring).
+
+    The sums of a matrix product are split between BLAS threads, so their rounding, and from there a
+    style's bytes, would depend on the thread count of the machine and of the environment.
+    """
+    import scipy.linalg  # noqa: F401 -- loads scipy's own OpenBLAS: a limit covers only the libraries loaded
+    from threadpoolctl import threadpool_limits
+    return threadpool_limits(1)
+
+
 def _limit_threads():
-    """One BLAS thread per worker (the pool's processes already use every core); Ctrl-C is the parent's."""
+    """One BLAS thread per worker for good (:func:`one_blas_thread`); Ctrl-C is the parent's."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent stops the pool; a worker must not die of it
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(1)
+    one_blas_thread()
 
 
 def _start_context(preload):
@@ -167,17 +181,35 @@ class PoolRunner:
         self._pool.shutdown(wait=wait, cancel_futures=True)
 
 
+def _on_worker(code: str, fn, *args):
+    """``fn(*args)`` on a Dask worker, on one BLAS thread; refused where the worker runs other gpchoreo code.
+
+    A worker with another copy of gpchoreo (an older install, another checkout on its path) computes
+    other bar models, and the style would silently differ from the one this process would train.
+    """
+    from .motion_bars import code_fingerprint
+    if code_fingerprint() != code:
+        import gpchoreo
+        raise ParameterError(f"a Dask worker runs other gpchoreo code ({os.path.dirname(gpchoreo.__file__)}) than "
+                             f"this process: install the same gpchoreo on every worker")
+    with one_blas_thread():
+        return fn(*args)
+
+
 class DaskRunner:
     """Tasks on a Dask cluster; the scheduler reruns those of a worker that died."""
 
     def __init__(self, client):
         from distributed import as_completed
+
+        from .motion_bars import code_fingerprint
         self.client = client
+        self._code = code_fingerprint()
         self._done = as_completed(loop=client.loop)
         self._handles = {}      # future key -> (handle, future)
 
     def submit(self, fn, *args):
-        fut = self.client.submit(fn, *args, pure=False, retries=RETRIES)
+        fut = self.client.submit(_on_worker, self._code, fn, *args, pure=False, retries=RETRIES)
         handle = object()
         self._handles[fut.key] = (handle, fut)
         self._done.add(fut)

@@ -288,6 +288,12 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     ParameterError
         When no dance yields a usable bar (the report's reasons are in the message).
     """
+    from .compute import one_blas_thread
+    with one_blas_thread():   # the same bytes whatever the BLAS thread count (see learn.compute)
+        return _train_style(entries, encoder, n_phases, seed, max_clusters, mirror, compute)
+
+
+def _train_style(entries, encoder, n_phases, seed, max_clusters, mirror, compute):
     from ..body.pose import PoseEncoder
 
     t0 = time.perf_counter()
