@@ -237,3 +237,20 @@ def test_a_wav_shorter_than_its_header_says_is_read_with_a_warning(tmp_path, cap
     assert "cut.wav: truncated?" in err and "4.0 s" in err and "1.0 s" in err
     load_audio(full)
     assert capsys.readouterr().err == ""
+
+
+def test_only_the_command_run_is_imported():
+    """A command registers alone (its module's imports cost a re-training 0.2 s); help and typos list them all."""
+    import subprocess
+    import sys
+
+    from gpchoreo.cli import _command_modules
+
+    everything = _command_modules([])
+    assert "train" in everything and "dance" in everything
+    assert _command_modules(["-q", "train", "c.toml", "-o", "s.npz"]) == ["train"]
+    assert _command_modules(["trian"]) == everything and _command_modules(["--help", "train"]) == everything
+    code = ("import sys; from gpchoreo.cli import build_parser; build_parser(['train', 'x', '-o', 'y.npz']); "
+            "print(sorted(m for m in sys.modules if m.startswith('gpchoreo.commands.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "gpchoreo.commands.train" in out and "gpchoreo.commands.dance" not in out

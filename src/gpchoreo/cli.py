@@ -40,19 +40,32 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_modules(argv) -> list[str]:
+    """The command modules to register: only the one ``argv`` runs, when it names one, else all of them.
+
+    Each command's module imports what that command needs (0.2 s for all of them, of a re-training
+    that computes one dance in about a second); a mistyped command or ``--help`` still lists them all.
+    """
+    from . import commands
+    names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__) if not m.name.startswith("_"))
+    for arg in argv or ():
+        if not arg.startswith("-"):   # the global options (-q, --version, -h) take no value
+            return [arg] if arg in names else names
+        if arg in ("-h", "--help"):
+            break
+    return names
+
+
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """The command line's parser; with ``argv``, only the command it runs is registered (see above)."""
     parser = _Parser(
         prog="gpchoreo",
         description="Make MikuMikuDance dances for any song (Fukayama & Goto, ACE 2014).")
     parser.add_argument("--version", action="version", version=f"gpchoreo {__version__}")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars or status lines")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from . import commands
-    for mod in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if mod.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{commands.__name__}.{mod.name}")
-        module.register(sub)
+    for name in _command_modules(argv):
+        importlib.import_module(f"{__package__}.commands.{name}").register(sub)
     for command in sub.choices.values():
         # `gpchoreo beats x.mp3 -q` as well as `gpchoreo -q beats x.mp3`. SUPPRESS: an absent -q here
         # must not reset a -q given before the command.
@@ -62,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
