@@ -197,3 +197,24 @@ def test_names_that_decode_alike_are_one_bone():
     m = sample_vmd(vmd)
     assert m.bone_names == ["右スカートＡ"]
     np.testing.assert_allclose(m.positions[:, 0, 0], np.arange(11), atol=1e-9)
+
+
+def test_bezier_progress_solves_each_distinct_sample_once_to_the_same_bits():
+    """Repeated samples (a dance's keys share curves and spacings) are solved once; the result is the
+    one every sample solved apart gives, bit for bit, duplicates, linear curves and the ends included."""
+    from gpchoreo.io import bezier
+
+    rng = np.random.default_rng(3)
+    handles = rng.integers(0, 128, size=(40, 4)) / 127.0
+    handles[:5, 1], handles[:5, 3] = handles[:5, 0], handles[:5, 2]            # linear curves
+    pick = rng.integers(0, 40, size=5000)
+    t = np.concatenate([rng.integers(0, 31, size=4000) / 30.0, rng.random(1000)])
+    x1, y1, x2, y2 = handles[pick].T
+    got = bezier.bezier_progress(t, x1, y1, x2, y2)
+    todo = ~((x1 == y1) & (x2 == y2)) & (t > 0) & (t < 1)
+    want = t.copy()
+    want[todo] = bezier._bx(bezier._solve(t[todo], x1[todo], x2[todo], 1e-12, 60), y1[todo], y2[todo])
+    assert np.array_equal(got, want)
+    assert np.array_equal(got[~todo], t[~todo])
+    assert np.all(np.abs(bezier._bx(bezier._solve(t[todo], x1[todo], x2[todo], 1e-12, 60), x1[todo], x2[todo])
+                         - t[todo]) < 1e-9)

@@ -61,6 +61,11 @@ def bezier_progress(t, x1, y1, x2, y2, tol: float = 1e-12, max_iter: int = 60) -
     x(s) - t and falls back to bisection when Newton would leave it (flat ends of extreme
     handles such as x1 = 0, x2 = 1). A linear curve (x1 == y1 and x2 == y2) returns t exactly.
 
+    Each distinct (t, x1, x2, y1, y2) is solved once: a dance's keys share a few curves and spacings, so
+    about one sample in nine is new (the shared corpus). The result is the same to the bit as solving
+    every sample: the steps are elementwise, and the loop stops on the largest residual, which the
+    distinct samples have as well.
+
     Parameters
     ----------
     t : array_like in [0, 1]
@@ -75,7 +80,21 @@ def bezier_progress(t, x1, y1, x2, y2, tol: float = 1e-12, max_iter: int = 60) -
     todo = ~((x1 == y1) & (x2 == y2)) & (t > 0.0) & (t < 1.0)
     if not todo.any():
         return out
-    tt, a1, b1, a2, b2 = t[todo], x1[todo], y1[todo], x2[todo], y2[todo]
+    cols = [v[todo] for v in (t, x1, x2, y1, y2)]
+    order = np.lexsort(cols[::-1])
+    new = np.ones(len(order), bool)
+    for c in cols:
+        cs = c[order]
+        new[1:] |= cs[1:] != cs[:-1]
+    inverse = np.empty(len(order), np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    tt, a1, a2, b1, b2 = (c[order[new]] for c in cols)
+    out[todo] = _bx(_solve(tt, a1, a2, tol, max_iter), b1, b2)[inverse]
+    return out
+
+
+def _solve(tt, a1, a2, tol: float, max_iter: int) -> np.ndarray:
+    """The curve parameters s with x(s) = tt on the x-curves (0, a1, a2, 1): see :func:`bezier_progress`."""
     s = tt.copy()
     lo = np.zeros_like(s)
     hi = np.ones_like(s)
@@ -90,8 +109,7 @@ def bezier_progress(t, x1, y1, x2, y2, tol: float = 1e-12, max_iter: int = 60) -
             sn = s - f / d
         bad = ~np.isfinite(sn) | (sn <= lo) | (sn >= hi)
         s = np.where(bad, 0.5 * (lo + hi), sn)
-    out[todo] = _bx(s, b1, b2)
-    return out
+    return s
 
 
 def interpolation_block(curves) -> np.ndarray:

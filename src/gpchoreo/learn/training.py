@@ -174,8 +174,21 @@ def activity(curves: np.ndarray, scale: np.ndarray) -> np.ndarray:
     ndarray, shape (N,)
         Mean Euclidean distance (scaled units) between consecutive phases.
     """
-    c = curves / scale
-    return np.mean(np.linalg.norm(np.roll(c, -1, axis=1) - c, axis=-1), axis=1)
+    return _activity(curves / scale)
+
+
+def _activity(c: np.ndarray) -> np.ndarray:
+    """:func:`activity` of curves already scaled, (N, P, d) -> (N,).
+
+    The same sums as ``norm(roll(c, -1, axis=1) - c, axis=-1)`` (numpy's norm is ``sqrt(add.reduce(x * x))``
+    along one axis), without the rolled copy and the norm's temporaries: at the paper's scale these were
+    1.4 s of the clustering's serial time.
+    """
+    step = np.empty_like(c)
+    np.subtract(c[:, 1:], c[:, :-1], out=step[:, :-1])
+    np.subtract(c[:, :1], c[:, -1:], out=step[:, -1:])
+    np.multiply(step, step, out=step)
+    return np.mean(np.sqrt(np.add.reduce(step, axis=-1)), axis=1)
 
 
 #: Up to this size of the eigenproblem (bars or curve samples, the fewer) the principal axes are exact;
@@ -335,7 +348,8 @@ def _train_style(entries, encoder, n_phases, seed, max_clusters, mirror, compute
     N, P, d = curves.shape
     scale = curves.reshape(-1, d).std(axis=0)
     scale = np.where(scale > 1e-6, scale, 1.0)
-    act = activity(curves, scale)
+    scaled = curves / scale          # (N, P, d): the activity's and the clustering's features
+    act = _activity(scaled)
     # A bar whose model barely moves (a held pose, a pause) is no dance move to sample.
     moving = act >= STILL_FRACTION * np.median(act)
     report.n_still += int(np.count_nonzero(~moving & (mirrored == 0)))
@@ -361,7 +375,8 @@ def _train_style(entries, encoder, n_phases, seed, max_clusters, mirror, compute
     bar_lam, bar_noise = bar_lam[keep], bar_noise[keep]
     drifts, travel = drifts[keep], travel[keep]
     N = len(keep)
-    feats = (curves / scale).reshape(N, P * d)
+    feats = scaled[keep].reshape(N, P * d)
+    del scaled
     reduced = _pca(feats)
     labels, km = _cluster(reduced, max_clusters, seed)
     # Clusters are renumbered by size (largest first) so that `info` lists the main moves first.
