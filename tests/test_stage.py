@@ -199,3 +199,17 @@ def test_evaluate_sets_the_dance_beside_its_style_and_a_real_dance(tmp_path, tra
     assert set(stage) == {"dance", "style_dancers", "ref"}
     assert stage["ref"]["span_z"] == pytest.approx(14.80, abs=0.05)      # WAVEFILE's real dancer
     assert stage["dance"]["span_x"] == pytest.approx(motion_stage_measures(travelling.motion)["span_x"], rel=1e-6)
+
+
+def test_a_training_dances_stage_figures_read_its_ik_kinematics_to_the_same_bits():
+    """A training task computes one forward kinematics (with the leg IK, for its grid) and reads the stage
+    figures from it: the hips and the head hang above the IK, so they are the figures without it."""
+    from gpchoreo.body.kinematics import forward_kinematics
+    from gpchoreo.body.motion import load_motion
+    from gpchoreo.body.skeleton import standard_skeleton
+    from gpchoreo.learn.motion_bars import dance_stage_figures
+
+    for path in sorted((DATA / "dances").glob("*/*.vmd"))[:6]:
+        motion = load_motion(path)
+        assert dance_stage_figures(motion, forward_kinematics(motion, standard_skeleton())) == \
+            dance_stage_figures(motion), path.name

@@ -23,12 +23,14 @@ def _song_grid(path: str) -> BeatGrid:
     return track_beats(samples, sr, name=path)
 
 
-def grid_for_entry(entry: CorpusEntry, motion, song: BeatGrid | None = None) -> tuple[BeatGrid, str]:
+def grid_for_entry(entry: CorpusEntry, motion, song: BeatGrid | None = None,
+                   world_positions=None) -> tuple[BeatGrid, str]:
     """The beat grid of a training motion in motion time (seconds from VMD frame 0).
 
     Priority: a beats file, the song audio (tracked), a fixed bpm + offset, a bpm with the
     bar phase from the motion, and finally tempo and phase from the motion alone. ``song``, when
-    given, is the song's grid already tracked (in audio time), used instead of tracking it again.
+    given, is the song's grid already tracked (in audio time), used instead of tracking it again;
+    ``world_positions``, the motion's forward kinematics on the standard skeleton, when computed already.
     """
     shift = entry.audio_start_frame / motion.fps
     if entry.beats is not None:
@@ -43,7 +45,8 @@ def grid_for_entry(entry: CorpusEntry, motion, song: BeatGrid | None = None) -> 
     from ..music.motion_beats import grid_from_motion
     if entry.bpm is not None:
         try:
-            return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm, name=str(entry.motion)), \
+            return grid_from_motion(motion, meter=entry.meter or 4, bpm=entry.bpm, name=str(entry.motion),
+                                    world_positions=world_positions), \
                 "bpm + motion phase"
         except NoBeatError:
             meter = entry.meter or 4
@@ -52,23 +55,24 @@ def grid_for_entry(entry: CorpusEntry, motion, song: BeatGrid | None = None) -> 
             # Too short to find a bar phase (a one-bar loop): loops and clips start on a downbeat.
             return BeatGrid.from_bpm(entry.bpm, 0.0, meter, motion.duration + 1.0 / motion.fps), \
                 "bpm, starting on a downbeat"
-    return grid_from_motion(motion, meter=entry.meter or 4, name=str(entry.motion)), "motion"
+    return grid_from_motion(motion, meter=entry.meter or 4, name=str(entry.motion),
+                            world_positions=world_positions), "motion"
 
 
 #: A dance whose pauses sit more than this many frames off its song's beats gets a warning.
 MAX_SONG_LAG = 2
 
 
-def check_song_offset(entry: CorpusEntry, motion, grid: BeatGrid) -> str | None:
+def check_song_offset(entry: CorpusEntry, motion, grid: BeatGrid, world_positions=None) -> str | None:
     """A warning when a dance's kinematic beats disagree with its song's grid, else None.
 
     A real dance made for its song pauses on the song's beats; when its pauses sit more than
     :data:`MAX_SONG_LAG` frames off them, the song offset (``audio_start_frame``) is probably wrong.
     The message names the offset that would fit. The grid is used as given: a user's offset is
-    never corrected silently.
+    never corrected silently. ``world_positions``: as for :func:`grid_for_entry`.
     """
     from ..music.motion_beats import grid_lag
-    lag, n = grid_lag(motion, grid)
+    lag, n = grid_lag(motion, grid, world_positions=world_positions)
     if n == 0 or abs(lag) <= MAX_SONG_LAG:
         return None
     fit = entry.audio_start_frame + lag

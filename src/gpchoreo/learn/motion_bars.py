@@ -70,15 +70,23 @@ class LeftOut:
     face: dict | None = None
 
 
-def dance_stage_figures(motion) -> dict:
+def dance_stage_figures(motion, world=None) -> dict:
     """How a training dance used the stage (:func:`gpchoreo.body.stage.motion_stage_measures` on the standard
     skeleton, rounded), stored with its source so a new dance can be set beside its style's dancers; empty
-    for a motion too short or without the bones."""
-    from ..body.stage import motion_stage_measures
+    for a motion too short or without the bones.
+
+    ``world``: ``forward_kinematics(motion, standard_skeleton())`` when computed already, with or without the
+    leg IK (the figures read the hips and the head, which hang above it: the same bits either way).
+    """
+    from ..body.skeleton import standard_skeleton
+    from ..body.stage import SKIP_SECONDS, motion_stage_measures, stage_measures
     from ..errors import GpchoreoError
 
     try:
-        figures = motion_stage_measures(motion, ik=False)   # the hips and the head hang above the leg IK
+        if world is not None:
+            figures = stage_measures(*world, standard_skeleton().names, motion.fps, SKIP_SECONDS)
+        else:
+            figures = motion_stage_measures(motion, ik=False)   # the hips and the head hang above the leg IK
     except GpchoreoError:
         return {}
     return {k: round(float(v), 4) for k, v in figures.items()} | {"seconds": round(float(motion.duration), 2)}
@@ -123,8 +131,10 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
     -------
     MotionBars, or LeftOut when the motion is unusable (a bad file, no steady beat, no full bar).
     """
+    from ..body.kinematics import forward_kinematics
     from ..body.motion import sample_vmd
     from ..body.pose import PoseEncoder
+    from ..body.skeleton import standard_skeleton
     from ..io.vmd import read_vmd, read_vmd_bytes
     from .bars import segment_bars
     from .face_stats import dance_face
@@ -139,7 +149,12 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
     face = dance_face(vmd)    # a dance left out for its grid still shows the style its face
     try:
         motion = sample_vmd(vmd, bones=training_bones(vmd, encoder))
-        grid, src = grid_for_entry(entry, motion, song=song)
+        # one forward kinematics for the grid (or the song-offset check) and the stage figures; a grid
+        # of a fixed bpm and offset reads none, and the stage figures alone take the cheaper one without IK
+        fixed = entry.beats is None and entry.audio is None and entry.bpm is not None and entry.offset is not None
+        world = None if fixed else forward_kinematics(motion, standard_skeleton())
+        pos = None if world is None else world[0]
+        grid, src = grid_for_entry(entry, motion, song=song, world_positions=pos)
         poses = encoder.transform(motion)  # folds 全ての親/グルーブ into センター/足ＩＫ
         bars, n_still = segment_bars(poses, motion.fps, grid, encoder.bar_normalise)
     except GpchoreoError as exc:
@@ -148,7 +163,7 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
         return LeftOut("no full bar with movement on its beat grid", face)
     warning = ""
     if src in ("audio", "beats file"):
-        warning = check_song_offset(entry, motion, grid) or ""
+        warning = check_song_offset(entry, motion, grid, world_positions=pos) or ""
     # the drift per cycle is removed before the GP (see train_style), added back when rendered
     periodic = [b.poses - (b.phases - 0.5)[:, None] * b.change[None, :] for b in bars]
     gp = BarGP().fit([b.phases for b in bars], periodic)
@@ -157,7 +172,7 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
                       lam=np.asarray(gp.lam_, dtype=np.float64), noise_var=np.asarray(gp.noise_var_, dtype=np.float64),
                       index=np.array([b.index for b in bars], dtype=np.int64), n_still=int(n_still),
                       tempo=float(grid.tempo), grid_source=src, warning=warning,
-                      stage=dance_stage_figures(motion), face=face)
+                      stage=dance_stage_figures(motion, world), face=face)
 
 
 def song_grid(audio) -> "BeatGrid":  # noqa: F821 (imported lazily)

@@ -139,15 +139,19 @@ class MotionBeats:
     downbeat_from_start: bool = False
 
 
-def world_joints(motion, skeleton=None) -> np.ndarray:
-    """World positions of the body joints, shape (n_frames, n_joints, 3)."""
+def world_joints(motion, skeleton=None, world_positions=None) -> np.ndarray:
+    """World positions of the body joints, shape (n_frames, n_joints, 3).
+
+    ``world_positions`` (n_frames, n_bones, 3), when given, is ``forward_kinematics(motion, skeleton)[0]``
+    already computed (a training task reads it for the stage figures too).
+    """
     from ..body.kinematics import forward_kinematics
     from ..body.skeleton import standard_skeleton
     sk = standard_skeleton() if skeleton is None else skeleton
     idx = [sk.names.index(j) for j in BODY_JOINTS if j in sk.names]
     if not idx:
         raise ParameterError("the skeleton has none of the standard body bones")
-    pos, _ = forward_kinematics(motion, sk)
+    pos = forward_kinematics(motion, sk)[0] if world_positions is None else world_positions
     return pos[:, idx]
 
 
@@ -494,7 +498,7 @@ def _label(motion, name) -> str:
 
 def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=BPM_RANGE,
                    start: float | None = None, end: float | None = None, skeleton=None,
-                   min_confidence: float = 0.1, name: str | None = None) -> MotionBeats:
+                   min_confidence: float = 0.1, name: str | None = None, world_positions=None) -> MotionBeats:
     """Tempo, beats and bar lines of a dance from its motion; see the module docstring.
 
     Parameters
@@ -516,6 +520,8 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=B
     name : str, optional
         What to call the motion in messages: pass its file path. Without it the messages can only
         say which model the motion was made for.
+    world_positions : ndarray, shape (n_frames, n_bones, 3), optional
+        ``forward_kinematics(motion, skeleton)[0]``, when already computed.
 
     Raises
     ------
@@ -536,7 +542,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=B
     fps = float(motion.fps)
     if motion.n_frames < 3:
         raise NoBeatError(f"no steady beat found in {label}: only {motion.n_frames} frames")
-    p = world_joints(motion, skeleton)
+    p = world_joints(motion, skeleton, world_positions)
     speed = joint_speed(p, fps)
     hits = hit_signal(speed, fps)
     n = speed.size
@@ -610,7 +616,7 @@ def analyze_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=B
 
 def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range=BPM_RANGE,
                      start: float | None = None, end: float | None = None, skeleton=None,
-                     min_confidence: float = 0.1, name: str | None = None) -> BeatGrid:
+                     min_confidence: float = 0.1, name: str | None = None, world_positions=None) -> BeatGrid:
     """The beat grid of a dance from its motion alone (see :func:`analyze_motion`).
 
     Returns
@@ -620,10 +626,11 @@ def grid_from_motion(motion, meter: int = 4, bpm: float | None = None, bpm_range
         is not added), beat numbers 1..meter with 1 = downbeat.
     """
     return analyze_motion(motion, meter=meter, bpm=bpm, bpm_range=bpm_range, start=start, end=end,
-                          skeleton=skeleton, min_confidence=min_confidence, name=name).grid
+                          skeleton=skeleton, min_confidence=min_confidence, name=name,
+                          world_positions=world_positions).grid
 
 
-def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tuple[int, int]:
+def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05, world_positions=None) -> tuple[int, int]:
     """How many frames a dance's pauses sit off a given beat grid (a song's, in motion time).
 
     The dance's kinematic beats are the local minima of its mean body-joint speed smoothed by a
@@ -640,6 +647,8 @@ def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tupl
     skeleton : Skeleton, optional
     sigma : float
         Seconds.
+    world_positions : ndarray, shape (n_frames, n_bones, 3), optional
+        ``forward_kinematics(motion, skeleton)[0]``, when already computed.
 
     Returns
     -------
@@ -654,7 +663,7 @@ def grid_lag(motion, grid: BeatGrid, skeleton=None, sigma: float = 0.05) -> tupl
     fps = float(motion.fps)
     if motion.n_frames < 3:
         return 0, 0
-    speed = gaussian_filter1d(joint_speed(world_joints(motion, skeleton), fps), fps / 12.0)
+    speed = gaussian_filter1d(joint_speed(world_joints(motion, skeleton, world_positions), fps), fps / 12.0)
     kin = _strict_minima(speed) / fps
     beats = np.asarray(grid.times, dtype=np.float64)
     beats = beats[(beats >= 0) & (beats <= (motion.n_frames - 1) / fps)]
