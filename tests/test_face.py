@@ -362,3 +362,29 @@ def test_the_api_dance_has_the_face_and_evaluate_measures_it(clip, tmp_path):
     assert bare.morph_keys is None and "face_open_share" not in gpchoreo.evaluate(bare, song=clip)
     with pytest.raises(ParameterError, match="face"):
         gpchoreo.dance(clip, face="mouth")
+
+
+def test_a_training_task_reads_the_body_speed_from_the_motion_it_sampled(data_dir):
+    """dance_face(vmd, motion) takes the body's speed from the training motion instead of sampling the VMD
+    again: the same numbers but for the last bits of the correlations (rounded to 3 digits in a style)."""
+    from gpchoreo.body.motion import sample_vmd
+    from gpchoreo.body.pose import PoseEncoder
+    from gpchoreo.io.vmd import read_vmd
+    from gpchoreo.learn.face_stats import dance_face
+    from gpchoreo.learn.motion_bars import training_bones
+
+    compared = 0
+    for path in sorted((data_dir / "dances").glob("*/*.vmd")):
+        vmd = read_vmd(path)
+        alone = dance_face(vmd)
+        if alone is None or not alone["expr"]:
+            continue
+        shared = dance_face(vmd, sample_vmd(vmd, bones=training_bones(vmd, PoseEncoder())))
+        rest = [repr({k: v for k, v in f.items() if k not in ("expr", "vowels")}) for f in (shared, alone)]
+        assert rest[0] == rest[1]     # repr: a blink cv may be nan
+        assert np.array_equal(shared["vowels"], alone["vowels"]) and shared["expr"].keys() == alone["expr"].keys()
+        for name, (share, weight, corr) in alone["expr"].items():
+            assert shared["expr"][name][:2] == (share, weight)
+            assert abs(shared["expr"][name][2] - corr) < 1e-12
+        compared += 1
+    assert compared >= 3

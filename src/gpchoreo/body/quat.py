@@ -14,9 +14,11 @@ IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 def normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternions, shape (..., 4); a zero quaternion becomes the identity."""
     q = np.asarray(q, dtype=np.float64)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    out = np.where(n > 1e-12, q / np.where(n > 1e-12, n, 1.0), IDENTITY)
-    return out
+    n = np.sqrt(np.add.reduce(q * q, axis=-1, keepdims=True))   # np.linalg.norm's own sums, without its copies
+    ok = n > 1e-12
+    if ok.all():   # the usual case, without the two passes of np.where (training calls this 2,000 times)
+        return q / n
+    return np.where(ok, q / np.where(ok, n, 1.0), IDENTITY)
 
 
 def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:

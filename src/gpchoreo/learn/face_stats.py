@@ -78,20 +78,40 @@ def face_stats_of(style) -> FaceStats:
     return FaceStats.from_metadata(d) if d else NEUTRAL
 
 
-def _body_speed(vmd, n_frames: int) -> np.ndarray:
-    """How fast the body moves at every frame (sum of the main bones' rotation change per frame), shape (n_frames,)."""
+_SPEED_BONES = ("センター", "上半身", "下半身", "左腕", "右腕", "左ひじ", "右ひじ", "頭")
+
+
+def _body_speed(vmd, n_frames: int, motion=None) -> np.ndarray:
+    """How fast the body moves at every frame (sum of the main bones' rotation change per frame), shape (n_frames,).
+
+    ``motion``: the dance already sampled at 30 fps from ``vmd`` (a training task's), read instead of sampling
+    it again (a tenth of the task): a bone it lacks has no keys (at rest), and after its last frame every
+    bone holds its last key, as a sampling to ``n_frames`` would give. Its rotations can differ from a
+    sampling of these bones alone in the last bits of the interpolation curves' solve, far below the
+    rounding of the statistics stored (:func:`face_stats_from_dances`).
+    """
     from ..body.motion import sample_vmd
 
-    bones = ("センター", "上半身", "下半身", "左腕", "右腕", "左ひじ", "右ひじ", "頭")
-    motion = sample_vmd(vmd, bones=list(bones), n_frames=n_frames)
-    q = motion.quaternions
+    if motion is None or motion.n_frames == 0:
+        q = sample_vmd(vmd, bones=list(_SPEED_BONES), n_frames=n_frames).quaternions
+    else:
+        cols = [motion.bone_index(b) for b in _SPEED_BONES]
+        q = np.zeros((motion.n_frames, len(cols), 4))
+        q[..., 3] = 1.0
+        for j, c in enumerate(cols):
+            if c is not None:
+                q[:, j] = motion.quaternions[:, c]
+        q = q[:n_frames] if len(q) >= n_frames else np.concatenate([q, np.repeat(q[-1:], n_frames - len(q), 0)])
     dot = np.abs(np.sum(q[1:] * q[:-1], axis=-1)).clip(0.0, 1.0)
     speed = np.r_[0.0, (1.0 - dot).sum(axis=1)]
     return speed
 
 
-def dance_face(vmd) -> dict | None:
-    """The face numbers of one dance (plain data: JSON once ``vowels`` is a list), or None when it has no face."""
+def dance_face(vmd, motion=None) -> dict | None:
+    """The face numbers of one dance (plain data: JSON once ``vowels`` is a list), or None when it has no face.
+
+    ``motion``: its bones already sampled at 30 fps (see :func:`_body_speed`).
+    """
     from ..body import face
     from ..io.morphs import morph_key_names, sample_morphs
 
@@ -107,7 +127,7 @@ def dance_face(vmd) -> dict | None:
     expr = {}
     if used:
         w = sample_morphs(vmd, used, n)
-        speed = face.smooth(_body_speed(vmd, n), 60)
+        speed = face.smooth(_body_speed(vmd, n, motion), 60)
         for j, name in enumerate(used):
             on = w[:, j] > ON_WEIGHT
             if not on.any():

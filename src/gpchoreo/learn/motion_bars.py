@@ -146,9 +146,12 @@ def motion_bars(entry: CorpusEntry, encoder_config: dict, n_phases: int, song=No
         vmd = read_vmd_bytes(data, entry.motion) if data is not None else read_vmd(entry.motion)
     except GpchoreoError as exc:
         return LeftOut(str(exc))
-    face = dance_face(vmd)    # a dance left out for its grid still shows the style its face
     try:
         motion = sample_vmd(vmd, bones=training_bones(vmd, encoder))
+    except GpchoreoError as exc:
+        return LeftOut(str(exc), dance_face(vmd))
+    face = dance_face(vmd, motion)    # a dance left out for its grid still shows the style its face
+    try:
         # one forward kinematics for the grid (or the song-offset check) and the stage figures; a grid
         # of a fixed bpm and offset reads none, and the stage figures alone take the cheaper one without IK
         fixed = entry.beats is None and entry.audio is None and entry.bpm is not None and entry.offset is not None
