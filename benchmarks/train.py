@@ -229,8 +229,13 @@ def gp_figures(args) -> None:
     print(f"[held-out] linear interpolation of neighbours (baseline): rotation {ang:.3f} deg "
           f"(median {ang_med:.3f}), position {pos:.4f} model units")
 
+#: The environment before any LocalCluster: starting one sets OPENBLAS_NUM_THREADS=1 and MALLOC_TRIM_THRESHOLD_=65536
+#: in this process (for its workers), and every command started after it inherited them.
+_ENV0 = dict(os.environ)
+
+
 def _env(cache: Path | None = None, **extra) -> dict:
-    env = dict(os.environ)
+    env = dict(_ENV0)
     if cache is not None:
         env["XDG_CACHE_HOME"] = str(cache)
     env.update({k: str(v) for k, v in extra.items()})

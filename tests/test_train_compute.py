@@ -185,3 +185,26 @@ def test_a_worker_that_runs_other_gpchoreo_code_is_refused():
     assert _on_worker(code_fingerprint(), divmod, 7, 2) == (3, 1)
     with pytest.raises(ParameterError, match="other gpchoreo code"):
         _on_worker("0" * 64, divmod, 7, 2)
+
+
+def test_glibc_reuses_freed_memory_on_a_dask_worker_and_gets_its_settings_back():
+    """Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which freezes glibc's mmap threshold at
+    128 KiB (the tasks took 1.65x the CPU): a task there runs with glibc's usual reuse, and the worker's own
+    settings come back after it. What counts is the environment the process started with, not os.environ."""
+    import subprocess
+    import sys
+
+    code = ("import os; os.environ['MALLOC_TRIM_THRESHOLD_'] = '1'; from gpchoreo.learn import compute as c; "
+            "d = c._dask_malloc(); print(None if d is None else d[1]); "
+            "cm = c._roomy_malloc(); cm.__enter__(); inner = c._roomy_malloc(); inner.__enter__(); "
+            "n = c._malloc_users; inner.__exit__(None, None, None); cm.__exit__(None, None, None); "
+            "print(n, c._malloc_users)")
+    seen = {}
+    for name, extra in (("plain", {}), ("dask", {"MALLOC_TRIM_THRESHOLD_": "65536"}),
+                        ("own mmap", {"MALLOC_TRIM_THRESHOLD_": "65536", "MALLOC_MMAP_THRESHOLD_": "1048576"})):
+        env = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")} | extra
+        seen[name] = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                    check=True).stdout.split()
+    assert seen["plain"] == ["None", "0", "0"]            # os.environ set later: glibc never saw it
+    assert seen["own mmap"] == ["None", "0", "0"]
+    assert seen["dask"] == ["65536", "2", "0"]            # nested tasks: tuned once, restored after the last

@@ -13,7 +13,9 @@ here: the products are small and the workers already use every core.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -82,11 +84,71 @@ class InlineRunner:
     def next_done(self):
         """``(handle, result)`` of the next task (its exception propagates)."""
         handle, fn, args = self._todo.pop(0)
-        with one_blas_thread():
+        with training_numerics():
             return handle, fn(*args)
 
     def close(self, wait: bool = True):
         self._todo.clear()
+
+
+#: glibc's mallopt parameters, its static mmap threshold (what it keeps once a threshold is set), and ours.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_GLIBC_MMAP_THRESHOLD = 128 * 1024
+_ROOMY = {"mmap": 32 * 1024 * 1024, "trim": 64 * 1024 * 1024}
+_malloc_lock = threading.Lock()
+_malloc_users = 0
+
+
+def _dask_malloc():
+    """glibc (ctypes) and its trim threshold when this process started with a trim threshold and no mmap one.
+
+    Dask's nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``; setting it also freezes glibc's
+    mmap threshold at 128 KiB, so every temporary array above that is mapped and unmapped afresh, page
+    faults and all. The per-motion tasks, made of such temporaries, took 1.65x the CPU time there that
+    they take in a plain process (``benchmarks/train.py``). What glibc read is the environment the process
+    started with (``/proc/self/environ``), not ``os.environ``: starting a LocalCluster sets the variable
+    in ``os.environ`` of the process that starts it, whose own malloc never saw it.
+    """
+    try:
+        with open("/proc/self/environ", "rb") as f:
+            start = dict(v.split(b"=", 1) for v in f.read().split(b"\0") if b"=" in v)
+        if b"MALLOC_MMAP_THRESHOLD_" in start:
+            return None
+        trim = int(start[b"MALLOC_TRIM_THRESHOLD_"])
+        import ctypes
+        libc = ctypes.CDLL("libc.so.6")
+        return (libc, trim) if hasattr(libc, "mallopt") and hasattr(libc, "malloc_trim") else None
+    except (KeyError, ValueError, OSError):   # no such setting, not Linux, or not glibc
+        return None
+
+
+@contextlib.contextmanager
+def _roomy_malloc():
+    """Within: glibc keeps freed memory for reuse, as it does by default; after the last task: Dask's settings.
+
+    The worker's own thresholds come back (the environment's trim threshold, glibc's static 128 KiB mmap
+    threshold) and the memory kept is handed back to the system (``malloc_trim``), as Dask wants.
+    """
+    global _malloc_users
+    dask = _dask_malloc()
+    if dask is None:
+        yield
+        return
+    libc, trim = dask
+    with _malloc_lock:
+        if _malloc_users == 0:
+            libc.mallopt(_M_MMAP_THRESHOLD, _ROOMY["mmap"])
+            libc.mallopt(_M_TRIM_THRESHOLD, _ROOMY["trim"])
+        _malloc_users += 1
+    try:
+        yield
+    finally:
+        with _malloc_lock:
+            _malloc_users -= 1
+            if _malloc_users == 0:
+                libc.mallopt(_M_MMAP_THRESHOLD, _GLIBC_MMAP_THRESHOLD)
+                libc.mallopt(_M_TRIM_THRESHOLD, trim)
+                libc.malloc_trim(0)
 
 
 def one_blas_thread():
@@ -100,11 +162,18 @@ def one_blas_thread():
     return threadpool_limits(1)
 
 
+@contextlib.contextmanager
+def training_numerics():
+    """One BLAS thread (:func:`one_blas_thread`) and glibc's usual reuse of freed memory (:func:`_roomy_malloc`)."""
+    with one_blas_thread(), _roomy_malloc():
+        yield
+
+
 def _limit_threads():
-    """One BLAS thread per worker for good (:func:`one_blas_thread`); Ctrl-C is the parent's."""
+    """A pool worker's :func:`training_numerics` for good (the process is ours); Ctrl-C is the parent's."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent stops the pool; a worker must not die of it
-    one_blas_thread()
+    training_numerics().__enter__()
 
 
 def _start_context(preload):
@@ -185,14 +254,15 @@ def _on_worker(code: str, fn, *args):
     """``fn(*args)`` on a Dask worker, on one BLAS thread; refused where the worker runs other gpchoreo code.
 
     A worker with another copy of gpchoreo (an older install, another checkout on its path) computes
-    other bar models, and the style would silently differ from the one this process would train.
+    other bar models, and the style would silently differ from the one this process would train. The
+    task runs with glibc's usual reuse of freed memory (:func:`_roomy_malloc`).
     """
     from .motion_bars import code_fingerprint
     if code_fingerprint() != code:
         import gpchoreo
         raise ParameterError(f"a Dask worker runs other gpchoreo code ({os.path.dirname(gpchoreo.__file__)}) than "
                              f"this process: install the same gpchoreo on every worker")
-    with one_blas_thread():
+    with training_numerics():
         return fn(*args)
 
 

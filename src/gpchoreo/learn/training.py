@@ -301,8 +301,8 @@ def train_style(entries: list[CorpusEntry], encoder=None, n_phases: int = N_PHAS
     ParameterError
         When no dance yields a usable bar (the report's reasons are in the message).
     """
-    from .compute import one_blas_thread
-    with one_blas_thread():   # the same bytes whatever the BLAS thread count (see learn.compute)
+    from .compute import training_numerics
+    with training_numerics():   # the same bytes whatever the BLAS thread count (see learn.compute)
         return _train_style(entries, encoder, n_phases, seed, max_clusters, mirror, compute)
 
 
