@@ -18,7 +18,8 @@ process, timed from outside), as ratios and per-frame costs in one run:
 1. the shared corpus on an empty cache, all cores (the cold time);
 2. the same with that cache warm and one dance added (its entry removed): only that dance is computed;
 3. ``--no-cache --jobs 1`` against ``--no-cache --jobs 2``;
-4. a two-worker LocalCluster (processes; ``--dask ADDRESS``) against the pool, with the same bytes;
+4. a two-worker LocalCluster (processes; ``--dask ADDRESS``) against the pool, with the same bytes: its first
+   run (the workers import gpchoreo and its libraries) and the next one;
 5. the paper's scale: copies of the shared corpus to >= 640,000 frames, each copy's keys shifted by
    1, 2, 3, ... frames (its song offset with them), so that no two files are the same, with
    ``--no-cache``; then what the randomised PCA and the sampled X-means (the choices beyond 3,000 curve
@@ -415,8 +416,11 @@ def corpus_figures(args) -> None:
         j2 = _train(corpus, tmp / "j2.npz", "--no-cache", "--jobs", "2", cache=tmp / "none")
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                       silence_logs=40) as cluster:
+            # the first run's workers import gpchoreo and its libraries; a cluster serves many runs
             dask = _train(corpus, tmp / "dask.npz", "--no-cache", "--dask", cluster.scheduler_address,
                           cache=tmp / "none")
+            dask2 = _train(corpus, tmp / "dask2.npz", "--no-cache", "--dask", cluster.scheduler_address,
+                           cache=tmp / "none")
             copies = math.ceil(args.paper_frames / frames_1x)
             paper_manifest, paper_frames = write_copies(tmp / "paper", copies)
             paper = _train(paper_manifest, tmp / "paper.npz", "--no-cache", cache=tmp / "none")
@@ -432,7 +436,7 @@ def corpus_figures(args) -> None:
         cost = clustering_cost(tmp / "paper.npz")
         dance_cold, dance_warm = first_dance(tmp)
         same = {name: (tmp / f"{name}.npz").read_bytes() == (tmp / "cold.npz").read_bytes()
-                for name in ("warm", "j1", "j2", "dask")}
+                for name in ("warm", "j1", "j2", "dask", "dask2")}
         for name in [n for n, ok in same.items() if not ok]:
             print(f"{name}: arrays that differ from the cold run's: {_differ(tmp / f'{name}.npz', tmp / 'cold.npz')}")
     finally:
@@ -450,8 +454,10 @@ def corpus_figures(args) -> None:
         ("1x --no-cache --jobs 1", frames_1x, j1, f"same bytes: {same['j1']}"),
         ("1x --no-cache --jobs 2", frames_1x, j2,
          f"{j1 / j2:.2f}x as fast as --jobs 1 (target >= 1.7), same bytes: {same['j2']}"),
-        ("1x --no-cache LocalCluster 2 workers", frames_1x, dask,
+        ("1x --no-cache LocalCluster 2 workers, 1st run", frames_1x, dask,
          f"{j2 / dask:.2f} of the pool's speed (target >= 0.8), same bytes: {same['dask']}"),
+        ("1x --no-cache LocalCluster, next run", frames_1x, dask2,
+         f"{j2 / dask2:.2f} of the pool's speed (workers warm), same bytes: {same['dask2']}"),
         (f"paper scale ({copies} shifted copies) --no-cache", paper_frames, paper,
          f"target <= 47 us/frame and <= 30 s"),
     ] + [(name, f, s, "") for name, f, s in scale_rows]

@@ -208,3 +208,19 @@ def test_glibc_reuses_freed_memory_on_a_dask_worker_and_gets_its_settings_back()
     assert seen["plain"] == ["None", "0", "0"]            # os.environ set later: glibc never saw it
     assert seen["own mmap"] == ["None", "0", "0"]
     assert seen["dask"] == ["65536", "2", "0"]            # nested tasks: tuned once, restored after the last
+
+
+def _blas_threads() -> list:
+    from threadpoolctl import threadpool_info
+    import gc
+    gc.collect()     # a context collected unexited would undo the limit
+    return sorted({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+
+
+def test_a_pool_worker_keeps_one_blas_thread():
+    runner = PoolRunner(2, preload=("scipy.linalg",))
+    try:
+        handles = [runner.submit(_blas_threads) for _ in range(2)]
+        assert sorted(runner.next_done()[1] for _ in handles) == [[1], [1]]
+    finally:
+        runner.close()

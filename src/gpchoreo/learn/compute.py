@@ -14,6 +14,8 @@ here: the products are small and the workers already use every core.
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import os
 import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -173,7 +175,12 @@ def _limit_threads():
     """A pool worker's :func:`training_numerics` for good (the process is ours); Ctrl-C is the parent's."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent stops the pool; a worker must not die of it
-    training_numerics().__enter__()
+    global _worker_numerics
+    _worker_numerics = training_numerics()   # kept: a context collected unexited would close, undoing it
+    _worker_numerics.__enter__()
+
+
+_worker_numerics = None
 
 
 def _start_context(preload):
@@ -250,6 +257,22 @@ class PoolRunner:
         self._pool.shutdown(wait=wait, cancel_futures=True)
 
 
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Digest of gpchoreo's own source and the numeric libraries' versions: new code, new cache keys, and a
+    Dask worker whose digest differs is refused (:func:`_on_worker`)."""
+    from pathlib import Path
+
+    import numpy as np
+    import scipy
+
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
+    for p in sorted(root.rglob("*.py")):
+        h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
 def _on_worker(code: str, fn, *args):
     """``fn(*args)`` on a Dask worker, on one BLAS thread; refused where the worker runs other gpchoreo code.
 
@@ -257,11 +280,10 @@ def _on_worker(code: str, fn, *args):
     other bar models, and the style would silently differ from the one this process would train. The
     task runs with glibc's usual reuse of freed memory (:func:`_roomy_malloc`).
     """
-    from .motion_bars import code_fingerprint
     if code_fingerprint() != code:
-        import gpchoreo
-        raise ParameterError(f"a Dask worker runs other gpchoreo code ({os.path.dirname(gpchoreo.__file__)}) than "
-                             f"this process: install the same gpchoreo on every worker")
+        package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        raise ParameterError(f"a Dask worker runs other gpchoreo code ({package}) than this process: install the "
+                             f"same gpchoreo on every worker")
     with training_numerics():
         return fn(*args)
 
@@ -272,7 +294,6 @@ class DaskRunner:
     def __init__(self, client):
         from distributed import as_completed
 
-        from .motion_bars import code_fingerprint
         self.client = client
         self._code = code_fingerprint()
         self._done = as_completed(loop=client.loop)

@@ -9,7 +9,6 @@ phases, its travel per bar, its hyperparameters.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import GpchoreoError
+from .compute import code_fingerprint
 from .corpus import CorpusEntry
 
 
@@ -207,18 +207,6 @@ def song_grid_task(name: str, data: bytes | None = None):
 
 #: Kinds of cache entries (folders in the cache).
 MOTION_KIND, SONG_KIND = "motion-bars", "song-grid"
-
-
-@functools.lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """Digest of gpchoreo's own source and the numeric libraries' versions: new code, new keys."""
-    import scipy
-
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
-    for p in sorted(root.rglob("*.py")):
-        h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes() + b"\0")
-    return h.hexdigest()
 
 
 def _digest(obj) -> str:
