@@ -3,9 +3,9 @@
 Makes the README's Figures rows "bar GP fit, gpchoreo vs scikit-learn loop (1590 real bars)", "held-out
 frames (every 4th left out), GP prediction error", and the table of "Training at scale"::
 
-    python benchmarks/train.py                 # both parts, about 5 minutes
+    python benchmarks/train.py                 # both parts, about 2 minutes
     python benchmarks/train.py --part gp       # the GP rows only, about 1 minute
-    python benchmarks/train.py --part corpus   # the training rows only, 3-4 minutes on a quiet machine
+    python benchmarks/train.py --part corpus   # the training rows only, about 1 minute on a quiet machine
 
 ``--part gp``: "bars" are fixed windows over every real dance in ../shared/data (corpus.toml [[dance]]): 60
 frames (one bar at 120 BPM, the dance loops' tempo) for throughput and held-out error, and 56.25-frame bars
