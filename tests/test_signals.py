@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gpchoreo.io import interrupts
@@ -27,12 +28,26 @@ def _wait_until_catching(proc, sig, timeout=60.0):
         time.sleep(0.02)
 
 
+@pytest.fixture(scope="module")
+def long_song(tmp_path_factory, data_dir):
+    """A 12-minute WAV: a real 4-minute song three times over, so that no machine dances it within the delays.
+
+    A 4-minute song was once long enough; a faster start-up made it finish inside the 1.5 s, and the signal
+    then landed after the output was complete, testing nothing.
+    """
+    import soundfile
+
+    from gpchoreo.io.audio import load_audio
+
+    samples, sr = load_audio(data_dir / "songs_more/ballroom_R_7.mp3", sr=22050)
+    path = tmp_path_factory.mktemp("long_song") / "long.wav"
+    soundfile.write(path, np.tile(samples, 3), sr)
+    return path
+
+
 @pytest.mark.parametrize("sig, delay, code", [(signal.SIGTERM, 0.3, 143), (signal.SIGINT, 1.5, 130)])
-def test_a_signal_mid_dance_leaves_nothing(tmp_path, data_dir, sig, delay, code):
-    # a 4-minute song: on a quiet machine WAVEFILE's 90 s are danced and written within the 1.5 s, and a Ctrl-C
-    # then lands in the interpreter's exit, after the output is complete
-    song = data_dir / "songs_more/ballroom_R_7.mp3"
-    proc = subprocess.Popen([sys.executable, "-m", "gpchoreo", "-q", "dance", str(song), "-o", "out.vmd"],
+def test_a_signal_mid_dance_leaves_nothing(tmp_path, long_song, sig, delay, code):
+    proc = subprocess.Popen([sys.executable, "-m", "gpchoreo", "-q", "dance", str(long_song), "-o", "out.vmd"],
                             cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     _wait_until_catching(proc, sig)   # before that, the signal would kill Python the default way
     time.sleep(delay)
