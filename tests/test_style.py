@@ -64,6 +64,25 @@ def test_save_load_round_trip(small_style, tmp_path):
         assert all(z[n].dtype != object for n in z.files)
 
 
+def test_a_style_file_has_the_same_bytes_every_time_and_stores_its_member_curves(small_style, tmp_path, monkeypatch):
+    import time
+
+    style, _ = small_style
+    save_style(style, tmp_path / "a.npz")
+    later = time.time() + 86400 * 400            # a zip member written with the clock's date would differ
+    monkeypatch.setattr(time, "time", lambda: later)
+    save_style(style, tmp_path / "b.npz")
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    with zipfile.ZipFile(tmp_path / "a.npz") as zf:
+        kinds = {i.filename: i.compress_type for i in zf.infolist()}
+    assert kinds.pop("member_curves.npy") == zipfile.ZIP_STORED
+    assert set(kinds.values()) == {zipfile.ZIP_DEFLATED}
+    # the arrays are the ones np.savez_compressed would have written
+    with np.load(tmp_path / "a.npz", allow_pickle=False) as z:
+        assert np.array_equal(z["member_curves"], style.member_curves.astype(np.float16))
+        assert np.array_equal(z["member_cluster"], style.member_cluster.astype(np.int32))
+
+
 def test_damaged_and_foreign_style_files_are_refused(small_style, tmp_path):
     style, _ = small_style
     good = tmp_path / "good.npz"

@@ -49,6 +49,8 @@ ARRAYS = {
     "member_twin": ("i", 1),       # (N,) -1 for a bar as danced, else the member it is the left-right mirror image of
     "member_travel": ("h", 2),     # (N, d) float16: each bar's horizontal travel (X, Z of its position bones), else 0
 }
+#: Arrays written uncompressed: deflate shrinks float16 curves by a fifth only, slowly.
+STORED = {"member_curves"}
 #: Arrays a style file may lack (written by an older gpchoreo): loaded as zeros (no travel: a dancer on the spot).
 OPTIONAL = {"member_travel"}
 
@@ -311,7 +313,14 @@ def save_style(style: Style, path, inputs=()) -> None:
         arrays[name] = a.astype({"f": np.float32, "h": np.float16}.get(kind, np.int32))
     arrays["metadata"] = np.frombuffer(json.dumps(meta, ensure_ascii=False).encode("utf-8"), dtype=np.uint8)
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    with zipfile.ZipFile(buf, "w") as zf:   # what np.savez_compressed writes (1980 dates: the same bytes), but ...
+        for name, a in arrays.items():
+            member = zipfile.ZipInfo(name + ".npy")
+            # ... the member curves stored: deflate took their float16s to 81 % of their size in 0.17 s of a
+            # warm re-train's 1.3 s (np.load reads either kind of member)
+            member.compress_type = zipfile.ZIP_STORED if name in STORED else zipfile.ZIP_DEFLATED
+            with zf.open(member, "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, a, allow_pickle=False)
     with atomic_write(path, "wb", inputs=inputs) as f:
         f.write(buf.getvalue())
 
