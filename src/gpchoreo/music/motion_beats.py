@@ -75,7 +75,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter, uniform_filter1d
 from numpy.lib.stride_tricks import sliding_window_view
-from scipy.spatial.distance import cdist
 
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
@@ -429,6 +428,7 @@ def _downbeat_scores(p: np.ndarray, hits: np.ndarray, fps: float, beat_frames: n
     rel = p - p[:, :1]
     pose = np.stack([rel[int(round(f))].ravel() for f in bf])
     nb = pose.shape[0]
+    from scipy.spatial.distance import cdist   # here: 0.05 s to import, and a grid from a song never needs it
     d = cdist(pose, pose)   # (nb, nb) Euclidean, without an (nb, nb, dims) temporary
     nov = np.zeros(nb)
     L = meter
