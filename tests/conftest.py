@@ -24,6 +24,20 @@ def _private_cache_folder(tmp_path_factory):
         os.environ["XDG_CACHE_HOME"] = old
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _ctrl_c_as_in_a_terminal():
+    """Ctrl-C reaches the tests and the commands they start, even when the suite itself was started in the
+    background (`pytest &` in a script): a shell starts such a job with SIGINT ignored, every child inherits
+    that, and the tests of what Ctrl-C does would then wait for a signal that never arrives."""
+    import signal
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    if previous is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _corpus():
     with open(DATA / "corpus.toml", "rb") as f:
         return tomllib.load(f)
