@@ -161,6 +161,19 @@ def _plan_sections(rng, meter):
     return sections
 
 
+def fit_bars(bars, beat_bpm, max_seconds: float):
+    """The whole bars of a song (and their beats' tempi) that start before ``max_seconds``, plus one beat."""
+    sec = np.cumsum(60.0 / beat_bpm)
+    n_beats = int(np.searchsorted(sec, max_seconds)) + 1
+    keep, total = [], 0
+    for bar in bars:
+        if total + bar[0] > n_beats:
+            break
+        keep.append(bar)
+        total += bar[0]
+    return keep, beat_bpm[:total]
+
+
 def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int], groove_fills: list[int],
             max_seconds: float = 150.0) -> tuple[mido.MidiFile, dict]:
     """A song in MIDI with drums from a Groove performance, bass, chords and a melody, and its own grid.
@@ -201,16 +214,8 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
     if rng.random() < 0.1:  # an accelerando into a chorus
         j = int(rng.integers(0, max(1, len(beat_bpm) - 16)))
         beat_bpm[j:j + 16] *= np.linspace(0.85, 1.0, 16)
-    # keep the song within max_seconds
-    sec = np.cumsum(60.0 / beat_bpm)
-    n_beats = int(np.searchsorted(sec, max_seconds)) + 1
-    bars_keep, total = [], 0
-    for bar in bars:
-        if total + bar[0] > n_beats:
-            break
-        bars_keep.append(bar)
-        total += bar[0]
-    bars, beat_bpm = bars_keep, beat_bpm[:total]
+    bars, beat_bpm = fit_bars(bars, beat_bpm, max_seconds)
+    sec, total = np.cumsum(60.0 / beat_bpm), beat_bpm.size
 
     # instruments
     key = int(rng.integers(0, 12))
@@ -228,11 +233,6 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
     jitter = rng.uniform(0.0, 0.012)  # seconds of timing noise of the composed parts
 
     notes = []  # (start in beats, length in beats, channel, pitch, velocity)
-
-    def swung(pos):
-        frac = pos % 1.0
-        return pos - frac + (swing * 2 * frac if frac <= 0.5 else swing + (frac - 0.5) * 2 * (1 - swing)) \
-            if sub == 2 else pos
 
     start = 0
     gi = int(rng.integers(0, max(1, len(gbars))))
@@ -304,9 +304,48 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
                     pos += length
         start += nb
 
-    # to MIDI: a tempo at every beat, a time signature at every change of bar length
+    mid = write_song(rng, bars, beat_bpm, compound, [inst["bass"], inst["chords"], inst["lead"]], inst["kit"],
+                     notes, swing, jitter)
+    desc = {"meter": meter_kind, "bpm": round(bpm, 2), "swing": round(swing, 3), "sections": sections,
+            "instruments": inst, "chords": str(chord_style), "bass": str(bass_style), "groove": groove,
+            "drum_patterns": bool(use_pattern), "ritardando_beats": n_rit, "seconds": float(sec[total - 1])}
+    return mid, desc
+
+
+def write_song(rng: np.random.Generator, bars, beat_bpm, compound: bool, programs, kit: int, notes, swing: float,
+               jitter: float) -> mido.MidiFile:
+    """A composed song as a MIDI file: a tempo at every beat, a time signature at every change of bar length.
+
+    Parameters
+    ----------
+    rng : numpy Generator
+        Draws the timing jitter and velocity noise of the notes.
+    bars : list of [beats in bar, section kind, last bar of its section]
+    beat_bpm : ndarray of float, shape (n_beats,)
+        Tempo of every beat, BPM.
+    compound : bool
+        The beat is a dotted quarter (6/8, 12/8 bars) rather than a quarter.
+    programs : list of int
+        GM program of channels 0, 1, ...; each channel gets its own track (the drums, channel 9, share
+        track 0).
+    kit : int
+        GM percussion kit (program on channel 9).
+    notes : list of (start in beats, length in beats, channel, pitch, velocity)
+    swing : float
+        Where the off-beat eighth falls within the beat (0.5 = straight; only without compound beats).
+    jitter : float
+        Timing noise of the pitched parts, seconds (standard deviation).
+    """
+    quarters_per_beat = 1.5 if compound else 1.0
+    sub = 3 if compound else 2
+
+    def swung(pos):
+        frac = pos % 1.0
+        return pos - frac + (swing * 2 * frac if frac <= 0.5 else swing + (frac - 0.5) * 2 * (1 - swing)) \
+            if sub == 2 else pos
+
     mid = mido.MidiFile(ticks_per_beat=TPB)
-    meta, tracks = mido.MidiTrack(), [mido.MidiTrack() for _ in range(3)]
+    meta, tracks = mido.MidiTrack(), [mido.MidiTrack() for _ in programs]
     mid.tracks.append(meta)
     ev = []  # (tick, order, track index (-1 = meta), message)
     beat_ticks = int(round(TPB * quarters_per_beat))
@@ -322,10 +361,9 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
             ev.append((tick, 1, -1, mido.MetaMessage("set_tempo", tempo=us)))
             tick += beat_ticks
             b_index += 1
-    programs = [inst["bass"], inst["chords"], inst["lead"]]
     for ch, p in enumerate(programs):
         ev.append((0, 2, ch, mido.Message("program_change", channel=ch, program=p)))
-    ev.append((0, 2, 0, mido.Message("program_change", channel=9, program=inst["kit"])))
+    ev.append((0, 2, 0, mido.Message("program_change", channel=9, program=kit)))
     sec_per_beat = 60.0 / np.mean(beat_bpm)
     for pos, length, ch, pitch, v in notes:
         p = swung(pos) if ch != 9 else pos
@@ -338,7 +376,7 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
         ev.append((t1, 3, tr, mido.Message("note_off", channel=ch, note=int(pitch), velocity=0)))
     ev.append((tick, 5, -1, mido.MetaMessage("end_of_track")))
     ev.sort(key=lambda e: (e[0], e[1]))
-    last = {-1: 0, 0: 0, 1: 0, 2: 0}
+    last = {k: 0 for k in range(-1, len(programs))}
     for t, _, tr, msg in ev:
         target = meta if tr == -1 else tracks[tr]
         if msg.type == "end_of_track":
@@ -346,7 +384,4 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
         target.append(msg.copy(time=t - last[tr]))
         last[tr] = t
     mid.tracks.extend(tracks)
-    desc = {"meter": meter_kind, "bpm": round(bpm, 2), "swing": round(swing, 3), "sections": sections,
-            "instruments": inst, "chords": str(chord_style), "bass": str(bass_style), "groove": groove,
-            "drum_patterns": bool(use_pattern), "ritardando_beats": n_rit, "seconds": float(sec[total - 1])}
-    return mid, desc
+    return mid

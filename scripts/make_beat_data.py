@@ -43,6 +43,7 @@ from scipy import signal
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import beat_arrange  # noqa: E402
+import beat_styles  # noqa: E402
 import mido  # noqa: E402
 
 from gpchoreo.music.beat_net import FPS, NET_SR, log_mel  # noqa: E402
@@ -53,6 +54,8 @@ LICENCES = {
     "groove": "Groove MIDI Dataset (Gillick, Roberts, Engel, Eck, Bamman 2019), CC BY 4.0",
     "freedoom": "Freedoom 0.12.1 music (Debian package freedoom), BSD-style 3-clause licence",
     "composed": "composed by this script (gpchoreo, MIT) over Groove MIDI Dataset drums (CC BY 4.0)",
+    "styled": "composed by this script in a named style (gpchoreo, MIT), some over Groove MIDI Dataset drums "
+              "(CC BY 4.0)",
     "FluidR3_GM.sf2": "FluidR3_GM soundfont (Frank Wen; Debian fluid-soundfont-gm), MIT",
     "MuseScore_General_Lite.sf3": "MuseScore_General Lite soundfont (S. Christian Collins; Debian "
                                   "musescore-general-soundfont-small), MIT",
@@ -63,6 +66,10 @@ GROOVE_SHARE = 0.15     # of --hours: Groove performances alone; freedoom's song
 COMPOSED_SECONDS = 110.0
 SHARD_PIECES = 40
 VAL_SHARE = 0.06        # pieces kept out of training (by index, from the seed)
+# recipe 2 (data v2): styled songs (scripts/beat_styles.py) and Groove performances alone, no freedoom (its
+# songs are in the first set already); Groove's 3/4 and 6/8 performances are always among them
+STYLED_SECONDS = 180.0
+GROOVE_SHARE_2 = 0.08
 
 
 # ------------------------------------------------------------------------------------------ sources
@@ -100,6 +107,37 @@ def groove_table():
     return [r for r in rows if r["time_signature"] in ("4-4", "3-4", "6-8")]
 
 
+def _seed_and_split(pieces, rng):
+    """Number the pieces, give each its own seed and keep VAL_SHARE of them out of training."""
+    for i, p in enumerate(pieces):
+        p["index"] = i
+        p["seed"] = int(rng.integers(2**31))
+    val = set(rng.permutation(len(pieces))[: max(1, int(VAL_SHARE * len(pieces)))].tolist())
+    for p in pieces:
+        p["split"] = "val" if p["index"] in val else "train"
+    return pieces
+
+
+def plan2(seed: int, hours: float):
+    """Recipe 2's pieces (dicts), deterministic from ``seed``: styled songs and Groove performances alone."""
+    rng = np.random.default_rng(seed)
+    beats = [r for r in groove_table() if r["beat_type"] == "beat" and float(r["duration"]) >= 20]
+    triple = [r for r in beats if r["time_signature"] != "4-4"]
+    quad = [r for r in beats if r["time_signature"] == "4-4"]
+    n_groove = int(GROOVE_SHARE_2 * hours * 3600 / CROP_SECONDS["groove"])
+    chosen = triple + [quad[k] for k in rng.permutation(len(quad))[:max(0, n_groove - len(triple))]]
+    pieces = [{"kind": "groove", "file": r["midi_filename"], "meter": r["time_signature"],
+               "seconds": min(CROP_SECONDS["groove"], float(r["duration"]))} for r in chosen]
+    budget = hours * 3600 - sum(p["seconds"] for p in pieces)
+    names = sorted(beat_styles.STYLES)
+    w = np.array([beat_styles.STYLES[n]["weight"] for n in names])
+    while budget > 0:
+        style = names[int(rng.choice(len(names), p=w / w.sum()))]
+        pieces.append({"kind": "styled", "style": style, "seconds": STYLED_SECONDS})
+        budget -= 140.0  # about what a styled song lasts (they stop at a bar line before STYLED_SECONDS)
+    return _seed_and_split(pieces, rng)
+
+
 # ------------------------------------------------------------------------------------------ planning
 def plan(root: Path, seed: int, hours: float):
     """The list of pieces (dicts), deterministic from ``seed``."""
@@ -118,13 +156,7 @@ def plan(root: Path, seed: int, hours: float):
     while budget > 0:
         pieces.append({"kind": "composed", "seconds": COMPOSED_SECONDS})
         budget -= COMPOSED_SECONDS
-    for i, p in enumerate(pieces):
-        p["index"] = i
-        p["seed"] = int(rng.integers(2**31))
-    val = set(rng.permutation(len(pieces))[: max(1, int(VAL_SHARE * len(pieces)))].tolist())
-    for p in pieces:
-        p["split"] = "val" if p["index"] in val else "train"
-    return pieces
+    return _seed_and_split(pieces, rng)
 
 
 # ------------------------------------------------------------------------------------------ rendering
@@ -140,7 +172,9 @@ def render(mid_path: Path, sf2: Path, rng, tmp: Path) -> np.ndarray:
     cmd = ["fluidsynth", "-ni", "-q", "-r", str(NET_SR), "-g", f"{rng.uniform(0.3, 0.8):.2f}",
            "-o", f"synth.reverb.active={int(rng.random() < 0.7)}", "-o", f"synth.reverb.room-size={room:.2f}",
            "-o", f"synth.reverb.level={rng.uniform(0.2, 0.9):.2f}",
-           "-o", f"synth.chorus.active={int(rng.random() < 0.4)}", "-F", str(wav), str(sf2), str(mid_path)]
+           "-o", f"synth.chorus.active={int(rng.random() < 0.4)}",
+           "-o", "synth.dynamic-sample-loading=1",  # loads only the samples a song uses: same output, faster
+           "-F", str(wav), str(sf2), str(mid_path)]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=600)
     y, sr = sf.read(wav, dtype="float32", always_2d=True)
     assert sr == NET_SR, sr
@@ -216,6 +250,27 @@ def augment(y: np.ndarray, rng, sr: int = NET_SR):
     return y.astype(np.float32), what
 
 
+def augment2(y: np.ndarray, rng, sr: int = NET_SR):
+    """Recipe 2's mixing variety: a spectral tilt and more EQ before :func:`augment`."""
+    what = {}
+    y = y.astype(np.float64)
+    if rng.random() < 0.5:  # a tilt: a first-order low or high shelf, +-9 dB
+        fc = float(np.exp(rng.uniform(np.log(200), np.log(3000))))
+        g = float(rng.uniform(-9, 9))
+        lo = signal.sosfilt(signal.butter(1, fc, "lowpass", fs=sr, output="sos"), y)
+        y = y + (10 ** (g / 20) - 1) * lo
+        what["tilt"] = [round(fc), round(g, 1)]
+    for _ in range(int(rng.integers(0, 3))):
+        f0 = float(np.exp(rng.uniform(np.log(40), np.log(10000))))
+        g = float(rng.uniform(-14, 14))
+        b, a = _biquad_peak(f0, g, rng.uniform(0.4, 3.0), sr)
+        y = signal.lfilter(b, a, y)
+        what.setdefault("eq2", []).append([round(f0), round(g, 1)])
+    y, more = augment((y / (np.max(np.abs(y)) + 1e-9)).astype(np.float32), rng, sr)
+    what.update(more)
+    return y, what
+
+
 def make_piece(args):
     """Render one piece: (features float16, beat times, beat numbers, manifest entry)."""
     piece, root, grooves_files, beat_idx, fill_idx = args
@@ -233,6 +288,11 @@ def make_piece(args):
             kit = int(rng.choice(beat_arrange.KITS))
             mid.tracks[0].insert(0, mido.Message("program_change", channel=9, program=kit, time=0))
             entry["kit"] = kit
+        elif piece["kind"] == "styled":
+            grooves = beat_arrange.Grooves(grooves_files)
+            mid, desc = beat_styles.compose_styled(rng, grooves, beat_idx, fill_idx, max_seconds=STYLED_SECONDS,
+                                                   style=piece["style"])
+            entry["composed"] = desc
         else:
             grooves = beat_arrange.Grooves(grooves_files)
             mid, desc = beat_arrange.compose(rng, grooves, beat_idx, fill_idx, max_seconds=PIECE_SECONDS)
@@ -241,13 +301,13 @@ def make_piece(args):
         mid.save(path)
         y = render(path, font, rng, tmp)
     times, numbers = beat_arrange.midi_grid(mid, end_seconds=y.size / NET_SR)
-    crop = CROP_SECONDS.get(piece["kind"], PIECE_SECONDS)
+    crop = CROP_SECONDS.get(piece["kind"], STYLED_SECONDS + 10 if piece["kind"] == "styled" else PIECE_SECONDS)
     start = int(rng.integers(0, max(1, y.size - int(crop * NET_SR)))) if y.size > crop * NET_SR else 0
     y = y[start:start + int(crop * NET_SR)]
     keep = (times >= start / NET_SR) & (times <= (start + y.size) / NET_SR)
     times, numbers = times[keep] - start / NET_SR, numbers[keep]
     entry["crop_start"] = round(start / NET_SR, 4)
-    y, what = augment(y, rng)
+    y, what = augment2(y, rng) if piece["kind"] == "styled" else augment(y, rng)
     lead = float(rng.uniform(0, 2.0)) if rng.random() < 0.5 else 0.0  # a lead-in of silence
     if lead:
         y = np.concatenate([np.zeros(int(round(lead * NET_SR)), np.float32), y])
@@ -290,17 +350,28 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--set", default="set", help="the set's folder under --out (another seed: another folder)")
+    ap.add_argument("--recipe", type=int, default=1, choices=(1, 2),
+                    help="1: the first set (freedoom, Groove, beat_arrange.compose); 2: styled songs "
+                         "(beat_styles.compose_styled) and Groove performances, a third or more in triple meter")
+    ap.add_argument("--debs", type=Path, help="where the Debian packages are unpacked (default: --out)")
     a = ap.parse_args(argv)
-    root = fetch(a.out)
-    pieces = plan(root, a.seed, a.hours)
+    root = fetch(a.debs or a.out)
+    pieces = plan(root, a.seed, a.hours) if a.recipe == 1 else plan2(a.seed, a.hours)
     rows = groove_table()
     files = [GROOVE / r["midi_filename"] for r in rows if r["time_signature"] == "4-4"]
     types = [r["beat_type"] for r in rows if r["time_signature"] == "4-4"]
-    beat_idx = [i for i, t in enumerate(types) if t == "beat"]
     fill_idx = [i for i, t in enumerate(types) if t == "fill"]
+    if a.recipe == 1:
+        beat_idx = [i for i, t in enumerate(types) if t == "beat"]
+    else:  # per Groove style, for the styles that borrow Groove drums
+        styles = [r["style"].split("/")[0] for r in rows if r["time_signature"] == "4-4"]
+        beat_idx = {}
+        for i, (t, s) in enumerate(zip(types, styles)):
+            if t == "beat":
+                beat_idx.setdefault(s, []).append(i)
     out = a.out / a.set
     out.mkdir(parents=True, exist_ok=True)
-    manifest = {"seed": a.seed, "hours": a.hours, "fps": FPS, "sample_rate": NET_SR, "licences": LICENCES,
+    manifest = {"seed": a.seed, "hours": a.hours, "recipe": a.recipe, "fps": FPS, "sample_rate": NET_SR, "licences": LICENCES,
                 "pieces": []}
     jobs = [(p, root, files, beat_idx, fill_idx) for p in pieces]
     t0 = time.time()
