@@ -104,8 +104,11 @@ def targets(times, nums, n, t0=0.0, scale=1.0):
     return y
 
 
-def batch(data: Pieces, rng, size: int, length: int, mean, std):
-    """``size`` random crops of ``length`` frames, time-stretched; features, targets and a mask."""
+def batch(data: Pieces, rng, size: int, length: int, mean, std, aug: bool = False):
+    """``size`` random crops of ``length`` frames, time-stretched; features, targets and a mask.
+
+    With ``aug``, each crop also gets a random level (+-12 dB) and half of them a band of 2-15 mel bands set
+    to the training mean."""
     ids = np.array(data.train_ids)
     w = np.array([data.feats[i].shape[0] for i in ids], dtype=np.float64)
     x = np.zeros((size, length, mean.size), np.float32)
@@ -122,7 +125,15 @@ def batch(data: Pieces, rng, size: int, length: int, mean, std):
         lo = np.floor(src[:n]).astype(np.int64)
         frac = (src[:n] - lo)[:, None]
         seg = f[lo].astype(np.float32) * (1 - frac) + f[lo + 1].astype(np.float32) * frac
+        if aug:
+            # a level change: log1p(g * (e^x - 1)) is exactly the feature of the audio scaled in magnitude by g
+            g = float(10 ** (rng.uniform(-12, 12) / 20))
+            seg = np.log1p(g * np.expm1(seg))
         x[b, :n] = (seg - mean) / std
+        if aug and rng.random() < 0.5:  # a band of the spectrum lost (as by a filter or a missing instrument)
+            w0 = int(rng.integers(2, 16))
+            f0 = int(rng.integers(0, mean.size - w0))
+            x[b, :n, f0:f0 + w0] = 0.0
         y[b] = targets(data.beats[i], data.nums[i], length, t0=a / FPS, scale=s)
         y[b, n:] = 0
         m[b, :n] = 1
@@ -246,6 +257,11 @@ def main(argv=None):
     ap.add_argument("--every", type=float, default=5.0, help="minutes between checkpoints")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--channels", type=int, default=NetConfig.channels, help="a new run's block width")
+    ap.add_argument("--blocks", type=int, default=len(NetConfig.dilations),
+                    help="a new run's residual blocks (dilations 1, 2, 4, ...)")
+    ap.add_argument("--dropout", type=float, default=0.1)
+    ap.add_argument("--augment", action="store_true", help="random level and a masked band per crop")
     ap.add_argument("--export", type=Path, help="write the weights of --from to this .npz and stop")
     ap.add_argument("--from", dest="source", default="best", choices=["best", "last"])
     a = ap.parse_args(argv)
@@ -263,11 +279,11 @@ def main(argv=None):
 
     data = Pieces(a.data)
     last = a.checkpoints / "last.npz"
-    cfg = NetConfig()
+    cfg = NetConfig(channels=a.channels, dilations=tuple(2 ** k for k in range(a.blocks)))
     if last.exists():  # a resumed run keeps the network it started with
         with np.load(last, allow_pickle=False) as z:
             cfg = NetConfig(**json.loads(str(z["meta"]))["config"])
-    model = BeatTCN(cfg)
+    model = BeatTCN(cfg, dropout=a.dropout)
     opt = torch.optim.Adam(model.parameters(), lr=a.lr)
     step, best = 0, float("inf")
     if last.exists():
@@ -285,7 +301,7 @@ def main(argv=None):
         lr = a.lr * (0.02 + 0.98 * 0.5 * (1 + np.cos(np.pi * min(step, a.steps) / a.steps)))
         for g in opt.param_groups:
             g["lr"] = lr
-        x, y, m = batch(data, rng, a.batch, a.frames, mean, std)
+        x, y, m = batch(data, rng, a.batch, a.frames, mean, std, aug=a.augment)
         loss = loss_fn(model(x), y, m)
         opt.zero_grad()
         loss.backward()

@@ -87,3 +87,34 @@ def test_decode_gives_a_grid_and_refuses_silence():
     assert mir_eval.beat.f_measure(beats[numbers == 1], grid.downbeats) > 0.95
     with pytest.raises(NoBeatError):
         decode(np.zeros((50, 2)), FPS)
+
+
+def _sync(n, meter, phase, rng, strength):
+    """Per-beat DSP cues whose beat 1 is at ``phase`` by ``strength`` z units (the rest noise)."""
+    is_one = (np.arange(n) - phase) % meter == 0
+    cue = lambda: rng.standard_normal(n) + strength * is_one  # noqa: E731
+    sync = {k: cue() for k in ("low", "change", "change_pushed", "bass_change", "bass_change_pushed", "loud")}
+    sync["high"] = -cue()
+    sync["chroma"] = np.abs(rng.standard_normal((n, 12)))
+    sync["bass_chroma"] = np.abs(rng.standard_normal((n, 12)))
+    return sync
+
+
+def test_hybrid_bar_phase_weighs_the_network_against_the_dsp_cues():
+    from gpchoreo.music.net_tracker import hybrid_numbers
+
+    rng = np.random.default_rng(3)
+    n, fps = 48, 100
+    beats = 0.5 + 0.5 * np.arange(n)
+    act = np.full((int(beats[-1] * fps) + 100, 2), 0.05)
+    f = np.rint(beats * fps).astype(int)
+    act[f, 0] = 0.9
+    act[f[1::4], 1] = 0.9  # the network: beat 1 on the second beat
+    sync = _sync(n, 4, 3, rng, 0.6)  # the DSP's cues: on the fourth, weakly
+    net_only = hybrid_numbers(act, sync, beats, 4, net_weight=1.0, dsp_weight=0.0)
+    dsp_only = hybrid_numbers(act, sync, beats, 4, net_weight=0.0, dsp_weight=1.0)
+    assert list(net_only[:5]) == [4, 1, 2, 3, 4]
+    assert list(dsp_only[:5]) == [2, 3, 4, 1, 2]
+    # a network that is unsure (all beats alike) leaves the choice to the DSP's cues
+    act[f, 1] = 0.3
+    assert list(hybrid_numbers(act, sync, beats, 4)[:5]) == [2, 3, 4, 1, 2]

@@ -200,9 +200,9 @@ def bar_unity(chroma: np.ndarray, meter: int) -> np.ndarray:
     return out
 
 
-def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndarray:
-    """(meter,) how strongly the beats at each position look like downbeats (weighted mean z-score;
-    ``weights`` default :data:`PHASE_WEIGHTS`; the :data:`BAR_CUES` are computed here, for this meter)."""
+def downbeat_cue(sync: dict, meter: int, weights: dict | None = None) -> np.ndarray:
+    """(n_beats,) how much each beat looks like a downbeat: the weighted sum of the z-scored cues
+    (``weights`` default :data:`PHASE_WEIGHTS`; the :data:`BAR_CUES` are computed here, for this meter)."""
     n = sync["low"].size
     total = np.zeros(n)
     for k, w in (PHASE_WEIGHTS if weights is None else weights).items():
@@ -213,6 +213,14 @@ def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndar
         else:
             x = sync[k]
         total += w * _z(x)
+    return total
+
+
+def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndarray:
+    """(meter,) how strongly the beats at each position look like downbeats (the mean of
+    :func:`downbeat_cue` over the beats at each position)."""
+    total = downbeat_cue(sync, meter, weights)
+    n = total.size
     return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
 
 

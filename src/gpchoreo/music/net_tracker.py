@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import NoBeatError
-from .beat_decode import decode
+from .beat_decode import beat_values, decode, decode_bars, decode_beats
 from .beat_net import FPS, BeatNet, load_net
 from .beatgrid import BeatGrid
 
@@ -51,3 +51,92 @@ def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = No
         net = load_net(net)
     act = net.activations(y, sr)
     return decode(act, FPS, meters=(int(meter),) if meter else (3, 4), bpm_range=bpm_range, name=name)
+
+
+# ---------------------------------------------------------------------------------------------- hybrid
+#: The network's beats are decoded within this factor of the DSP tracker's tempo: the DSP's metrical-level
+#: checks choose the tempo octave, the network the beats within it. Chosen on the TUNE part of
+#: ``benchmarks/beats.py`` (``benchmarks/studies/net_hybrid.py``).
+OCTAVE_WINDOW = 1.25
+#: Weights of the network's downbeat evidence (its logit at each beat) and of the DSP's bar-phase cues
+#: (:func:`gpchoreo.music.meter.downbeat_cue`, z units) in the bar decoder. Chosen on TUNE as above.
+NET_WEIGHT = 1.0
+DSP_WEIGHT = 1.0
+
+
+def _logit(p: np.ndarray) -> np.ndarray:
+    p = np.clip(p, 1e-4, 1 - 1e-4)
+    return np.log(p / (1 - p))
+
+
+def hybrid_numbers(act: np.ndarray, sync: dict, beats: np.ndarray, meter: int, net_weight: float = NET_WEIGHT,
+                   dsp_weight: float = DSP_WEIGHT) -> np.ndarray:
+    """Beat numbers from the network's downbeat activation and the DSP's bar-phase cues together.
+
+    Parameters
+    ----------
+    act : ndarray of float, shape (T, 2)
+        The network's beat and downbeat activations at :data:`FPS`.
+    sync : dict
+        :func:`gpchoreo.music.meter.beat_sync` of ``beats``.
+    beats : ndarray of float, shape (n,)
+        Beat times, seconds.
+    meter : int
+        Beats per bar.
+
+    Returns
+    -------
+    ndarray of int64, shape (n,)
+        Position of each beat in its bar (the bar decoder may cut a bar short where the evidence says so).
+    """
+    from .meter import downbeat_cue
+
+    net = _logit(beat_values(act[:, 1], beats, FPS))
+    net = net - np.mean(net)
+    cue = downbeat_cue(sync, meter)
+    s = net_weight * net + dsp_weight * cue
+    return decode_bars(1.0 / (1.0 + np.exp(-s)), meters=(meter,))
+
+
+def track_beats_hybrid(samples, sr: int, net: BeatNet | str, meter: int | None = None, name: str = "<audio>",
+                       bpm_range=None, beats_from: str = "net") -> BeatGrid:
+    """Beats and bar lines from the DSP tracker and the beat network together.
+
+    The DSP tracker (:func:`gpchoreo.music.tracking.track_beats`) gives the tempo octave, the meter and its
+    bar-phase cues (and its refusals: silence, noise, speech); the network gives the beats, decoded within
+    :data:`OCTAVE_WINDOW` of the DSP's tempo (``beats_from="net"``; ``"dsp"`` keeps the DSP's beats), and
+    its downbeat activation joins the DSP's cues in the bar decoder (:func:`hybrid_numbers`).
+
+    Raises
+    ------
+    NoBeatError
+        Whatever the DSP tracker refuses, or fewer than two beats from the network.
+    """
+    from .tempo import BPM_RANGE
+    from .tracking import track_beats
+
+    y = np.asarray(samples, dtype=np.float32).reshape(-1)
+    grid, info = track_beats(y, sr, meter=meter, bpm_range=bpm_range or BPM_RANGE, name=name, return_info=True)
+    if not isinstance(net, BeatNet):
+        net = load_net(net)
+    act = net.activations(y, sr)
+    return hybrid_from(act, info["features"], grid, info, meter=meter, beats_from=beats_from, name=name)
+
+
+def hybrid_from(act, feat, grid: BeatGrid, info: dict, meter: int | None = None, beats_from: str = "net",
+                name: str = "<audio>", octave_window: float = OCTAVE_WINDOW, net_weight: float = NET_WEIGHT,
+                dsp_weight: float = DSP_WEIGHT) -> BeatGrid:
+    """:func:`track_beats_hybrid` from its parts (the network's activations and the DSP tracker's grid and
+    info), so that a study can try its constants without running either again."""
+    from .meter import beat_sync, infer_meter_phase
+
+    bpm = float(info["tempo"].bpm)
+    if beats_from == "net":
+        beats = decode_beats(act[:, 0], FPS, (bpm / octave_window, bpm * octave_window))
+        if beats.size < 2:
+            raise NoBeatError(f"no steady beat found in {name}: the network found {beats.size} beats")
+    else:
+        beats = grid.times
+    sync = beat_sync(feat, beats)
+    m = int(meter) if meter else (grid.meter if beats_from == "dsp" else infer_meter_phase(sync).meter)
+    return BeatGrid(beats, hybrid_numbers(act, sync, beats, m, net_weight, dsp_weight))
