@@ -61,10 +61,11 @@ def main(argv=None):
     trackers = {"dsp": track_beats}
     if a.weights:
         from gpchoreo.music.beat_net import load_net
-        from gpchoreo.music.net_tracker import track_beats_net
+        from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
 
         net = load_net(a.weights)
         trackers["net"] = lambda y, sr: track_beats_net(y, sr, net)
+        trackers["hybrid"] = lambda y, sr: track_beats_hybrid(y, sr, net)
     folders = sorted(p.parent for p in (a.root / SONGS).glob("*/*/notes.mid"))
     if not folders:
         sys.exit(f"no Frets on Fire songs under {a.root / SONGS}")

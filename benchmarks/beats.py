@@ -11,6 +11,7 @@ the annotated clips, beat-tracking time), and the table "Why the DSP tracker is 
     python benchmarks/beats.py --hour                  # also the one-hour input (slow: ~2 minutes to encode)
     python benchmarks/beats.py --grids DIR             # another tracker's grids in the same table
     python benchmarks/beats.py --tracker net --weights W.npz   # the beat network (issue 21), exported weights
+    python benchmarks/beats.py --tracker hybrid --weights W.npz   # the network with the DSP tracker
     python benchmarks/beats.py --fof [--weights W.npz]  # DSP (and net) on 8 charted recordings (_fof.py)
 
 The songs (``../shared/data``: songs_more/*, ballroom_songs/*, songs/wavefile_short.mp3 and the two annotated
@@ -418,8 +419,8 @@ def hour():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
-    ap.add_argument("--tracker", choices=("default", "madmom", "net"), default="default")
-    ap.add_argument("--weights", metavar="NPZ", help="--tracker net: the exported beat-network weights "
+    ap.add_argument("--tracker", choices=("default", "madmom", "net", "hybrid"), default="default")
+    ap.add_argument("--weights", metavar="NPZ", help="--tracker net or hybrid: the exported beat-network weights "
                     "(scripts/train_beat_model.py --export)")
     ap.add_argument("--strict", action="store_true", help="also leave out the tempo-flagged songs")
     ap.add_argument("--hour", action="store_true", help="also measure a one-hour input (slow)")
@@ -440,14 +441,15 @@ def main():
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
     track = track_beats if a.tracker == "default" else track_beats_madmom
-    if a.tracker == "net":
+    if a.tracker in ("net", "hybrid"):
         if not a.weights:
-            sys.exit("--tracker net needs --weights W.npz")
-        from gpchoreo.music.net_tracker import track_beats_net
+            sys.exit(f"--tracker {a.tracker} needs --weights W.npz")
+        from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
         from gpchoreo.music.beat_net import load_net
 
         net = load_net(a.weights)
-        track = lambda y, sr: track_beats_net(y, sr, net)  # noqa: E731
+        chosen = track_beats_net if a.tracker == "net" else track_beats_hybrid
+        track = lambda y, sr: chosen(y, sr, net)  # noqa: E731
     parts = {"TUNE": TUNE, "REPORT": REPORT}
     if a.part != "all":
         parts = {a.part.upper(): parts[a.part.upper()]}

@@ -28,7 +28,8 @@ import mir_eval
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: beats.py, _common.py
-from beats import DATA, DOUBT, HUMAN, REPORT, TUNE, reference_of  # noqa: E402
+from beats import DATA, DOUBT, HUMAN, REPORT, TUNE, excerpt_cuts, reference_of, score_excerpt  # noqa: E402
+from gpchoreo.errors import GpchoreoError  # noqa: E402
 from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.beat_decode import decode  # noqa: E402
 from gpchoreo.music.beat_net import FPS, load_net  # noqa: E402
@@ -37,26 +38,44 @@ from gpchoreo.music.net_tracker import hybrid_from  # noqa: E402
 from gpchoreo.music.tracking import track_beats  # noqa: E402
 
 
-def judge(rel: str, est: BeatGrid):
-    """(beat F, downbeat F, right) against the human annotation where there is one, else madmom's grid."""
-    ref = read_grid(DATA / HUMAN[rel]) if rel in HUMAN else reference_of(rel)
-    fb = mir_eval.beat.f_measure(ref.times, est.times)
-    fd = mir_eval.beat.f_measure(ref.downbeats, est.downbeats)
+def judge(s: dict, est: BeatGrid):
+    """(beat F, downbeat F, right) against the human annotation where there is one, else madmom's grid (an
+    excerpt: :func:`beats.score_excerpt`)."""
+    rel = s["rel"]
+    if "start" in s:
+        r = score_excerpt(rel, est, s["start"], s["length"])
+        fb, fd = r["fb"], r["fd"]
+    else:
+        ref = read_grid(DATA / HUMAN[rel]) if rel in HUMAN else reference_of(rel)
+        fb = mir_eval.beat.f_measure(ref.times, est.times)
+        fd = mir_eval.beat.f_measure(ref.downbeats, est.downbeats)
     return fb, fd, fb >= 0.9 and fd >= 0.8
 
 
-def prepare(songs, net):
+def prepare(songs, net, excerpts=False):
+    """Per song (or per excerpt of each song: :func:`beats.excerpt_cuts`) the DSP's grid and info and the
+    network's activations."""
     out = []
     for rel, genre, _ in songs:
         y, sr = load_audio(DATA / rel)
-        t0 = time.perf_counter()
-        grid, info = track_beats(y, sr, return_info=True)
-        t1 = time.perf_counter()
-        act = net.activations(y, sr)
-        t2 = time.perf_counter()
-        out.append({"rel": rel, "genre": genre, "grid": grid, "info": info, "act": act,
-                    "sec_dsp": t1 - t0, "sec_net": t2 - t1})
-        print(f"  prepared {rel} (DSP {t1 - t0:.1f} s, net {t2 - t1:.1f} s)", flush=True)
+        cuts = excerpt_cuts(rel, y.size / sr) if excerpts else [(None, None)]
+        for start, length in cuts:
+            seg = y if start is None else y[int(round(start * sr)):int(round((start + length) * sr))]
+            t0 = time.perf_counter()
+            try:
+                grid, info = track_beats(seg, sr, return_info=True)
+            except GpchoreoError as exc:
+                print(f"  {rel} {start}: DSP refused ({exc})")
+                continue
+            t1 = time.perf_counter()
+            act = net.activations(seg, sr)
+            t2 = time.perf_counter()
+            item = {"rel": rel, "genre": genre, "grid": grid, "info": info, "act": act,
+                    "sec_dsp": t1 - t0, "sec_net": t2 - t1}
+            if start is not None:
+                item.update(start=start, length=length)
+            out.append(item)
+        print(f"  prepared {rel} (DSP {t1 - t0:.1f} s, net {t2 - t1:.1f} s per piece)", flush=True)
     return out
 
 
@@ -80,11 +99,12 @@ def table(prepared, **kw):
         names = list(v)
         cells = []
         for n in names:
-            fb, fd, ok = judge(s["rel"], v[n])
+            fb, fd, ok = judge(s, v[n])
             counted = s["rel"] not in DOUBT
             rights.setdefault(n, []).append((ok and counted, counted, fb, fd))
             cells.append(f"{fb:.2f}/{fd:.2f}{'+' if ok else ' '}")
-        print(f"  {s['rel'][-32:]:32s} {s['genre']:8s} " + " ".join(f"{c:11s}" for c in cells))
+        where = f" {s['start']:5.1f}" if "start" in s else ""
+        print(f"  {s['rel'][-32:]:32s}{where} {s['genre']:8s} " + " ".join(f"{c:11s}" for c in cells))
     print("  " + " " * 41 + " ".join(f"{n:11s}" for n in names))
     for n in names:
         r = rights[n]
@@ -98,14 +118,20 @@ def main(argv=None):
     ap.add_argument("--weights", required=True)
     ap.add_argument("--part", choices=("tune", "report"), default="tune")
     ap.add_argument("--grid", action="store_true", help="try the constants on a small grid (TUNE only)")
+    ap.add_argument("--excerpts", action="store_true", help="also every song's excerpts (beats.excerpt_cuts)")
     a = ap.parse_args(argv)
     net = load_net(a.weights)
     songs = TUNE if a.part == "tune" else REPORT
     prepared = prepare(songs, net)
     print(f"== {a.part.upper()}: beat F / downbeat F per variant (+ = right)")
     table(prepared)
+    if a.excerpts:
+        exc = prepare(songs, net, excerpts=True)
+        print(f"== {a.part.upper()} excerpts: beat F / downbeat F per variant (+ = right)")
+        table(exc)
+        prepared = prepared + exc
     if a.grid and a.part == "tune":
-        print("== grid: right counts of hyb:net / hyb:dsp / net@dsp")
+        print(f"== grid over {len(prepared)} songs and excerpts: right counts of hyb:net / hyb:dsp / net@dsp")
         for octave in (1.15, 1.25, 1.4):
             for net_w in (0.0, 0.5, 1.0, 2.0):
                 for dsp_w in (0.0, 0.5, 1.0):
@@ -115,7 +141,7 @@ def main(argv=None):
                     for s in prepared:
                         v = variants(s, octave, net_w, dsp_w)
                         for n in ("hyb:net", "hyb:dsp", "net@dsp"):
-                            r[n] = r.get(n, 0) + (judge(s["rel"], v[n])[2] and s["rel"] not in DOUBT)
+                            r[n] = r.get(n, 0) + (judge(s, v[n])[2] and s["rel"] not in DOUBT)
                     print(f"  octave {octave:4.2f} net {net_w:3.1f} dsp {dsp_w:3.1f}: "
                           f"{r['hyb:net']:2d} / {r['hyb:dsp']:2d} / {r['net@dsp']:2d}", flush=True)
 
