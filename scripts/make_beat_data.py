@@ -118,18 +118,20 @@ def _seed_and_split(pieces, rng):
     return pieces
 
 
-def plan2(seed: int, hours: float):
-    """Recipe 2's pieces (dicts), deterministic from ``seed``: styled songs and Groove performances alone."""
+def plan2(seed: int, hours: float, styles=None):
+    """Recipe 2's pieces (dicts), deterministic from ``seed``: styled songs and Groove performances alone
+    (only styled songs of ``styles``, when given: a supplement in those styles)."""
     rng = np.random.default_rng(seed)
     beats = [r for r in groove_table() if r["beat_type"] == "beat" and float(r["duration"]) >= 20]
     triple = [r for r in beats if r["time_signature"] != "4-4"]
     quad = [r for r in beats if r["time_signature"] == "4-4"]
     n_groove = int(GROOVE_SHARE_2 * hours * 3600 / CROP_SECONDS["groove"])
-    chosen = triple + [quad[k] for k in rng.permutation(len(quad))[:max(0, n_groove - len(triple))]]
+    chosen = [] if styles else \
+        triple + [quad[k] for k in rng.permutation(len(quad))[:max(0, n_groove - len(triple))]]
     pieces = [{"kind": "groove", "file": r["midi_filename"], "meter": r["time_signature"],
                "seconds": min(CROP_SECONDS["groove"], float(r["duration"]))} for r in chosen]
     budget = hours * 3600 - sum(p["seconds"] for p in pieces)
-    names = sorted(beat_styles.STYLES)
+    names = sorted(styles or beat_styles.STYLES)
     w = np.array([beat_styles.STYLES[n]["weight"] for n in names])
     while budget > 0:
         style = names[int(rng.choice(len(names), p=w / w.sum()))]
@@ -353,10 +355,12 @@ def main(argv=None):
     ap.add_argument("--recipe", type=int, default=1, choices=(1, 2),
                     help="1: the first set (freedoom, Groove, beat_arrange.compose); 2: styled songs "
                          "(beat_styles.compose_styled) and Groove performances, a third or more in triple meter")
+    ap.add_argument("--styles", nargs="+", choices=sorted(beat_styles.STYLES),
+                    help="recipe 2: only styled songs of these styles (a supplement)")
     ap.add_argument("--debs", type=Path, help="where the Debian packages are unpacked (default: --out)")
     a = ap.parse_args(argv)
     root = fetch(a.debs or a.out)
-    pieces = plan(root, a.seed, a.hours) if a.recipe == 1 else plan2(a.seed, a.hours)
+    pieces = plan(root, a.seed, a.hours) if a.recipe == 1 else plan2(a.seed, a.hours, a.styles)
     rows = groove_table()
     files = [GROOVE / r["midi_filename"] for r in rows if r["time_signature"] == "4-4"]
     types = [r["beat_type"] for r in rows if r["time_signature"] == "4-4"]
@@ -371,7 +375,7 @@ def main(argv=None):
                 beat_idx.setdefault(s, []).append(i)
     out = a.out / a.set
     out.mkdir(parents=True, exist_ok=True)
-    manifest = {"seed": a.seed, "hours": a.hours, "recipe": a.recipe, "fps": FPS, "sample_rate": NET_SR, "licences": LICENCES,
+    manifest = {"seed": a.seed, "hours": a.hours, "recipe": a.recipe, "styles": a.styles, "fps": FPS, "sample_rate": NET_SR, "licences": LICENCES,
                 "pieces": []}
     jobs = [(p, root, files, beat_idx, fill_idx) for p in pieces]
     t0 = time.time()

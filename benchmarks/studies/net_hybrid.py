@@ -11,7 +11,8 @@ network's forward pass; then every variant is decoded from those, so trying cons
 - ``net@dsp``: the network's beats decoded within ``OCTAVE_WINDOW`` of the DSP's tempo, its own bar decoder;
 - ``hyb:net``: those beats, the meter from the DSP's cues on them, the bar phase from the network's
   downbeat logit and the DSP's cues together (:func:`gpchoreo.music.net_tracker.hybrid_numbers`);
-- ``hyb:dsp``: the DSP's beats and meter, the bar phase as in ``hyb:net``.
+- ``hyb:dsp``: the DSP's beats and meter, the bar phase as in ``hyb:net``;
+- ``hyb:best``: of the two beat paths, the one with the larger :func:`~gpchoreo.music.net_tracker.beat_contrast`.
 
 ``--grid`` also tries the weights of the bar decoder and the octave window on a small grid and prints
 the right count of each (TUNE only: this is where they are chosen).
@@ -88,6 +89,7 @@ def variants(s, octave=None, net_w=None, dsp_w=None):
     out["net@dsp"] = decode(s["act"], FPS, bpm_range=(bpm / w, bpm * w))
     out["hyb:net"] = hybrid_from(s["act"], s["info"]["features"], s["grid"], s["info"], beats_from="net", **kw)
     out["hyb:dsp"] = hybrid_from(s["act"], s["info"]["features"], s["grid"], s["info"], beats_from="dsp", **kw)
+    out["hyb:best"] = hybrid_from(s["act"], s["info"]["features"], s["grid"], s["info"], beats_from="best", **kw)
     return out
 
 
@@ -131,7 +133,7 @@ def main(argv=None):
         table(exc)
         prepared = prepared + exc
     if a.grid and a.part == "tune":
-        print(f"== grid over {len(prepared)} songs and excerpts: right counts of hyb:net / hyb:dsp / net@dsp")
+        print(f"== grid over {len(prepared)} songs and excerpts: right counts of hyb:net / hyb:dsp / hyb:best")
         for octave in (1.15, 1.25, 1.4):
             for net_w in (0.0, 0.5, 1.0, 2.0):
                 for dsp_w in (0.0, 0.5, 1.0):
@@ -140,10 +142,10 @@ def main(argv=None):
                     r = {}
                     for s in prepared:
                         v = variants(s, octave, net_w, dsp_w)
-                        for n in ("hyb:net", "hyb:dsp", "net@dsp"):
+                        for n in ("hyb:net", "hyb:dsp", "hyb:best"):
                             r[n] = r.get(n, 0) + (judge(s, v[n])[2] and s["rel"] not in DOUBT)
                     print(f"  octave {octave:4.2f} net {net_w:3.1f} dsp {dsp_w:3.1f}: "
-                          f"{r['hyb:net']:2d} / {r['hyb:dsp']:2d} / {r['net@dsp']:2d}", flush=True)
+                          f"{r['hyb:net']:2d} / {r['hyb:dsp']:2d} / {r['hyb:best']:2d}", flush=True)
 
 
 if __name__ == "__main__":

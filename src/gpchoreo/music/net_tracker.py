@@ -123,6 +123,15 @@ def track_beats_hybrid(samples, sr: int, net: BeatNet | str, meter: int | None =
     return hybrid_from(act, info["features"], grid, info, meter=meter, beats_from=beats_from, name=name)
 
 
+def beat_contrast(act: np.ndarray, beats: np.ndarray) -> float:
+    """How much more the network's beat activation says "beat" at ``beats`` than half-way between them
+    (mean over the beats; the beats of the other lane, or a path that slips, score lower)."""
+    if beats.size < 2:
+        return -np.inf
+    mid = 0.5 * (beats[:-1] + beats[1:])
+    return float(np.mean(beat_values(act[:, 0], beats, FPS)) - np.mean(beat_values(act[:, 0], mid, FPS)))
+
+
 def hybrid_from(act, feat, grid: BeatGrid, info: dict, meter: int | None = None, beats_from: str = "net",
                 name: str = "<audio>", octave_window: float = OCTAVE_WINDOW, net_weight: float = NET_WEIGHT,
                 dsp_weight: float = DSP_WEIGHT) -> BeatGrid:
@@ -131,10 +140,12 @@ def hybrid_from(act, feat, grid: BeatGrid, info: dict, meter: int | None = None,
     from .meter import beat_sync, infer_meter_phase
 
     bpm = float(info["tempo"].bpm)
-    if beats_from == "net":
+    if beats_from in ("net", "best"):
         beats = decode_beats(act[:, 0], FPS, (bpm / octave_window, bpm * octave_window))
         if beats.size < 2:
             raise NoBeatError(f"no steady beat found in {name}: the network found {beats.size} beats")
+        if beats_from == "best" and beat_contrast(act, grid.times) > beat_contrast(act, beats):
+            beats, beats_from = grid.times, "dsp"
     else:
         beats = grid.times
     sync = beat_sync(feat, beats)
