@@ -12,7 +12,11 @@ network's forward pass; then every variant is decoded from those, so trying cons
 - ``hyb:net``: those beats, the meter from the DSP's cues on them, the bar phase from the network's
   downbeat logit and the DSP's cues together (:func:`gpchoreo.music.net_tracker.hybrid_numbers`);
 - ``hyb:dsp``: the DSP's beats and meter, the bar phase as in ``hyb:net``;
-- ``hyb:best``: of the two beat paths, the one with the larger :func:`~gpchoreo.music.net_tracker.beat_contrast`.
+- ``hyb:best``: of the two beat paths, the one with the larger :func:`~gpchoreo.music.net_tracker.beat_contrast`
+  (the default of :func:`~gpchoreo.music.net_tracker.track_beats_hybrid`).
+
+The DSP's off-beat check (:func:`gpchoreo.music.offbeat.offbeat_check`) applied to the network's beats was
+tried as well: it changed no song or excerpt of TUNE (v2 weights, step 6500), so it is not used.
 
 ``--grid`` also tries the weights of the bar decoder and the octave window on a small grid and prints
 the right count of each (TUNE only: this is where they are chosen).
@@ -35,7 +39,7 @@ from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music.beat_decode import decode  # noqa: E402
 from gpchoreo.music.beat_net import FPS, load_net  # noqa: E402
 from gpchoreo.music.beatgrid import BeatGrid, read_grid  # noqa: E402
-from gpchoreo.music.net_tracker import hybrid_from  # noqa: E402
+from gpchoreo.music.net_tracker import NET_LAG, hybrid_from  # noqa: E402
 from gpchoreo.music.tracking import track_beats  # noqa: E402
 
 
@@ -83,13 +87,15 @@ def prepare(songs, net, excerpts=False):
 def variants(s, octave=None, net_w=None, dsp_w=None):
     kw = {k: v for k, v in (("octave_window", octave), ("net_weight", net_w), ("dsp_weight", dsp_w))
           if v is not None}
-    out = {"dsp": s["grid"], "net": decode(s["act"], FPS)}
+    lag = lambda g: BeatGrid(g.times + NET_LAG, g.beat_numbers)  # noqa: E731  (as track_beats_net)
+    out = {"dsp": s["grid"], "net": lag(decode(s["act"], FPS))}
     bpm = float(s["info"]["tempo"].bpm)
     w = kw.get("octave_window", 1.25)
-    out["net@dsp"] = decode(s["act"], FPS, bpm_range=(bpm / w, bpm * w))
+    out["net@dsp"] = lag(decode(s["act"], FPS, bpm_range=(bpm / w, bpm * w)))
     out["hyb:net"] = hybrid_from(s["act"], s["info"]["features"], s["grid"], s["info"], beats_from="net", **kw)
     out["hyb:dsp"] = hybrid_from(s["act"], s["info"]["features"], s["grid"], s["info"], beats_from="dsp", **kw)
     out["hyb:best"] = hybrid_from(s["act"], s["info"]["features"], s["grid"], s["info"], beats_from="best", **kw)
+
     return out
 
 
@@ -120,17 +126,21 @@ def main(argv=None):
     ap.add_argument("--weights", required=True)
     ap.add_argument("--part", choices=("tune", "report"), default="tune")
     ap.add_argument("--grid", action="store_true", help="try the constants on a small grid (TUNE only)")
+    ap.add_argument("--octave", type=float, help="the table's octave window (default OCTAVE_WINDOW)")
+    ap.add_argument("--net-weight", type=float, help="the table's NET_WEIGHT")
+    ap.add_argument("--dsp-weight", type=float, help="the table's DSP_WEIGHT")
     ap.add_argument("--excerpts", action="store_true", help="also every song's excerpts (beats.excerpt_cuts)")
     a = ap.parse_args(argv)
     net = load_net(a.weights)
     songs = TUNE if a.part == "tune" else REPORT
     prepared = prepare(songs, net)
     print(f"== {a.part.upper()}: beat F / downbeat F per variant (+ = right)")
-    table(prepared)
+    kw = dict(octave=a.octave, net_w=a.net_weight, dsp_w=a.dsp_weight)
+    table(prepared, **kw)
     if a.excerpts:
         exc = prepare(songs, net, excerpts=True)
         print(f"== {a.part.upper()} excerpts: beat F / downbeat F per variant (+ = right)")
-        table(exc)
+        table(exc, **kw)
         prepared = prepared + exc
     if a.grid and a.part == "tune":
         print(f"== grid over {len(prepared)} songs and excerpts: right counts of hyb:net / hyb:dsp / hyb:best")

@@ -15,6 +15,10 @@ from .beat_net import FPS, BeatNet, load_net
 from .beatgrid import BeatGrid
 
 MIN_SECONDS = 2.0
+#: Seconds added to the network's beat times: its activation peaks come about 10 ms before madmom's beats
+#: and the DSP tracker's (median over the TUNE songs of ``benchmarks/beats.py``; 20-40 ms before the two
+#: annotated clips' human beats).
+NET_LAG = 0.01
 
 
 def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = None, name: str = "<audio>",
@@ -50,18 +54,22 @@ def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = No
     if not isinstance(net, BeatNet):
         net = load_net(net)
     act = net.activations(y, sr)
-    return decode(act, FPS, meters=(int(meter),) if meter else (3, 4), bpm_range=bpm_range, name=name)
+    grid = decode(act, FPS, meters=(int(meter),) if meter else (3, 4), bpm_range=bpm_range, name=name)
+    return BeatGrid(grid.times + NET_LAG, grid.beat_numbers)
 
 
 # ---------------------------------------------------------------------------------------------- hybrid
 #: The network's beats are decoded within this factor of the DSP tracker's tempo: the DSP's metrical-level
 #: checks choose the tempo octave, the network the beats within it. Chosen on the TUNE part of
-#: ``benchmarks/beats.py`` (``benchmarks/studies/net_hybrid.py``).
+#: ``benchmarks/beats.py`` and its excerpts (``benchmarks/studies/net_hybrid.py --grid``: 1.15 and 1.25 tie,
+#: 1.4 loses one or two).
 OCTAVE_WINDOW = 1.25
-#: Weights of the network's downbeat evidence (its logit at each beat) and of the DSP's bar-phase cues
-#: (:func:`gpchoreo.music.meter.downbeat_cue`, z units) in the bar decoder. Chosen on TUNE as above.
-NET_WEIGHT = 1.0
-DSP_WEIGHT = 1.0
+#: Weights of the network's downbeat evidence (its logit at each beat, less its mean) and of the DSP's
+#: bar-phase cues (:func:`gpchoreo.music.meter.downbeat_cue`, z units) in the bar decoder. Chosen on TUNE as
+#: above: with the weights of data v2 the network's downbeat output only loses songs and excerpts there
+#: (62 of 65 right at 0, 61 at 0.5, 58 at 1 against the DSP's 0.5), so it is off; the DSP's cues decide.
+NET_WEIGHT = 0.0
+DSP_WEIGHT = 0.5
 
 
 def _logit(p: np.ndarray) -> np.ndarray:
@@ -99,13 +107,16 @@ def hybrid_numbers(act: np.ndarray, sync: dict, beats: np.ndarray, meter: int, n
 
 
 def track_beats_hybrid(samples, sr: int, net: BeatNet | str, meter: int | None = None, name: str = "<audio>",
-                       bpm_range=None, beats_from: str = "net") -> BeatGrid:
+                       bpm_range=None, beats_from: str = "best") -> BeatGrid:
     """Beats and bar lines from the DSP tracker and the beat network together.
 
     The DSP tracker (:func:`gpchoreo.music.tracking.track_beats`) gives the tempo octave, the meter and its
-    bar-phase cues (and its refusals: silence, noise, speech); the network gives the beats, decoded within
-    :data:`OCTAVE_WINDOW` of the DSP's tempo (``beats_from="net"``; ``"dsp"`` keeps the DSP's beats), and
-    its downbeat activation joins the DSP's cues in the bar decoder (:func:`hybrid_numbers`).
+    bar-phase cues (and its refusals: silence, noise, speech); the network gives its beats, decoded within
+    :data:`OCTAVE_WINDOW` of the DSP's tempo, and continued over the sound before and after them as the
+    DSP's are. ``beats_from="best"`` keeps, of the network's and the DSP's beats, those with the larger
+    :func:`beat_contrast` (``"net"``, ``"dsp"``: always those). The bar lines come from the bar decoder
+    over the DSP's cues and the network's downbeat activation (:func:`hybrid_numbers`), the meter from the
+    DSP's cues on the chosen beats.
 
     Raises
     ------
@@ -132,20 +143,23 @@ def beat_contrast(act: np.ndarray, beats: np.ndarray) -> float:
     return float(np.mean(beat_values(act[:, 0], beats, FPS)) - np.mean(beat_values(act[:, 0], mid, FPS)))
 
 
-def hybrid_from(act, feat, grid: BeatGrid, info: dict, meter: int | None = None, beats_from: str = "net",
+def hybrid_from(act, feat, grid: BeatGrid, info: dict, meter: int | None = None, beats_from: str = "best",
                 name: str = "<audio>", octave_window: float = OCTAVE_WINDOW, net_weight: float = NET_WEIGHT,
                 dsp_weight: float = DSP_WEIGHT) -> BeatGrid:
     """:func:`track_beats_hybrid` from its parts (the network's activations and the DSP tracker's grid and
     info), so that a study can try its constants without running either again."""
     from .meter import beat_sync, infer_meter_phase
+    from .tracking import extend_to_sound
 
     bpm = float(info["tempo"].bpm)
     if beats_from in ("net", "best"):
         beats = decode_beats(act[:, 0], FPS, (bpm / octave_window, bpm * octave_window))
-        if beats.size < 2:
+        if beats.size < 2 and beats_from == "net":
             raise NoBeatError(f"no steady beat found in {name}: the network found {beats.size} beats")
-        if beats_from == "best" and beat_contrast(act, grid.times) > beat_contrast(act, beats):
+        if beats_from == "best" and beat_contrast(act, grid.times) >= beat_contrast(act, beats):
             beats, beats_from = grid.times, "dsp"
+        else:  # the network's beats stop where its activation fades; the DSP's go on while there is sound
+            beats = extend_to_sound(beats + NET_LAG, feat)[0]
     else:
         beats = grid.times
     sync = beat_sync(feat, beats)
