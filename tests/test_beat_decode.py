@@ -118,3 +118,16 @@ def test_hybrid_bar_phase_weighs_the_network_against_the_dsp_cues():
     # a network that is unsure (all beats alike) leaves the choice to the DSP's cues
     act[f, 1] = 0.3
     assert list(hybrid_numbers(act, sync, beats, 4)[:5]) == [2, 3, 4, 1, 2]
+
+
+def test_beat_contrast_prefers_the_lane_of_the_pulses():
+    from gpchoreo.music.net_tracker import beat_contrast
+
+    rng = np.random.default_rng(4)
+    beats = 1.0 + 0.5 * np.arange(40)
+    act = np.zeros((2300, 2))
+    act[:, 0] = _pulses(beats, 2300, rng)
+    act[:, 0] = np.maximum(act[:, 0], 0.6 * _pulses(beats + 0.25, 2300, rng))  # off-beat eighths, weaker
+    on, off = beat_contrast(act, beats), beat_contrast(act, beats + 0.25)
+    assert on > 0.2 > -0.2 > off
+    assert beat_contrast(act, beats[:1]) == -np.inf

@@ -1,7 +1,9 @@
-"""Beats from the project's own beat network (issue 21): features, numpy forward pass, HMM decoding.
+"""Beats from the project's own beat network (issue 21): features, numpy forward pass, HMM decoding, and
+the hybrid with the DSP tracker (:func:`track_beats_hybrid`: the DSP's tempo octave, meter and bar-phase
+cues, the network's beats).
 
-Not wired into the command line yet: no weights are shipped until they are measured on songs nobody tuned
-on (``src/gpchoreo/music/model/MODEL_CARD.md``). ``benchmarks/beats.py --tracker net --weights W.npz``
+Not wired into the command line yet: no weights are shipped until they win on songs nobody tuned on
+(``src/gpchoreo/music/model/MODEL_CARD.md``). ``benchmarks/beats.py --tracker net|hybrid --weights W.npz``
 measures exported weights.
 """
 
