@@ -85,3 +85,39 @@ def test_composed_songs_have_the_grid_they_were_composed_on(seed):
     onsets = np.array(onsets, dtype=float)
     on_beat = np.abs(onsets / (sub * step) - np.round(onsets / (sub * step))) * (sub * step) < 0.1 * tpb
     assert onsets.size > 20 and on_beat.mean() > 0.3
+
+
+@pytest.mark.skipif(not (GROOVE / "info.csv").exists(), reason="the Groove MIDI files are in ../shared")
+def test_styled_songs_mark_beat_one_by_their_bass_and_chords():
+    import csv
+
+    import beat_styles
+
+    rows = [r for r in csv.DictReader(open(GROOVE / "info.csv")) if r["time_signature"] == "4-4"][:80]
+    grooves = beat_arrange.Grooves([GROOVE / r["midi_filename"] for r in rows])
+    index = {}
+    for i, r in enumerate(rows):
+        if r["beat_type"] == "beat":
+            index.setdefault(r["style"].split("/")[0], []).append(i)
+    fills = [i for i, r in enumerate(rows) if r["beat_type"] == "fill"]
+    for k, style in enumerate(sorted(beat_styles.STYLES)):
+        st = beat_styles.STYLES[style]
+        mid, desc = beat_styles.compose_styled(np.random.default_rng(k), grooves, index, fills, 120.0, style)
+        times, nums = beat_arrange.midi_grid(mid)
+        bars = np.split(nums, np.flatnonzero(nums == 1)[1:])
+        assert all(len(b) in (st["meter"], 2) for b in bars[:-1]), style
+        lo, hi = st["bpm"]
+        assert 0.5 * lo < np.median(60 / np.diff(times)) < 1.1 * hi, style
+        # the bass (channel 0) starts a note on beat 1 of most bars (breaks and stop bars aside), and more
+        # often there than on the other beats
+        tpb = mid.ticks_per_beat * (1.5 if st.get("compound") else 1.0)
+        bass, t = [], 0
+        for m in mid.tracks[1]:
+            t += m.time
+            if m.type == "note_on" and m.velocity > 0 and m.channel == 0:
+                bass.append(t / tpb)
+        beat_of = np.round(np.array(bass)).astype(int)
+        near = np.abs(np.array(bass) - beat_of) < 0.1
+        ones = np.isin(beat_of[near], np.flatnonzero(nums == 1))
+        assert ones.sum() > 0.5 * np.sum(nums == 1), style
+        assert ones.mean() > 1.0 / st["meter"], style
