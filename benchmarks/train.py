@@ -26,6 +26,8 @@ process, timed from outside), as ratios and per-frame costs in one run:
    samples and 20,000 bars) cost against the exact ones, on that corpus's bar models (read back from
    the style it wrote); ``--scales`` / ``--dask-scales`` add larger corpora (the README's table);
 6. the first dance on a fresh numba cache (``NUMBA_CACHE_DIR``) against the next one.
+7. rows 1-3 again on ``--growth`` (default 4) shifted copies of the shared corpus, a creator's folder of a
+   hundred dances: at 1x the fixed cost of a run (about 0.9 s) dominates both ratios.
 
 It prints the load average before and after: the machine is shared, and ratios measured in one run are what
 to compare.
@@ -305,15 +307,15 @@ def write_copies(folder: Path, copies: int, first_shift: int = 1) -> tuple[Path,
     return manifest, _frames(motions)
 
 
-def _drop_entry(cache: Path, entry_index: int) -> str:
-    """Remove the cached bar models of the corpus's ``entry_index``-th motion; its file name."""
+def _drop_entry(cache: Path, entry_index: int, manifest_path: Path = DATA / "corpus.toml") -> str:
+    """Remove the cached bar models of the manifest's ``entry_index``-th motion; its file name."""
     from gpchoreo.body.pose import PoseEncoder
     from gpchoreo.io.cache import ArrayCache
     from gpchoreo.learn.corpus import load_manifest
     from gpchoreo.learn.motion_bars import MOTION_KIND, _file_digest, motion_key
     from gpchoreo.learn.training import N_PHASES
 
-    e = load_manifest(DATA / "corpus.toml")[entry_index]
+    e = load_manifest(manifest_path)[entry_index]
     song = e.beats if e.beats is not None else e.audio
     key = motion_key(e, _file_digest(e.motion), PoseEncoder().get_config(), N_PHASES,
                      _file_digest(song) if song is not None else None)
@@ -393,6 +395,29 @@ def first_dance(folder: Path) -> tuple[float, float]:
     return times[0], times[1]
 
 
+def growth_figures(folder: Path, copies: int) -> dict:
+    """The warm re-train and the --jobs ratio on ``copies`` shifted copies of the shared corpus.
+
+    On the shared corpus alone (29 motions, 3-4 s cold) about 0.9 s of every run is fixed cost (start-up,
+    imports, PCA, X-means, the write), so the 1x ratios measure that more than what adding a dance or a core
+    buys; on a corpus of a creator's folder of a hundred dances they measure the latter.
+    """
+    manifest, frames = write_copies(folder, copies, first_shift=300)
+    out = {"frames": frames}
+    out["cold"] = _train(manifest, folder / "cold.npz", cache=folder / "cacheA")
+    shutil.copytree(folder / "cacheA", folder / "cacheB")
+    from gpchoreo.learn.corpus import load_manifest
+    lengths = [_frames([e.motion]) for e in load_manifest(manifest)]
+    out["added"] = _drop_entry(folder / "cacheB", int(np.argsort(lengths)[len(lengths) // 2]), manifest)
+    out["warm"] = _train(manifest, folder / "warm.npz", cache=folder / "cacheB")
+    out["j1"] = _train(manifest, folder / "j1.npz", "--no-cache", "--jobs", "1", cache=folder / "none")
+    out["j2"] = _train(manifest, folder / "j2.npz", "--no-cache", "--jobs", "2", cache=folder / "none")
+    cold = (folder / "cold.npz").read_bytes()
+    out["same_warm"] = (folder / "warm.npz").read_bytes() == cold
+    out["same_j2"] = (folder / "j2.npz").read_bytes() == cold == (folder / "j1.npz").read_bytes()
+    return out
+
+
 def corpus_figures(args) -> None:
     """The training rows (see the module docstring), printed as one table."""
     import distributed
@@ -433,6 +458,7 @@ def corpus_figures(args) -> None:
                 scale_rows.append((f"{mult:g}x paper (Dask)", f,
                                    _train(m, tmp / f"p{mult}.npz", "--no-cache", "--dask", cluster.scheduler_address,
                                           cache=tmp / "none")))
+        growth = growth_figures(tmp / "growth", args.growth) if args.growth else None
         cost = clustering_cost(tmp / "paper.npz")
         dance_cold, dance_warm = first_dance(tmp)
         same = {name: (tmp / f"{name}.npz").read_bytes() == (tmp / "cold.npz").read_bytes()
@@ -461,6 +487,16 @@ def corpus_figures(args) -> None:
         (f"paper scale ({copies} shifted copies) --no-cache", paper_frames, paper,
          f"target <= 47 us/frame and <= 30 s"),
     ] + [(name, f, s, "") for name, f, s in scale_rows]
+    if growth:
+        n, f, g = args.growth, growth["frames"], growth
+        table += [
+            (f"{n}x cold cache, all cores", f, g["cold"], ""),
+            (f"{n}x warm cache + 1 dance ({g['added']})", f, g["warm"],
+             f"{g['warm'] / g['cold']:.1%} of cold, same bytes: {g['same_warm']}"),
+            (f"{n}x --no-cache --jobs 1", f, g["j1"], ""),
+            (f"{n}x --no-cache --jobs 2", f, g["j2"],
+             f"{g['j1'] / g['j2']:.2f}x as fast as --jobs 1, same bytes: {g['same_j2']}"),
+        ]
     for name, f, s, note in table:
         print(f"{name:<44} {f:>9} {s:>8.1f} {us(s, f):>9.1f}  {note}")
     print(f"first dance ({SONG.name}): fresh numba cache {dance_cold:.1f} s, next {dance_warm:.1f} s: "
@@ -481,6 +517,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-bars", type=int, default=0, help="limit the number of bars (0: all; --part gp)")
     ap.add_argument("--paper-frames", type=int, default=PAPER_POSTURES, help="frames of the paper-scale corpus")
     ap.add_argument("--scales", type=int, nargs="*", default=[], help="also train these many copies (pool)")
+    ap.add_argument("--growth", type=int, default=4,
+                    help="the warm re-train and --jobs rows also on this many copies (0: not)")
     ap.add_argument("--dask-scales", type=float, nargs="*", default=[],
                     help="also train these multiples of the paper's scale on the LocalCluster")
     args = ap.parse_args(argv)
