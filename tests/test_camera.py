@@ -215,6 +215,23 @@ def test_repeated_music_is_filmed_like_its_first_time(real):
     assert all(s.source is not None for s in again)
 
 
+def test_a_dance_is_filmed_with_its_own_seed_and_audio_start_frame():
+    """film_dance without options films the dance as made: a lead-in of 45 frames moves every cut by 45."""
+    from gpchoreo.make.camera import film_dance
+    from gpchoreo.make.options import DanceOptions
+    from gpchoreo.make.pipeline import dance_song
+    from gpchoreo.learn.style import load_default_style
+
+    grid = BeatGrid.from_bpm(120.0, 0.5, 4, 40.0)
+    dance = dance_song(np.zeros(22050 * 40, dtype=np.float32), 22050, load_default_style(), grid,
+                       DanceOptions(seed=5, audio_start_frame=45))
+    own = film_dance(dance)
+    stated = film_dance(dance, options=CameraOptions(seed=5, audio_start_frame=45))
+    ignored = film_dance(dance, options=CameraOptions(seed=5, audio_start_frame=0))
+    assert vmd_to_bytes(camera_vmd(own.keys)) == vmd_to_bytes(camera_vmd(stated.keys))
+    assert [s.start for s in own.shots] != [s.start for s in ignored.shots]
+
+
 # ------------------------------------------------------------------------------------------------ commands
 def test_camera_command_on_a_real_dance_then_evaluate(capsys, tmp_path):
     out = tmp_path / "cam.vmd"

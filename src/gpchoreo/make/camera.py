@@ -294,7 +294,13 @@ def _bar_ranks(world, names, bf, bar_starts, music, keep) -> np.ndarray:
 
 def film_dance(dance, samples=None, sr: int | None = None, options: CameraOptions | None = None,
                skeleton=None) -> Camera:
-    """The camera of a :class:`~gpchoreo.make.pipeline.Dance` (its grid, motion and repeats)."""
+    """The camera of a :class:`~gpchoreo.make.pipeline.Dance` (its grid, motion and repeats).
+
+    Without ``options`` the camera takes the dance's own seed and audio start frame (from its plan), so
+    its beat frames are the dance's.
+    """
+    if options is None and dance.plan is not None:
+        options = CameraOptions(seed=dance.plan.options.seed, audio_start_frame=dance.plan.options.audio_start_frame)
     cues = music_cues(samples, sr, dance.grid, dance.repeats) if samples is not None else \
         MusicCues(None, dict(dance.repeats))
     return film(dance.motion, dance.grid, options, music=cues, skeleton=skeleton)
