@@ -85,6 +85,8 @@ CASES = {
                                      "--audio-start-frame"),
     "dance model-name too long": ("dance {song} -o {out}/a.vmd --model-name abcdefghijklmnopqrstuvwxyz",
                                   "--model-name"),
+    "face model-name too long": ("face {song} -o {out}/a.vmd --model-name abcdefghijklmnopqrstuvwxyz",
+                                 "is 26 bytes in Shift-JIS"),
     "dance structure contradicted": ("dance {song} -o {out}/a.vmd --structure exact --no-structure",
                                      "--no-structure and --structure exact"),
     "dance pin bar 0": ("dance {song} -o {out}/a.vmd --pin 0=1", "bars count from 1"),

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 
-from ..errors import ParameterError
 from ..io.progress import info
 
 
@@ -30,24 +29,24 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..io.atomic import check_output_path, is_stream
+    from ..io.atomic import check_output_path
     from ..io.audio import load_audio_channels
     from ..io.morphs import merge_morph_keys
-    from ..io.vmd import VmdMotion, encode_model_name, write_vmd
+    from ..io.vmd import VmdMotion, check_model_name, encode_model_name, write_vmd
     from ..learn.face_stats import face_stats_of
     from ..learn.style import load_default_style, load_style
     from ..make.face import FaceOptions, song_face
     from ..music.grid_options import grid_for_song
     from ..music.voice import SR
-    from ._checks import check_audio_start_frame, check_seed
+    from ._checks import check_audio_start_frame, check_seed, check_vmd_output
     from ._grid import grid_options
 
     check_audio_start_frame(args.audio_start_frame)
     check_seed(args.seed)
     options = FaceOptions(mode=args.face, seed=args.seed)
     grid_opts = grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
-        raise ParameterError(f"{args.output}: -o writes an MMD motion (morph keys); name it .vmd")
+    check_vmd_output(args.output, "an MMD motion (morph keys)")
+    check_model_name(args.model_name, "--model-name")   # as `dance` does: a cut name would match no model
     header = encode_model_name(args.model_name, "--model-name")
     inputs = [f for f in (args.song, args.style, args.beats) if f is not None]
     check_output_path(args.output, inputs, binary=True)

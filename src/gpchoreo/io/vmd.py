@@ -476,6 +476,25 @@ def motion_to_vmd(motion, model_name: str | None = None, bones=None, keep=None) 
     return VmdMotion(model_name_raw=encode_model_name(name), bone_keys=keys)
 
 
+#: Bytes of the header's model name; MMD matches a motion to a model by it.
+MODEL_NAME_BYTES = 20
+
+
+def check_model_name(name: str, what: str = "--model-name") -> None:
+    """Refuse a model name the header cannot hold whole: control characters, characters Shift-JIS has not,
+    more than :data:`MODEL_NAME_BYTES` bytes (a cut name would no longer match the model's)."""
+    if not name.isprintable():   # a newline or \x01 would go raw into the .vmd header
+        raise ParameterError(f"{what} {name!r}: printable characters only (no control characters)")
+    try:
+        n_bytes = len(name.encode("cp932"))
+    except UnicodeEncodeError:
+        raise ParameterError(f"{what} {name!r}: VMD stores model names in Shift-JIS, and this one has "
+                             f"characters Shift-JIS cannot hold") from None
+    if n_bytes > MODEL_NAME_BYTES:
+        raise ParameterError(f"{what} {name!r} is {n_bytes} bytes in Shift-JIS; VMD holds {MODEL_NAME_BYTES} "
+                             f"(MMD matches a motion to a model by this name)")
+
+
 def encode_model_name(name: str | None, what: str = "model name") -> bytes:
     """The header's 20-byte model name: printable characters only (a newline or ``\x01`` would go raw into
     the header and out through every tool that shows it), cut on a character boundary."""

@@ -10,6 +10,7 @@ from typing import Mapping
 
 from ..body.motion import MAX_AUDIO_START_FRAME
 from ..errors import ParameterError
+from ..io.vmd import check_model_name
 
 __all__ = ["DanceOptions", "RENDER_MODES", "BLENDS", "KEY_MODES", "STRUCTURE_MODES", "MAX_AUDIO_START_FRAME"]
 
@@ -18,7 +19,6 @@ STRUCTURE_MODES = ("moves", "exact", "off")
 BLENDS = ("smooth", "linear")
 KEY_MODES = ("full", "reduced")
 # VMD keeps 20 bytes (Shift-JIS) for the model name.
-MODEL_NAME_BYTES = 20
 
 
 @dataclass(frozen=True)
@@ -144,17 +144,7 @@ class DanceOptions:
         if not 0 <= self.audio_start_frame <= MAX_AUDIO_START_FRAME:
             raise ParameterError(f"--audio-start-frame must be 0..{MAX_AUDIO_START_FRAME} (one hour), "
                                  f"got {self.audio_start_frame}")
-        if not self.model_name.isprintable():   # a newline or \x01 would go raw into the .vmd header
-            raise ParameterError(f"--model-name {self.model_name!r}: printable characters only (no control "
-                                 f"characters)")
-        try:
-            n_bytes = len(self.model_name.encode("cp932"))
-        except UnicodeEncodeError:
-            raise ParameterError(f"--model-name {self.model_name!r}: VMD stores model names in Shift-JIS, "
-                                 f"and this one has characters Shift-JIS cannot hold") from None
-        if n_bytes > MODEL_NAME_BYTES:
-            raise ParameterError(f"--model-name {self.model_name!r} is {n_bytes} bytes in Shift-JIS; "
-                                 f"VMD holds {MODEL_NAME_BYTES} (MMD matches a motion to a model by this name)")
+        check_model_name(self.model_name, "--model-name")
         if not (math.isfinite(self.fps) and 1 <= self.fps <= 240):
             raise ParameterError(f"fps must be 1..240, got {self.fps}")
         if self.min_support < 1:
