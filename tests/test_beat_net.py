@@ -105,3 +105,18 @@ def test_log_mel_frames_clicks_and_bands():
     assert abs(int(np.argmax(s[50])) - int(np.argmin(np.abs(centres - 1000)))) <= 1
     fb = bn.mel_filters()
     assert fb.shape == (bn.N_FFT // 2 + 1, bn.N_MELS) and np.all(fb.max(axis=0) > 0)
+
+
+@pytest.mark.parametrize("samples, error, words", [
+    (np.zeros(22050 * 5, np.float32), "NoBeatError", "the audio is silent"),
+    (np.full(22050, 0.1, np.float32), "NoBeatError", "1.0 s is too short"),
+    (np.r_[np.full(22050 * 3, 0.1, np.float32), np.nan], "ParameterError", "NaN or infinite"),
+])
+def test_the_network_refuses_what_every_tracker_refuses(tmp_path, samples, error, words):
+    import gpchoreo.errors as errors
+    from gpchoreo.music.net_tracker import track_beats_net
+
+    cfg = bn.NetConfig(channels=8, dilations=(1, 2))
+    _write(tmp_path / "w.npz", cfg, _random_params(cfg))
+    with pytest.raises(getattr(errors, error), match=words):
+        track_beats_net(samples, 22050, tmp_path / "w.npz", name="clip")

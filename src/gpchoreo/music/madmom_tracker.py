@@ -6,7 +6,7 @@ import numpy as np
 
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
-from .tracking import MIN_BEATS
+from .tracking import MIN_BEATS, screen_samples
 
 
 def _import_madmom():
@@ -73,12 +73,7 @@ def track_beats_madmom(samples, sr: int, meter: int | None = None, name: str = "
     Signal, RNNDownBeatProcessor, DBNDownBeatTrackingProcessor = _import_madmom()
     import soxr
 
-    y = np.asarray(samples, dtype=np.float32).reshape(-1)
-    if y.size == 0 or not np.any(np.abs(y) > 1e-4):
-        raise NoBeatError(f"no steady beat found in {name}: the audio is silent")
-    if y.size / sr < 2.0:
-        raise NoBeatError(f"no steady beat found in {name}: {y.size / sr:.1f} s is too short "
-                          f"(at least 2 s needed)")
+    y = screen_samples(samples, sr, name)
     if sr != MADMOM_SR:
         y = soxr.resample(y, sr, MADMOM_SR).astype(np.float32)
     act = RNNDownBeatProcessor()(Signal(y, sample_rate=MADMOM_SR, num_channels=1))

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import NoBeatError
+from ..errors import NoBeatError, ParameterError
 from .beat_decode import beat_values, decode, decode_bars, decode_beats
 from .beat_net import FPS, BeatNet, load_net
 from .beatgrid import BeatGrid
 
-MIN_SECONDS = 2.0
 #: Seconds added to the network's beat times: its activation peaks come about 10 ms before madmom's beats
 #: and the DSP tracker's (median over the TUNE songs of ``benchmarks/beats.py``; 20-40 ms before the two
 #: annotated clips' human beats).
@@ -45,14 +44,11 @@ def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = No
     Raises
     ------
     NoBeatError
-        Silence, a clip shorter than ``MIN_SECONDS``, or fewer than two beats found.
+        Silence, a clip shorter than ``tracking.MIN_SECONDS``, or fewer than two beats found.
     """
-    y = np.asarray(samples, dtype=np.float32).reshape(-1)
-    if y.size == 0 or not np.any(np.abs(y) > 1e-4):
-        raise NoBeatError(f"no steady beat found in {name}: the audio is silent")
-    if y.size / sr < MIN_SECONDS:
-        raise NoBeatError(f"no steady beat found in {name}: {y.size / sr:.1f} s is too short "
-                          f"(at least {MIN_SECONDS:.0f} s needed)")
+    from .tracking import screen_samples
+
+    y = screen_samples(samples, sr, name)
     if not isinstance(net, BeatNet):
         net = load_net(net)
     act = net.activations(y, sr)
@@ -153,6 +149,8 @@ def hybrid_from(act, feat, grid: BeatGrid, info: dict, meter: int | None = None,
     from .meter import beat_sync, infer_meter_phase
     from .tracking import extend_to_sound
 
+    if beats_from not in ("best", "net", "dsp"):
+        raise ParameterError(f"beats_from must be 'best', 'net' or 'dsp', got {beats_from!r}")
     bpm = float(info["tempo"].bpm)
     if beats_from in ("net", "best"):
         beats = decode_beats(act[:, 0], FPS, (bpm / octave_window, bpm * octave_window))

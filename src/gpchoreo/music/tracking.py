@@ -128,6 +128,30 @@ def _refuse(name: str, why: str) -> NoBeatError:
                        f"(and --offset) or its beats with --beats")
 
 
+#: Shorter clips cannot show a steady beat (every tracker refuses them).
+MIN_SECONDS = 2.0
+
+
+def screen_samples(samples, sr: int, name: str = "<audio>") -> np.ndarray:
+    """The mono float32 samples a beat tracker may work on, shape (n,); the one refusal of every tracker.
+
+    Raises
+    ------
+    ParameterError
+        NaN or infinite samples (files are screened by io.audio; arrays from the Python API are not).
+    NoBeatError
+        Silence, or a clip shorter than :data:`MIN_SECONDS`.
+    """
+    y = np.asarray(samples, dtype=np.float32).reshape(-1)
+    if not np.all(np.isfinite(y)):
+        raise ParameterError(f"{name}: the samples contain NaN or infinite values")
+    if y.size == 0 or not np.any(np.abs(y) > 1e-4):
+        raise _refuse(name, "the audio is silent")
+    if y.size / float(sr) < MIN_SECONDS:
+        raise _refuse(name, f"{y.size / float(sr):.1f} s is too short (at least {MIN_SECONDS:.0f} s needed)")
+    return y
+
+
 def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE, name: str = "<audio>",
                 return_info: bool = False, offbeat: bool = False):
     """Beats, downbeats and meter of a song, with the tracker's confidence.
@@ -163,18 +187,10 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         Silence, noise or speech (no periodicity above that of noise and no held notes, or the signs of
         speech of :mod:`.speech`), or a clip too short for a tempo.
     """
-    y = np.asarray(samples, dtype=np.float32).reshape(-1)
     if meter is not None and int(meter) < 1:
         raise ParameterError(f"meter must be >= 1, got {meter}")
+    y = screen_samples(samples, sr, name)
     duration = y.size / float(sr)
-    if not np.all(np.isfinite(y)):
-        # files are screened by io.audio; arrays from the Python API are not
-        raise ParameterError(f"{name}: the samples contain NaN or infinite values")
-    if y.size == 0 or not np.any(np.abs(y) > 1e-4):
-        raise _refuse(name, "the audio is silent")
-    min_dur = 2.0  # shorter clips cannot show a steady beat
-    if duration < min_dur:
-        raise _refuse(name, f"{duration:.1f} s is too short (at least {min_dur:.0f} s needed)")
     feat = compute_features(y, sr)
     env = feat.onset + feat.low
     tempo = tempo_estimate(env, feat.fps, bpm_range)
