@@ -213,3 +213,11 @@ def test_a_training_dances_stage_figures_read_its_ik_kinematics_to_the_same_bits
         motion = load_motion(path)
         assert dance_stage_figures(motion, forward_kinematics(motion, standard_skeleton())) == \
             dance_stage_figures(motion), path.name
+
+
+def test_the_stage_figures_do_not_need_the_leg_ik():
+    """motion_stage_measures skips the leg IK by default: on a real dance it changes none of the figures."""
+    from gpchoreo.body.motion import load_motion
+
+    m = load_motion(DATA / "dances" / "wavefile" / "wavefile_lat.vmd")
+    assert motion_stage_measures(m) == motion_stage_measures(m, ik=True)

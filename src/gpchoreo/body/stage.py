@@ -73,10 +73,11 @@ def stage_measures(world_positions: np.ndarray, world_rotations: np.ndarray, nam
             "head_p5": float(np.percentile(head_y, 5)), "path": float(step.sum())}
 
 
-def motion_stage_measures(motion, skeleton=None, skip: float = SKIP_SECONDS, ik: bool = True) -> dict:
+def motion_stage_measures(motion, skeleton=None, skip: float = SKIP_SECONDS, ik: bool = False) -> dict:
     """:func:`stage_measures` of a :class:`~gpchoreo.body.motion.Motion` on a skeleton (default: the standard one).
 
-    ``ik=False`` skips the leg IK: the same figures (the hips and the head hang above the legs), 5x cheaper.
+    The figures read the hips and the head, which hang above the leg IK, so the default skips the IK: the
+    same figures, 5x cheaper (``tests/test_stage.py`` checks both ways agree on a real dance).
     """
     from .kinematics import forward_kinematics
     from .skeleton import standard_skeleton

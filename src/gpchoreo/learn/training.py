@@ -16,7 +16,6 @@ from ..body import pose_ops
 from .bars import Bar, segment_bars
 from .corpus import CorpusEntry
 from .grids import MAX_SONG_LAG, check_song_offset, grid_for_entry  # noqa: F401 (callers import them from here too)
-from .motion_bars import dance_stage_figures
 from ..errors import GpchoreoError, ParameterError
 from ..io.progress import progress
 from .style import Style
@@ -98,8 +97,7 @@ def corpus_bars(entries, encoder, report: TrainReport):
                 report.warnings.append((str(entry.motion), note))
         si = len(sources)
         sources.append({"path": entry.motion.name, "dance_id": entry.dance_id, "grid": src,
-                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit,
-                        "stage": dance_stage_figures(motion)})
+                        "tempo_bpm": round(float(grid.tempo), 3), **entry.credit})
         all_bars.extend(bars)
         owners.extend([si] * len(bars))
         tempos.append(float(grid.tempo))
@@ -159,26 +157,9 @@ def bar_drift(bar, columns: np.ndarray) -> np.ndarray:
     return np.where(columns, bar.change, 0.0)
 
 
-def activity(curves: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """How much each bar model moves: mean step between neighbouring phases of its curve.
-
-    Parameters
-    ----------
-    curves : ndarray, shape (N, P, d)
-        Bar models on P equally spaced phases (the cycle wraps).
-    scale : ndarray, shape (d,)
-        Per-dimension scale, so positions and rotations count alike.
-
-    Returns
-    -------
-    ndarray, shape (N,)
-        Mean Euclidean distance (scaled units) between consecutive phases.
-    """
-    return _activity(curves / scale)
-
-
 def _activity(c: np.ndarray) -> np.ndarray:
-    """:func:`activity` of curves already scaled, (N, P, d) -> (N,).
+    """How much each bar model moves: the mean step between neighbouring phases (the cycle wraps) of curves
+    already scaled per dimension (so positions and rotations count alike), (N, P, d) -> (N,).
 
     The same sums as ``norm(roll(c, -1, axis=1) - c, axis=-1)`` (numpy's norm is ``sqrt(add.reduce(x * x))``
     along one axis), without the rolled copy and the norm's temporaries: at the paper's scale these were
