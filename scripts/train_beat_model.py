@@ -150,7 +150,8 @@ def loss_fn(logits, y, m):
 
 # ------------------------------------------------------------------------------------------ evaluation
 def f_measure(ref, est, tol=0.07):
-    """Beat F-measure with a +-tol s window, each reference matched once (mir_eval's rule)."""
+    """Beat F-measure with a +-tol s window, each reference matched once, greedily: close to mir_eval's (which
+    matches optimally and scores two empty lists 0, where this scores them 1); only for the training log."""
     if ref.size == 0 or est.size == 0:
         return float(ref.size == est.size)
     used = np.zeros(est.size, bool)

@@ -41,3 +41,12 @@ def check_file(path, what: str) -> Path:
     if not p.is_file():
         raise InvalidFileError(p, f"{what} is not a file")
     return p
+
+
+def check_vmd_output(path, what: str = "an MMD motion", hint: str = "") -> None:
+    """``-o``: a ``.vmd`` file or ``-`` (standard output); ``what`` names what it writes, ``hint`` what else
+    the user may have meant."""
+    from ..io.atomic import is_stream
+
+    if not (str(path).lower().endswith(".vmd") or is_stream(path)):
+        raise ParameterError(f"{path}: -o writes {what}; name it .vmd{hint}")

@@ -52,18 +52,17 @@ def camera_grid(args, motion, samples=None, sr=None):
 
 def run(args) -> int:
     from ..body.motion import load_motion
-    from ..io.atomic import check_output_path, is_stream
+    from ..io.atomic import check_output_path
     from ..make.camera import CameraOptions, MusicCues, film, music_cues
     from ..measure.camera import camera_statistics
     from ._checks import check_audio_start_frame, check_seed
     from ._grid import grid_options
-    from ._checks import check_file
+    from ._checks import check_file, check_vmd_output
 
     check_seed(args.seed)
     check_audio_start_frame(args.audio_start_frame)
     grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
-        raise ParameterError(f"{args.output}: -o writes an MMD camera motion; name it .vmd")
+    check_vmd_output(args.output, "an MMD camera motion")
     dance = check_file(args.dance, "dance")
     inputs = [f for f in (args.dance, args.audio, args.beats, args.model) if f is not None]
     for f in inputs[1:]:

@@ -137,12 +137,12 @@ def run(args) -> int:
     from ..learn.style import load_default_style, load_style
     from ..make.pipeline import dance_song
     from ..music.grid_options import grid_for_song
+    from ._checks import check_vmd_output
     from ._grid import grid_options
 
     options = dance_options(args)
     grid_opts = grid_options(args)
-    if not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):  # -o dance.mp4 meant as the video
-        raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd (a video: --preview OUT.mp4)")
+    check_vmd_output(args.output, hint=" (a video: --preview OUT.mp4)")   # -o dance.mp4 meant as the video
     inputs = [f for f in (args.song, args.style, args.beats, args.preview_model, args.view) if f is not None]
     check_output_path(args.output, inputs, binary=True)
     check_distinct_outputs([("-o", args.output), ("--preview", args.preview), ("--camera", args.camera)])

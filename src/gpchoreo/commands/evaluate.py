@@ -100,7 +100,7 @@ def run(args) -> int:
 
     from ._grid import grid_options
 
-    from ._checks import check_audio_start_frame
+    from ._checks import check_audio_start_frame, check_vmd_output
     check_audio_start_frame(args.audio_start_frame)
     from ._checks import check_seed
     check_seed(args.seed)
@@ -120,9 +120,9 @@ def run(args) -> int:
         raise ParameterError("--reference needs --corpus MANIFEST (the real dances to compare with)")
     if args.system == "random-bars" and not args.corpus:
         raise ParameterError("--system random-bars needs --corpus MANIFEST (the real bars to paste)")
-    from ..io.atomic import is_stream, summary_file
-    if args.output and not (str(args.output).lower().endswith(".vmd") or is_stream(args.output)):
-        raise ParameterError(f"{args.output}: -o writes an MMD motion; name it .vmd")
+    from ..io.atomic import summary_file
+    if args.output:
+        check_vmd_output(args.output)
     if args.audio is None and args.system:
         raise ParameterError(f"--system {args.system} makes a dance for a song; give --audio SONG")
     if args.camera and args.audio is None:

@@ -136,8 +136,7 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
         from .moves import move_phase_shifts
         # what plays in each bar: a member (its own model, scaled by its gain) or the cluster's curve
         played = members if by_member else clusters
-        cluster_render = "sharp" if by_member else o.render
-        model = style.member_renderer(gain=gain) if by_member else style.renderer(cluster_render)
+        model = style.member_renderer(gain=gain) if by_member else style.renderer(o.render)
         shifts = move_phase_shifts(style, played, model, fps)
     return DancePlan(grid=grid, clusters=clusters, members=members, gain=gain, shifts=shifts, frames=frames,
                      times=times, options=o, repeats=copies, song_duration=float(duration), travel=travel,

@@ -58,12 +58,12 @@ def render_plan(style: Style, plan) -> Motion:
     """
     o = plan.options
     encoder = style.encoder()
+    sway = in_place_sway(style, plan) if o.in_place else None   # the same at every energy scale
 
     def make(scale: float) -> Motion:
         poses = render_curves(style, plan.clusters, plan.frames, plan.cluster_render, o.blend,
                               members=plan.members, gain=plan.gain, shifts=plan.shifts, scale=scale,
-                              travel=plan.travel, offsets=plan.offsets,
-                              sway=in_place_sway(style, plan) if o.in_place else None)
+                              travel=plan.travel, offsets=plan.offsets, sway=sway)
         out = encoder.inverse_transform(poses, fps=o.fps, model_name=o.model_name)
         _keep_feet_above_floor(out)
         return out

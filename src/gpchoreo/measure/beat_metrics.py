@@ -115,6 +115,17 @@ def kinematic_beats(positions, fps: float, sigma_frames: float | None = None,
     return (idx + 0.5) / fps
 
 
+def _align_inputs(music_beats, kinematic_beats, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Both beat lists of a Beat Align Score, checked: sorted finite seconds, music beats not empty."""
+    if not sigma > 0:
+        raise ParameterError(f"sigma must be positive, got {sigma}")
+    m = _check_times(music_beats, "music beats")
+    k = _check_times(kinematic_beats, "kinematic beats")
+    if m.size == 0:
+        raise NoBeatError("beat align score needs music beats, got none")
+    return m, k
+
+
 def _nearest_distance(from_times: np.ndarray, to_times: np.ndarray) -> np.ndarray:
     """For each of ``from_times`` the distance to the nearest of (sorted) ``to_times``."""
     j = np.searchsorted(to_times, from_times)
@@ -151,12 +162,7 @@ def beat_align_score(music_beats, kinematic_beats, sigma: float = 0.05) -> float
     NoBeatError
         When ``music_beats`` is empty.
     """
-    if not sigma > 0:
-        raise ParameterError(f"sigma must be positive, got {sigma}")
-    m = _check_times(music_beats, "music beats")
-    k = _check_times(kinematic_beats, "kinematic beats")
-    if m.size == 0:
-        raise NoBeatError("beat align score needs music beats, got none")
+    m, k = _align_inputs(music_beats, kinematic_beats, sigma)
     if k.size == 0:
         return 0.0
     d = _nearest_distance(m, k)
@@ -175,12 +181,7 @@ def beat_align_score_fact(music_beats, kinematic_beats, sigma: float = 0.05) -> 
     NoBeatError
         When either list is empty (the mean over kinematic beats is then undefined).
     """
-    if not sigma > 0:
-        raise ParameterError(f"sigma must be positive, got {sigma}")
-    m = _check_times(music_beats, "music beats")
-    k = _check_times(kinematic_beats, "kinematic beats")
-    if m.size == 0:
-        raise NoBeatError("beat align score needs music beats, got none")
+    m, k = _align_inputs(music_beats, kinematic_beats, sigma)
     if k.size == 0:
         raise NoBeatError("the motion has no kinematic beats (it never pauses or never moves)")
     d = _nearest_distance(k, m)

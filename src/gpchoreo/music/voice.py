@@ -97,17 +97,6 @@ class VoiceAnalysis:
     def n_frames(self) -> int:
         return len(self.energy)
 
-    def frames_at(self, times) -> np.ndarray:
-        """The analysis frame nearest each time (seconds), clipped to the song, shape as ``times``."""
-        t = np.asarray(times, dtype=np.float64)
-        return np.clip(np.rint(t * self.fps).astype(np.int64), 0, max(self.n_frames - 1, 0))
-
-    def sung_at(self, times) -> np.ndarray:
-        """Whether the voice sings at each time (False outside the song), shape as ``times``."""
-        t = np.asarray(times, dtype=np.float64)
-        inside = (t >= 0) & (t < self.n_frames / self.fps)
-        return self.sung[self.frames_at(t)] & inside
-
 
 def _band(freqs: np.ndarray, band) -> slice:
     lo, hi = np.searchsorted(freqs, band)
