@@ -395,26 +395,48 @@ def first_dance(folder: Path) -> tuple[float, float]:
     return times[0], times[1]
 
 
-def growth_figures(folder: Path, copies: int) -> dict:
+def _rounds(folder: Path, manifest: Path, added: int, repeat: int, cache_prefix: str) -> dict:
+    """The cold, warm + 1 dance, ``--jobs 1`` and ``--jobs 2`` runs, ``repeat`` times in turn; the fastest of each.
+
+    The host is shared and its speed swings by up to 2x within minutes (the same run took 5.5 and 9.3 s),
+    so one run of each compares two moments as much as two settings. Taking turns spreads a slow spell
+    over all four, and the fastest of several runs, as ``timeit`` reports, is the one least disturbed.
+    Every run's style is compared with the first cold one's (``same``: False if any differs).
+    """
+    out = {k: math.inf for k in ("cold", "warm", "j1", "j2")}
+    same = {k: True for k in ("warm", "j1", "j2")}
+    for r in range(repeat):
+        cold_cache = folder / f"{cache_prefix}-cacheA{r}"
+        out["cold"] = min(out["cold"], _train(manifest, folder / f"cold{r}.npz", cache=cold_cache))
+        shutil.copytree(cold_cache, folder / f"{cache_prefix}-cacheB{r}")
+        out["added"] = _drop_entry(folder / f"{cache_prefix}-cacheB{r}", added, manifest)
+        out["warm"] = min(out["warm"], _train(manifest, folder / "warm.npz", cache=folder / f"{cache_prefix}-cacheB{r}"))
+        for j in ("1", "2"):
+            out[f"j{j}"] = min(out[f"j{j}"], _train(manifest, folder / f"j{j}.npz", "--no-cache", "--jobs", j,
+                                                    cache=folder / "none"))
+        first = (folder / "cold0.npz").read_bytes()
+        for name in same:
+            same[name] &= (folder / f"{name}.npz").read_bytes() == first
+        same["warm"] &= (folder / f"cold{r}.npz").read_bytes() == first
+    shutil.copyfile(folder / "cold0.npz", folder / "cold.npz")
+    out["same"] = same
+    return out
+
+
+def growth_figures(folder: Path, copies: int, repeat: int) -> dict:
     """The warm re-train and the --jobs ratio on ``copies`` shifted copies of the shared corpus.
 
-    On the shared corpus alone (29 motions, 3-4 s cold) about 0.9 s of every run is fixed cost (start-up,
-    imports, PCA, X-means, the write), so the 1x ratios measure that more than what adding a dance or a core
-    buys; on a corpus of a creator's folder of a hundred dances they measure the latter.
+    On the shared corpus alone (29 motions, 3-4 s cold) about 1.5 s of every run is fixed cost (start-up,
+    imports, forking the pool, PCA, X-means, the write), so the 1x ratios measure that more than what adding
+    a dance or a core buys; on a corpus of a creator's folder of a hundred dances they measure the latter.
     """
     manifest, frames = write_copies(folder, copies, first_shift=300)
-    out = {"frames": frames}
-    out["cold"] = _train(manifest, folder / "cold.npz", cache=folder / "cacheA")
-    shutil.copytree(folder / "cacheA", folder / "cacheB")
     from gpchoreo.learn.corpus import load_manifest
     lengths = [_frames([e.motion]) for e in load_manifest(manifest)]
-    out["added"] = _drop_entry(folder / "cacheB", int(np.argsort(lengths)[len(lengths) // 2]), manifest)
-    out["warm"] = _train(manifest, folder / "warm.npz", cache=folder / "cacheB")
-    out["j1"] = _train(manifest, folder / "j1.npz", "--no-cache", "--jobs", "1", cache=folder / "none")
-    out["j2"] = _train(manifest, folder / "j2.npz", "--no-cache", "--jobs", "2", cache=folder / "none")
-    cold = (folder / "cold.npz").read_bytes()
-    out["same_warm"] = (folder / "warm.npz").read_bytes() == cold
-    out["same_j2"] = (folder / "j2.npz").read_bytes() == cold == (folder / "j1.npz").read_bytes()
+    out = _rounds(folder, manifest, int(np.argsort(lengths)[len(lengths) // 2]), repeat, cache_prefix="growth")
+    out["frames"] = frames
+    out["same_warm"] = out["same"]["warm"]
+    out["same_j2"] = out["same"]["j1"] and out["same"]["j2"]
     return out
 
 
@@ -431,21 +453,21 @@ def corpus_figures(args) -> None:
         frames_1x = _frames(e.motion for e in entries)
         jobs = len(os.sched_getaffinity(0))
 
-        cold = _train(corpus, tmp / "cold.npz", cache=tmp / "cacheA")
-        shutil.copytree(tmp / "cacheA", tmp / "cacheB")
         lengths = [_frames([e.motion]) for e in entries]
         added = int(np.argsort(lengths)[len(lengths) // 2])            # the median-length dance
-        added_name = _drop_entry(tmp / "cacheB", added)
-        warm = _train(corpus, tmp / "warm.npz", cache=tmp / "cacheB")
-        j1 = _train(corpus, tmp / "j1.npz", "--no-cache", "--jobs", "1", cache=tmp / "none")
-        j2 = _train(corpus, tmp / "j2.npz", "--no-cache", "--jobs", "2", cache=tmp / "none")
+        rounds = _rounds(tmp, corpus, added, args.repeat, cache_prefix="1x")
+        cold, warm, j1, j2, added_name = (rounds[k] for k in ("cold", "warm", "j1", "j2", "added"))
+        dask = dask2 = math.inf
+        for r in range(args.repeat):
+            with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                          silence_logs=40) as cluster:
+                # the first run's workers import gpchoreo and its libraries; a cluster serves many runs
+                dask = min(dask, _train(corpus, tmp / "dask.npz", "--no-cache", "--dask", cluster.scheduler_address,
+                                        cache=tmp / "none"))
+                dask2 = min(dask2, _train(corpus, tmp / "dask2.npz", "--no-cache", "--dask",
+                                          cluster.scheduler_address, cache=tmp / "none"))
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                                       silence_logs=40) as cluster:
-            # the first run's workers import gpchoreo and its libraries; a cluster serves many runs
-            dask = _train(corpus, tmp / "dask.npz", "--no-cache", "--dask", cluster.scheduler_address,
-                          cache=tmp / "none")
-            dask2 = _train(corpus, tmp / "dask2.npz", "--no-cache", "--dask", cluster.scheduler_address,
-                           cache=tmp / "none")
             copies = math.ceil(args.paper_frames / frames_1x)
             paper_manifest, paper_frames = write_copies(tmp / "paper", copies)
             paper = _train(paper_manifest, tmp / "paper.npz", "--no-cache", cache=tmp / "none")
@@ -458,11 +480,12 @@ def corpus_figures(args) -> None:
                 scale_rows.append((f"{mult:g}x paper (Dask)", f,
                                    _train(m, tmp / f"p{mult}.npz", "--no-cache", "--dask", cluster.scheduler_address,
                                           cache=tmp / "none")))
-        growth = growth_figures(tmp / "growth", args.growth) if args.growth else None
+        growth = growth_figures(tmp / "growth", args.growth, args.repeat) if args.growth else None
         cost = clustering_cost(tmp / "paper.npz")
         dance_cold, dance_warm = first_dance(tmp)
         same = {name: (tmp / f"{name}.npz").read_bytes() == (tmp / "cold.npz").read_bytes()
                 for name in ("warm", "j1", "j2", "dask", "dask2")}
+        same = {k: v and rounds["same"].get(k, True) for k, v in same.items()}
         for name in [n for n, ok in same.items() if not ok]:
             print(f"{name}: arrays that differ from the cold run's: {_differ(tmp / f'{name}.npz', tmp / 'cold.npz')}")
     finally:
@@ -519,6 +542,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scales", type=int, nargs="*", default=[], help="also train these many copies (pool)")
     ap.add_argument("--growth", type=int, default=4,
                     help="the warm re-train and --jobs rows also on this many copies (0: not)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each 1x and growth row, taken in turns; the fastest is shown (default 3)")
     ap.add_argument("--dask-scales", type=float, nargs="*", default=[],
                     help="also train these multiples of the paper's scale on the LocalCluster")
     args = ap.parse_args(argv)

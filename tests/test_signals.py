@@ -1,5 +1,6 @@
 """Ctrl-C and SIGTERM at any moment: "interrupted", exit code 128 + signal, and no file left behind."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -148,15 +149,37 @@ sys.exit(cli.entry())
 """
 
 
-@pytest.mark.parametrize("rc, quiet", [(130, True), (143, True), (0, False), (2, False)])
+@pytest.mark.parametrize("rc, quiet", [(130, True), (143, True), (0, True), (2, False)])
 def test_the_console_script_exits_quietly_after_an_interrupt_only(tmp_path, rc, quiet):
     """An object an interrupt left half-built can fail in __del__ at interpreter exit: after
-    "gpchoreo: interrupted" nothing more is printed; after a normal exit such errors are still shown."""
+    "gpchoreo: interrupted" nothing more is printed; after an error such failures are still shown. A
+    command that succeeded leaves without the interpreter's teardown (cli._leave_now), so no __del__ runs."""
     script = tmp_path / "teardown.py"
     script.write_text(_TEARDOWN_SCRIPT)
     done = subprocess.run([sys.executable, str(script), str(rc)], capture_output=True, text=True, timeout=60)
     assert done.returncode == rc
     assert ("_as_parameter_" not in done.stderr) == quiet, done.stderr
+
+
+_LEAVE_SCRIPT = """
+import atexit, sys
+from gpchoreo import cli
+
+atexit.register(lambda: print("exit handler ran", file=sys.stderr))
+def command(argv=None):
+    sys.stdout.write("unflushed output")     # a pipe's buffer: lost if the streams were not flushed
+    return 0
+cli.main = command
+sys.exit(cli.entry())
+"""
+
+
+def test_a_command_that_succeeded_flushes_its_output_and_runs_the_exit_handlers(tmp_path):
+    script = tmp_path / "leave.py"
+    script.write_text(_LEAVE_SCRIPT)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}   # else there is nothing to flush
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60, env=env)
+    assert (done.returncode, done.stdout, done.stderr) == (0, "unflushed output", "exit handler ran\n")
 
 
 def test_a_ctrl_c_while_the_modules_import_is_no_traceback(monkeypatch, capsys):

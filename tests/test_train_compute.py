@@ -224,3 +224,32 @@ def test_a_pool_worker_keeps_one_blas_thread():
         assert sorted(runner.next_done()[1] for _ in handles) == [[1], [1]]
     finally:
         runner.close()
+
+
+@pytest.mark.parametrize("n_bars", [600, 2500])     # the Gram matrix (bars < samples) and the covariance
+def test_the_clustering_product_has_the_same_bytes_on_every_core_as_on_one(n_bars):
+    """The PCA's one big product runs on every core (compute.all_blas_threads): OpenBLAS splits a product
+    by output blocks, so its bytes must not move with the thread count; eigh's must, so it stays on one."""
+    from threadpoolctl import threadpool_limits
+
+    from gpchoreo.learn.compute import all_blas_threads, available_cores
+
+    rng = np.random.default_rng(5)
+    Xc = rng.standard_normal((n_bars, 1500)) * np.geomspace(3.0, 0.01, 1500)
+    with threadpool_limits(1):
+        one = Xc @ Xc.T if n_bars <= 1500 else Xc.T @ Xc
+        with all_blas_threads():
+            if available_cores() > 1:
+                assert max(_blas_threads()) > 1      # else the comparison would prove nothing
+            every = Xc @ Xc.T if n_bars <= 1500 else Xc.T @ Xc
+    assert np.array_equal(one, every)
+
+
+def test_the_quaternion_check_gives_numpys_norms_bit_for_bit():
+    from gpchoreo.learn.training import _min_quat_norm
+
+    rng = np.random.default_rng(2)
+    curves = rng.standard_normal((40, 32, 23)) * rng.uniform(0.01, 3.0, 23)
+    groups = np.array([[3, 4, 5, 6], [10, 8, 9, 7], [19, 20, 21, 22]])
+    expected = np.linalg.norm(curves[..., groups], axis=-1).min(axis=(1, 2))
+    assert np.array_equal(_min_quat_norm(curves, groups), expected)

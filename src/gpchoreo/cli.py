@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import re
 import signal
@@ -111,7 +112,29 @@ def entry() -> int:
         rc = 128 + signal.SIGINT
     if rc in (128 + signal.SIGINT, 128 + signal.SIGTERM):
         sys.unraisablehook = lambda unraisable: None
+    if rc == 0:
+        _leave_now()
     return rc
+
+
+def _leave_now() -> None:
+    """End a finished command without tearing the interpreter down.
+
+    Every output is written and closed by then (:mod:`gpchoreo.io.atomic`), and pools and Dask clients are
+    shut. What is left of a normal exit is freeing every module and object one by one: after scipy's
+    submodules were imported that took 0.1-0.3 s, a tenth of a warm ``gpchoreo train`` and of a short
+    ``gpchoreo beats``. The exit handlers still run and the standard streams are flushed; a stream closed at
+    the other end (``| head``) is not an error here. Only a successful command leaves this way: an error
+    or an interrupt takes the ordinary route.
+    """
+    import atexit
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(0)
 
 
 def check_path_arguments(args) -> None:

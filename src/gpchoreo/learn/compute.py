@@ -164,6 +164,19 @@ def one_blas_thread():
     return threadpool_limits(1)
 
 
+def all_blas_threads():
+    """A context in which a matrix product may use every core: for the clustering's one big product.
+
+    OpenBLAS splits a product between threads by blocks of its *output*; every element is still summed in
+    one thread, in one order, so ``X @ X.T`` has the same bytes on one thread or on all of them
+    (``tests/test_train_compute.py`` checks it on the Gram matrix). Its eigen-solvers and matrix-vector
+    products split their sums, so everything else stays on one thread (:func:`one_blas_thread`). Only the
+    process that clusters uses it, after the tasks: the pool's workers are idle then.
+    """
+    from threadpoolctl import threadpool_limits
+    return threadpool_limits(available_cores(), user_api="blas")
+
+
 @contextlib.contextmanager
 def training_numerics():
     """One BLAS thread (:func:`one_blas_thread`) and glibc's usual reuse of freed memory (:func:`_roomy_malloc`)."""

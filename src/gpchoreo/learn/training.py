@@ -172,6 +172,20 @@ def _activity(c: np.ndarray) -> np.ndarray:
     return np.mean(np.sqrt(np.add.reduce(step, axis=-1)), axis=1)
 
 
+def _min_quat_norm(curves: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """Smallest norm of any bone's quaternion at any phase of each bar model, (N, P, d) -> (N,).
+
+    The same numbers as ``norm(curves[..., groups], axis=-1).min(axis=(1, 2))``: the squares are summed in
+    the order numpy's norm sums them (x, y, z, then w) and the square root, which keeps order, is taken of
+    the minimum only; without the fancy-indexed copy and the square roots of every phase it is 4x cheaper
+    (0.4 s of the clustering's serial time at four times the shared corpus).
+    """
+    sq = np.square(curves[..., groups[:, 0]])
+    for k in (1, 2, 3):
+        sq += np.square(curves[..., groups[:, k]])
+    return np.sqrt(sq.min(axis=(1, 2)))
+
+
 #: Up to this size of the eigenproblem (bars or curve samples, the fewer) the principal axes are exact;
 #: beyond it they come from a randomised subspace iteration (see :func:`_pca`).
 PCA_EXACT_SIZE = 3000
@@ -207,7 +221,9 @@ def _pca(X: np.ndarray, var_kept: float = 0.95, max_components: int = 48) -> np.
     m = min(max_components, N, D)
     if min(N, D) <= PCA_EXACT_SIZE:
         gram = N <= D
-        M = Xc @ Xc.T if gram else Xc.T @ Xc
+        from .compute import all_blas_threads
+        with all_blas_threads():      # the product's bytes do not depend on its thread count (see there)
+            M = Xc @ Xc.T if gram else Xc.T @ Xc
         n = M.shape[0]
         evals, evecs = scipy.linalg.eigh(M, subset_by_index=[n - m, n - 1], driver="evr")
         evals, evecs = np.clip(evals[::-1], 0.0, None), evecs[:, ::-1]
@@ -339,7 +355,7 @@ def _train_style(entries, encoder, n_phases, seed, max_clusters, mirror, compute
     # through the inside of the unit sphere and the renormalised rotation flips. Such bar
     # models are dropped rather than rendered as a twitch.
     g = pose_ops.quat_groups(encoder)
-    qnorm = np.linalg.norm(curves[..., g], axis=-1).min(axis=(1, 2)) if len(g) else np.ones(N)
+    qnorm = _min_quat_norm(curves, g) if len(g) else np.ones(N)
     faithful = qnorm >= MIN_QUAT_NORM
     report.n_unfaithful = int(np.count_nonzero(moving & ~faithful & (mirrored == 0)))
     ok = moving & faithful
