@@ -117,6 +117,7 @@ def walk(ref_t, ref_num, ref_meter, est_t, est_num, est_meter, phase_ok=True) ->
     else:
         ph = phases(rt, rn, et, en, ref_meter)
         out["phases"] = ph
+        out["why"] = "" if ph else "no bar of matched beats"
         out["slips"] = [(b[0], a[1], b[1]) for a, b in zip(ph[:-1], ph[1:])]
     return out
 

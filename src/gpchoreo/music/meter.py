@@ -11,6 +11,11 @@ the harmony move on beat 1, the sounds above the bass fall off it; a harmony cha
 early counts for the beat it anticipates, :func:`pushed_change`; and, over whole bars, the chord and the
 bass note hold through the bar that starts on beat 1, :func:`bar_unity`).
 
+The bar phase is one for the song unless a change mid-song pays (:func:`bar_positions`, a Viterbi path over
+the beats' places in the bar, :data:`PHASE_CHANGE` per change): a beat lost in a break or gained at a
+bridge, or a real 2/4 bar, would otherwise move every later bar line by a beat (issue 21, round 3; the price
+chosen on the TUNE songs, ``benchmarks/studies/slips.py --sweep``).
+
 The two-bar harmony change (:func:`bar_novelty`) used to overrule these cues between beat 1 and beat 3 in
 4/4. On excerpts of the TUNE songs (``benchmarks/beats.py --excerpts``) it was no better than a coin there
 and caused every bar line half a bar off, while the weighted cues alone picked beat 1 against beat 3 on all
@@ -263,6 +268,9 @@ class MeterChoice:
     phase_margin : float
         Best phase score minus the runner-up, in z units (0: a tie).
     phase_scores : ndarray (meter,)
+    positions : ndarray of int (n_beats,), optional
+        Each beat's place in its bar (0 = beat 1), where the bar phase changes mid-song
+        (:func:`bar_positions`); None when one phase holds for the whole song (``phase``).
     """
 
     meter: int
@@ -270,6 +278,18 @@ class MeterChoice:
     meter_margin: float
     phase_margin: float
     phase_scores: np.ndarray
+    positions: np.ndarray | None = None
+
+    def numbers(self, n_beats: int, offset: int = 0) -> np.ndarray:
+        """(n_beats,) beat numbers (1 = beat 1) of a grid whose beats ``offset .. offset + n`` are the
+        tracked beats these cues were read on; beats before and after them continue the first and last
+        bar phase."""
+        k = np.arange(n_beats) - offset
+        if self.positions is None or self.positions.size == 0:
+            return (k - self.phase) % self.meter + 1
+        pos = self.positions
+        inner = np.clip(k, 0, pos.size - 1)
+        return (pos[inner] + k - inner) % self.meter + 1
 
 
 def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
@@ -280,8 +300,74 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
             x = _z(sync[k])
             margin += w * (np.log(f_statistic(x, 3)) - np.log(f_statistic(x, 4)))
         meter = 3 if margin > 0 else 4
-    sc = phase_scores(sync, int(meter))
+    meter = int(meter)
+    cue = downbeat_cue(sync, meter)
+    n = cue.size
+    sc = np.array([cue[p::meter].mean() if p < n else 0.0 for p in range(meter)])
     phase = int(np.argmax(sc))
     lead = float(sc[phase] - np.max(np.delete(sc, phase))) if sc.size > 1 else 0.0
-    return MeterChoice(meter=int(meter), phase=phase, meter_margin=float(margin), phase_margin=lead,
-                       phase_scores=sc)
+    pos = bar_positions(cue, meter, phase)
+    return MeterChoice(meter=meter, phase=phase, meter_margin=float(margin), phase_margin=lead,
+                       phase_scores=sc, positions=None if pos is None else pos)
+
+
+#: The price of a change of bar phase mid-song, in standard deviations of the per-beat downbeat cue
+#: (:func:`bar_positions`): the beats after a change must look that much more like beat 1 on the new
+#: phase than on the old one, summed over the stretch (about ``PHASE_CHANGE`` bars of clear evidence).
+#: On the TUNE songs (``benchmarks/studies/slips.py --part tune --sweep inf,2,3,4,6,7,...,16,24``) 8 to 14
+#: were best and alike (the cha-cha C_2 mended, downbeat F 0.81 -> 0.89; no song worse), below 8 songs
+#: lost bar lines to false changes, from 16 C_2 kept its slip; 12 leans to the safe side of that range.
+PHASE_CHANGE = 12.0
+
+
+def bar_positions(cue: np.ndarray, meter: int, phase: int, change: float | None = None) -> np.ndarray | None:
+    """Each beat's place in its bar when the bar phase changes mid-song, or None when it does not.
+
+    One bar phase for a whole song fails when the beat count slips: a beat lost in a quiet break or one
+    too many at a bridge (or a real 2/4 or 5/4 bar) moves every later bar line by a beat. Here the bar
+    phase is decided per stretch by a Viterbi path over the beats, whose state is the beat's place in the
+    bar: it moves on by one each beat, and may instead stay (a bar one beat longer) or skip one (a bar one
+    beat shorter) at the price ``change``; each beat at place 0 earns its downbeat cue. So a change of
+    phase is made only where the cue, over the stretch after it, pays for it; a half-bar move costs two.
+
+    Parameters
+    ----------
+    cue : ndarray (n_beats,)
+        :func:`downbeat_cue` of each beat.
+    meter : int
+        Beats per bar (>= 2).
+    phase : int
+        The song's one bar phase (beats ``phase, phase + meter, ...`` are beat 1), kept where no change
+        pays.
+    change : float, optional
+        The price of a change in standard deviations of ``cue``; default :data:`PHASE_CHANGE`.
+
+    Returns
+    -------
+    ndarray of int (n_beats,) or None
+        Place in the bar (0 = beat 1) per beat; None when the best path makes no change.
+    """
+    change = PHASE_CHANGE if change is None else float(change)
+    n = cue.size
+    if meter < 2 or n < 2 * meter:
+        return None
+    c = cue / max(float(cue.std()), 1e-12)
+    gain = np.zeros((n, meter))
+    gain[:, 0] = c
+    score = gain[0].copy()
+    back = np.zeros((n, meter), dtype=np.int8)  # 0: moved on, 1: stayed, 2: skipped one
+    s = np.arange(meter)
+    for i in range(1, n):
+        on = score[(s - 1) % meter]
+        stay = score - change
+        skip = score[(s - 2) % meter] - change
+        best = np.argmax(np.stack([on, stay, skip]), axis=0)
+        score = np.choose(best, [on, stay, skip]) + gain[i]
+        back[i] = best
+    pos = np.empty(n, dtype=np.int64)
+    pos[-1] = int(np.argmax(score))
+    for i in range(n - 1, 0, -1):
+        pos[i - 1] = (pos[i] - (1, 0, 2)[back[i, pos[i]]]) % meter
+    if np.all(np.diff(pos) % meter == 1):
+        return None
+    return pos

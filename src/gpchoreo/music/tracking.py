@@ -15,9 +15,13 @@ involved):
    tempo drift but not a half-beat slip through a syncopated stretch), then an off-beat check (beats
    must carry more low-band onset than the points half-way between them, so hi-hats between the beats do
    not capture the tracker; for the whole song, then per stretch where the path itself moved half a beat:
-   :func:`.offbeat.offbeat_check`), then a local straight-line fit of beat time against beat index, which undoes
-   the frame quantisation so tempo is accurate to well under 1 %.
-4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`).
+   :func:`.offbeat.offbeat_check`), then the beats across each quiet stretch (a break without onsets) are
+   spaced evenly at the tempo of the beats around it (:func:`bridge_quiet`: the path runs free there at a
+   period rounded to whole frames and came out a beat short), then a local straight-line fit of beat time
+   against beat index, which undoes the frame quantisation so tempo is accurate to well under 1 %.
+4. **Meter and bar phase** from beat-synchronous accent and harmony cues (:mod:`.meter`); the bar phase is
+   one for the song unless the cues pay for a change mid-song (:func:`.meter.bar_positions`: a beat lost
+   or gained, a 2/4 bar).
 5. **Confidence** of tempo, meter and bar phase (:mod:`.confidence`), on the returned grid as
    ``grid.confidence``, with the tempo level (how close the level check came to the other level: its
    tempo is kept for the warning, as are the other bar lines, best first).
@@ -76,8 +80,62 @@ def _track_beat_times(feat: Features, bpm) -> np.ndarray:
     if t.size < 2:
         return t
     t = offbeat_check(feat, t)
+    t = bridge_quiet(t, env, feat.fps)
     # a centred frame's flux rises as the onset enters the window, a little before the onset itself
     return _smooth_times(t, half=2) + 0.5 / feat.fps
+
+
+QUIET = 0.1          # a beat whose onset is below this share of the song's median beat onset has no evidence
+QUIET_BEATS = 4      # this many quiet beats in a row are a quiet stretch (a break) to be bridged
+BRIDGE_FIT = 8       # beats on each side whose period is continued across it
+
+
+def bridge_quiet(t: np.ndarray, env: np.ndarray, fps: float) -> np.ndarray:
+    """The beats across each quiet stretch re-placed at the tempo of the beats around it.
+
+    Where a break holds no onsets (a held chord, a pad, near silence) the beat path runs free at its
+    period rounded to whole frames (at 105 BPM and 43 frames/s, 25 frames for 24.6: 1.6 % slow), so
+    over eight bars it falls half a beat behind, and the music after the break finds it a beat short;
+    every later bar line moved by a beat. Here the beats of each run of at least :data:`QUIET_BEATS`
+    beats whose onset is below :data:`QUIET` of the song's median beat onset, between beats that have
+    onsets, are replaced by evenly spaced beats from the last heard beat before to the first heard beat
+    after, as many as the mean period of the :data:`BRIDGE_FIT` heard beats on each side fits into the
+    gap: the beat count across the break is the one the song's tempo gives, and both ends keep their
+    phase.
+
+    Parameters
+    ----------
+    t : ndarray (n_beats,)
+        Beat times, seconds, increasing.
+    env : ndarray (n_frames,)
+        The onset envelope the beats were tracked on.
+    fps : float
+        Its frame rate.
+
+    Returns
+    -------
+    ndarray (n_beats2,)
+        Beat times, seconds, increasing (``t`` itself when there is no inner quiet stretch).
+    """
+    from .meter import sample_at
+
+    if t.size < 2 * BRIDGE_FIT + QUIET_BEATS:
+        return t
+    on = sample_at(env, t, fps)
+    quiet = on < QUIET * np.median(on)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], quiet.astype(np.int8), [0]])))
+    pieces, last = [], 0
+    for a, b in zip(edges[0::2], edges[1::2]):  # quiet beats a .. b - 1; heard beats a - 1 and b
+        if b - a < QUIET_BEATS or a < BRIDGE_FIT or b + BRIDGE_FIT > t.size:
+            continue
+        # the mean period over the span (a median of whole-frame intervals would be rounded like the path)
+        period = 0.5 * ((t[a - 1] - t[a - BRIDGE_FIT]) + (t[b + BRIDGE_FIT - 1] - t[b])) / (BRIDGE_FIT - 1)
+        k = max(1, int(round((t[b] - t[a - 1]) / period)))  # intervals across the break
+        pieces += [t[last:a - 1], np.linspace(t[a - 1], t[b], k + 1)[:-1]]
+        last = b
+    if not pieces:
+        return t
+    return np.concatenate(pieces + [t[last:]])
 
 
 SOUND_DB = 30.0  # "still sound": within this many dB of the song's loud level (95th percentile)
@@ -224,9 +282,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     else:
         meter_sure = None
     choice = infer_meter_phase(sync, meter)
-    m, phase = choice.meter, choice.phase
     t_all, n_before = extend_to_sound(t, feat)
-    numbers = ((np.arange(t_all.size) - n_before - phase) % m) + 1
+    numbers = choice.numbers(t_all.size, n_before)  # per stretch where the bar phase changes
     grid = BeatGrid(t_all, numbers)
     if meter_sure is None:
         meter_sure = 1.0 if meter is not None else float(1.0 - np.exp(-abs(choice.meter_margin) / METER_SCALE))
