@@ -22,15 +22,16 @@ process, timed from outside), as ratios and per-frame costs in one run:
    run (the workers import gpchoreo and its libraries) and the next one;
 5. the paper's scale: copies of the shared corpus to >= 640,000 frames, each copy's keys shifted by
    1, 2, 3, ... frames (its song offset with them), so that no two files are the same, with
-   ``--no-cache``; then what the randomised PCA and the sampled X-means (the choices beyond 3,000 curve
+   ``--no-cache``, on all cores and with ``--jobs 1``; then what the randomised PCA and the sampled X-means (the choices beyond 3,000 curve
    samples and 20,000 bars) cost against the exact ones, on that corpus's bar models (read back from
    the style it wrote); ``--scales`` / ``--dask-scales`` add larger corpora (the README's table);
 6. the first dance on a fresh numba cache (``NUMBA_CACHE_DIR``) against the next one.
 7. rows 1-3 again on ``--growth`` (default 4) shifted copies of the shared corpus, a creator's folder of a
-   hundred dances: at 1x the fixed cost of a run (about 0.9 s) dominates both ratios.
+   hundred dances: at 1x the fixed cost of a run (about 1.5 s) dominates both ratios.
 
 It prints the load average before and after: the machine is shared, and ratios measured in one run are what
-to compare.
+to compare. Rows 1-3, 5 and 7 are the fastest of ``--repeat`` (default 3) runs taken in turns, row 4 of as
+many fresh clusters (see ``_rounds``).
 """
 
 from __future__ import annotations
@@ -470,7 +471,12 @@ def corpus_figures(args) -> None:
                                       silence_logs=40) as cluster:
             copies = math.ceil(args.paper_frames / frames_1x)
             paper_manifest, paper_frames = write_copies(tmp / "paper", copies)
-            paper = _train(paper_manifest, tmp / "paper.npz", "--no-cache", cache=tmp / "none")
+            paper = paper_j1 = math.inf
+            for r in range(args.repeat):    # in turns, as the 1x rows (_rounds)
+                paper = min(paper, _train(paper_manifest, tmp / "paper.npz", "--no-cache", cache=tmp / "none"))
+                paper_j1 = min(paper_j1, _train(paper_manifest, tmp / "paper_j1.npz", "--no-cache", "--jobs", "1",
+                                                cache=tmp / "none"))
+            same_paper = (tmp / "paper.npz").read_bytes() == (tmp / "paper_j1.npz").read_bytes()
             scale_rows = []
             for n in args.scales:
                 m, f = write_copies(tmp / f"x{n}", n, first_shift=100)
@@ -509,6 +515,8 @@ def corpus_figures(args) -> None:
          f"{j2 / dask2:.2f} of the pool's speed (workers warm), same bytes: {same['dask2']}"),
         (f"paper scale ({copies} shifted copies) --no-cache", paper_frames, paper,
          f"target <= 47 us/frame and <= 30 s"),
+        ("paper scale --no-cache --jobs 1", paper_frames, paper_j1,
+         f"all cores {paper_j1 / paper:.2f}x as fast, same bytes: {same_paper}"),
     ] + [(name, f, s, "") for name, f, s in scale_rows]
     if growth:
         n, f, g = args.growth, growth["frames"], growth
