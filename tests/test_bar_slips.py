@@ -130,3 +130,18 @@ def test_bar_positions_change_only_when_the_cue_pays():
         plain = np.tile([1.0, -0.3, 0.0, -0.3], 60) + 0.6 * np.random.default_rng(seed).standard_normal(240)
         plain[100:104] = [-0.3, 1.0, -0.3, 0.0]  # one bar that looks a beat late
         assert bar_positions(plain, 4, 0) is None, seed
+
+
+def test_the_bar_phase_confidence_and_hints_follow_the_stretches():
+    """Where the bar phase changes mid-song (the 2/4 bar), a whole-song phase score mixes the two stretches:
+    it gave the bar lines a low confidence and a --downbeat-shift hint that would move the right ones too.
+    The scores follow the stretches, so the confidence is that of a song with one clear phase."""
+    from gpchoreo.music.tracking import confidence_of
+
+    bpm = 120.0
+    plain, _, _ = band_song([(4, True)] * 49, bpm)
+    short, _, _ = band_song([(4, True)] * 24 + [(2, True)] + [(4, True)] * 24, bpm)
+    one, two = confidence_of(track_beats(plain, 22050)), confidence_of(track_beats(short, 22050))
+    assert one.phase > 0.9
+    assert two.phase > 0.9, two.phase
+    assert sorted(k % 4 for k in two.downbeat_shifts) == [1, 2, 3]

@@ -145,8 +145,9 @@ def test_the_bar_phase_warning_names_the_other_bar_lines_best_first():
                                                          ([0.8, 0.7, 0.1], 0, 3, (1, -1)),
                                                          ([0.8, 0.1, 0.7], 0, 3, (-1, 1))])
 def test_downbeat_shifts_move_beat_one_onto_each_other_position_best_first(scores, phase, meter, shifts):
-    choice = MeterChoice(meter=meter, phase=phase, meter_margin=0.0, phase_margin=0.1,
-                         phase_scores=np.array(scores))
+    sc = np.array(scores)
+    choice = MeterChoice(meter=meter, phase=phase, meter_margin=0.0, phase_margin=0.1, phase_scores=sc,
+                         shift_scores=sc[(phase + np.arange(meter)) % meter])
     got = tracking._downbeat_shifts(choice)
     assert got == shifts
     # checked against the grid: after shift_downbeat(k) beat 1 falls on the position ranked so

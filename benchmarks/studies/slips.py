@@ -28,6 +28,7 @@ differ, or (``--fof``) the tracked beat is at another level than the chart's, no
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -196,7 +197,7 @@ def sweep(songs, costs):
     import mir_eval
     from beats import HUMAN
     from gpchoreo.music.beatgrid import BeatGrid, read_grid
-    from gpchoreo.music.meter import MeterChoice, bar_positions, downbeat_cue
+    from gpchoreo.music.meter import bar_positions, downbeat_cue
     from gpchoreo.music.tracking import extend_to_sound
 
     items = []
@@ -212,7 +213,7 @@ def sweep(songs, costs):
             ch, t = info["meter"], info["beats"]
             pos = None if not np.isfinite(cost) else bar_positions(downbeat_cue(info["sync"], ch.meter), ch.meter,
                                                                     ch.phase, cost)
-            c2 = MeterChoice(ch.meter, ch.phase, ch.meter_margin, ch.phase_margin, ch.phase_scores, pos)
+            c2 = dataclasses.replace(ch, positions=pos)   # the bar lines only (their scores are not read here)
             t_all, n_before = extend_to_sound(t, info["features"])
             est = BeatGrid(t_all, c2.numbers(t_all.size, n_before))
             ref = reference_of(rel)

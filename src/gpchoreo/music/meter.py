@@ -266,8 +266,15 @@ class MeterChoice:
         Weighted sum over the cues of ``log F(3) - log F(4)`` (positive: 3/4); its size says how clear
         the meter is (0 when the meter was given).
     phase_margin : float
-        Best phase score minus the runner-up, in z units (0: a tie).
+        Score of the bar lines as tracked minus the best other placement of them (``shift_scores``), in z
+        units (0: a tie).
     phase_scores : ndarray (meter,)
+        Mean downbeat cue of the beats ``p, p + meter, ...`` for each one phase ``p`` of the whole song.
+    shift_scores : ndarray (meter,)
+        Mean downbeat cue of the beats that would be beat 1 with the bar lines moved ``k`` beats later
+        (``--downbeat-shift k``), ``k = 0 .. meter - 1``; ``k = 0`` is the grid as tracked. Where the bar
+        phase changes mid-song these follow its stretches: a whole-song phase score would mix them, and
+        the warning would offer a shift that moves the right bar lines too.
     positions : ndarray of int (n_beats,), optional
         Each beat's place in its bar (0 = beat 1), where the bar phase changes mid-song
         (:func:`bar_positions`); None when one phase holds for the whole song (``phase``).
@@ -278,6 +285,7 @@ class MeterChoice:
     meter_margin: float
     phase_margin: float
     phase_scores: np.ndarray
+    shift_scores: np.ndarray
     positions: np.ndarray | None = None
 
     def numbers(self, n_beats: int, offset: int = 0) -> np.ndarray:
@@ -305,10 +313,14 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
     n = cue.size
     sc = np.array([cue[p::meter].mean() if p < n else 0.0 for p in range(meter)])
     phase = int(np.argmax(sc))
-    lead = float(sc[phase] - np.max(np.delete(sc, phase))) if sc.size > 1 else 0.0
     pos = bar_positions(cue, meter, phase)
+    if pos is None:
+        shift = sc[(phase + np.arange(meter)) % meter]
+    else:   # beat i is beat 1 after a shift of k where its place in the bar is k
+        shift = np.array([cue[pos == k].mean() if np.any(pos == k) else 0.0 for k in range(meter)])
+    lead = float(shift[0] - np.max(shift[1:])) if meter > 1 else 0.0
     return MeterChoice(meter=meter, phase=phase, meter_margin=float(margin), phase_margin=lead,
-                       phase_scores=sc, positions=None if pos is None else pos)
+                       phase_scores=sc, shift_scores=shift, positions=pos)
 
 
 #: The price of a change of bar phase mid-song, in standard deviations of the per-beat downbeat cue

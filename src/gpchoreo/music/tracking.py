@@ -302,11 +302,11 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
 
 def _downbeat_shifts(choice) -> tuple:
     """The ``--downbeat-shift`` values (bar lines that many beats later, each within ``-meter/2 ..
-    meter/2``) that put beat 1 on each other position of the bar, best phase score first."""
-    sc = np.asarray(choice.phase_scores)
+    meter/2``) that put beat 1 on each other place of the bar, best score first (``choice.shift_scores``,
+    which follow the bar phase's stretches where it changes mid-song)."""
+    sc = np.asarray(choice.shift_scores)
     out = []
-    for position in np.argsort(-sc, kind="stable")[1:]:
-        k = (int(position) - choice.phase) % choice.meter
+    for k in np.argsort(-sc[1:], kind="stable") + 1:
         out.append(int(k - choice.meter if k > choice.meter / 2 else k))
     return tuple(out)
 
