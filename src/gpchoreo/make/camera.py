@@ -299,7 +299,7 @@ def film_dance(dance, samples=None, sr: int | None = None, options: CameraOption
     Without ``options`` the camera takes the dance's own seed and audio start frame (from its plan), so
     its beat frames are the dance's.
     """
-    if options is None and dance.plan is not None:
+    if options is None:
         options = CameraOptions(seed=dance.plan.options.seed, audio_start_frame=dance.plan.options.audio_start_frame)
     cues = music_cues(samples, sr, dance.grid, dance.repeats) if samples is not None else \
         MusicCues(None, dict(dance.repeats))

@@ -23,31 +23,40 @@ __all__ = ["Dance", "dance_song"]
 
 @dataclass(frozen=True)
 class Dance:
-    """What :func:`dance_song` made.
+    """What :func:`dance_song` made: the motion, the plan it was rendered from, and the music's repeats.
+
+    The grid, the clusters and the song's length are the plan's (read through the properties below; one copy).
 
     Attributes
     ----------
     motion : Motion
         The dance, dense at ``options.fps``; frame ``audio_start_frame`` plays at audio time 0.
-    grid : BeatGrid
-        The song's grid cut to the bars the song covers (audio seconds).
-    clusters : ndarray of int, shape (n_bars,)
-        The cluster (move family) of every bar.
-    repeats : dict of int -> int
-        Bar j (from 0) -> the earlier bar whose music, and so whose move family (``structure="moves"``)
-        or exact move (``"exact"``), it repeats.
-    song_duration : float
-        Length of the song, seconds.
-    plan : DancePlan or None
+    plan : DancePlan
         What every bar plays and where every frame sits (:func:`gpchoreo.make.plan.plan_dance`).
+    repeats : dict of int -> int
+        Bar j (from 0) -> the earlier bar whose music it repeats, as the structure analysis found it (the
+        plan's own ``repeats`` are those it honoured: pinned bars drop out). A face and a camera follow the
+        music's repeats.
     """
 
     motion: Motion
-    grid: BeatGrid
-    clusters: np.ndarray
+    plan: DancePlan
     repeats: dict = field(default_factory=dict)
-    song_duration: float = 0.0
-    plan: DancePlan | None = None
+
+    @property
+    def grid(self) -> BeatGrid:
+        """The song's grid cut to the bars the song covers (audio seconds)."""
+        return self.plan.grid
+
+    @property
+    def clusters(self) -> np.ndarray:
+        """The cluster (move family) of every bar, shape (n_bars,)."""
+        return self.plan.clusters
+
+    @property
+    def song_duration(self) -> float:
+        """Length of the song, seconds."""
+        return self.plan.song_duration
 
     @property
     def danced_share(self) -> float:
@@ -84,6 +93,4 @@ def dance_song(samples, sr: int, style: Style, grid: BeatGrid, options: DanceOpt
         from ..music.structure import repeated_bars
         repeats = repeated_bars(samples, sr, grid)
     plan = plan_dance(style, grid, duration, o, repeats=repeats)
-    motion = render_plan(style, plan)
-    return Dance(motion=motion, grid=plan.grid, clusters=plan.clusters, repeats=repeats, song_duration=duration,
-                 plan=plan)
+    return Dance(motion=render_plan(style, plan), plan=plan, repeats=repeats)

@@ -17,7 +17,7 @@ from ..learn.style import Style
 from ..music.beatgrid import BeatGrid
 from .options import DanceOptions
 from .sequence import choose_sequence, join_costs, transition_log_prob
-from .timeline import MODEL_BEATS, FramePlan, fit_grid_to_song, output_times, plan_frames
+from .timeline import MODEL_BEATS, FramePlan, output_times, plan_frames
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,9 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     ----------
     style : Style
     grid : BeatGrid
-        The song's beats, audio seconds.
+        The song's beats, audio seconds, already cut to the bars the song covers
+        (:func:`~gpchoreo.make.timeline.fit_grid_to_song`; the structure analysis that finds ``repeats``
+        numbers the same bars).
     duration : float
         Song length, seconds; the frames cover it.
     options : DanceOptions, optional
@@ -105,12 +107,10 @@ def plan_dance(style: Style, grid: BeatGrid, duration: float, options: DanceOpti
     Raises
     ------
     ParameterError
-        When a pin names a bar the song does not have or a cluster the style does not have, or
-        the song is shorter than one bar.
+        When a pin names a bar the song does not have or a cluster the style does not have.
     """
     o = options if options is not None else DanceOptions()
     fps = o.fps
-    grid = fit_grid_to_song(grid, -o.audio_start_frame / fps, duration)
     pins = _checked_pins(o, grid, style)
     rng = np.random.default_rng(o.seed)
     by_member = o.render == Style.MEMBER_RENDER
