@@ -127,8 +127,12 @@ def run(args) -> int:
         raise ParameterError(f"--system {args.system} makes a dance for a song; give --audio SONG")
     if args.camera and args.audio is None:
         raise ParameterError("--camera needs --audio SONG: the cuts are measured against the song's beats")
-    if args.dance and (args.audio is None or _face_only(args.dance)):
-        return _print_face_only(args)
+    from ..io.vmd import read_vmd
+    # each file read once: the dance gives its face, its bones and whether it has any; --ref its face and stage
+    vmd = read_vmd(args.dance) if args.dance else None
+    real = read_vmd(args.ref) if args.ref else None
+    if vmd is not None and (args.audio is None or _face_only(vmd)):
+        return _print_face_only(args, vmd, real)
     entries = _corpus(args)
     if args.output:
         from ..io.atomic import check_output_path
@@ -142,9 +146,9 @@ def run(args) -> int:
         skeleton = load_skeleton(args.model)
 
     clusters = None
-    if args.dance:
-        from ..body.motion import load_motion
-        motion = load_motion(args.dance)
+    if vmd is not None:
+        from ..body.motion import sample_vmd
+        motion = sample_vmd(vmd)
     samples, sr = load_audio(args.audio)
     duration = len(samples) / sr
     grid = grid_for_song(args.audio, grid_opts, samples=samples, sr=sr)
@@ -160,13 +164,13 @@ def run(args) -> int:
             from ..io.vmd import write_vmd
             from ..body.export import dance_to_vmd
             write_vmd(dance_to_vmd(motion, "gpchoreo"), args.output, inputs=inputs)
-    face = face_report(args.dance, args.ref, ref_needs_face=False) if args.dance else None
+    face = face_report(vmd, real, args.ref, ref_needs_face=False) if vmd is not None else None
     ref = reference_features(entries, skeleton) if args.reference else None
     result = evaluate_motion(motion, grid, args.audio_start_frame, skeleton=skeleton, duration=duration,
                              clusters=clusters, reference_features=ref)
     camera = _camera_metrics(args, motion, grid, skeleton) if args.camera else None
     out = summary_file(args.output)   # after `-o -` the dance has standard output to itself
-    stage = stage_comparison(result, args, skeleton)
+    stage = stage_comparison(result, args, skeleton, real)
     if args.json:
         from ..io.paths import printable
         doc = {"dance": args.dance and printable(args.dance), "system": args.system,
@@ -215,17 +219,15 @@ def _camera_metrics(args, motion, grid, skeleton) -> dict:
                              names)
 
 
-def _face_only(dance) -> bool:
-    """True for a .vmd with morph keys and no bone keys (the output of `gpchoreo face`)."""
-    from ..io.vmd import read_vmd
-
-    vmd = read_vmd(dance)
+def _face_only(vmd) -> bool:
+    """True for a VMD with morph keys and no bone keys (the output of `gpchoreo face`)."""
     return len(vmd.bone_keys) == 0 and len(vmd.morph_keys) > 0
 
 
-def _print_face_only(args) -> int:
-    """``evaluate DANCE`` without a song (or on a face alone): the face measures only."""
-    face = face_report(args.dance, args.ref)
+def _print_face_only(args, vmd, real) -> int:
+    """``evaluate DANCE`` without a song (or on a face alone): the face measures only (``vmd``: DANCE read,
+    ``real``: --ref read or None)."""
+    face = face_report(vmd, real, args.ref)
     if face is None:
         raise ParameterError(f"{args.dance}: no morph keys, so no face to measure; give --audio SONG for the "
                              "dance's metrics")
@@ -241,19 +243,18 @@ def _print_face_only(args) -> int:
     return 0
 
 
-def face_report(dance, ref, ref_needs_face: bool = True) -> dict | None:
-    """The face measures of a dance file (None when neither it nor --ref has morph keys).
+def face_report(vmd, real, ref_path=None, ref_needs_face: bool = True) -> dict | None:
+    """The face measures of a dance (None when neither it nor --ref has morph keys).
 
-    A --ref without morph keys is refused when the face is all there is to compare (``ref_needs_face``);
-    beside the body's metrics it still gives its stage figures, and the face is measured alone."""
-    from ..io.vmd import read_vmd
+    ``vmd`` is the dance read (:class:`~gpchoreo.io.vmd.VmdMotion`), ``real`` the --ref read (or None) from
+    ``ref_path``, the file its messages name. A --ref without morph keys is refused when the face is all there
+    is to compare (``ref_needs_face``); beside the body's metrics it still gives its stage figures, and the face
+    is measured alone."""
     from ..measure.face_metrics import face_measures
 
-    vmd = read_vmd(dance)
-    real = read_vmd(ref) if ref else None
     if real is not None and not len(real.morph_keys):
         if ref_needs_face:
-            raise ParameterError(f"{ref}: --ref has no morph keys (no face to compare with)")
+            raise ParameterError(f"{ref_path}: --ref has no morph keys (no face to compare with)")
         real = None
     if not len(vmd.morph_keys) and real is None:
         return None
@@ -271,9 +272,10 @@ def format_face(face: dict) -> str:
     return "\n".join(lines)
 
 
-def stage_comparison(result: dict, args, skeleton) -> dict:
+def stage_comparison(result: dict, args, skeleton, real=None) -> dict:
     """The dance's stage figures beside its style's dancers' (their median; the built-in style unless --style)
-    and a real dance's (--ref): ``{"dance": {...}, "style_dancers": {...}, "ref": {...}}``."""
+    and a real dance's (``real``: the --ref read, or None):
+    ``{"dance": {...}, "style_dancers": {...}, "ref": {...}}``."""
     import numpy as np
 
     from ..body.stage import KEYS, motion_stage_measures
@@ -285,9 +287,9 @@ def stage_comparison(result: dict, args, skeleton) -> dict:
     dancers = style_dance_figures(style)
     if dancers:
         out["style_dancers"] = {k: float(np.median([d[k] for d in dancers if k in d])) for k in KEYS}
-    if args.ref:
-        from ..body.motion import load_motion
-        out["ref"] = motion_stage_measures(load_motion(args.ref), skeleton)
+    if real is not None:
+        from ..body.motion import sample_vmd
+        out["ref"] = motion_stage_measures(sample_vmd(real), skeleton)
     return out
 
 
