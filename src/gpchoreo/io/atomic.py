@@ -11,12 +11,14 @@ An output path is resolved to what it is before anything is written:
   and its target gets the data. Nothing is renamed over a link, or created in /dev or /proc.
 
 A write that fails (disk full, quota, read-only filesystem) raises :class:`~gpchoreo.errors.OutputError`
-naming the output; the earlier file stays as it was and the temporary file is removed.
+naming the output; the earlier file stays as it was and the temporary file is removed. Any other error inside
+the caller's block (an encoder that will not start, an input that cannot be read) keeps its own message.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import shutil
@@ -35,6 +37,9 @@ _SYSTEM_DIRS = ("/dev", "/proc", "/sys")
 _OWN_FD = re.compile(r"/proc/(\d+)/(?:task/\d+/)?fd/(\d+)")
 _TEMP_NAME_BYTES = 40   # of the output's name kept in a temporary name (so any legal name leaves room)
 _TEMP_SUFFIX_BYTES = 16
+#: What a failed write of the output says when it names no file (the kernel's write(2) and close(2) errors).
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO, errno.ENXIO,
+                           errno.ECONNRESET})
 
 
 @dataclass(frozen=True)
@@ -303,19 +308,48 @@ def _write_error(t: _Target, exc: OSError) -> OutputError:
     return OutputError(f"{t.shown}: cannot write it: {exc.strerror or exc}")
 
 
-@contextlib.contextmanager
-def _failures_named(t: _Target, tmp: str | None = None):
+class _Failures:
     """Turn a failed write (disk full, quota, read-only, ...) into one OutputError naming the output, and
-    remove the temporary file on any failure. A reader that left (BrokenPipeError) stays what it is."""
-    try:
-        yield
-    except BaseException as exc:
-        if tmp is not None:
+    remove the temporary file on any failure. A reader that left (BrokenPipeError) stays what it is.
+
+    An OSError of our own opening, closing or renaming is the output's. One raised inside the caller's block
+    (entered with :meth:`block`) is the output's only when it names the temporary file or the output, or names
+    no file and says what a failed write says (:data:`_WRITE_ERRNOS`); any other (an ffmpeg that will not
+    start, an input that cannot be read) keeps its own message.
+    """
+
+    def __init__(self, t: _Target, tmp: str | None = None):
+        self.t, self.tmp = t, tmp
+        self._from_block = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if exc is None:
+            return False
+        if self.tmp is not None:
             with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        if isinstance(exc, OSError) and not isinstance(exc, BrokenPipeError):
-            raise _write_error(t, exc) from None
-        raise
+                os.unlink(self.tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, BrokenPipeError) and \
+                (exc is not self._from_block or self._names_output(exc)):
+            raise _write_error(self.t, exc) from None
+        return False
+
+    @contextlib.contextmanager
+    def block(self):
+        """Around the caller's block: remember what it raised."""
+        try:
+            yield
+        except OSError as exc:
+            self._from_block = exc
+            raise
+
+    def _names_output(self, exc: OSError) -> bool:
+        if exc.filename is None:
+            return exc.errno in _WRITE_ERRNOS
+        ours = {os.fspath(p) for p in (self.tmp, self.t.file, self.t.stream) if p is not None}
+        return str(exc.filename) in ours
 
 
 def _open_in_place(t: _Target, mode: str):
@@ -349,13 +383,13 @@ def atomic_write(path, mode: str = "wb", inputs=()):
     """
     t = _check(path, inputs, binary="b" in mode)
     if t.file is None:
-        with _failures_named(t):
-            with _open_in_place(t, mode) as f:
+        with _Failures(t) as failures:
+            with _open_in_place(t, mode) as f, failures.block():
                 yield f
         return
     fd, tmp = _mkstemp(t, ".tmp")
-    with _failures_named(t, tmp):
-        with os.fdopen(fd, mode) as f:
+    with _Failures(t, tmp) as failures:
+        with os.fdopen(fd, mode) as f, failures.block():
             yield f
         _commit(tmp, t.file)
 
@@ -374,8 +408,9 @@ def atomic_path(path, inputs=(), suffix: str | None = None):
     else:
         fd, tmp = _mkstemp(t, suffix)
     os.close(fd)
-    with _failures_named(t, tmp):
-        yield Path(tmp)
+    with _Failures(t, tmp) as failures:
+        with failures.block():
+            yield Path(tmp)
         if t.file is None:
             with open(tmp, "rb") as src, _open_in_place(t, "wb") as dst:
                 shutil.copyfileobj(src, dst)

@@ -151,16 +151,11 @@ def render(world_positions, parents, out_path, fps: float = 30.0, audio_path=Non
     ctx = dict(spec=spec, clip=clip, frames=idx + int(first_frame), times=t, audio_times=audio_t, labels=labels,
                bar_numbers=bar_numbers, title=title, views=views, fps=fps,
                show_song=audio_path is not None or audio_offset != 0.0)
-    try:
-        if kind == "png":
-            render_sheet(ctx, out_path, all_inputs, n_sheet_frames, w)
-        else:
-            render_video(ctx, out_path, all_inputs, kind, (w, h), out_fps, audio_path, audio_offset + t[0],
-                          quiet)
-    except OSError as exc:
-        if isinstance(exc, BrokenPipeError):
-            raise
-        raise ParameterError(f"{out_path}: cannot write: {exc.strerror or exc}") from None
+    # a failed write of the output is named by io.atomic; any other OSError (ffmpeg missing) keeps its message
+    if kind == "png":
+        render_sheet(ctx, out_path, all_inputs, n_sheet_frames, w)
+    else:
+        render_video(ctx, out_path, all_inputs, kind, (w, h), out_fps, audio_path, audio_offset + t[0], quiet)
     return Path(out_path)
 
 
