@@ -7,18 +7,19 @@ from collections.abc import Iterator
 import numpy as np
 
 
-def power_chunks(y: np.ndarray, sr: int, n_fft: int, hop: int,
+def frame_chunks(y: np.ndarray, sr: int, n_fft: int, hop: int,
                  chunk_seconds: float = 60.0) -> Iterator[tuple[int, int, np.ndarray]]:
-    """Yield ``(f0, f1, power)`` for consecutive blocks of STFT frames.
+    """Yield ``(f0, f1, frames)``: consecutive blocks of STFT frames, windowed, before the FFT.
 
     Frame ``f`` is centred on sample ``f * hop`` (the signal is zero-padded by ``n_fft / 2`` on both
     sides, as librosa's ``center=True``), with a periodic Hann window; there are
-    ``1 + len(y) // hop`` frames in all.
+    ``1 + len(y) // hop`` frames in all. The caller takes the FFT it needs (:func:`power_chunks`: the power
+    spectrum; the voice analysis: the complex spectra of both channels).
 
     Parameters
     ----------
     y : ndarray of float32, shape (n,)
-        Mono audio.
+        Mono audio (one channel).
     sr : int
         Sample rate in Hz (sets how many frames a chunk holds).
     n_fft, hop : int
@@ -30,8 +31,8 @@ def power_chunks(y: np.ndarray, sr: int, n_fft: int, hop: int,
     ------
     f0, f1 : int
         The block holds frames ``[f0, f1)``.
-    power : ndarray of float32, shape (f1 - f0, n_fft // 2 + 1)
-        |STFT|² of those frames.
+    frames : ndarray of float32, shape (f1 - f0, n_fft)
+        The windowed frames.
     """
     n = y.shape[0]
     n_frames = 1 + n // hop
@@ -47,4 +48,19 @@ def power_chunks(y: np.ndarray, sr: int, n_fft: int, hop: int,
         if hi > lo:
             seg[lo - a:hi - a] = y[lo:hi]
         frames = np.lib.stride_tricks.sliding_window_view(seg, n_fft)[::hop][: f1 - f0]
-        yield f0, f1, np.abs(np.fft.rfft(frames * window, axis=1)).astype(np.float32) ** 2
+        yield f0, f1, frames * window
+
+
+def power_chunks(y: np.ndarray, sr: int, n_fft: int, hop: int,
+                 chunk_seconds: float = 60.0) -> Iterator[tuple[int, int, np.ndarray]]:
+    """Yield ``(f0, f1, power)`` for consecutive blocks of STFT frames: those of :func:`frame_chunks` (the same
+    parameters), block ``[f0, f1)`` as its power spectrum.
+
+    Yields
+    ------
+    f0, f1 : int
+    power : ndarray of float32, shape (f1 - f0, n_fft // 2 + 1)
+        |STFT|² of those frames.
+    """
+    for f0, f1, frames in frame_chunks(y, sr, n_fft, hop, chunk_seconds):
+        yield f0, f1, np.abs(np.fft.rfft(frames, axis=1)).astype(np.float32) ** 2

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft, ndimage
 
+from .spectrum import frame_chunks
+
 __all__ = ["VoiceAnalysis", "analyse_voice", "bar_loudness", "SR", "HOP"]
 
 #: Analysis sample rate (the songs are decoded at it), FFT window and hop, samples: 46 ms windows every 11.6 ms.
@@ -114,25 +116,15 @@ def _frame_features(channels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
     voice = (f_wide >= BAND[0]) & (f_wide < BAND[1])
     r1 = (f_wide >= F1_BAND[0]) & (f_wide < F1_BAND[1])
     r2 = (f_wide >= F2_BAND[0]) & (f_wide < F2_BAND[1])
-    window = np.hanning(N_FFT + 1)[:-1].astype(np.float32)
-    n = channels.shape[0]
-    n_frames = 1 + n // HOP
-    half = N_FFT // 2
-    chunk = max(1, int(CHUNK_SECONDS * SR / HOP))
+    n_frames = 1 + channels.shape[0] // HOP
     energy = np.zeros(n_frames)
     f1 = np.zeros(n_frames)
     f2 = np.zeros(n_frames)
-    for a_f in range(0, n_frames, chunk):
-        b_f = min(n_frames, a_f + chunk)
-        a, b = a_f * HOP - half, (b_f - 1) * HOP + half
-        seg = np.zeros((b - a, channels.shape[1]), dtype=np.float32)
-        lo, hi = max(a, 0), min(b, n)
-        seg[lo - a:hi - a] = channels[lo:hi]
-        spectra = []
-        for c in range(channels.shape[1]):
-            frames = np.lib.stride_tricks.sliding_window_view(seg[:, c], N_FFT)[::HOP][:b_f - a_f]
-            # scipy's FFT: numpy's takes ten times as long on these float32 frames
-            spectra.append(sfft.rfft(frames * window, axis=1)[:, wide])
+    # the channels' blocks side by side: the same frames of left and right
+    for block in zip(*(frame_chunks(ch, SR, N_FFT, HOP, CHUNK_SECONDS) for ch in channels.T)):
+        a_f, b_f = block[0][:2]
+        # scipy's FFT: numpy's takes ten times as long on these float32 frames
+        spectra = [sfft.rfft(frames, axis=1)[:, wide] for _, _, frames in block]
         if len(spectra) == 2:
             left, right = spectra
             mid = 0.5 * (left + right)
