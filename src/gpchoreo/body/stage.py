@@ -27,13 +27,18 @@ HEAD = "頭"
 KEYS = ("span_x", "span_z", "turned_away", "head_p5", "path")
 
 
-def hips_yaw(world_rotations: np.ndarray) -> np.ndarray:
-    """Yaw of a bone's forward axis from the front, degrees in (-180, 180], for world rotations (n, 4).
+def forward_yaw(world_rotations: np.ndarray) -> np.ndarray:
+    """Yaw of a bone's forward axis from the front, radians in (-pi, pi], for world rotations (n, 4) xyzw.
 
     MMD's models face -Z: a bone at rest points its forward axis (0, 0, -1) at the camera (yaw 0).
     """
     fwd = rotate(np.asarray(world_rotations, dtype=np.float64), np.array([0.0, 0.0, -1.0]))
-    return np.degrees(np.arctan2(fwd[:, 0], -fwd[:, 2]))
+    return np.arctan2(fwd[:, 0], -fwd[:, 2])
+
+
+def hips_yaw(world_rotations: np.ndarray) -> np.ndarray:
+    """:func:`forward_yaw` in degrees, in (-180, 180], for world rotations (n, 4) (the hips' or any bone's)."""
+    return np.degrees(forward_yaw(world_rotations))
 
 
 def stage_measures(world_positions: np.ndarray, world_rotations: np.ndarray, names, fps: float = 30.0,

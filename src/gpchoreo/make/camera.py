@@ -152,20 +152,14 @@ def _facing_yaw(world, names) -> np.ndarray:
     return np.arctan2(fx, -fz)
 
 
-def _head_yaw(q) -> np.ndarray:
-    """Per frame, the yaw (radians) of a camera looking at the face: the head's world rotation (n, 4) xyzw
-    turns its rest forward (-Z)."""
-    from ..body.quat import rotate
-
-    f = rotate(q, np.array([0.0, 0.0, -1.0]))
-    return np.arctan2(f[:, 0], -f[:, 2])
-
-
 def _circular_mean(a) -> float:
     return float(np.arctan2(np.sin(a).mean(), np.cos(a).mean()))
 
 
 def _smooth(x, width: int) -> np.ndarray:
+    """Centred moving average of every column of ``x`` (n, d) over ``width`` frames, the ends padded with the
+    end value (it counts several times). :func:`gpchoreo.body.face.smooth` averages only the frames that exist
+    at the ends: one smoother for both would move the framing near every shot's cut, so each keeps its own."""
     if width <= 1 or len(x) < 2:
         return x
     k = np.ones(width) / width
@@ -228,6 +222,7 @@ def film(motion, grid, options: CameraOptions | None = None, *, music: MusicCues
     """
     from ..body.kinematics import forward_kinematics
     from ..body.skeleton import standard_skeleton
+    from ..body.stage import forward_yaw
 
     o = options if options is not None else CameraOptions()
     if motion.fps != VMD_FPS:
@@ -257,7 +252,7 @@ def film(motion, grid, options: CameraOptions | None = None, *, music: MusicCues
     pts_by = framing_points(world, names)
     facing = _facing_yaw(world, names)
     # a close-up faces the face: the head turns apart from the shoulders
-    head_facing = _head_yaw(rot_all[:, sk.index("頭")])
+    head_facing = forward_yaw(rot_all[:, sk.index("頭")])
     smooth = max(3, int(round(period / 2)) | 1)
     parts = []
     for shot in shots:
