@@ -11,6 +11,8 @@ and 6/8), so every rendered second has an exact label.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mido
 import numpy as np
 
@@ -161,6 +163,76 @@ def _plan_sections(rng, meter):
     return sections
 
 
+@dataclass(frozen=True)
+class TempoFeel:
+    """How a composed song's bars and tempo go (:func:`bars_and_tempo`, :func:`ritardando`).
+
+    Attributes
+    ----------
+    short_bar : float
+        Chance of a 2-beat bar inserted after each verse or chorus bar group in 3 or more beats (0: never).
+    drift : float
+        The tempo drifts linearly to ``1 + d`` times itself by the end, ``d`` uniform in [-drift, drift].
+    jump, jump_range, jump_limits : float, (float, float), (float, float)
+        Chance of a tempo jump at a change of section, its factor's range, and the bounds the new tempo is
+        kept in, as factors of the style's lowest and highest BPM.
+    rit, rit_beats : float, (int, int)
+        Chance of a ritardando at the end, and its length in beats, [low, high).
+    """
+
+    short_bar: float
+    drift: float
+    jump: float
+    jump_range: tuple
+    jump_limits: tuple
+    rit: float
+    rit_beats: tuple
+
+
+#: The first set's songs (:func:`compose`).
+FEEL_V1 = TempoFeel(short_bar=0.15, drift=0.04, jump=0.08, jump_range=(0.85, 1.18), jump_limits=(0.9, 1.1),
+                    rit=0.5, rit_beats=(4, 12))
+
+
+def bars_and_tempo(rng, sections, meter: int, bpm: float, bpm_range, feel: TempoFeel):
+    """The bars of a song's sections and the tempo of every beat.
+
+    Returns
+    -------
+    bars : list of [beats in bar, section kind, last bar of its section?]
+        ``meter`` beats each, and the short bars ``feel`` inserts.
+    beat_bpm : ndarray of float, shape (n_beats,)
+        ``bpm``, jumping at some changes of section, with a linear drift.
+    """
+    bars = []
+    for kind, n in sections:
+        for b in range(n):
+            bars.append([meter, kind, b == n - 1])
+        if feel.short_bar and meter >= 3 and kind in ("verse", "chorus") and rng.random() < feel.short_bar:
+            bars.append([2, kind, True])  # an inserted 2/4 bar
+    lo, hi = bpm_range
+    cur, drift, prev = bpm, rng.uniform(-feel.drift, feel.drift), None
+    beat_bpm = []
+    for bar in bars:
+        if prev is not None and bar[1] != prev and rng.random() < feel.jump:
+            low, high = lo * feel.jump_limits[0], hi * feel.jump_limits[1]
+            cur = float(np.clip(cur * rng.uniform(*feel.jump_range), low, high))
+        prev = bar[1]
+        beat_bpm += [cur] * bar[0]
+    return bars, np.array(beat_bpm) * (1 + drift * np.linspace(0, 1, len(beat_bpm)))
+
+
+def ritardando(rng, beat_bpm: np.ndarray, feel: TempoFeel) -> int:
+    """Slow the song's last beats to 0.55-0.85 of their tempo (sometimes, as ``feel`` says), in place.
+
+    Returns the number of beats slowed (0: none).
+    """
+    n_rit = int(rng.integers(*feel.rit_beats)) if rng.random() < feel.rit else 0
+    if n_rit:
+        beat_bpm[-n_rit:] *= np.linspace(1.0, rng.uniform(0.55, 0.85), n_rit)
+    return n_rit
+
+
 def fit_bars(bars, beat_bpm, max_seconds: float):
     """The whole bars of a song (and their beats' tempi) that start before ``max_seconds``, plus one beat."""
     sec = np.cumsum(60.0 / beat_bpm)
@@ -190,27 +262,9 @@ def compose(rng: np.random.Generator, grooves: Grooves, groove_beats: list[int],
     bpm = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
     swing = float(rng.uniform(0.56, 0.67)) if (not compound and rng.random() < 0.25) else 0.5
     sections = _plan_sections(rng, meter)
-    # bars: (beats in bar, section kind, last bar of its section?)
-    bars = []
-    for si, (kind, n) in enumerate(sections):
-        for b in range(n):
-            bars.append([meter, kind, b == n - 1])
-        if meter >= 3 and kind in ("verse", "chorus") and rng.random() < 0.15:
-            bars.append([2, kind, True])  # an inserted 2/4 bar
     # the tempo of every beat: a slow drift, sometimes a jump between sections, a ritardando at the end
-    beat_bpm = []
-    cur = bpm
-    drift = rng.uniform(-0.04, 0.04)
-    prev_kind = None
-    for bar in bars:
-        if prev_kind is not None and bar[1] != prev_kind and rng.random() < 0.08:
-            cur = float(np.clip(cur * rng.uniform(0.85, 1.18), lo * 0.9, hi * 1.1))
-        prev_kind = bar[1]
-        beat_bpm += [cur] * bar[0]
-    beat_bpm = np.array(beat_bpm) * (1 + drift * np.linspace(0, 1, len(beat_bpm)))
-    n_rit = int(rng.integers(4, 12)) if rng.random() < 0.5 else 0
-    if n_rit:
-        beat_bpm[-n_rit:] *= np.linspace(1.0, rng.uniform(0.55, 0.85), n_rit)
+    bars, beat_bpm = bars_and_tempo(rng, sections, meter, bpm, (lo, hi), FEEL_V1)
+    n_rit = ritardando(rng, beat_bpm, FEEL_V1)
     if rng.random() < 0.1:  # an accelerando into a chorus
         j = int(rng.integers(0, max(1, len(beat_bpm) - 16)))
         beat_bpm[j:j + 16] *= np.linspace(0.85, 1.0, 16)

@@ -22,18 +22,20 @@ Chord strings use ``C`` / ``c`` (the chord), ``a`` (one arpeggio tone, cycling),
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import mido
 import numpy as np
 
 from beat_arrange import (CRASH, HAT, KICK, KITS, MAJOR, MINOR, OPEN_HAT, PROGRESSIONS, RIDE, SIDE, SNARE,
-                          TOM_HI, TOM_LO, TOM_MID, fit_bars, write_song)
+                          TOM_HI, TOM_LO, TOM_MID, TempoFeel, bars_and_tempo, fit_bars, ritardando, write_song)
 
 PEDAL_HAT, TAMB, COWBELL, CLAVES, SHAKER, GUIRO_S, GUIRO_L = 44, 54, 56, 75, 70, 73, 74
 CONGA_HI, CONGA_OPEN, CONGA_LO, BONGO_HI, BONGO_LO, RIM, BRUSH = 62, 63, 64, 60, 61, 37, 40
 VEL = {"X": 115, "x": 88, "o": 62, "g": 38}
 
 # Each style: meter (beats per bar), steps per beat, compound (6/8, 12/8: the beat is a dotted quarter),
-# bpm range (of the beat), swing, drum kits (lists of {pitch: pattern}, one drawn per song), a groove style
+# bpm range (of the beat), drum kits (lists of {pitch: pattern}, one drawn per song), a groove style
 # from the Groove MIDI Dataset to use instead of the pattern sometimes, bass and chord patterns, harmonic
 # rhythm (bars per chord; 0.5 = a change on beat 3 too), GM programs, weight in the set.
 STYLES = {
@@ -62,7 +64,7 @@ STYLES = {
         chords=["..c...c...c...c.", "c.c..c.c..c.c...", "C---------------"], rhythm=(1, 2),
         bass_prog=[38, 39, 33, 36], chord_prog=[4, 5, 27, 28, 48, 50, 61, 62, 81], lead_prog=[80, 81, 62, 56, 11],
         weight=0.04),
-    "swing": dict(meter=4, steps=3, bpm=(90, 215), swing=True, drums=[
+    "swing": dict(meter=4, steps=3, bpm=(90, 215), drums=[
         {RIDE: "x..x.xx..x.x", PEDAL_HAT: "...x.....x..", KICK: "o..o..o..o.."},
         {RIDE: "x..x.xx..x.x", PEDAL_HAT: "...x.....x..", SNARE: "..g.....g..g"},
         {BRUSH: "x.ox.ox.ox.o", PEDAL_HAT: "...x.....x..", KICK: "o.....o....."}],
@@ -70,7 +72,7 @@ STYLES = {
         "R.....5....."], chords=["c....c......", "..c..c...c..", "c.....c.....", ".....c.....c"],
         rhythm=(1, 1, 0.5), bass_prog=[32, 33], chord_prog=[0, 4, 26, 11, 1, 66, 64, 56],
         lead_prog=[66, 65, 56, 57, 64, 11, 71, 26], weight=0.08),
-    "shuffle": dict(meter=4, steps=3, bpm=(80, 140), swing=True, drums=[
+    "shuffle": dict(meter=4, steps=3, bpm=(80, 140), drums=[
         {KICK: "X.....X.....", SNARE: "...X.....X..", HAT: "x.ox.ox.ox.o"},
         {KICK: "X..x..X.....", SNARE: "...X.....X..", RIDE: "x.ox.ox.ox.o"}],
         groove=("blues", "neworleans"), bass=["R.r5.r8.r5.r", "R.5R.58.5R.5"], chords=["c.cc.cc.cc.c",
@@ -82,7 +84,7 @@ STYLES = {
         "..cccc", "C-----"], rhythm=(1, 1, 2), bass_prog=[32, 33, 43, 42, 58, 70, 0],
         chord_prog=[0, 48, 49, 21, 23, 1, 4, 46, 24, 61, 68], lead_prog=[40, 41, 73, 71, 0, 68, 21, 56, 46, 11],
         weight=0.18),
-    "jazzwaltz": dict(meter=3, steps=3, bpm=(110, 200), swing=True, drums=[
+    "jazzwaltz": dict(meter=3, steps=3, bpm=(110, 200), drums=[
         {RIDE: "x..x.xx..", PEDAL_HAT: "...x..x..", KICK: "o........"},
         {BRUSH: "x.ox.ox.o", PEDAL_HAT: "...x..x.."}], groove=(), bass=["R..w..w..", "R.....5.."],
         chords=["...c..c..", "c.....c..", "...c....."], rhythm=(1, 2), bass_prog=[32, 33],
@@ -130,13 +132,21 @@ STYLES = {
         chords=["C...c...C...c...", "C..c..c.C...c...", "C...c...C...c.cc"], rhythm=(1, 1, 2),
         bass_prog=[32, 33, 43, 42], chord_prog=[21, 23, 0, 48, 49, 45], lead_prog=[40, 41, 21, 73, 68, 110],
         weight=0.05),
-    "twobeat": dict(meter=4, steps=3, bpm=(100, 210), swing=True, drums=[
+    "twobeat": dict(meter=4, steps=3, bpm=(100, 210), drums=[
         {KICK: "X.....X.....", SNARE: "...x.....x..", BRUSH: "x.ox.ox.ox.o"},
         {KICK: "X.....X.....", SNARE: "...X.....X..", HAT: "x..x..x..x.."}],
         groove=("jazz",), bass=["R.....5.....", "R.....r.....", "R..w..5..w.."], chords=["...c.....c..",
         "c..c..c..c.."], rhythm=(1, 1, 0.5), bass_prog=[32, 33, 58], chord_prog=[0, 4, 26, 56, 61, 65],
         lead_prog=[56, 57, 65, 66, 73, 71], weight=0.05),
 }
+#: The styled songs' bars and tempo: fewer inserted short bars than the first set's (none in compound meter),
+#: gentler jumps, a shorter ritardando.
+FEEL_V2 = TempoFeel(short_bar=0.08, drift=0.05, jump=0.07, jump_range=(0.88, 1.14), jump_limits=(0.92, 1.08),
+                    rit=0.45, rit_beats=(3, 10))
+FEEL_V2_COMPOUND = replace(FEEL_V2, short_bar=0.0)
+#: The swing given to write_song: straight. A style swings by its triplet steps (``steps=3`` puts the off-beat
+#: on the beat's last third); write_song's swing moves straight eighths, and would bend those triplets.
+STRAIGHT = 0.5
 TRIPLE = {k for k, s in STYLES.items() if s["meter"] == 3 or s.get("compound")}
 
 
@@ -201,30 +211,14 @@ def compose_styled(rng: np.random.Generator, grooves, groove_index: dict, groove
     st = STYLES[style]
     meter, steps, compound = st["meter"], st["steps"], bool(st.get("compound"))
     bpm = float(np.exp(rng.uniform(np.log(st["bpm"][0]), np.log(st["bpm"][1]))))
-    swing = float(rng.uniform(0.58, 0.68)) if st.get("swing") and steps == 2 else 0.5
     sections = _sections(rng, style)
-    bars = []  # [beats in bar, section kind, last bar of its section]
-    for kind, n in sections:
-        for b in range(n):
-            bars.append([meter, kind, b == n - 1])
-        if meter >= 3 and not compound and kind in ("verse", "chorus") and rng.random() < 0.08:
-            bars.append([2, kind, True])  # an inserted short bar
     # tempo per beat: a drift, rarely a jump at a section change, sometimes a ritardando or a fermata-like end
-    cur, drift, prev = bpm, rng.uniform(-0.05, 0.05), None
-    beat_bpm = []
-    lo, hi = st["bpm"]
-    for bar in bars:
-        if prev is not None and bar[1] != prev and rng.random() < 0.07:
-            cur = float(np.clip(cur * rng.uniform(0.88, 1.14), lo * 0.92, hi * 1.08))
-        prev = bar[1]
-        beat_bpm += [cur] * bar[0]
-    beat_bpm = np.array(beat_bpm) * (1 + drift * np.linspace(0, 1, len(beat_bpm)))
+    feel = FEEL_V2_COMPOUND if compound else FEEL_V2
+    bars, beat_bpm = bars_and_tempo(rng, sections, meter, bpm, st["bpm"], feel)
     if style.startswith("classical") or rng.random() < 0.15:  # rubato: a slow wander of the tempo
         wander = np.cumsum(rng.normal(0, 0.012, len(beat_bpm)))
         beat_bpm *= np.exp(np.clip(wander - np.linspace(0, wander[-1], len(beat_bpm)), -0.12, 0.12))
-    n_rit = int(rng.integers(3, 10)) if rng.random() < 0.45 else 0
-    if n_rit:
-        beat_bpm[-n_rit:] *= np.linspace(1.0, rng.uniform(0.55, 0.85), n_rit)
+    n_rit = ritardando(rng, beat_bpm, feel)
     bars, beat_bpm = fit_bars(bars, beat_bpm, max_seconds)
 
     key = int(rng.integers(0, 12))
@@ -353,9 +347,9 @@ def compose_styled(rng: np.random.Generator, grooves, groove_index: dict, groove
                 q += length
         start += nb
     mid = write_song(rng, bars, beat_bpm, compound, [inst["bass"], inst["chords"], inst["lead"], inst["pad"]],
-                     inst["kit"], notes, swing, float(rng.uniform(0.0, 0.014)))
+                     inst["kit"], notes, STRAIGHT, float(rng.uniform(0.0, 0.014)))
     desc = {"style": style, "meter": f"{meter * 3}/8" if compound else f"{meter}/4", "bpm": round(bpm, 2),
-            "swing": round(swing, 3), "sections": sections, "instruments": inst, "mix": {k: round(v, 2)
+            "swing": STRAIGHT, "sections": sections, "instruments": inst, "mix": {k: round(v, 2)
             for k, v in mix.items()}, "kit_pattern": kit_i, "groove_drums": use_groove, "bass": bass_pat,
             "chords": chord_pat, "harmonic_rhythm": rhythm, "ritardando_beats": n_rit,
             "seconds": float(np.sum(60.0 / beat_bpm))}
