@@ -276,3 +276,29 @@ def test_write_refuses_to_overwrite_input(tmp_path):
     write_grid(g, p)
     with pytest.raises(ParameterError):
         write_grid(g, p, inputs=[p])
+
+
+@pytest.mark.parametrize("half", [1, 2, 4])
+def test_the_beat_times_line_fit_is_scipys_savitzky_golay_bit_for_bit(half):
+    """tracking._smooth_times does what scipy.signal.savgol_filter(order 1, mode "interp") does, without
+    importing scipy.signal (1.27 s): checked on beat sequences with drifting tempo and jitter, any length."""
+    from scipy.signal import savgol_filter
+
+    from gpchoreo.music.tracking import _smooth_times
+
+    rng = np.random.default_rng(half)
+    for _ in range(60):
+        n = int(rng.integers(2 * half + 1, 900))
+        t = np.cumsum(0.3 + 0.4 * rng.random() + 0.01 * rng.standard_normal(n)) + 10 * rng.random()
+        np.testing.assert_array_equal(_smooth_times(t, half), savgol_filter(t, 2 * half + 1, 1, mode="interp"))
+
+
+def test_tracking_a_song_does_not_import_scipy_signal():
+    """scipy.signal (with scipy.stats and scipy.optimize under it) took 1.27 s of a 2-s `gpchoreo beats`."""
+    import subprocess
+
+    code = ("import sys, numpy as np; from gpchoreo.music.tracking import track_beats; "
+            "t = np.arange(0, 20, 1 / 22050); y = (np.sin(2 * np.pi * 60 * t) * (t % 0.5 < 0.05)).astype('float32'); "
+            "track_beats(y, 22050); print('scipy.signal' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "False"

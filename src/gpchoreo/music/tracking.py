@@ -54,7 +54,25 @@ MIN_BEATS_FOR_METER = 12  # three bars of 4/4, four of 3/4
 
 # ---------------------------------------------------------------------------------------------- beats
 def _smooth_times(t: np.ndarray, half: int = 4) -> np.ndarray:
-    """Local straight-line fit of beat time vs. index (window 2*half+1); keeps tempo changes."""
+    """Local straight-line fit of beat time vs. index (window 2*half+1); keeps tempo changes.
+
+    A Savitzky-Golay filter of order 1: each beat gets the value at its own index of the least-squares line
+    through the ``2 * half + 1`` beats around it, and the first and last ``half`` beats that of the line
+    through the first and last window. The same numbers, bit for bit, as ``scipy.signal.savgol_filter(t,
+    2 * half + 1, 1, mode="interp")`` (``tests/test_beats.py``), without importing scipy.signal: that took
+    1.27 s, more than half of a ``gpchoreo beats`` run, for one small filter.
+
+    Parameters
+    ----------
+    t : ndarray (n_beats,)
+        Beat times, seconds.
+    half : int
+        Beats on each side of the window's centre.
+
+    Returns
+    -------
+    ndarray (n_beats,)
+    """
     n = t.size
     if n < 2 * half + 1:
         if n >= 3:
@@ -62,9 +80,18 @@ def _smooth_times(t: np.ndarray, half: int = 4) -> np.ndarray:
             p = np.polyfit(k, t, 1)
             return np.polyval(p, k)
         return t.copy()
-    from scipy.signal import savgol_filter
+    import scipy.linalg
+    from scipy.ndimage import convolve1d
 
-    return savgol_filter(t, 2 * half + 1, 1, mode="interp")
+    width = 2 * half + 1
+    offsets = np.arange(-half, half + 1, dtype=float)[::-1]       # reversed: convolve1d flips its weights
+    # the weights that give a window's line at its centre: the first row of the pseudo-inverse of [1, x]
+    weights = scipy.linalg.lstsq(np.vstack([np.ones(width), offsets]), np.array([1.0, 0.0]))[0]
+    out = convolve1d(t, weights, mode="constant")
+    k = np.arange(float(width))
+    out[:half] = np.polyval(np.polyfit(k, t[:width], 1), k[:half])
+    out[-half:] = np.polyval(np.polyfit(k, t[-width:], 1), k[-half:])
+    return out
 
 
 def _track_beat_times(feat: Features, bpm) -> np.ndarray:
