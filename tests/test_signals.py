@@ -174,6 +174,18 @@ sys.exit(cli.entry())
 """
 
 
+def test_a_profiled_command_ends_the_ordinary_way(tmp_path):
+    """A profiler writes its results after the program returns (python -m cProfile -o F -m gpchoreo ...): under
+    one, a successful command does not skip the teardown, or the profile would never be written."""
+    script = tmp_path / "profiled.py"
+    script.write_text("import sys\nfrom gpchoreo import cli\ncli.main = lambda argv=None: 0\nsys.exit(cli.entry())\n")
+    stats = tmp_path / "run.prof"
+    done = subprocess.run([sys.executable, "-m", "cProfile", "-o", str(stats), str(script)], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert stats.stat().st_size > 0
+
+
 def test_a_command_that_succeeded_flushes_its_output_and_runs_the_exit_handlers(tmp_path):
     script = tmp_path / "leave.py"
     script.write_text(_LEAVE_SCRIPT)

@@ -112,9 +112,18 @@ def entry() -> int:
         rc = 128 + signal.SIGINT
     if rc in (128 + signal.SIGINT, 128 + signal.SIGTERM):
         sys.unraisablehook = lambda unraisable: None
-    if rc == 0:
+    if rc == 0 and not _observed():
         _leave_now()
     return rc
+
+
+def _observed() -> bool:
+    """Whether a profiler, tracer or coverage tool watches this process: it writes its results after the
+    program returns, so the process must end the ordinary way (``python -m cProfile -m gpchoreo ...``)."""
+    if sys.gettrace() is not None or sys.getprofile() is not None:
+        return True
+    monitoring = getattr(sys, "monitoring", None)      # Python 3.12+: coverage's and profilers' newer hooks
+    return monitoring is not None and any(monitoring.get_tool(i) is not None for i in range(6))
 
 
 def _leave_now() -> None:
