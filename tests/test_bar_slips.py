@@ -132,16 +132,27 @@ def test_bar_positions_change_only_when_the_cue_pays():
         assert bar_positions(plain, 4, 0) is None, seed
 
 
-def test_the_bar_phase_confidence_and_hints_follow_the_stretches():
-    """Where the bar phase changes mid-song (the 2/4 bar), a whole-song phase score mixes the two stretches:
-    it gave the bar lines a low confidence and a --downbeat-shift hint that would move the right ones too.
-    The scores follow the stretches, so the confidence is that of a song with one clear phase."""
-    from gpchoreo.music.tracking import confidence_of
+def test_the_downbeat_shift_hints_are_counted_from_the_bar_lines_the_grid_has():
+    """Where the bar phase changes mid-song, --downbeat-shift k moves the grid's own bar lines k beats later
+    in every stretch: the hints are ranked by the downbeat cue of exactly the beats that become beat 1, not
+    by the whole-song phase scores, which mix the stretches."""
+    from gpchoreo.music.beatgrid import BeatGrid
+    from gpchoreo.music.meter import MeterChoice
+    from gpchoreo.music.tracking import _downbeat_shifts
 
-    bpm = 120.0
-    plain, _, _ = band_song([(4, True)] * 49, bpm)
-    short, _, _ = band_song([(4, True)] * 24 + [(2, True)] + [(4, True)] * 24, bpm)
-    one, two = confidence_of(track_beats(plain, 22050)), confidence_of(track_beats(short, 22050))
-    assert one.phase > 0.9
-    assert two.phase > 0.9, two.phase
-    assert sorted(k % 4 for k in two.downbeat_shifts) == [1, 2, 3]
+    n = 80
+    pos = np.concatenate([np.arange(40) % 4, (np.arange(40, n) + 1) % 4])   # a beat lost at beat 40
+    cue = np.where(pos == 0, 1.0, np.where(pos == 2, 0.6, np.where(pos == 3, 0.3, 0.0)))
+    lines = np.flatnonzero(pos == 0)
+    signed = {0: 0, 1: 1, 2: 2, 3: -1}                                     # the hint naming place k
+    became = {k: (lines + s)[(lines + s >= 0) & (lines + s < n)] for k, s in signed.items()}
+    shift = np.array([cue[became[k]].mean() for k in range(4)])
+    choice = MeterChoice(meter=4, phase=0, meter_margin=0.0, phase_margin=0.0,
+                         phase_scores=np.array([cue[p::4].mean() for p in range(4)]), shift_scores=shift,
+                         positions=pos)
+    hints = _downbeat_shifts(choice)
+    assert hints == (2, -1, 1)                 # beat 1 onto places 2, 3, 1 of the tracked bars
+    grid = BeatGrid(np.arange(n) * 0.5, choice.numbers(n))
+    for k in hints:
+        moved = np.flatnonzero(grid.shift_downbeat(k).beat_numbers == 1)
+        np.testing.assert_array_equal(moved[moved >= 4], became[k % 4][became[k % 4] >= 4])

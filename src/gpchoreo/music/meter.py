@@ -266,15 +266,18 @@ class MeterChoice:
         Weighted sum over the cues of ``log F(3) - log F(4)`` (positive: 3/4); its size says how clear
         the meter is (0 when the meter was given).
     phase_margin : float
-        Score of the bar lines as tracked minus the best other placement of them (``shift_scores``), in z
-        units (0: a tie).
+        Best whole-song phase score minus the runner-up, in z units (0: a tie). It stays the whole-song lead
+        where the bar phase changes mid-song: the lead of the path over the other shifts (``shift_scores``)
+        is biased upwards, as the path chose its changes to raise it, and on fresh part D
+        (``benchmarks/fresh.py``, held out) it would have warned 5 of the 29 wrong songs instead of 16.
     phase_scores : ndarray (meter,)
         Mean downbeat cue of the beats ``p, p + meter, ...`` for each one phase ``p`` of the whole song.
     shift_scores : ndarray (meter,)
-        Mean downbeat cue of the beats that would be beat 1 with the bar lines moved ``k`` beats later
-        (``--downbeat-shift k``), ``k = 0 .. meter - 1``; ``k = 0`` is the grid as tracked. Where the bar
-        phase changes mid-song these follow its stretches: a whole-song phase score would mix them, and
-        the warning would offer a shift that moves the right bar lines too.
+        Mean downbeat cue of the beats that would be beat 1 with every bar line moved ``k`` beats later
+        (``k`` above ``meter / 2``: ``meter - k`` beats earlier; the ``--downbeat-shift`` the warning would
+        name, :meth:`BeatGrid.shift_downbeat`), ``k = 0 .. meter - 1``; ``k = 0`` is the grid as tracked. Where the bar
+        phase changes mid-song these follow its stretches, as the shift does: the hints the warning names
+        are ranked by them.
     positions : ndarray of int (n_beats,), optional
         Each beat's place in its bar (0 = beat 1), where the bar phase changes mid-song
         (:func:`bar_positions`); None when one phase holds for the whole song (``phase``).
@@ -316,9 +319,14 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
     pos = bar_positions(cue, meter, phase)
     if pos is None:
         shift = sc[(phase + np.arange(meter)) % meter]
-    else:   # beat i is beat 1 after a shift of k where its place in the bar is k
-        shift = np.array([cue[pos == k].mean() if np.any(pos == k) else 0.0 for k in range(meter)])
-    lead = float(shift[0] - np.max(shift[1:])) if meter > 1 else 0.0
+    else:   # every bar line moved, as BeatGrid.shift_downbeat moves them for the hint that names k
+        lines = np.flatnonzero(pos == 0)
+        shift = np.zeros(meter)
+        for k in range(meter):
+            moved = lines + (k - meter if k > meter / 2 else k)     # the hint's signed shift (tracking)
+            moved = moved[(moved >= 0) & (moved < n)]
+            shift[k] = cue[moved].mean() if moved.size else 0.0
+    lead = float(sc[phase] - np.max(np.delete(sc, phase))) if meter > 1 else 0.0
     return MeterChoice(meter=meter, phase=phase, meter_margin=float(margin), phase_margin=lead,
                        phase_scores=sc, shift_scores=shift, positions=pos)
 
