@@ -177,8 +177,9 @@ def _min_quat_norm(curves: np.ndarray, groups: np.ndarray) -> np.ndarray:
 
     The same numbers as ``norm(curves[..., groups], axis=-1).min(axis=(1, 2))``: the squares are summed in
     the order numpy's norm sums them (x, y, z, then w) and the square root, which keeps order, is taken of
-    the minimum only; without the fancy-indexed copy and the square roots of every phase it is 4x cheaper
-    (0.4 s of the clustering's serial time at four times the shared corpus).
+    the minimum only. Without the fancy-indexed copy (fresh pages, most of the cost) and the square roots
+    of every phase, the 6,172 bar models of four times the shared corpus take 0.07 s instead of 0.37 s
+    (first call in a fresh process, as in training).
     """
     sq = np.square(curves[..., groups[:, 0]])
     for k in (1, 2, 3):

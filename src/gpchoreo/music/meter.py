@@ -224,9 +224,18 @@ def downbeat_cue(sync: dict, meter: int, weights: dict | None = None) -> np.ndar
 def phase_scores(sync: dict, meter: int, weights: dict | None = None) -> np.ndarray:
     """(meter,) how strongly the beats at each position look like downbeats (the mean of
     :func:`downbeat_cue` over the beats at each position)."""
-    total = downbeat_cue(sync, meter, weights)
-    n = total.size
-    return np.array([total[p::meter].mean() if p < n else 0.0 for p in range(meter)])
+    return _per_phase(downbeat_cue(sync, meter, weights), meter)
+
+
+def _per_phase(cue: np.ndarray, meter: int) -> np.ndarray:
+    """(meter,) mean of ``cue`` (n_beats,) over the beats ``p, p + meter, ...`` of each phase ``p``."""
+    return np.array([cue[p::meter].mean() if p < cue.size else 0.0 for p in range(meter)])
+
+
+def signed_shift(k: int, meter: int) -> int:
+    """The ``--downbeat-shift`` that puts beat 1 on place ``k`` (0 .. meter - 1) of the bar: ``k`` beats
+    later, or ``meter - k`` earlier when that is the shorter way (each within ``-meter/2 .. meter/2``)."""
+    return int(k - meter if k > meter / 2 else k)
 
 
 def bar_novelty(chroma: np.ndarray, meter: int) -> np.ndarray:
@@ -273,11 +282,11 @@ class MeterChoice:
     phase_scores : ndarray (meter,)
         Mean downbeat cue of the beats ``p, p + meter, ...`` for each one phase ``p`` of the whole song.
     shift_scores : ndarray (meter,)
-        Mean downbeat cue of the beats that would be beat 1 with every bar line moved ``k`` beats later
-        (``k`` above ``meter / 2``: ``meter - k`` beats earlier; the ``--downbeat-shift`` the warning would
-        name, :meth:`BeatGrid.shift_downbeat`), ``k = 0 .. meter - 1``; ``k = 0`` is the grid as tracked. Where the bar
-        phase changes mid-song these follow its stretches, as the shift does: the hints the warning names
-        are ranked by them.
+        Mean downbeat cue of the beats that would be beat 1 with every bar line moved by
+        :func:`signed_shift` ``(k, meter)`` beats (the ``--downbeat-shift`` the warning would name,
+        :meth:`BeatGrid.shift_downbeat`), ``k = 0 .. meter - 1``; ``k = 0`` is the grid as tracked. Where
+        the bar phase changes mid-song these follow its stretches, as the shift does: the hints the
+        warning names are ranked by them.
     positions : ndarray of int (n_beats,), optional
         Each beat's place in its bar (0 = beat 1), where the bar phase changes mid-song
         (:func:`bar_positions`); None when one phase holds for the whole song (``phase``).
@@ -314,7 +323,7 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
     meter = int(meter)
     cue = downbeat_cue(sync, meter)
     n = cue.size
-    sc = np.array([cue[p::meter].mean() if p < n else 0.0 for p in range(meter)])
+    sc = _per_phase(cue, meter)
     phase = int(np.argmax(sc))
     pos = bar_positions(cue, meter, phase)
     if pos is None:
@@ -323,7 +332,7 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
         lines = np.flatnonzero(pos == 0)
         shift = np.zeros(meter)
         for k in range(meter):
-            moved = lines + (k - meter if k > meter / 2 else k)     # the hint's signed shift (tracking)
+            moved = lines + signed_shift(k, meter)
             moved = moved[(moved >= 0) & (moved < n)]
             shift[k] = cue[moved].mean() if moved.size else 0.0
     lead = float(sc[phase] - np.max(np.delete(sc, phase))) if meter > 1 else 0.0

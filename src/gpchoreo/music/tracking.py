@@ -39,7 +39,7 @@ from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
 from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
 from .features import Features, compute_features
-from .meter import beat_sync, infer_meter_phase
+from .meter import beat_sync, infer_meter_phase, sample_at, signed_shift
 from .offbeat import offbeat_check
 from .speech import speech_signs
 from .tempo import BPM_RANGE, local_tempo, tempo_estimate
@@ -144,8 +144,6 @@ def bridge_quiet(t: np.ndarray, env: np.ndarray, fps: float) -> np.ndarray:
     ndarray (n_beats2,)
         Beat times, seconds, increasing (``t`` itself when there is no inner quiet stretch).
     """
-    from .meter import sample_at
-
     if t.size < 2 * BRIDGE_FIT + QUIET_BEATS:
         return t
     on = sample_at(env, t, fps)
@@ -332,10 +330,7 @@ def _downbeat_shifts(choice) -> tuple:
     meter/2``) that put beat 1 on each other place of the bar, best score first (``choice.shift_scores``,
     which follow the bar phase's stretches where it changes mid-song)."""
     sc = np.asarray(choice.shift_scores)
-    out = []
-    for k in np.argsort(-sc[1:], kind="stable") + 1:
-        out.append(int(k - choice.meter if k > choice.meter / 2 else k))
-    return tuple(out)
+    return tuple(signed_shift(int(k), choice.meter) for k in np.argsort(-sc[1:], kind="stable") + 1)
 
 
 def attach_confidence(grid: BeatGrid, conf) -> BeatGrid:
