@@ -224,7 +224,7 @@ def cuts(track: Path, duration: float, ref) -> list[tuple[float, float]]:
         out.append((float(start), float(length)))
     return out
 
-def run(root: Path, parts: list[str], excerpts: bool) -> None:
+def run(root: Path, parts: list[str], excerpts: bool, track=None) -> None:
     import mir_eval  # the project's test extra (not in the madmom venv)
 
     from gpchoreo.errors import GpchoreoError
@@ -232,6 +232,7 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
     from gpchoreo.music.beatgrid import read_grid
     from gpchoreo.music.tracking import track_beats
 
+    track = track or track_beats
     from gpchoreo.music.beatgrid import BeatGrid
     from gpchoreo.music.features import compute_features
     from gpchoreo.music.tracking import sound_span
@@ -268,7 +269,7 @@ def run(root: Path, parts: list[str], excerpts: bool) -> None:
                 seg = y[int(round(start * sr)):int(round((start + length) * sr))]
                 t0 = time.perf_counter()
                 try:
-                    est = track_beats(seg, sr, name=label)
+                    est = track(seg, sr, name=label)
                 except GpchoreoError as exc:
                     print(f"  {label:40s} REFUSED: {exc}")
                     rows.append({"name": label, "refused": True, "right": False, "whole": start == 0.0})
@@ -321,14 +322,27 @@ def main(argv=None) -> int:
     ap.add_argument("--part", choices=("a", "b", "c", "d", "all"), default="all")
     ap.add_argument("--grids-only", action="store_true", help="make madmom's grids (needs the madmom extra)")
     ap.add_argument("--excerpts", action="store_true", help=f"also {EXCERPTS} seeded 30-s excerpts per track")
+    ap.add_argument("--tracker", choices=("default", "net", "hybrid"), default="default",
+                    help="net or hybrid: the beat network of issue 21 alone or with the DSP tracker (needs --weights)")
+    ap.add_argument("--weights", metavar="NPZ", help="the exported beat-network weights")
     a = ap.parse_args(argv)
+    track = None
+    if a.tracker != "default":
+        if not a.weights:
+            sys.exit(f"--tracker {a.tracker} needs --weights W.npz")
+        from gpchoreo.music.beat_net import load_net
+        from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
+
+        net = load_net(a.weights)
+        chosen = track_beats_net if a.tracker == "net" else track_beats_hybrid
+        track = lambda y, sr, name="<audio>": chosen(y, sr, net, name=name)  # noqa: E731
     if not (a.root / "x").is_dir():
         sys.exit(f"{a.root}/x not found: build the set first (see this script's docstring)")
     parts = list(PARTS) if a.part == "all" else [a.part.upper()]
     if a.grids_only:
         make_grids(a.root, parts)
         return 0
-    run(a.root, parts, a.excerpts)
+    run(a.root, parts, a.excerpts, track)
     return 0
 
 if __name__ == "__main__":
