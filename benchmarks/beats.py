@@ -419,7 +419,9 @@ def hour():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
-    ap.add_argument("--tracker", choices=("default", "madmom", "net", "hybrid"), default="default")
+    ap.add_argument("--tracker", choices=("default", "dsp", "madmom", "net", "hybrid"), default="default",
+                    help="default: the DSP tracker with the shipped beat network (as `gpchoreo beats`); dsp: "
+                         "the DSP tracker alone (--tracker dsp); net, hybrid: exported weights (--weights)")
     ap.add_argument("--weights", metavar="NPZ", help="--tracker net or hybrid: the exported beat-network weights "
                     "(scripts/train_beat_model.py --export)")
     ap.add_argument("--strict", action="store_true", help="also leave out the tempo-flagged songs")
@@ -440,7 +442,13 @@ def main():
         return _fof.main(["--root", a.fof_root] + (["--weights", a.weights] if a.weights else []))
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
-    track = track_beats if a.tracker == "default" else track_beats_madmom
+    if a.tracker == "default":   # as `gpchoreo beats`: the DSP tracker with the shipped beat network
+        from gpchoreo.music.net_tracker import default_net
+
+        shipped = default_net()
+        track = lambda y, sr: track_beats(y, sr, net=shipped)  # noqa: E731
+    else:
+        track = track_beats if a.tracker == "dsp" else track_beats_madmom
     if a.tracker in ("net", "hybrid"):
         if not a.weights:
             sys.exit(f"--tracker {a.tracker} needs --weights W.npz")

@@ -322,12 +322,22 @@ def main(argv=None) -> int:
     ap.add_argument("--part", choices=("a", "b", "c", "d", "all"), default="all")
     ap.add_argument("--grids-only", action="store_true", help="make madmom's grids (needs the madmom extra)")
     ap.add_argument("--excerpts", action="store_true", help=f"also {EXCERPTS} seeded 30-s excerpts per track")
-    ap.add_argument("--tracker", choices=("default", "net", "hybrid"), default="default",
-                    help="net or hybrid: the beat network of issue 21 alone or with the DSP tracker (needs --weights)")
+    ap.add_argument("--tracker", choices=("default", "dsp", "net", "hybrid"), default="default",
+                    help="default: the DSP tracker with the shipped beat network (as `gpchoreo beats`); dsp: the "
+                         "DSP tracker alone; net or hybrid: exported weights alone or in the older hybrid "
+                         "(needs --weights)")
     ap.add_argument("--weights", metavar="NPZ", help="the exported beat-network weights")
     a = ap.parse_args(argv)
+    from gpchoreo.music.net_tracker import default_net
+    from gpchoreo.music.tracking import track_beats
+
     track = None
-    if a.tracker != "default":
+    if a.tracker == "default":
+        shipped = default_net()
+        track = lambda y, sr, name="<audio>": track_beats(y, sr, name=name, net=shipped)  # noqa: E731
+    elif a.tracker == "dsp":
+        track = track_beats
+    else:
         if not a.weights:
             sys.exit(f"--tracker {a.tracker} needs --weights W.npz")
         from gpchoreo.music.beat_net import load_net

@@ -28,8 +28,9 @@ def add_grid_arguments(parser) -> None:
                    help="the tracked beats fall between the song's beats (the dance hits off the beat): "
                         "move every beat half a beat, then find the bar lines again")
     g.add_argument("--tracker", choices=TRACKERS, default="default",
-                   help="beat tracker: 'default' (built in) or 'madmom' (optional extra, its models are "
-                        "CC BY-NC-SA: non-commercial use only)")
+                   help="beat tracker: 'default' (built in: the DSP tracker with our beat network), 'dsp' "
+                        "(the DSP tracker alone) or 'madmom' (optional extra, its models are CC BY-NC-SA: "
+                        "non-commercial use only)")
 
 
 def parse_downbeat_shifts(values) -> tuple[int, tuple]:

@@ -19,7 +19,7 @@ from .beatgrid import BeatGrid, read_grid
 
 __all__ = ["GridOptions", "grid_for_song", "METER_RANGE", "BPM_RANGE", "TRACKERS"]
 
-TRACKERS = ("default", "madmom")
+TRACKERS = ("default", "dsp", "madmom")
 # A first downbeat further than a day from the song's start, or a bar-line shift of more beats than a
 # day of music holds, is a typing mistake; beyond these the arithmetic would also overflow.
 MAX_OFFSET_S = 86400.0
@@ -57,9 +57,10 @@ class GridOptions:
     offbeat : bool
         The tracker's beats fall between the song's beats (a dance on them hits off the beat): move every
         tracked beat half a beat, to the half-way point to the next, and infer the bar lines on those.
-        Built-in tracker only; not with ``beats`` or ``bpm`` (a fixed grid moves with ``offset``).
-    tracker : {"default", "madmom"}
-        The built-in tracker, or madmom's (optional extra; its models are CC BY-NC-SA).
+        Built-in trackers only (not madmom); not with ``beats`` or ``bpm`` (a fixed grid moves with ``offset``).
+    tracker : {"default", "dsp", "madmom"}
+        The built-in tracker (the DSP tracker with the project's beat network), the DSP tracker alone, or
+        madmom's (optional extra; its models are CC BY-NC-SA).
 
     Raises
     ------
@@ -95,7 +96,7 @@ class GridOptions:
         if self.offbeat and (self.beats is not None or self.bpm is not None):
             raise ParameterError("--offbeat moves the tracker's beats: give it without --beats and --bpm "
                                  "(move a --bpm grid with --offset)")
-        if self.offbeat and self.tracker != "default":
+        if self.offbeat and self.tracker == "madmom":
             raise ParameterError(f"--offbeat is for the built-in tracker, not --tracker {self.tracker}")
         if self.offset is not None and self.bpm is None:
             raise ParameterError("--offset needs --bpm")
@@ -196,6 +197,11 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
     if opt.tracker == "madmom":
         grid = madmom_tracker.track_beats_madmom(samples, sr, meter=opt.meter, name=name, bpm_range=opt.bpm_range)
     else:
+        net = None
+        if opt.tracker == "default":
+            from .net_tracker import default_net
+
+            net = default_net()
         grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name,
-                                    bpm_range=opt.bpm_range or tempo.BPM_RANGE, offbeat=opt.offbeat)
+                                    bpm_range=opt.bpm_range or tempo.BPM_RANGE, offbeat=opt.offbeat, net=net)
     return opt.shifted(grid)

@@ -312,8 +312,13 @@ class MeterChoice:
         return (pos[inner] + k - inner) % self.meter + 1
 
 
-def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
-    """Meter (3 or 4, unless given) and bar phase from the per-beat cues of :func:`beat_sync`."""
+def infer_meter_phase(sync: dict, meter: int | None = None, extra_cue: np.ndarray | None = None) -> MeterChoice:
+    """Meter (3 or 4, unless given) and bar phase from the per-beat cues of :func:`beat_sync`.
+
+    ``extra_cue`` (n_beats,), in the z units of :func:`downbeat_cue`, is added to the downbeat cue of
+    every beat before the bar phase is chosen (the beat network's downbeat evidence,
+    :func:`gpchoreo.music.net_tracker.downbeat_evidence`); it does not take part in the meter's choice.
+    """
     margin = 0.0
     if meter is None:
         for k, w in WEIGHTS.items():
@@ -322,6 +327,8 @@ def infer_meter_phase(sync: dict, meter: int | None = None) -> MeterChoice:
         meter = 3 if margin > 0 else 4
     meter = int(meter)
     cue = downbeat_cue(sync, meter)
+    if extra_cue is not None:
+        cue = cue + np.asarray(extra_cue, dtype=np.float64)
     n = cue.size
     sc = _per_phase(cue, meter)
     phase = int(np.argmax(sc))

@@ -236,7 +236,7 @@ def screen_samples(samples, sr: int, name: str = "<audio>") -> np.ndarray:
 
 
 def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE, name: str = "<audio>",
-                return_info: bool = False, offbeat: bool = False):
+                return_info: bool = False, offbeat: bool = False, net=None):
     """Beats, downbeats and meter of a song, with the tracker's confidence.
 
     Parameters
@@ -257,6 +257,12 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         The user heard the tracked beats fall between the song's beats: move every tracked beat to the
         half-way point to the next one before the bar lines are inferred (``--offbeat``; the tracker's own
         off-beat check, :mod:`.offbeat`, cannot tell some songs' lanes apart, see ``docs/beats.md``).
+    net : beat_net.BeatNet, optional
+        The beat network (:func:`gpchoreo.music.net_tracker.default_net` for the default tracker; None:
+        the DSP tracker alone, ``--tracker dsp``). Its beats replace the DSP's where the two tempi stand
+        3 : 2 (:func:`~gpchoreo.music.net_tracker.thirds_switch`; not under a tempo hint, ``bpm_range``
+        other than the default), and its downbeat output joins the bar-phase cues
+        (:func:`~gpchoreo.music.net_tracker.downbeat_evidence`).
 
     Returns
     -------
@@ -293,6 +299,15 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     if speech.is_speech:
         raise _refuse(name, f"it sounds like speech, not music ({speech.describe()})")
     t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
+    act, switched = None, False
+    if net is not None:
+        from .net_tracker import thirds_switch
+
+        act = net.activations(y, sr)
+        if tuple(bpm_range) == tuple(BPM_RANGE):  # a --bpm-hint is the user's choice of level
+            nb = thirds_switch(act, t, bpm_range)
+            if nb is not None:
+                t, switched = nb, True
     if t.size < MIN_BEATS:
         raise _refuse(name, f"only {t.size} beats")
     if np.any(np.diff(t) <= 0):
@@ -306,7 +321,12 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         meter_sure = 0.0
     else:
         meter_sure = None
-    choice = infer_meter_phase(sync, meter)
+    extra = None
+    if act is not None:
+        from .net_tracker import DOWNBEAT_WEIGHT, downbeat_evidence
+
+        extra = DOWNBEAT_WEIGHT * downbeat_evidence(act, t)
+    choice = infer_meter_phase(sync, meter, extra_cue=extra)
     t_all, n_before = extend_to_sound(t, feat)
     numbers = choice.numbers(t_all.size, n_before)  # per stretch where the bar phase changes
     grid = BeatGrid(t_all, numbers)
@@ -315,13 +335,14 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
                           phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
                           unsure=unsure_beats(env, feat.fps, t_all),
-                          level=tempo.level, other_bpm=tempo.other_bpm,
+                          level=tempo.level if not switched else 1.0,
+                          other_bpm=tempo.other_bpm if not switched else float(bpm),
                           downbeat_shifts=_downbeat_shifts(choice))
     attach_confidence(grid, conf)
     if return_info:
         return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "tempo": tempo, "meter": choice,
                       "sync": sync,
-                      "confidence": conf, "beats": t}
+                      "confidence": conf, "beats": t, "net_activations": act, "net_tempo": switched}
     return grid
 
 
