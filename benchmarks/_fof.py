@@ -58,7 +58,7 @@ def main(argv=None):
     ap.add_argument("--root", type=Path, default=Path("/work/beatdata/fof"))
     ap.add_argument("--weights", help="also score the beat network with these exported weights")
     a = ap.parse_args(argv)
-    from gpchoreo.music.net_tracker import default_net
+    from gpchoreo.music.net_cues import default_net
 
     shipped = default_net()
     trackers = {"dsp": track_beats, "default": lambda y, sr: track_beats(y, sr, net=shipped)}

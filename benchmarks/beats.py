@@ -443,7 +443,7 @@ def main():
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
     if a.tracker == "default":   # as `gpchoreo beats`: the DSP tracker with the shipped beat network
-        from gpchoreo.music.net_tracker import default_net
+        from gpchoreo.music.net_cues import default_net
 
         shipped = default_net()
         track = lambda y, sr: track_beats(y, sr, net=shipped)  # noqa: E731

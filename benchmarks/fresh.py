@@ -328,7 +328,7 @@ def main(argv=None) -> int:
                          "(needs --weights)")
     ap.add_argument("--weights", metavar="NPZ", help="the exported beat-network weights")
     a = ap.parse_args(argv)
-    from gpchoreo.music.net_tracker import default_net
+    from gpchoreo.music.net_cues import default_net
     from gpchoreo.music.tracking import track_beats
 
     track = None

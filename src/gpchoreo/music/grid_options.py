@@ -199,7 +199,7 @@ def grid_for_song(song, options: GridOptions | None = None, samples=None, sr=Non
     else:
         net = None
         if opt.tracker == "default":
-            from .net_tracker import default_net
+            from .net_cues import default_net
 
             net = default_net()
         grid = tracking.track_beats(samples, sr, meter=opt.meter, name=name,

@@ -317,7 +317,7 @@ def infer_meter_phase(sync: dict, meter: int | None = None, extra_cue: np.ndarra
 
     ``extra_cue`` (n_beats,), in the z units of :func:`downbeat_cue`, is added to the downbeat cue of
     every beat before the bar phase is chosen (the beat network's downbeat evidence,
-    :func:`gpchoreo.music.net_tracker.downbeat_evidence`); it does not take part in the meter's choice.
+    :func:`gpchoreo.music.net_cues.downbeat_evidence`); it does not take part in the meter's choice.
     """
     margin = 0.0
     if meter is None:

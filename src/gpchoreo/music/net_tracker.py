@@ -1,17 +1,11 @@
-"""Beats from the project's own beat network (issue 21): the shipped weights, what the default tracker
-takes from them, and the network alone and in the older hybrid for studies.
-
-The default tracker (``--tracker default``) is the DSP tracker (:func:`gpchoreo.music.tracking.track_beats`)
-given :func:`default_net`: the network's beats replace the DSP's where the two tempi stand 3 : 2
-(:func:`thirds_switch`), and the network's downbeat output joins the DSP's bar-phase cues
-(:func:`downbeat_evidence`). ``--tracker dsp`` is the DSP tracker alone. The weights, their data and
-figures: ``src/gpchoreo/music/model/MODEL_CARD.md``. ``benchmarks/beats.py --tracker net|hybrid --weights
-W.npz`` measures other exported weights.
+"""The project's beat network alone (:func:`track_beats_net`) and in the older hybrid with the DSP tracker
+(:func:`track_beats_hybrid`: the DSP's tempo octave, meter and bar-phase cues, the network's beats), for
+studies: ``benchmarks/beats.py --tracker net|hybrid --weights W.npz``. What the default tracker takes from
+the network is in :mod:`.net_cues`; the weights, their data and figures in
+``src/gpchoreo/music/model/MODEL_CARD.md``.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 
@@ -19,78 +13,8 @@ from ..errors import NoBeatError, ParameterError
 from .beat_decode import beat_values, decode, decode_bars, decode_beats
 from .beat_net import FPS, BeatNet, load_net
 from .beatgrid import BeatGrid
+from .net_cues import NET_LAG, _logit
 
-#: Seconds added to the network's beat times: its activation peaks come about 10 ms before madmom's beats
-#: and the DSP tracker's (median over the TUNE songs of ``benchmarks/beats.py``; 20-40 ms before the two
-#: annotated clips' human beats).
-NET_LAG = 0.01
-
-
-#: The shipped weights (the data-v2 run of the model card, step 6500; 0.41 MB).
-WEIGHTS = Path(__file__).resolve().parent / "model" / "beat_net.npz"
-_LOADED: dict = {}
-
-
-def default_net() -> BeatNet:
-    """The shipped beat network, loaded once per process."""
-    if "net" not in _LOADED:
-        _LOADED["net"] = load_net(WEIGHTS)
-    return _LOADED["net"]
-
-
-#: The network's tempo replaces the DSP tracker's when net / DSP lies in this range: a 3 : 2 relation,
-#: where the DSP's metrical-level checks took a dotted level (three of the song's beats per beat) or a
-#: triplet level. The network, trained on rendered songs whose beat is known, was at the reference's
-#: tempo in every such song of the fresh parts (17 of 17 in parts A, B and D; ``benchmarks/fresh.py``),
-#: and no TUNE or REPORT song has the relation. At 2 : 1 each side was right about as often as the
-#: other (part B and D: 7 songs the network, 10 the DSP; TUNE: the DSP 4 of 4), so the DSP's octave stays.
-THIRDS_SWITCH = (1.4, 1.6)
-#: Weight of the network's downbeat evidence (z units, :func:`downbeat_evidence`) beside the DSP's
-#: bar-phase cue (:func:`gpchoreo.music.meter.downbeat_cue`, z units summed over its cues). Chosen on
-#: TUNE and fresh part A (see the model card).
-DOWNBEAT_WEIGHT = 2.0
-
-
-def _n_periods(fps: float, bpm_range) -> int:
-    """How many whole-frame beat periods ``bpm_range`` spans: the beat decoder then tries every one (its
-    default 60 log-spaced periods are 2.4 % apart near 85 BPM, coarse enough to drift on a waltz)."""
-    lo, hi = float(bpm_range[0]), float(bpm_range[1])
-    return int(np.ceil(60.0 * fps / lo)) - int(np.floor(60.0 * fps / hi)) + 1
-
-
-def net_beats(act: np.ndarray, bpm_range=(55.0, 215.0)) -> np.ndarray:
-    """The network's beat times (s, :data:`NET_LAG` added) over every whole-frame period of ``bpm_range``."""
-    beats = decode_beats(act[:, 0], FPS, bpm_range, n_tempi=_n_periods(FPS, bpm_range))
-    return beats + NET_LAG if beats.size else beats
-
-
-def thirds_switch(act: np.ndarray, dsp_beats: np.ndarray, bpm_range=(55.0, 215.0)) -> np.ndarray | None:
-    """The network's beats where their tempo is 3 : 2 of the DSP tracker's (:data:`THIRDS_SWITCH`), else None.
-
-    Parameters
-    ----------
-    act : ndarray of float, shape (T, 2)
-        The network's activations at :data:`FPS`.
-    dsp_beats : ndarray of float, shape (n,)
-        The DSP tracker's beat times, seconds.
-    bpm_range : (float, float)
-        Tempi the network's beats may take.
-    """
-    if dsp_beats.size < 3:
-        return None
-    beats = net_beats(act, bpm_range)
-    if beats.size < 3:
-        return None
-    ratio = float(np.median(np.diff(dsp_beats)) / np.median(np.diff(beats)))
-    return beats if THIRDS_SWITCH[0] < ratio < THIRDS_SWITCH[1] else None
-
-
-def downbeat_evidence(act: np.ndarray, beats: np.ndarray) -> np.ndarray:
-    """(n,) how much the network says "beat 1" at each beat: the logit of its downbeat activation near the
-    beat (:func:`~gpchoreo.music.beat_decode.beat_values`), z-scored over the song (0 where it is flat)."""
-    x = _logit(beat_values(act[:, 1], np.asarray(beats) - NET_LAG, FPS))
-    sd = float(x.std())
-    return (x - x.mean()) / sd if sd > 1e-9 else np.zeros_like(x)
 
 
 def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = None, name: str = "<audio>",
@@ -139,11 +63,6 @@ OCTAVE_WINDOW = 1.25
 #: (62 of 65 right at 0, 61 at 0.5, 58 at 1 against the DSP's 0.5), so it is off; the DSP's cues decide.
 NET_WEIGHT = 0.0
 DSP_WEIGHT = 0.5
-
-
-def _logit(p: np.ndarray) -> np.ndarray:
-    p = np.clip(p, 1e-4, 1 - 1e-4)
-    return np.log(p / (1 - p))
 
 
 def hybrid_numbers(act: np.ndarray, sync: dict, beats: np.ndarray, meter: int, net_weight: float = NET_WEIGHT,

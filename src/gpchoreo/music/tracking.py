@@ -258,11 +258,11 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         half-way point to the next one before the bar lines are inferred (``--offbeat``; the tracker's own
         off-beat check, :mod:`.offbeat`, cannot tell some songs' lanes apart, see ``docs/beats.md``).
     net : beat_net.BeatNet, optional
-        The beat network (:func:`gpchoreo.music.net_tracker.default_net` for the default tracker; None:
+        The beat network (:func:`gpchoreo.music.net_cues.default_net` for the default tracker; None:
         the DSP tracker alone, ``--tracker dsp``). Its beats replace the DSP's where the two tempi stand
-        3 : 2 (:func:`~gpchoreo.music.net_tracker.thirds_switch`; not under a tempo hint, ``bpm_range``
+        3 : 2 (:func:`~gpchoreo.music.net_cues.thirds_switch`; not under a tempo hint, ``bpm_range``
         other than the default), and its downbeat output joins the bar-phase cues
-        (:func:`~gpchoreo.music.net_tracker.downbeat_evidence`).
+        (:func:`~gpchoreo.music.net_cues.downbeat_evidence`).
 
     Returns
     -------
@@ -301,7 +301,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
     act, switched = None, False
     if net is not None:
-        from .net_tracker import thirds_switch
+        from .net_cues import thirds_switch
 
         act = net.activations(y, sr)
         if tuple(bpm_range) == tuple(BPM_RANGE):  # a --bpm-hint is the user's choice of level
@@ -323,7 +323,7 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         meter_sure = None
     extra = None
     if act is not None:
-        from .net_tracker import DOWNBEAT_WEIGHT, downbeat_evidence
+        from .net_cues import DOWNBEAT_WEIGHT, downbeat_evidence
 
         extra = DOWNBEAT_WEIGHT * downbeat_evidence(act, t)
     choice = infer_meter_phase(sync, meter, extra_cue=extra)
