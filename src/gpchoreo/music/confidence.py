@@ -57,6 +57,12 @@ LEVEL_BAND = 0.3
 LEVEL_WEAK = 0.5
 METER_SCALE = 2.0   # |sum of weighted log F ratios| giving 63 % meter confidence
 PHASE_SCALE = 0.5   # z units of phase-score lead giving 63 % phase confidence
+#: The same for the default tracker, whose bar-phase cue adds the beat network's downbeat evidence at weight
+#: ``net_cues.DOWNBEAT_WEIGHT`` (3 z units): the lead grows with it, so at 0.5 the warning went quiet (fresh
+#: part A, tuned on: 13 of 31 wrong songs warned, 1 of 20 right). Chosen on part A: 1.0 / 1.5 / 2.0 / 3.0
+#: warn on 13 / 14 / 16 / 19 of the 31 wrong and 1 / 2 / 3 / 7 of the 20 right; 2.0 is the DSP tracker's
+#: balance at 0.5 (19 of 35 and 3 of 16).
+PHASE_SCALE_NET = 2.0
 UNSURE_WINDOW = 8   # beats per local check
 UNSURE_RATIO = 1.15  # a window whose beats carry less than this times the mean onset is unsure
 

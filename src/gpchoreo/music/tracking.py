@@ -37,7 +37,8 @@ import numpy as np
 from .beat_path import beat_frames, steady_beat_frames
 from .beatgrid import BeatGrid
 from ..errors import NoBeatError, ParameterError
-from .confidence import METER_SCALE, PHASE_SCALE, GridConfidence, Z_REFUSE, tempo_confidence, unsure_beats
+from .confidence import (METER_SCALE, PHASE_SCALE, PHASE_SCALE_NET, GridConfidence, Z_REFUSE, tempo_confidence,
+                         unsure_beats)
 from .features import Features, compute_features
 from .meter import beat_sync, infer_meter_phase, sample_at, signed_shift
 from .offbeat import offbeat_check
@@ -333,7 +334,8 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     if meter_sure is None:
         meter_sure = 1.0 if meter is not None else float(1.0 - np.exp(-abs(choice.meter_margin) / METER_SCALE))
     conf = GridConfidence(tempo=tempo_confidence(steady), meter=meter_sure,
-                          phase=float(1.0 - np.exp(-choice.phase_margin / PHASE_SCALE)),
+                          phase=float(1.0 - np.exp(-choice.phase_margin / (PHASE_SCALE if act is None
+                                                                            else PHASE_SCALE_NET))),
                           unsure=unsure_beats(env, feat.fps, t_all),
                           level=tempo.level if not switched else 1.0,
                           other_bpm=tempo.other_bpm if not switched else float(bpm),
