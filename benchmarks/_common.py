@@ -17,6 +17,41 @@ WAVEFILE_SONG = DATA / "songs" / "wavefile_short.mp3"
 WAVEFILE_BEATS = DATA / "reference_beats" / "songs__wavefile_short.beats"
 WAVEFILE_START = 155  # corpus.toml: the motion frame at which WAVEFILE's song starts
 
+TRACKERS = ("default", "dsp", "madmom", "net", "hybrid")
+
+
+def tracker(kind: str, weights=None):
+    """A beat tracker ``f(samples, sr, name="<audio>") -> BeatGrid`` by the benchmarks' ``--tracker`` name.
+
+    ``default``: the DSP tracker with the shipped beat network, as ``gpchoreo beats``; ``dsp``: the DSP
+    tracker alone (``--tracker dsp``); ``madmom``: the optional extra; ``net`` / ``hybrid``: the beat network
+    alone or in the older hybrid, with the exported ``weights`` (``.npz``).
+    """
+    from gpchoreo.music.tracking import track_beats
+
+    if kind == "default":
+        from gpchoreo.music.net_cues import default_net
+
+        shipped = default_net()
+        return lambda y, sr, name="<audio>": track_beats(y, sr, name=name, net=shipped)
+    if kind == "dsp":
+        return lambda y, sr, name="<audio>": track_beats(y, sr, name=name)
+    if kind == "madmom":
+        from gpchoreo.music.madmom_tracker import track_beats_madmom
+
+        return lambda y, sr, name="<audio>": track_beats_madmom(y, sr, name=name)
+    if kind not in ("net", "hybrid"):
+        raise SystemExit(f"unknown tracker {kind!r}: one of {', '.join(TRACKERS)}")
+    if not weights:
+        raise SystemExit(f"--tracker {kind} needs --weights W.npz")
+    from gpchoreo.music.beat_net import load_net
+    from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
+
+    net = load_net(weights)
+    chosen = track_beats_net if kind == "net" else track_beats_hybrid
+    return lambda y, sr, name="<audio>": chosen(y, sr, net, name=name)
+
+
 def manifest():
     """Every entry of ``../shared/data/corpus.toml``, in its order."""
     from gpchoreo.learn.corpus import load_manifest

@@ -32,7 +32,8 @@ import mido  # noqa: E402
 
 from gpchoreo.errors import GpchoreoError  # noqa: E402
 from gpchoreo.io.audio import load_audio  # noqa: E402
-from gpchoreo.music.tracking import track_beats  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/: _common
+from _common import tracker  # noqa: E402
 
 SONGS = "usr/share/games/fretsonfire/data/songs"
 
@@ -58,17 +59,8 @@ def main(argv=None):
     ap.add_argument("--root", type=Path, default=Path("/work/beatdata/fof"))
     ap.add_argument("--weights", help="also score the beat network with these exported weights")
     a = ap.parse_args(argv)
-    from gpchoreo.music.net_cues import default_net
-
-    shipped = default_net()
-    trackers = {"dsp": track_beats, "default": lambda y, sr: track_beats(y, sr, net=shipped)}
-    if a.weights:
-        from gpchoreo.music.beat_net import load_net
-        from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
-
-        net = load_net(a.weights)
-        trackers["net"] = lambda y, sr: track_beats_net(y, sr, net)
-        trackers["hybrid"] = lambda y, sr: track_beats_hybrid(y, sr, net)
+    kinds = ("dsp", "default") + (("net", "hybrid") if a.weights else ())
+    trackers = {k: tracker(k, a.weights) for k in kinds}
     folders = sorted(p.parent for p in (a.root / SONGS).glob("*/*/notes.mid"))
     if not folders:
         sys.exit(f"no Frets on Fire songs under {a.root / SONGS}")

@@ -86,13 +86,11 @@ import mir_eval
 import numpy as np
 
 from gpchoreo.errors import GpchoreoError
-from gpchoreo.music.madmom_tracker import track_beats_madmom
-from gpchoreo.music.tracking import track_beats
 from gpchoreo.io.audio import load_audio
 from gpchoreo.music.beatgrid import read_grid
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import DATA  # noqa: E402
+from _common import DATA, TRACKERS, tracker  # noqa: E402
 CLIPS = [("Ballroom Media-105901 (waltz)", "beats/ballroom/Media-105901.wav", "beats/ballroom/Media-105901.beats"),
          ("GTZAN country.00000", "beats/gtzan/country.00000.wav", "beats/gtzan/gtzan_country_00000.beats"),
          ("madmom sample (2.8 s)", "beats/madmom_tests/sample.wav", "beats/madmom_tests/sample.beats")]
@@ -419,7 +417,7 @@ def hour():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("tune", "report", "all"), default="all")
-    ap.add_argument("--tracker", choices=("default", "dsp", "madmom", "net", "hybrid"), default="default",
+    ap.add_argument("--tracker", choices=TRACKERS, default="default",
                     help="default: the DSP tracker with the shipped beat network (as `gpchoreo beats`); dsp: "
                          "the DSP tracker alone (--tracker dsp); net, hybrid: exported weights (--weights)")
     ap.add_argument("--weights", metavar="NPZ", help="--tracker net or hybrid: the exported beat-network weights "
@@ -442,22 +440,7 @@ def main():
         return _fof.main(["--root", a.fof_root] + (["--weights", a.weights] if a.weights else []))
     if a.tracker == "madmom" and importlib.util.find_spec("madmom") is None:
         sys.exit("madmom not installed: pip install gpchoreo[madmom]")
-    if a.tracker == "default":   # as `gpchoreo beats`: the DSP tracker with the shipped beat network
-        from gpchoreo.music.net_cues import default_net
-
-        shipped = default_net()
-        track = lambda y, sr: track_beats(y, sr, net=shipped)  # noqa: E731
-    else:
-        track = track_beats if a.tracker == "dsp" else track_beats_madmom
-    if a.tracker in ("net", "hybrid"):
-        if not a.weights:
-            sys.exit(f"--tracker {a.tracker} needs --weights W.npz")
-        from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
-        from gpchoreo.music.beat_net import load_net
-
-        net = load_net(a.weights)
-        chosen = track_beats_net if a.tracker == "net" else track_beats_hybrid
-        track = lambda y, sr: chosen(y, sr, net)  # noqa: E731
+    track = tracker(a.tracker, a.weights)
     parts = {"TUNE": TUNE, "REPORT": REPORT}
     if a.part != "all":
         parts = {a.part.upper(): parts[a.part.upper()]}

@@ -224,15 +224,14 @@ def cuts(track: Path, duration: float, ref) -> list[tuple[float, float]]:
         out.append((float(start), float(length)))
     return out
 
-def run(root: Path, parts: list[str], excerpts: bool, track=None) -> None:
+def run(root: Path, parts: list[str], excerpts: bool, track) -> None:
+    """Score ``track`` (``f(samples, sr, name=...) -> BeatGrid``, ``_common.tracker``) on ``parts``."""
     import mir_eval  # the project's test extra (not in the madmom venv)
 
     from gpchoreo.errors import GpchoreoError
     from gpchoreo.io.audio import load_audio
     from gpchoreo.music.beatgrid import read_grid
-    from gpchoreo.music.tracking import track_beats
 
-    track = track or track_beats
     from gpchoreo.music.beatgrid import BeatGrid
     from gpchoreo.music.features import compute_features
     from gpchoreo.music.tracking import sound_span
@@ -328,31 +327,16 @@ def main(argv=None) -> int:
                          "(needs --weights)")
     ap.add_argument("--weights", metavar="NPZ", help="the exported beat-network weights")
     a = ap.parse_args(argv)
-    from gpchoreo.music.net_cues import default_net
-    from gpchoreo.music.tracking import track_beats
-
-    track = None
-    if a.tracker == "default":
-        shipped = default_net()
-        track = lambda y, sr, name="<audio>": track_beats(y, sr, name=name, net=shipped)  # noqa: E731
-    elif a.tracker == "dsp":
-        track = track_beats
-    else:
-        if not a.weights:
-            sys.exit(f"--tracker {a.tracker} needs --weights W.npz")
-        from gpchoreo.music.beat_net import load_net
-        from gpchoreo.music.net_tracker import track_beats_hybrid, track_beats_net
-
-        net = load_net(a.weights)
-        chosen = track_beats_net if a.tracker == "net" else track_beats_hybrid
-        track = lambda y, sr, name="<audio>": chosen(y, sr, net, name=name)  # noqa: E731
     if not (a.root / "x").is_dir():
         sys.exit(f"{a.root}/x not found: build the set first (see this script's docstring)")
     parts = list(PARTS) if a.part == "all" else [a.part.upper()]
     if a.grids_only:
         make_grids(a.root, parts)
         return 0
-    run(a.root, parts, a.excerpts, track)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _common import tracker
+
+    run(a.root, parts, a.excerpts, tracker(a.tracker, a.weights))
     return 0
 
 if __name__ == "__main__":

@@ -15,9 +15,10 @@ activations and the reference grid (madmom's; the annotated clips' human one). T
 many songs are right (beat F >= 0.9 and downbeat F >= 0.8) for:
 
 - ``dsp``: the DSP tracker's grid as it is;
-- ``R<w>``: the default tracker's rules: the network's beats where net / DSP tempo lies in
-  ``net_cues.THIRDS_SWITCH``, else the DSP's; the bar phase from the DSP's downbeat cue plus ``w`` times the
-  network's downbeat evidence (``net_cues.downbeat_evidence``), per stretch (``meter.bar_positions``).
+- ``R<w>``: the default tracker's rules as ``tracking.track_beats`` applies them: the network's beats where
+  ``net_cues.thirds_switch`` takes them, else the DSP's tracked beats; the bar phase from the DSP's downbeat
+  cue plus ``w`` times the network's downbeat evidence (``net_cues.downbeat_evidence``), per stretch; the
+  beats continued over the sound (``tracking.extend_to_sound``).
 
 ``--tempi`` prints, for every song where the two tempi differ by more than a fifth, the ratio net / DSP and
 which of the two is at madmom's tempo: the table ``THIRDS_SWITCH`` was read from. Timings and figures of the
@@ -40,7 +41,8 @@ from gpchoreo.io.audio import load_audio  # noqa: E402
 from gpchoreo.music import meter as M  # noqa: E402
 from gpchoreo.music.beatgrid import read_grid  # noqa: E402
 from gpchoreo.music.features import Features  # noqa: E402
-from gpchoreo.music.net_cues import THIRDS_SWITCH, default_net, downbeat_evidence, net_beats  # noqa: E402
+from gpchoreo.music.net_cues import default_net, downbeat_evidence, net_beats, thirds_switch  # noqa: E402
+from gpchoreo.music.tempo import BPM_RANGE  # noqa: E402
 from gpchoreo.music.tracking import extend_to_sound, track_beats  # noqa: E402
 
 FEATURES = ("onset", "low", "high", "chroma", "bass", "rms", "level")
@@ -80,6 +82,7 @@ def build(part: str, root: Path, cache: Path) -> list[dict]:
                 continue
             feat = info["features"]
             np.savez_compressed(f, ref_t=ref.times, ref_n=ref.beat_numbers, dsp_t=grid.times, dsp_n=grid.beat_numbers,
+                                tracked=info["beats"],
                                 act=net.activations(y, sr), fps=feat.fps, duration=feat.duration,
                                 **{k: getattr(feat, k) for k in FEATURES})
         with np.load(f, allow_pickle=False) as z:
@@ -102,12 +105,12 @@ def _tempo(beats: np.ndarray) -> float:
 
 def default_rules(d: dict, weight: float) -> tuple[np.ndarray, np.ndarray]:
     """Beats and beat numbers under the default tracker's rules with downbeat weight ``weight``."""
-    nb = net_beats(d["act"])
-    ratio = _tempo(nb) / _tempo(d["dsp_t"])
-    beats = extend_to_sound(nb, d["feat"])[0] if THIRDS_SWITCH[0] < ratio < THIRDS_SWITCH[1] else d["dsp_t"]
-    sync = M.beat_sync(d["feat"], beats)
-    choice = M.infer_meter_phase(sync, extra_cue=weight * downbeat_evidence(d["act"], beats) if weight else None)
-    return beats, choice.numbers(beats.size)
+    switched = thirds_switch(d["act"], d["tracked"], BPM_RANGE)
+    t = d["tracked"] if switched is None else switched
+    sync = M.beat_sync(d["feat"], t)
+    choice = M.infer_meter_phase(sync, extra_cue=weight * downbeat_evidence(d["act"], t) if weight else None)
+    beats, n_before = extend_to_sound(t, d["feat"])
+    return beats, choice.numbers(beats.size, n_before)
 
 
 def sweep(rows: list[dict], weights) -> None:

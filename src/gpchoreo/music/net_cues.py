@@ -6,6 +6,7 @@ their data and figures: ``src/gpchoreo/music/model/MODEL_CARD.md``.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -26,14 +27,12 @@ def _logit(p: np.ndarray) -> np.ndarray:
 
 #: The shipped weights (the data-v2 run of the model card, step 6500; 0.41 MB).
 WEIGHTS = Path(__file__).resolve().parent / "model" / "beat_net.npz"
-_LOADED: dict = {}
 
 
+@functools.cache
 def default_net() -> BeatNet:
     """The shipped beat network, loaded once per process."""
-    if "net" not in _LOADED:
-        _LOADED["net"] = load_net(WEIGHTS)
-    return _LOADED["net"]
+    return load_net(WEIGHTS)
 
 
 #: The network's tempo replaces the DSP tracker's when net / DSP lies in this range: 3 : 2 within 2 %,
@@ -46,8 +45,9 @@ def default_net() -> BeatNet:
 #: TUNE: the DSP 4 of 4), so the DSP's octave stays there.
 THIRDS_SWITCH = (1.47, 1.53)
 #: Weight of the network's downbeat evidence (z units, :func:`downbeat_evidence`) beside the DSP's
-#: bar-phase cue (:func:`gpchoreo.music.meter.downbeat_cue`, z units summed over its cues). Chosen on
-#: TUNE and fresh part A (see the model card).
+#: bar-phase cue (:func:`gpchoreo.music.meter.downbeat_cue`, z units summed over its cues). On TUNE and
+#: fresh part A (``benchmarks/studies/net_cues.py --parts tune,a``) 1, 2 and 3 tie (TUNE 13 of 13, A 20 of
+#: 51; 0 gives A 16, 4 loses a TUNE song); 3 came from a first version of that study (see the model card).
 DOWNBEAT_WEIGHT = 3.0
 
 

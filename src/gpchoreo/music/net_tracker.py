@@ -16,7 +16,6 @@ from .beatgrid import BeatGrid
 from .net_cues import NET_LAG, _logit
 
 
-
 def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = None, name: str = "<audio>",
                     bpm_range=(55.0, 215.0)) -> BeatGrid:
     """Beats and bar lines of a song from the beat network's activations.
