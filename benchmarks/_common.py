@@ -23,17 +23,20 @@ TRACKERS = ("default", "dsp", "madmom", "net", "hybrid")
 def tracker(kind: str, weights=None):
     """A beat tracker ``f(samples, sr, name="<audio>") -> BeatGrid`` by the benchmarks' ``--tracker`` name.
 
-    ``default``: the DSP tracker with the shipped beat network, as ``gpchoreo beats``; ``dsp``: the DSP
+    ``default``: the DSP tracker with the shipped beat network, as ``gpchoreo beats`` (with ``weights``:
+    those in its place); ``dsp``: the DSP
     tracker alone (``--tracker dsp``); ``madmom``: the optional extra; ``net`` / ``hybrid``: the beat network
     alone or in the older hybrid, with the exported ``weights`` (``.npz``).
     """
     from gpchoreo.music.tracking import track_beats
 
     if kind == "default":
+        # the default tracker, with other weights in the shipped network's place when ``weights`` is given
+        from gpchoreo.music.beat_net import load_net
         from gpchoreo.music.net_cues import default_net
 
-        shipped = default_net()
-        return lambda y, sr, name="<audio>": track_beats(y, sr, name=name, net=shipped)
+        chosen_net = load_net(weights) if weights else default_net()
+        return lambda y, sr, name="<audio>": track_beats(y, sr, name=name, net=chosen_net)
     if kind == "dsp":
         return lambda y, sr, name="<audio>": track_beats(y, sr, name=name)
     if kind == "madmom":

@@ -20,7 +20,9 @@ from .beat_net import FPS, BeatNet, load_net
 NET_LAG = 0.01
 
 
-def _logit(p: np.ndarray) -> np.ndarray:
+def logit(p: np.ndarray) -> np.ndarray:
+    """log(p / (1 - p)) of the network's activations (any shape), p clipped to [1e-4, 1 - 1e-4] so that a
+    saturated output stays finite (at most 9.2 in size)."""
     p = np.clip(p, 1e-4, 1 - 1e-4)
     return np.log(p / (1 - p))
 
@@ -88,6 +90,6 @@ def thirds_switch(act: np.ndarray, dsp_beats: np.ndarray, bpm_range=(55.0, 215.0
 def downbeat_evidence(act: np.ndarray, beats: np.ndarray) -> np.ndarray:
     """(n,) how much the network says "beat 1" at each beat: the logit of its downbeat activation near the
     beat (:func:`~gpchoreo.music.beat_decode.beat_values`), z-scored over the song (0 where it is flat)."""
-    x = _logit(beat_values(act[:, 1], np.asarray(beats) - NET_LAG, FPS))
+    x = logit(beat_values(act[:, 1], np.asarray(beats) - NET_LAG, FPS))
     sd = float(x.std())
     return (x - x.mean()) / sd if sd > 1e-9 else np.zeros_like(x)

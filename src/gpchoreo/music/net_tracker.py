@@ -13,7 +13,7 @@ from ..errors import NoBeatError, ParameterError
 from .beat_decode import beat_values, decode, decode_bars, decode_beats
 from .beat_net import FPS, BeatNet, load_net
 from .beatgrid import BeatGrid
-from .net_cues import NET_LAG, _logit
+from .net_cues import NET_LAG, logit
 
 
 def track_beats_net(samples, sr: int, net: BeatNet | str, meter: int | None = None, name: str = "<audio>",
@@ -86,7 +86,7 @@ def hybrid_numbers(act: np.ndarray, sync: dict, beats: np.ndarray, meter: int, n
     """
     from .meter import downbeat_cue
 
-    net = _logit(beat_values(act[:, 1], beats, FPS))
+    net = logit(beat_values(act[:, 1], beats, FPS))
     net = net - np.mean(net)
     cue = downbeat_cue(sync, meter)
     s = net_weight * net + dsp_weight * cue
