@@ -33,7 +33,7 @@ import torch
 from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-from gpchoreo.music.beat_net import FPS, NetConfig, parameter_shapes  # noqa: E402
+from gpchoreo.music.beat_net import FPS, TEMPO_RANGE, NetConfig, parameter_shapes, tempo_bpms  # noqa: E402
 
 
 class BeatTCN(nn.Module):
@@ -52,16 +52,24 @@ class BeatTCN(nn.Module):
             nn.init.normal_(blk.mix.weight, std=0.1 / np.sqrt(c))  # small residual steps at the start
             self.blocks.append(blk)
         self.head = nn.Conv1d(c, 2, 1)
+        if cfg.tempo_bins:
+            self.tempo = nn.Linear(c, cfg.tempo_bins)
         self.drop = nn.Dropout(dropout)
         self.act = nn.ELU()
 
-    def forward(self, x):
-        """x (batch, T, n_in) -> logits (batch, T, 2)."""
+    def forward(self, x, mask=None):
+        """x (batch, T, n_in) -> logits (batch, T, 2); with ``mask`` (batch, T) and a tempo head, also the
+        tempo logits (batch, tempo_bins) from the mean of the head's input over each crop's valid frames."""
         h = self.stem(x.transpose(1, 2))
         for blk in self.blocks:
             z = self.drop(self.act(blk.dil(self.act(h))))
             h = h + blk.mix(z)
-        return self.head(self.act(h)).transpose(1, 2)
+        top = self.act(h)
+        logits = self.head(top).transpose(1, 2)
+        if mask is None or not self.cfg.tempo_bins:
+            return logits
+        pooled = (top * mask[:, None, :]).sum(-1) / mask.sum(-1, keepdim=True).clamp(min=1)
+        return logits, self.tempo(pooled)
 
 
 # ------------------------------------------------------------------------------------------ data
@@ -104,16 +112,35 @@ def targets(times, nums, n, t0=0.0, scale=1.0):
     return y
 
 
-def batch(data: Pieces, rng, size: int, length: int, mean, std, aug: bool = False):
+TEMPO_SIGMA = 0.02  # width (natural-log units: 2 %) of the tempo target around a crop's tempo
+
+
+def tempo_target(times, nums, n, t0, scale, n_bins):
+    """The tempo head's target for a crop: a normalised Gaussian over :func:`tempo_bpms` in log tempo around
+    60 / (median beat interval of the crop's beats), shape (n_bins,); zeros with fewer than 4 beats in it."""
+    t = (times - t0) / scale
+    t = t[(t >= 0) & (t < n / FPS)]
+    out = np.zeros(n_bins, np.float32)
+    if t.size < 4 or n_bins == 0:
+        return out
+    bpm = 60.0 / float(np.median(np.diff(t)))
+    if not TEMPO_RANGE[0] <= bpm <= TEMPO_RANGE[1]:
+        return out
+    g = np.exp(-0.5 * ((np.log(tempo_bpms(n_bins)) - np.log(bpm)) / TEMPO_SIGMA) ** 2)
+    return (g / g.sum()).astype(np.float32)
+
+
+def batch(data: Pieces, rng, size: int, length: int, mean, std, aug: bool = False, tempo_bins: int = 0):
     """``size`` random crops of ``length`` frames, time-stretched; features, targets and a mask.
 
     With ``aug``, each crop also gets a random level (+-12 dB) and half of them a band of 2-15 mel bands set
-    to the training mean."""
+    to the training mean. With ``tempo_bins``, also each crop's tempo target (:func:`tempo_target`)."""
     ids = np.array(data.train_ids)
     w = np.array([data.feats[i].shape[0] for i in ids], dtype=np.float64)
     x = np.zeros((size, length, mean.size), np.float32)
     y = np.zeros((size, length, 2), np.float32)
     m = np.zeros((size, length), np.float32)
+    tt = np.zeros((size, tempo_bins), np.float32)
     for b in range(size):
         i = int(rng.choice(ids, p=w / w.sum()))
         f = data.feats[i]
@@ -137,7 +164,8 @@ def batch(data: Pieces, rng, size: int, length: int, mean, std, aug: bool = Fals
         y[b] = targets(data.beats[i], data.nums[i], length, t0=a / FPS, scale=s)
         y[b, n:] = 0
         m[b, :n] = 1
-    return torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(m)
+        tt[b] = tempo_target(data.beats[i], data.nums[i], n, a / FPS, s, tempo_bins)
+    return torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(m), torch.from_numpy(tt)
 
 
 POS_WEIGHT = torch.tensor([4.0, 8.0])  # beats are ~1 frame in 25, downbeats ~1 in 100
@@ -146,6 +174,14 @@ POS_WEIGHT = torch.tensor([4.0, 8.0])  # beats are ~1 frame in 25, downbeats ~1 
 def loss_fn(logits, y, m):
     l = nn.functional.binary_cross_entropy_with_logits(logits, y, pos_weight=POS_WEIGHT, reduction="none")
     return (l.sum(-1) * m).sum() / m.sum().clamp(min=1)
+
+
+def tempo_loss(tlogits, tt):
+    """Cross-entropy of the tempo head against the soft targets, over the crops that have one."""
+    has = tt.sum(-1) > 0
+    if not bool(has.any()):
+        return tlogits.sum() * 0.0
+    return -(tt[has] * torch.log_softmax(tlogits[has], -1)).sum(-1).mean()
 
 
 # ------------------------------------------------------------------------------------------ evaluation
@@ -180,17 +216,25 @@ def peaks(act, thr=0.4):
 @torch.no_grad()
 def validate(model, data: Pieces, mean, std):
     model.eval()
-    losses, fb, fd = [], [], []
+    losses, fb, fd, tempo_hits = [], [], [], []
     for i in data.val_ids:
         f = (data.feats[i].astype(np.float32) - mean) / std
         y = targets(data.beats[i], data.nums[i], f.shape[0])
         z = model(torch.from_numpy(f)[None])
         losses.append(float(loss_fn(z, torch.from_numpy(y)[None], torch.ones(1, f.shape[0]))))
+        if model.cfg.tempo_bins:  # the tempo of the piece's first 30 s, within 4 %
+            n = min(f.shape[0], 3000)
+            _, tz = model(torch.from_numpy(f[:n])[None], torch.ones(1, n))
+            tt = tempo_target(data.beats[i], data.nums[i], n, 0.0, 1.0, model.cfg.tempo_bins)
+            if tt.sum() > 0:
+                bins = tempo_bpms(model.cfg.tempo_bins)
+                tempo_hits.append(abs(np.log(bins[int(tz[0].argmax())] / bins[int(tt.argmax())])) < 0.04)
         act = torch.sigmoid(z[0]).numpy()
         fb.append(f_measure(data.beats[i], peaks(act[:, 0])))
         fd.append(f_measure(data.beats[i][data.nums[i] == 1], peaks(act[:, 1])))
     model.train()
-    return float(np.mean(losses)), float(np.mean(fb)), float(np.mean(fd))
+    tempo_accuracy = float(np.mean(tempo_hits)) if tempo_hits else float("nan")
+    return float(np.mean(losses)), float(np.mean(fb)), float(np.mean(fd)), tempo_accuracy
 
 
 # ------------------------------------------------------------------------------------------ checkpoints
@@ -263,6 +307,10 @@ def main(argv=None):
                     help="a new run's residual blocks (dilations 1, 2, 4, ...)")
     ap.add_argument("--dropout", type=float, default=0.1)
     ap.add_argument("--augment", action="store_true", help="random level and a masked band per crop")
+    ap.add_argument("--tempo-bins", type=int, default=0, help="a new run's tempo head (0: none; e.g. 160)")
+    ap.add_argument("--tempo-weight", type=float, default=0.2, help="weight of the tempo head's cross-entropy")
+    ap.add_argument("--init", type=Path, help="a new run starts from this checkpoint's weights where names and "
+                                              "shapes match (e.g. a run without a tempo head)")
     ap.add_argument("--export", type=Path, help="write the weights of --from to this .npz and stop")
     ap.add_argument("--from", dest="source", default="best", choices=["best", "last"])
     a = ap.parse_args(argv)
@@ -280,7 +328,8 @@ def main(argv=None):
 
     data = Pieces(a.data)
     last = a.checkpoints / "last.npz"
-    cfg = NetConfig(channels=a.channels, dilations=tuple(2 ** k for k in range(a.blocks)))
+    cfg = NetConfig(channels=a.channels, dilations=tuple(2 ** k for k in range(a.blocks)),
+                    tempo_bins=a.tempo_bins)
     if last.exists():  # a resumed run keeps the network it started with
         with np.load(last, allow_pickle=False) as z:
             cfg = NetConfig(**json.loads(str(z["meta"]))["config"])
@@ -293,6 +342,14 @@ def main(argv=None):
         say(f"resumed from {last} at step {step} (best val loss {best:.4f})")
     else:
         mean, std = data.stats()
+        if a.init:
+            with np.load(a.init, allow_pickle=False) as z:
+                start = {k[6:]: z[k] for k in z.files if k.startswith("param/")}
+                mean, std = z["feature_mean"], z["feature_std"]  # the features the weights were trained on
+            own = model.state_dict()
+            taken = {k: torch.from_numpy(v) for k, v in start.items() if k in own and tuple(own[k].shape) == v.shape}
+            model.load_state_dict(taken, strict=False)
+            say(f"initialised {len(taken)} of {len(own)} tensors from {a.init}")
         say(f"new run: {len(data.train_ids)} train pieces ({data.frames(data.train_ids) / FPS / 3600:.2f} h), "
             f"{len(data.val_ids)} val ({data.frames(data.val_ids) / FPS / 3600:.2f} h); "
             f"{sum(p.numel() for p in model.parameters())} parameters; config {cfg.to_json()}")
@@ -302,8 +359,12 @@ def main(argv=None):
         lr = a.lr * (0.02 + 0.98 * 0.5 * (1 + np.cos(np.pi * min(step, a.steps) / a.steps)))
         for g in opt.param_groups:
             g["lr"] = lr
-        x, y, m = batch(data, rng, a.batch, a.frames, mean, std, aug=a.augment)
-        loss = loss_fn(model(x), y, m)
+        x, y, m, tt = batch(data, rng, a.batch, a.frames, mean, std, aug=a.augment, tempo_bins=cfg.tempo_bins)
+        if cfg.tempo_bins:
+            z, tz = model(x, m)
+            loss = loss_fn(z, y, m) + a.tempo_weight * tempo_loss(tz, tt)
+        else:
+            loss = loss_fn(model(x), y, m)
         opt.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(model.parameters(), 5.0)
@@ -314,14 +375,15 @@ def main(argv=None):
             say(f"step {step} loss {np.mean(run_loss):.4f} lr {lr:.2e} ({(time.time() - t_log) / len(run_loss):.2f} s/step)")
             run_loss, t_log = [], time.time()
         if time.time() - t_ck > a.every * 60 or step == a.steps:
-            vl, fb, fd = validate(model, data, mean, std)
+            vl, fb, fd, ta = validate(model, data, mean, std)
             if vl < best:
                 best = vl
                 save_checkpoint(a.checkpoints / "best.npz", model, opt, step, rng, mean, std, cfg, best,
-                                {"val": [vl, fb, fd]})
-            save_checkpoint(last, model, opt, step, rng, mean, std, cfg, best, {"val": [vl, fb, fd]})
+                                {"val": [vl, fb, fd, ta]})
+            save_checkpoint(last, model, opt, step, rng, mean, std, cfg, best, {"val": [vl, fb, fd, ta]})
+            tempo_note = f", tempo within 4 % on {ta:.2f} of the pieces" if cfg.tempo_bins else ""
             say(f"checkpoint step {step}: val loss {vl:.4f} (best {best:.4f}), val beat F {fb:.3f}, "
-                f"downbeat F {fd:.3f} (peak picking)")
+                f"downbeat F {fd:.3f} (peak picking){tempo_note}")
             t_ck = time.time()
     say(f"finished at step {step}")
 

@@ -56,6 +56,18 @@ def test_numpy_forward_matches_the_trainer():
     assert got.shape == (700, 2)
     np.testing.assert_allclose(got, ref, atol=1e-5, rtol=1e-5)
 
+    # with a tempo head: one window (a crop shorter than TEMPO_WINDOW) is the trainer's masked mean
+    cfg = bn.NetConfig(channels=16, dilations=(1, 2, 4), tempo_bins=24)
+    model = mod.BeatTCN(cfg).eval()
+    params = _random_params(cfg, seed=4)
+    model.load_state_dict({k: torch.from_numpy(v) for k, v in params.items()})
+    with torch.no_grad():
+        z, tz = model(torch.from_numpy(x)[None], torch.ones(1, 700))
+    got, gtz = bn.forward_with_tempo(params, cfg, x)
+    np.testing.assert_allclose(got, z[0].numpy(), atol=1e-5, rtol=1e-5)
+    assert gtz.shape == (1, 24)
+    np.testing.assert_allclose(gtz[0], tz[0].numpy(), atol=1e-4, rtol=1e-4)
+
 
 def _write(path, cfg, params, **extra):
     arrays = dict(params, config=np.asarray(cfg.to_json()), feature_mean=np.zeros(cfg.n_in, np.float32),
@@ -85,6 +97,40 @@ def test_weights_round_trip_and_bad_files(tmp_path):
                         ("std.npz", "feature_std")):
         with pytest.raises(InvalidFileError, match=words):
             bn.load_net(tmp_path / name)
+
+
+def test_tempo_head_windows_shapes_and_checks(tmp_path):
+    cfg = bn.NetConfig(channels=8, dilations=(1, 2), tempo_bins=12)
+    params = _random_params(cfg, seed=5)
+    rng = np.random.default_rng(6)
+    # windows of TEMPO_WINDOW frames TEMPO_HOP apart, the last one flush with the end
+    n = 2 * bn.TEMPO_WINDOW + 700
+    x = rng.standard_normal((n, cfg.n_in)).astype(np.float32)
+    _, tz = bn.forward_with_tempo(params, cfg, x)
+    starts = [0, 1500, 3000, n - bn.TEMPO_WINDOW]
+    assert tz.shape == (len(starts), 12)
+    # each window's logits are the head applied to that window alone's mean features: moving the input
+    # outside the first window (beyond the convolutions' reach) leaves the first window's logits nearly alone
+    x2 = x.copy()
+    x2[bn.TEMPO_WINDOW + 50:] = rng.standard_normal((n - bn.TEMPO_WINDOW - 50, cfg.n_in))
+    _, tz2 = bn.forward_with_tempo(params, cfg, x2)
+    assert np.allclose(tz2[0], tz[0], atol=1e-3) and not np.allclose(tz2[-1], tz[-1], atol=1e-3)
+    # no head: no tempo; the frame logits are the same function either way
+    plain = bn.NetConfig(channels=8, dilations=(1, 2))
+    z_plain, none = bn.forward_with_tempo({k: params[k] for k in bn.parameter_shapes(plain)}, plain, x)
+    assert none is None and np.array_equal(z_plain, bn.forward(params, cfg, x))
+    # the loaded network's tempo probabilities: a distribution over tempo_bpms
+    _write(tmp_path / "t.npz", cfg, params)
+    net = bn.load_net(tmp_path / "t.npz")
+    act, probs = net.analyse(rng.standard_normal(22050 * 3).astype(np.float32) * 0.1, 22050)
+    assert act.shape == (301, 2) and probs.shape == (12,) and abs(probs.sum() - 1) < 1e-5
+    bpms = bn.tempo_bpms(12)
+    assert bpms[0] == pytest.approx(bn.TEMPO_RANGE[0]) and bpms[-1] == pytest.approx(bn.TEMPO_RANGE[1])
+    bad = dict(params)
+    bad["tempo.weight"] = bad["tempo.weight"][:, :3]
+    _write(tmp_path / "bad.npz", cfg, bad)
+    with pytest.raises(InvalidFileError, match="tempo.weight"):
+        bn.load_net(tmp_path / "bad.npz")
 
 
 def test_log_mel_frames_clicks_and_bands():

@@ -124,6 +124,10 @@ class NetConfig:
         One residual block per dilation, in frames.
     stem_kernel : int
         Taps of the first convolution (odd).
+    tempo_bins : int
+        Bins of the optional tempo head (0: none), log-spaced over :data:`TEMPO_RANGE` (:func:`tempo_bpms`):
+        a softmax over the tempo of each 30-s stretch, from the time-average of the features the frame head
+        reads (the multi-task set-up of Boeck, Davies and Knees, ISMIR 2019).
     """
 
     n_in: int = N_MELS
@@ -131,13 +135,14 @@ class NetConfig:
     kernel: int = 5
     dilations: tuple = (1, 2, 4, 8, 16, 32, 64, 128, 256)
     stem_kernel: int = 3
+    tempo_bins: int = 0
 
     def __post_init__(self):
         object.__setattr__(self, "dilations", tuple(int(d) for d in self.dilations))
         if self.kernel % 2 == 0 or self.stem_kernel % 2 == 0:
             raise ParameterError("beat net: kernels must be odd (centred convolutions)")
         if min(self.n_in, self.channels, self.kernel, self.stem_kernel) < 1 or not self.dilations \
-                or min(self.dilations) < 1:
+                or min(self.dilations) < 1 or self.tempo_bins < 0:
             raise ParameterError("beat net: sizes and dilations must be positive")
 
     def to_json(self) -> str:
@@ -161,7 +166,21 @@ def parameter_shapes(cfg: NetConfig) -> dict:
         shapes[f"blocks.{i}.mix.bias"] = (c,)
     shapes["head.weight"] = (2, c, 1)
     shapes["head.bias"] = (2,)
+    if cfg.tempo_bins:
+        shapes["tempo.weight"] = (cfg.tempo_bins, c)
+        shapes["tempo.bias"] = (cfg.tempo_bins,)
     return shapes
+
+
+#: Tempi (BPM) the tempo head's bins span, log-spaced from the first to the last.
+TEMPO_RANGE = (30.0, 300.0)
+#: Frames of music per tempo estimate (the training crops' length) and the hop between estimates.
+TEMPO_WINDOW, TEMPO_HOP = 3000, 1500
+
+
+def tempo_bpms(n_bins: int) -> np.ndarray:
+    """The tempo head's bin centres, BPM, shape (n_bins,): log-spaced over :data:`TEMPO_RANGE`."""
+    return np.exp(np.linspace(np.log(TEMPO_RANGE[0]), np.log(TEMPO_RANGE[1]), int(n_bins)))
 
 
 def _elu(x: np.ndarray) -> np.ndarray:
@@ -198,12 +217,35 @@ def forward(params: dict, cfg: NetConfig, feats: np.ndarray) -> np.ndarray:
     ndarray of float32, shape (T, 2)
         Beat and downbeat logits per frame.
     """
+    return forward_with_tempo(params, cfg, feats)[0]
+
+
+def _tempo_logits(p: dict, top: np.ndarray) -> np.ndarray:
+    """The tempo head's logits (n_windows, tempo_bins) over windows of :data:`TEMPO_WINDOW` frames of ``top``
+    (the head's input, (T, channels)), :data:`TEMPO_HOP` apart; one window for a shorter song."""
+    t = top.shape[0]
+    starts = range(0, max(1, t - TEMPO_WINDOW + 1), TEMPO_HOP) if t > TEMPO_WINDOW else [0]
+    starts = sorted(set(starts) | ({t - TEMPO_WINDOW} if t > TEMPO_WINDOW else set()))
+    pooled = np.stack([top[a:a + TEMPO_WINDOW].mean(axis=0) for a in starts])
+    return pooled @ p["tempo.weight"].T + p["tempo.bias"]
+
+
+def forward_with_tempo(params: dict, cfg: NetConfig, feats: np.ndarray):
+    """:func:`forward`, and the tempo head's logits per window when the network has one.
+
+    Returns
+    -------
+    logits : ndarray of float32, shape (T, 2)
+    tempo : ndarray of float32, shape (n_windows, cfg.tempo_bins), or None without a tempo head
+    """
     p = {k: np.asarray(v, dtype=np.float32) for k, v in params.items()}
     h = _conv(np.asarray(feats, dtype=np.float32), p["stem.weight"], p["stem.bias"])
     for i, d in enumerate(cfg.dilations):
         z = _elu(_conv(_elu(h), p[f"blocks.{i}.dil.weight"], p[f"blocks.{i}.dil.bias"], d))
         h = h + _conv(z, p[f"blocks.{i}.mix.weight"], p[f"blocks.{i}.mix.bias"])
-    return _conv(_elu(h), p["head.weight"], p["head.bias"])
+    top = _elu(h)
+    tempo = _tempo_logits(p, top) if cfg.tempo_bins else None
+    return _conv(top, p["head.weight"], p["head.bias"]), tempo
 
 
 @dataclass(frozen=True)
@@ -217,9 +259,18 @@ class BeatNet:
 
     def activations(self, y: np.ndarray, sr: int) -> np.ndarray:
         """Beat and downbeat probabilities of a song, shape (n_frames, 2), at :data:`FPS` frames/s."""
+        return self.analyse(y, sr)[0]
+
+    def analyse(self, y: np.ndarray, sr: int):
+        """:meth:`activations`, and the tempo head's probabilities over :func:`tempo_bpms` (the mean of its
+        softmax over the song's windows, shape (tempo_bins,); None without a tempo head)."""
         x = (log_mel(y, sr) - self.mean) / self.std
-        z = forward(self.params, self.cfg, x)
-        return (1.0 / (1.0 + np.exp(-np.clip(z, -60, 60)))).astype(np.float32)
+        z, tz = forward_with_tempo(self.params, self.cfg, x)
+        act = (1.0 / (1.0 + np.exp(-np.clip(z, -60, 60)))).astype(np.float32)
+        if tz is None:
+            return act, None
+        e = np.exp(tz - tz.max(axis=1, keepdims=True))
+        return act, (e / e.sum(axis=1, keepdims=True)).mean(axis=0)
 
 
 def load_net(path) -> BeatNet:
