@@ -132,27 +132,3 @@ def test_the_default_tracker_imports_no_training_library():
             "'gpchoreo.music.net_cues' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[] True"
-
-
-def test_the_tempo_heads_octave_vote():
-    from gpchoreo.music.beat_net import tempo_bpms
-
-    bins = tempo_bpms(160)
-
-    def probs(*peaks):
-        """A tempo distribution with the given (bpm, weight) peaks, 1 % wide."""
-        p = sum(w * np.exp(-0.5 * ((np.log(bins) - np.log(b)) / 0.01) ** 2) for b, w in peaks)
-        return p / p.sum()
-
-    assert nc.tempo_mass(probs((120, 1)), 120) > 0.99 and nc.tempo_mass(probs((120, 1)), 60) < 1e-6
-    k = nc.OCTAVE_VOTE
-    # the half or the double is taken only when the head holds OCTAVE_VOTE times as much there
-    assert nc.octave_vote(probs((65, k * 1.2), (130, 1)), 130) == 0.5
-    assert nc.octave_vote(probs((65, k * 0.8), (130, 1)), 130) == 1.0
-    assert nc.octave_vote(probs((180, k * 1.2), (90, 1)), 90) == 2.0
-    assert nc.octave_vote(probs((90, 1), (180, k * 0.8)), 90) == 1.0
-    # not out of the allowed range (a 60-BPM DSP tempo is not halved to 30), nor to another relation
-    assert nc.octave_vote(probs((30, 10), (60, 1)), 60) == 1.0
-    assert nc.octave_vote(probs((90, 10), (60, 1)), 60) == 1.0
-    # no head, no vote
-    assert nc.octave_vote(None, 120) == 1.0

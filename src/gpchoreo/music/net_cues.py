@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .beat_decode import beat_values, decode_beats
-from .beat_net import FPS, BeatNet, load_net, tempo_bpms
+from .beat_net import FPS, BeatNet, load_net
 
 #: Seconds added to the network's beat times: its activation peaks come about 10 ms before madmom's beats
 #: and the DSP tracker's (median over the TUNE songs of ``benchmarks/beats.py``; 20-40 ms before the two
@@ -93,40 +93,3 @@ def downbeat_evidence(act: np.ndarray, beats: np.ndarray) -> np.ndarray:
     x = logit(beat_values(act[:, 1], np.asarray(beats) - NET_LAG, FPS))
     sd = float(x.std())
     return (x - x.mean()) / sd if sd > 1e-9 else np.zeros_like(x)
-
-
-#: The tempo head's octave vote (:func:`octave_vote`): the DSP tracker's tempo moves to its half or its
-#: double when the head puts this many times as much probability there as at the DSP's tempo.
-OCTAVE_VOTE = 3.0
-#: How near (natural-log units: 4 %) a tempo the head's probability counts as "at" it.
-OCTAVE_TOL = 0.04
-
-
-def tempo_mass(probs: np.ndarray, bpm: float, tol: float = OCTAVE_TOL) -> float:
-    """The tempo head's probability within ``tol`` (log units) of ``bpm``.
-
-    Parameters
-    ----------
-    probs : ndarray of float, shape (tempo_bins,)
-        :meth:`~gpchoreo.music.beat_net.BeatNet.analyse`'s tempo probabilities (over
-        :func:`~gpchoreo.music.beat_net.tempo_bpms`).
-    bpm : float
-    """
-    bins = tempo_bpms(probs.size)
-    return float(probs[np.abs(np.log(bins / float(bpm))) < tol].sum())
-
-
-def octave_vote(probs: np.ndarray | None, bpm: float, bpm_range=(55.0, 215.0)) -> float:
-    """0.5, 2.0 or 1.0: the factor the tempo head moves the DSP tracker's tempo ``bpm`` by.
-
-    The half (then the double) is taken when it lies in ``bpm_range`` and the head's mass there is
-    :data:`OCTAVE_VOTE` times its mass at ``bpm`` (:func:`tempo_mass`); 1.0 without a tempo head.
-    """
-    if probs is None or not np.isfinite(bpm):
-        return 1.0
-    here = max(tempo_mass(probs, bpm), 1e-9)
-    for factor in (0.5, 2.0):
-        other = bpm * factor
-        if bpm_range[0] <= other <= bpm_range[1] and tempo_mass(probs, other) >= OCTAVE_VOTE * here:
-            return factor
-    return 1.0

@@ -260,11 +260,9 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         off-beat check, :mod:`.offbeat`, cannot tell some songs' lanes apart, see ``docs/beats.md``).
     net : beat_net.BeatNet, optional
         The beat network (:func:`gpchoreo.music.net_cues.default_net` for the default tracker; None:
-        the DSP tracker alone, ``--tracker dsp``). With a tempo head it may move the DSP's tempo to its
-        half or double before the beats are tracked (:func:`~gpchoreo.music.net_cues.octave_vote`); its
-        beats replace the DSP's where the two tempi stand 3 : 2
-        (:func:`~gpchoreo.music.net_cues.thirds_switch`; neither under a tempo hint, ``bpm_range`` other
-        than the default), and its downbeat output joins the bar-phase cues
+        the DSP tracker alone, ``--tracker dsp``). Its beats replace the DSP's where the two tempi stand
+        3 : 2 (:func:`~gpchoreo.music.net_cues.thirds_switch`; not under a tempo hint, ``bpm_range``
+        other than the default), and its downbeat output joins the bar-phase cues
         (:func:`~gpchoreo.music.net_cues.downbeat_evidence`).
 
     Returns
@@ -301,21 +299,16 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     speech = speech_signs(y, sr, feat.level, feat.fps, held=share)
     if speech.is_speech:
         raise _refuse(name, f"it sounds like speech, not music ({speech.describe()})")
-    act, switched, octave = None, False, 1.0
-    hinted = tuple(bpm_range) != tuple(BPM_RANGE)  # a --bpm-hint is the user's choice of level
+    t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
+    act, switched = None, False
     if net is not None:
-        from .net_cues import octave_vote
-
-        act, tempo_probs = net.analyse(y, sr)
-        if not hinted:
-            octave = octave_vote(tempo_probs, bpm, bpm_range)
-    t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm * octave, bpm_range))
-    if net is not None and not hinted:
         from .net_cues import thirds_switch
 
-        nb = thirds_switch(act, t, bpm_range)
-        if nb is not None:
-            t, switched = nb, True
+        act = net.activations(y, sr)
+        if tuple(bpm_range) == tuple(BPM_RANGE):  # a --bpm-hint is the user's choice of level
+            nb = thirds_switch(act, t, bpm_range)
+            if nb is not None:
+                t, switched = nb, True
     if t.size < MIN_BEATS:
         raise _refuse(name, f"only {t.size} beats")
     if np.any(np.diff(t) <= 0):
@@ -344,15 +337,14 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
                           phase=float(1.0 - np.exp(-choice.phase_margin / (PHASE_SCALE if act is None
                                                                             else PHASE_SCALE_NET))),
                           unsure=unsure_beats(env, feat.fps, t_all),
-                          level=tempo.level if not (switched or octave != 1.0) else 1.0,
-                          other_bpm=tempo.other_bpm if not (switched or octave != 1.0) else float(bpm),
+                          level=tempo.level if not switched else 1.0,
+                          other_bpm=tempo.other_bpm if not switched else float(bpm),
                           downbeat_shifts=_downbeat_shifts(choice))
     attach_confidence(grid, conf)
     if return_info:
         return grid, {"features": feat, "bpm_acf": bpm, "steadiness": steady, "tempo": tempo, "meter": choice,
                       "sync": sync,
-                      "confidence": conf, "beats": t, "net_activations": act, "net_tempo": switched,
-                      "octave_vote": octave}
+                      "confidence": conf, "beats": t, "net_activations": act, "net_tempo": switched}
     return grid
 
 
