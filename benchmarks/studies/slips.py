@@ -1,12 +1,14 @@
 """Bar lines that slip by a beat mid-song, and stretches of lost or extra beats (issue 21, round 3).
 
-Run: python benchmarks/studies/slips.py [--part tune|report|all] [--fof] [--tracker dsp|hybrid --weights W.npz]
+Run: python benchmarks/studies/slips.py [--part tune|report|all|none] [--fresh a,b,d] [--fof]
+     [--trackers default,dsp] [--weights W.npz: also the older hybrid with those weights]
 
 A song can score a fair downbeat F and still be useless to a dancer from some point on: one beat lost in a
 quiet break, or one beat too many at a bridge, moves every later bar line by a beat, and every move that
 should start on beat 1 starts on beat 2. F-measures average that away; this study finds it. Each song is
 tracked and walked against a reference grid (madmom's, ``../shared/data/reference_beats/``, for the TUNE and
-REPORT parts of ``benchmarks/beats.py``; the charted tempo map for the Frets on Fire recordings, ``--fof``,
+REPORT parts of ``benchmarks/beats.py``, and the grids ``benchmarks/fresh.py`` keeps for its parts, ``--fresh``;
+the charted tempo map for the Frets on Fire recordings, ``--fof``,
 whose bars simply count 4/4 from the chart's start, so only a *change* of our phase against them means
 anything there):
 
@@ -131,11 +133,11 @@ def describe(r: dict) -> str:
 
 
 def run_part(name, songs, trackers):
+    """``songs``: (name, audio path, madmom's grid, madmom in doubt) per song."""
     totals = {t: [0, 0, 0] for t in trackers}  # songs with a slip, songs with a gap, songs walked
     print(f"== {name}: {len(songs)} songs against madmom's grid (* = madmom in doubt)")
-    for rel, _, _ in songs:
-        y, sr = load_audio(DATA / rel)
-        ref = reference_of(rel)
+    for rel, path, ref, doubt in songs:
+        y, sr = load_audio(path)
         for tname, track in trackers.items():
             t0 = time.perf_counter()
             try:
@@ -148,7 +150,7 @@ def run_part(name, songs, trackers):
             tot[0] += bool(r["slips"])
             tot[1] += bool(r["gaps"])
             tot[2] += 1
-            mark = "*" if rel in DOUBT else " "
+            mark = "*" if doubt else " "
             print(f" {mark}{rel:40s} {tname:6s} {time.perf_counter() - t0:4.1f}s {describe(r)}", flush=True)
     for tname, (ns, ng, n) in totals.items():
         print(f"  {name} {tname}: {ns}/{n} songs with a bar-phase slip, {ng}/{n} with a gap")
@@ -229,11 +231,30 @@ def sweep(songs, costs):
         print(f"{cost:6.1f} {n_slip:5d} {n_right:3d}/{n}  " + " ".join(f"{f:.2f}" for f in fds), flush=True)
 
 
+def shared_songs(part):
+    return [(rel, DATA / rel, reference_of(rel), rel in DOUBT) for rel, _, _ in part]
+
+
+def fresh_songs(root: Path, part: str):
+    import fresh
+    from gpchoreo.music.beatgrid import read_grid
+
+    out = []
+    for p in fresh.tracks(root, part):
+        g = fresh.grid_path(root, p)
+        if g.exists():
+            out.append((str(p.relative_to(root / "x")), p, read_grid(g), False))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", choices=("tune", "report", "all", "none"), default="tune")
     ap.add_argument("--fof", action="store_true", help="also the Frets on Fire recordings")
     ap.add_argument("--fof-root", type=Path, default=Path("/work/beatdata/fof"))
+    ap.add_argument("--fresh", metavar="PARTS", help="also these parts of benchmarks/fresh.py (comma list: a,b,d)")
+    ap.add_argument("--fresh-root", type=Path, default=Path("/work/fresh"))
+    ap.add_argument("--trackers", default="default,dsp", help="comma list of default, dsp")
     ap.add_argument("--weights", help="also the hybrid tracker with these exported beat-network weights")
     ap.add_argument("--sweep", metavar="PRICES", help="comma-separated prices of a phase change to compare "
                     "on the part (inf = one phase per song)")
@@ -241,7 +262,12 @@ def main(argv=None):
     if a.sweep:
         sweep({"tune": TUNE, "report": REPORT}[a.part], [float(x) for x in a.sweep.split(",")])
         return
-    trackers = {"dsp": track_beats}
+    from _common import tracker
+
+    trackers = {}
+    for kind in a.trackers.split(","):
+        track = tracker(kind)
+        trackers[kind] = lambda y, sr, track=track: track(y, sr)
     if a.weights:
         from gpchoreo.music.beat_net import load_net
         from gpchoreo.music.net_tracker import track_beats_hybrid
@@ -250,7 +276,9 @@ def main(argv=None):
         trackers["hybrid"] = lambda y, sr: track_beats_hybrid(y, sr, net)
     parts = {"TUNE": TUNE, "REPORT": REPORT}
     for name in (parts if a.part == "all" else ([] if a.part == "none" else [a.part.upper()])):
-        run_part(name, parts[name], trackers)
+        run_part(name, shared_songs(parts[name]), trackers)
+    for part in (a.fresh.split(",") if a.fresh else []):
+        run_part(f"fresh part {part.upper()}", fresh_songs(a.fresh_root, part.upper()), trackers)
     if a.fof:
         run_fof(a.fof_root, trackers)
 
