@@ -33,7 +33,8 @@ import torch
 from torch import nn
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-from gpchoreo.music.beat_net import FPS, TEMPO_RANGE, NetConfig, parameter_shapes, tempo_bpms  # noqa: E402
+from gpchoreo.music.beat_net import (FPS, TEMPO_RANGE, TEMPO_WINDOW, NetConfig, parameter_shapes,  # noqa: E402
+                                     tempo_bpms)
 
 
 class BeatTCN(nn.Module):
@@ -115,7 +116,7 @@ def targets(times, nums, n, t0=0.0, scale=1.0):
 TEMPO_SIGMA = 0.02  # width (natural-log units: 2 %) of the tempo target around a crop's tempo
 
 
-def tempo_target(times, nums, n, t0, scale, n_bins):
+def tempo_target(times, n, t0, scale, n_bins):
     """The tempo head's target for a crop: a normalised Gaussian over :func:`tempo_bpms` in log tempo around
     60 / (median beat interval of the crop's beats), shape (n_bins,); zeros with fewer than 4 beats in it."""
     t = (times - t0) / scale
@@ -164,7 +165,7 @@ def batch(data: Pieces, rng, size: int, length: int, mean, std, aug: bool = Fals
         y[b] = targets(data.beats[i], data.nums[i], length, t0=a / FPS, scale=s)
         y[b, n:] = 0
         m[b, :n] = 1
-        tt[b] = tempo_target(data.beats[i], data.nums[i], n, a / FPS, s, tempo_bins)
+        tt[b] = tempo_target(data.beats[i], n, a / FPS, s, tempo_bins)
     return torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(m), torch.from_numpy(tt)
 
 
@@ -222,10 +223,10 @@ def validate(model, data: Pieces, mean, std):
         y = targets(data.beats[i], data.nums[i], f.shape[0])
         z = model(torch.from_numpy(f)[None])
         losses.append(float(loss_fn(z, torch.from_numpy(y)[None], torch.ones(1, f.shape[0]))))
-        if model.cfg.tempo_bins:  # the tempo of the piece's first 30 s, within 4 %
-            n = min(f.shape[0], 3000)
+        if model.cfg.tempo_bins:  # the tempo of the piece's first window, within 4 %
+            n = min(f.shape[0], TEMPO_WINDOW)
             _, tz = model(torch.from_numpy(f[:n])[None], torch.ones(1, n))
-            tt = tempo_target(data.beats[i], data.nums[i], n, 0.0, 1.0, model.cfg.tempo_bins)
+            tt = tempo_target(data.beats[i], n, 0.0, 1.0, model.cfg.tempo_bins)
             if tt.sum() > 0:
                 bins = tempo_bpms(model.cfg.tempo_bins)
                 tempo_hits.append(abs(np.log(bins[int(tz[0].argmax())] / bins[int(tt.argmax())])) < 0.04)

@@ -264,10 +264,7 @@ def main(argv=None):
         return
     from _common import tracker
 
-    trackers = {}
-    for kind in a.trackers.split(","):
-        track = tracker(kind)
-        trackers[kind] = lambda y, sr, track=track: track(y, sr)
+    trackers = {kind: tracker(kind) for kind in a.trackers.split(",")}
     if a.weights:
         from gpchoreo.music.beat_net import load_net
         from gpchoreo.music.net_tracker import track_beats_hybrid

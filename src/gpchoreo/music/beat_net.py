@@ -224,8 +224,8 @@ def _tempo_logits(p: dict, top: np.ndarray) -> np.ndarray:
     """The tempo head's logits (n_windows, tempo_bins) over windows of :data:`TEMPO_WINDOW` frames of ``top``
     (the head's input, (T, channels)), :data:`TEMPO_HOP` apart; one window for a shorter song."""
     t = top.shape[0]
-    starts = range(0, max(1, t - TEMPO_WINDOW + 1), TEMPO_HOP) if t > TEMPO_WINDOW else [0]
-    starts = sorted(set(starts) | ({t - TEMPO_WINDOW} if t > TEMPO_WINDOW else set()))
+    last = max(0, t - TEMPO_WINDOW)  # the last window ends with the song
+    starts = sorted(set(range(0, last + 1, TEMPO_HOP)) | {last})
     pooled = np.stack([top[a:a + TEMPO_WINDOW].mean(axis=0) for a in starts])
     return pooled @ p["tempo.weight"].T + p["tempo.bias"]
 

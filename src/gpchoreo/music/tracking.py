@@ -41,6 +41,7 @@ from .confidence import (METER_SCALE, PHASE_SCALE, PHASE_SCALE_NET, GridConfiden
                          unsure_beats)
 from .features import Features, compute_features
 from .meter import beat_sync, infer_meter_phase, sample_at, signed_shift
+from .net_cues import DOWNBEAT_WEIGHT, downbeat_evidence, thirds_switch
 from .offbeat import offbeat_check
 from .speech import speech_signs
 from .tempo import BPM_RANGE, local_tempo, tempo_estimate
@@ -302,8 +303,6 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
     t = _track_beat_times(feat, local_tempo(env, feat.fps, bpm, bpm_range))
     act, switched = None, False
     if net is not None:
-        from .net_cues import thirds_switch
-
         act = net.activations(y, sr)
         if tuple(bpm_range) == tuple(BPM_RANGE):  # a --bpm-hint is the user's choice of level
             nb = thirds_switch(act, t, bpm_range)
@@ -324,8 +323,6 @@ def track_beats(samples, sr: int, meter: int | None = None, bpm_range=BPM_RANGE,
         meter_sure = None
     extra = None
     if act is not None:
-        from .net_cues import DOWNBEAT_WEIGHT, downbeat_evidence
-
         extra = DOWNBEAT_WEIGHT * downbeat_evidence(act, t)
     choice = infer_meter_phase(sync, meter, extra_cue=extra)
     t_all, n_before = extend_to_sound(t, feat)
